@@ -1,0 +1,7 @@
+//! # offline: from FE components to a modal vehicle model, and from modal logs to damage
+//!
+//! Data flows: FE component (built in or imported K/M) → Craig-Bampton reduction and
+//! orthogonalization → vehicle assembly about static equilibrium → system modes → model
+//! file loaded by `rt-core`; after a run, the logged modal coordinates → stress recovery →
+//! rainflow and fatigue damage → reports. The specification is chapter 2 of the seed thesis.
+#![forbid(unsafe_code)]

@@ -1,0 +1,10 @@
+//! # profiles: road surfaces for the virtual proving ground
+//!
+//! What a test engineer drives on, as data. Data flows one way:
+//! road model (stochastic or deterministic) → height samples on a grid → analysis
+//! (PSD, ISO 8608 class, kurtosis) and files (OpenCRG for simulation, RPC III / CSV drive
+//! files for a 4-poster rig). The specification is chapter 4 of the seed thesis.
+//!
+//! The contact (tire-envelope) filter used for drive files lives in `rt-core`, so that the
+//! drive file and the real-time tire see the same effective road.
+#![forbid(unsafe_code)]

@@ -1,0 +1,5 @@
+//! # rig-io: the rig's wires
+//!
+//! CANopen-style protocol objects (NMT, SYNC, PDOs with E2E protection, heartbeat, EMCY),
+//! buses (SocketCAN, in-process loopback, fault injection), the virtual actuators that play
+//! the rig hardware, and the rig runtime that connects `rt-core` to them.

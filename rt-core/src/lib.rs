@@ -1,0 +1,9 @@
+//! # rt-core: the fixed-step real-time core
+//!
+//! Runs the modal vehicle and its tires at 1 kHz. Allocation happens at configure time;
+//! the loop only borrows. Data flows per cycle: read (feedback) → update (plant, tires,
+//! supervisor) → write (setpoints, log records into lock-free queues).
+//!
+//! The numerical core builds without `std`; threads, clocks and the logger need the `std`
+//! feature. This crate knows nothing of files, CAN or offline tools.
+#![cfg_attr(not(feature = "std"), no_std)]

@@ -1,0 +1,1 @@
+//! Command groups of the `vpg` tool, one module each.

@@ -1,0 +1,41 @@
+//! `vpg`: the command-line tool. Each command group lives in `cmd/<group>.rs`; this file
+//! only parses the command line, dispatches, and turns errors into the contract's exit codes
+//! (0 success, 1 the job ran but failed, 2 bad usage or bad input).
+
+mod cli;
+mod cmd;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "vpg",
+    version,
+    about = "Virtual proving ground and real-time HIL shaker-rig controller",
+    long_about = "vpg generates and checks road surfaces, builds reduced modal vehicle models, \
+                  runs them in a fixed-step 1 kHz real-time core driving (virtual) rig actuators \
+                  over CAN, and turns the logged modal coordinates into stress and fatigue damage."
+)]
+struct Cli {
+    #[command(flatten)]
+    global: cli::GlobalArgs,
+    #[command(subcommand)]
+    command: Command,
+}
+
+// One variant per command group; the group's module owns its arguments and its work.
+#[derive(Subcommand)]
+enum Command {}
+
+fn main() {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            // clap prints help/version with exit 0 and usage errors with exit 2.
+            e.exit();
+        }
+    };
+    let g = cli.global;
+    let result: Result<(), cli::CliError> = match cli.command {};
+    std::process::exit(cli::finish(result, &g));
+}
