@@ -5,3 +5,6 @@
 //! file loaded by `rt-core`; after a run, the logged modal coordinates → stress recovery →
 //! rainflow and fatigue damage → reports. The specification is chapter 2 of the seed thesis.
 #![forbid(unsafe_code)]
+
+pub mod report;
+pub mod superelement;

@@ -17,3 +17,23 @@ pub fn can_iface(test: &str) -> Option<String> {
         }
     }
 }
+
+/// Path of the `vpg` binary built beside this test executable (`target/<profile>/vpg`).
+///
+/// Integration tests here live in another package than the binary, so Cargo's
+/// `CARGO_BIN_EXE_vpg` is not available; `scripts/test` builds the binary first.
+pub fn vpg_bin() -> std::path::PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    // target/<profile>/deps/<test-exe> -> target/<profile>/vpg
+    let profile_dir = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target/<profile> directory");
+    let bin = profile_dir.join("vpg");
+    assert!(
+        bin.exists(),
+        "{} not found: build it first with `cargo build -p vpg` (scripts/test does)",
+        bin.display()
+    );
+    bin
+}

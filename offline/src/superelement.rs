@@ -1,0 +1,51 @@
+//! A reduced flexible component (superelement): what Craig-Bampton reduction of an FE
+//! component hands to the vehicle assembly and to stress recovery.
+//!
+//! Coordinates of the Craig-Bampton form are `[u_b; q]`: 6 physical DOFs per boundary
+//! (interface) node, in the order ux, uy, uz, rx, ry, rz (m, rad), followed by the
+//! fixed-interface modal coordinates. Orthogonalization (seed eqs. 2.17–2.18) gives the
+//! eigenvector basis `T` with `x_cb = T · η`, `Tᵀ M_cb T = I`, `Tᵀ K_cb T = diag(ω²)`;
+//! `η` are the component's orthogonalized modal coordinates that logs and stress recovery use.
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+/// A boundary (interface) node of a superelement: where it attaches to the rest of the car.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct BoundaryNode {
+    /// Name of the hard point it represents (e.g. "lca_front_bushing").
+    pub name: String,
+    /// Position in the component frame (m).
+    pub position_m: [f64; 3],
+}
+
+/// A Craig-Bampton reduced component, orthogonalized.
+#[derive(Clone, Debug)]
+pub struct Superelement {
+    pub name: String,
+    pub boundary: Vec<BoundaryNode>,
+    /// Number of fixed-interface normal modes kept.
+    pub n_interior_modes: usize,
+    /// Craig-Bampton mass and stiffness, `(6·n_b + n_q)` square (kg, N/m, consistent units).
+    pub m_cb: DMatrix<f64>,
+    pub k_cb: DMatrix<f64>,
+    /// Orthogonalization basis `T` (columns = orthogonalized modes, ascending frequency,
+    /// rigid-body modes first), mass-normalized: `Tᵀ M_cb T = I`.
+    pub t_orth: DMatrix<f64>,
+    /// Frequencies of the orthogonalized modes (Hz), rigid ones ≈ 0.
+    pub orth_hz: Vec<f64>,
+    /// Number of rigid-body modes among the orthogonalized modes.
+    pub rigid_modes: usize,
+    /// FE node coordinates (m), for stress output; may be empty for imported matrices.
+    pub nodes_m: Vec<[f64; 3]>,
+    /// Nodal stress shape of each orthogonalized mode: `stress_shapes[mode][node]` is the
+    /// stress tensor (σxx, σyy, σzz, τxy, τyz, τzx) in Pa per unit modal coordinate.
+    /// Empty when the component has no stress data.
+    pub stress_shapes: Vec<Vec<[f64; 6]>>,
+    /// Surface node indices (critical-plane fatigue is evaluated there); empty = all nodes.
+    pub surface_nodes: Vec<usize>,
+    /// Mass (kg), centre of gravity (m) and inertia about the CG (kg·m²) of the component.
+    pub mass_kg: f64,
+    pub cg_m: [f64; 3],
+    pub inertia_kgm2: [[f64; 3]; 3],
+}
