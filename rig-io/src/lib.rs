@@ -3,3 +3,10 @@
 //! CANopen-style protocol objects (NMT, SYNC, PDOs with E2E protection, heartbeat, EMCY),
 //! buses (SocketCAN, in-process loopback, fault injection), the virtual actuators that play
 //! the rig hardware, and the rig runtime that connects `rt-core` to them.
+
+pub mod canopen;
+pub mod cia402;
+pub mod e2e;
+pub mod frame;
+
+pub use frame::Frame;
