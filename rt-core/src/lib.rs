@@ -7,3 +7,15 @@
 //! The numerical core builds without `std`; threads, clocks and the logger need the `std`
 //! feature. This crate knows nothing of files, CAN or offline tools.
 #![cfg_attr(not(feature = "std"), no_std)]
+// `!(x > 0.0)` is how we reject NaN together with the out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+extern crate alloc;
+
+pub mod contact;
+pub mod crc32;
+pub mod io;
+pub mod math;
+pub mod model;
+pub mod road;
+pub mod tire;

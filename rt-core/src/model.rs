@@ -1,0 +1,819 @@
+//! The model file: everything the real-time plant needs about one vehicle, produced offline
+//! (`vpg model build`) and loaded at start-up.
+//!
+//! The linear part of the car is a set of mass-normalized system modes (frequency, damping
+//! ratio). Everything nonlinear (tires, damper tables, bump/rebound stops) and everything the
+//! rig touches connects at **attachments**: named points with their mode-shape rows, i.e. the
+//! displacement of that point in each listed direction per unit modal coordinate. Modal
+//! coordinates are deviations from the static equilibrium: at `q = 0` gravity is balanced by
+//! the listed static preloads (tire loads, damper/spring preloads).
+//!
+//! Per flexible component the file carries the map from system to component modal
+//! coordinates (`η = map · q`) and, for offline stress recovery only, node coordinates and
+//! stress shapes. Large arrays are flat `Vec`s with their dimensions next to them.
+//!
+//! ## File layout
+//! `"VPGMODEL"` (8 bytes) · format version (u32 LE) · payload length (u64 LE) · CRC-32 of the
+//! payload (u32 LE) · payload (postcard). A file from another format version, a truncated or
+//! corrupted one is refused with a typed [`ModelError`].
+
+use alloc::string::String;
+use alloc::vec::Vec;
+use serde::{Deserialize, Serialize};
+
+use crate::contact::envelope::CamParams;
+
+/// First bytes of every model file.
+pub const MAGIC: [u8; 8] = *b"VPGMODEL";
+/// Version of the payload layout; bump on any change of the structs below.
+pub const FORMAT_VERSION: u32 = 1;
+const HEADER_LEN: usize = 8 + 4 + 8 + 4;
+
+/// Direction of a mode-shape row at an attachment (vehicle frame: x forward, y left, z up).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Direction {
+    X,
+    Y,
+    Z,
+    Rx,
+    Ry,
+    Rz,
+}
+
+/// What an attachment point is used for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum AttachmentKind {
+    WheelCentre,
+    TireContact,
+    DamperEnd,
+    StopEnd,
+    /// Where a rig actuator acts (wheel pan, hub, component end).
+    Actuator,
+    /// A point of a specimen measured on the rig.
+    Specimen,
+    Other,
+}
+
+/// A named point with its mode-shape rows.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Attachment {
+    pub name: String,
+    pub kind: AttachmentKind,
+    /// Design position in the vehicle frame (m).
+    pub position_m: [f64; 3],
+    /// Directions of the rows in `shape`.
+    pub directions: Vec<Direction>,
+    /// `directions.len() × n_modes`, row-major: `shape[d * n_modes + j]` is the displacement
+    /// (m, or rad for rotations) in direction `d` per unit modal coordinate `q_j`.
+    pub shape: Vec<f64>,
+}
+
+impl Attachment {
+    /// The mode-shape row of direction `dir`, if listed.
+    pub fn row(&self, dir: Direction, n_modes: usize) -> Option<&[f64]> {
+        let d = self.directions.iter().position(|&x| x == dir)?;
+        self.shape.get(d * n_modes..(d + 1) * n_modes)
+    }
+}
+
+/// One system mode (mass-normalized, so the modal mass is 1).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Mode {
+    pub frequency_hz: f64,
+    /// Modal damping ratio ζ (0 = undamped; rigid-body modes have 0 Hz and ζ = 0).
+    pub damping_ratio: f64,
+}
+
+/// Magic-Formula longitudinal force `F_x = D·sin(C·atan(Bκ − E(Bκ − atan Bκ)))`, `D = μ·F_z`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MagicFormulaX {
+    pub b: f64,
+    pub c: f64,
+    /// Peak friction coefficient μ (D = μ F_z).
+    pub mu: f64,
+    pub e: f64,
+    /// Longitudinal relaxation length σ_κ (m).
+    pub relaxation_length_m: f64,
+}
+
+/// Flexible-ring (FTire-like) parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FlexParams {
+    /// Number of belt segments (≥ 50).
+    pub segments: usize,
+    /// Radial foundation (sidewall + inflation) stiffness per unit belt length (N/m²).
+    pub radial_stiffness_npm2: f64,
+    /// Radial foundation damping per unit belt length (N·s/m²).
+    pub radial_damping_nspm2: f64,
+    /// Tangential foundation stiffness per unit belt length (N/m²).
+    pub tangential_stiffness_npm2: f64,
+    pub tangential_damping_nspm2: f64,
+    /// In-plane bending stiffness EI of the belt (N·m²).
+    pub bending_stiffness_nm2: f64,
+    /// Radial stiffness of the tread elements of one segment (N/m) and their damping (N·s/m).
+    pub tread_stiffness_npm: f64,
+    pub tread_damping_nspm: f64,
+    /// Tread rubber depth available before the belt itself touches (m).
+    pub tread_depth_m: f64,
+    /// Sliding friction coefficient of the tread on the road.
+    pub friction: f64,
+    /// Internal sub-steps per 1 ms plant step (≥ 4, i.e. ≤ 0.25 ms).
+    pub substeps: usize,
+}
+
+/// Parameters of one tire for all three fidelities.
+///
+/// The [`Default`] is a 205/55 R16 passenger-car tire at 2.2 bar: free radius
+/// 0.3166 m (16" rim + 55 % of 205 mm), vertical stiffness 230 kN/m (typical measured
+/// 200–250 kN/m for this size), belt mass 7.2 kg whose vertical in-air mode on the sidewall
+/// is 75 Hz, rotational belt mode ≈ 48 Hz; residual stiffness chosen so that sidewall and
+/// residual stiffness in series give the same 230 kN/m; MF longitudinal coefficients of a
+/// dry-road passenger tire (B 10, C 1.65, μ 1.0, E 0).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TireParams {
+    pub free_radius_m: f64,
+    pub width_m: f64,
+    /// Overall vertical stiffness k_z (N/m) and damping c_z (N·s/m) (point tire; the ring
+    /// tire's series sidewall + residual stiffness equals k_z).
+    pub vertical_stiffness_npm: f64,
+    pub vertical_damping_nspm: f64,
+    /// Number of lines across the tread width over which a 3D road is averaged (≥ 1).
+    pub tread_lines: usize,
+    // Rigid ring.
+    pub belt_mass_kg: f64,
+    pub belt_inertia_kgm2: f64,
+    pub sidewall_stiffness_z_npm: f64,
+    pub sidewall_damping_z_nspm: f64,
+    pub sidewall_stiffness_x_npm: f64,
+    pub sidewall_damping_x_nspm: f64,
+    pub sidewall_stiffness_rot_nmprad: f64,
+    pub sidewall_damping_rot_nmsprad: f64,
+    pub residual_stiffness_npm: f64,
+    pub residual_damping_nspm: f64,
+    pub cam: CamParams,
+    pub mf: MagicFormulaX,
+    pub flex: FlexParams,
+}
+
+impl Default for TireParams {
+    fn default() -> Self {
+        let r0 = 0.3166;
+        let kz = 230e3;
+        let mb = 7.2;
+        let kbz = mb * (2.0 * core::f64::consts::PI * 75.0) * (2.0 * core::f64::consts::PI * 75.0);
+        let kres = 1.0 / (1.0 / kz - 1.0 / kbz);
+        let ib = 0.55;
+        let krot = 5.0e4;
+        // Contact half-length at a 4 kN static load: a ≈ sqrt(2 R ρ) (circle chord).
+        let rho = 4000.0 / kz;
+        let a_contact = crate::math::sqrt(2.0 * r0 * rho);
+        let ring_len = 2.0 * core::f64::consts::PI * r0;
+        Self {
+            free_radius_m: r0,
+            width_m: 0.205,
+            vertical_stiffness_npm: kz,
+            vertical_damping_nspm: 150.0,
+            tread_lines: 5,
+            belt_mass_kg: mb,
+            belt_inertia_kgm2: ib,
+            sidewall_stiffness_z_npm: kbz,
+            sidewall_damping_z_nspm: 2.0 * 0.05 * crate::math::sqrt(kbz * mb),
+            sidewall_stiffness_x_npm: kbz,
+            sidewall_damping_x_nspm: 2.0 * 0.05 * crate::math::sqrt(kbz * mb),
+            sidewall_stiffness_rot_nmprad: krot,
+            sidewall_damping_rot_nmsprad: 2.0 * 0.05 * crate::math::sqrt(krot * ib),
+            residual_stiffness_npm: kres,
+            residual_damping_nspm: 50.0,
+            cam: CamParams::for_tire(r0, a_contact),
+            mf: MagicFormulaX {
+                b: 10.0,
+                c: 1.65,
+                mu: 1.0,
+                e: 0.0,
+                relaxation_length_m: 0.1,
+            },
+            flex: FlexParams {
+                segments: 72,
+                // A ring on an elastic foundation of k_r per length carries ≈ k_r·(contact
+                // length) in vertical stiffness at small deflection; these values put the
+                // flex tire's static stiffness near k_z (checked in the tire tests).
+                radial_stiffness_npm2: 1.0e6 / ring_len * 1.0,
+                radial_damping_nspm2: 300.0 / ring_len,
+                tangential_stiffness_npm2: 0.6e6 / ring_len,
+                tangential_damping_nspm2: 300.0 / ring_len,
+                bending_stiffness_nm2: 40.0,
+                tread_stiffness_npm: 1.2e5,
+                tread_damping_nspm: 40.0,
+                tread_depth_m: 0.008,
+                friction: 1.0,
+                substeps: 4,
+            },
+        }
+    }
+}
+
+/// A wheel: its tire, where it touches, and its static load.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Wheel {
+    /// "FL", "FR", "RL", "RR" for a car.
+    pub name: String,
+    /// Attachment index of the wheel centre (rows X and Z at least).
+    pub centre: usize,
+    /// Longitudinal position of the wheel centre ahead of the vehicle reference (m); the
+    /// road under it is at `u = s(t) + x_m`.
+    pub x_m: f64,
+    /// Lateral position (m, left positive): the road line `v` under the tire.
+    pub y_m: f64,
+    /// Static vertical tire load at equilibrium (N, positive in compression).
+    pub static_load_n: f64,
+    pub tire: TireParams,
+}
+
+/// A two-point damper with a tabulated force–velocity law.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Damper {
+    pub name: String,
+    /// Attachment indices of its two ends (upper `a`, lower `b`); both need rows X, Y, Z.
+    pub a: usize,
+    pub b: usize,
+    /// Unit axis from `b` to `a` (vehicle frame).
+    pub axis: [f64; 3],
+    /// Stroke rate (m/s, extension positive), strictly ascending, and the damper force
+    /// (N, positive resisting extension) at each; linear interpolation, constant slope
+    /// extrapolation of the end segments.
+    pub velocity_mps: Vec<f64>,
+    pub force_n: Vec<f64>,
+    /// Force in the element at static equilibrium (N, e.g. gas force), already balanced in
+    /// the modes.
+    pub static_force_n: f64,
+}
+
+/// Bump (compression) or rebound (extension) stop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StopKind {
+    Bump,
+    Rebound,
+}
+
+/// A one-sided progressive stop between two attachments.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stop {
+    pub name: String,
+    pub kind: StopKind,
+    pub a: usize,
+    pub b: usize,
+    /// Unit axis from `b` to `a`.
+    pub axis: [f64; 3],
+    /// Free travel from equilibrium before contact (m, positive).
+    pub gap_m: f64,
+    /// Force `k1·p + k2·p²` at penetration `p` (m).
+    pub stiffness_npm: f64,
+    pub stiffness2_npm2: f64,
+}
+
+/// A point the rig drives or measures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RigPoint {
+    pub name: String,
+    pub attachment: usize,
+    pub direction: Direction,
+}
+
+/// Data that do not change with speed or road.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VehicleData {
+    pub mass_kg: f64,
+    pub wheelbase_m: f64,
+    pub track_m: f64,
+    pub gravity_mps2: f64,
+}
+
+/// A flexible component: its orthogonalized modes as seen from the system modes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Component {
+    pub name: String,
+    /// Number of the component's orthogonalized modes (`n_comp`).
+    pub modes: usize,
+    /// Their frequencies (Hz), `n_comp` values.
+    pub frequencies_hz: Vec<f64>,
+    /// `n_comp × n_sys`, row-major: `η = map · q`.
+    pub map: Vec<f64>,
+    /// Number of FE DOFs of the original component (informational).
+    pub dof: usize,
+    /// Node coordinates, `3·n_nodes` (m).
+    pub nodes_m: Vec<f64>,
+    /// Stress shapes, `n_comp × n_nodes × 6` (σxx σyy σzz τxy τyz τzx, Pa per unit η),
+    /// possibly empty. Carried for offline stress recovery; the loop never reads them.
+    pub stress_shapes: Vec<f32>,
+}
+
+/// Everything in a model file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Model {
+    pub name: String,
+    pub vehicle: VehicleData,
+    pub modes: Vec<Mode>,
+    pub attachments: Vec<Attachment>,
+    pub wheels: Vec<Wheel>,
+    pub dampers: Vec<Damper>,
+    pub stops: Vec<Stop>,
+    pub rig_points: Vec<RigPoint>,
+    pub components: Vec<Component>,
+}
+
+/// Why a model file or model is refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    #[error("model file: {len} bytes is shorter than the {HEADER_LEN}-byte header")]
+    TooShort { len: usize },
+    #[error("model file: bad magic at offset 0 (not a vpg model file)")]
+    BadMagic,
+    #[error(
+        "model file: format version {found}, this build reads version {expected}; rebuild the model"
+    )]
+    Version { found: u32, expected: u32 },
+    #[error(
+        "model file: header says {declared} payload bytes, file has {actual} (truncated or padded)"
+    )]
+    Length { declared: u64, actual: usize },
+    #[error(
+        "model file: checksum mismatch (stored {stored:#010x}, computed {computed:#010x}): corrupted"
+    )]
+    Checksum { stored: u32, computed: u32 },
+    #[error("model file: payload does not decode at byte offset {offset}: {reason}")]
+    Decode { offset: usize, reason: String },
+    #[error("model: {field}: {reason}")]
+    Invalid { field: String, reason: String },
+}
+
+impl Model {
+    pub fn n_modes(&self) -> usize {
+        self.modes.len()
+    }
+
+    /// Serializes with header and checksum. Validates first: a model that would be refused
+    /// on loading is never written.
+    pub fn encode(&self) -> Result<Vec<u8>, ModelError> {
+        self.validate()?;
+        let payload = postcard::to_allocvec(self).map_err(|e| ModelError::Decode {
+            offset: 0,
+            reason: alloc::format!("{e}"),
+        })?;
+        let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&crate::crc32::crc32(&payload).to_le_bytes());
+        out.extend_from_slice(&payload);
+        Ok(out)
+    }
+
+    /// Parses and validates a model file.
+    pub fn decode(bytes: &[u8]) -> Result<Self, ModelError> {
+        if bytes.len() < HEADER_LEN {
+            if bytes.len() >= 8 && bytes[..8] != MAGIC {
+                return Err(ModelError::BadMagic);
+            }
+            return Err(ModelError::TooShort { len: bytes.len() });
+        }
+        if bytes[..8] != MAGIC {
+            return Err(ModelError::BadMagic);
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap_or_default());
+        if version != FORMAT_VERSION {
+            return Err(ModelError::Version {
+                found: version,
+                expected: FORMAT_VERSION,
+            });
+        }
+        let declared = u64::from_le_bytes(bytes[12..20].try_into().unwrap_or_default());
+        let payload = &bytes[HEADER_LEN..];
+        if declared != payload.len() as u64 {
+            return Err(ModelError::Length {
+                declared,
+                actual: payload.len(),
+            });
+        }
+        let stored = u32::from_le_bytes(bytes[20..24].try_into().unwrap_or_default());
+        let computed = crate::crc32::crc32(payload);
+        if stored != computed {
+            return Err(ModelError::Checksum { stored, computed });
+        }
+        let (model, rest): (Model, &[u8]) =
+            postcard::take_from_bytes(payload).map_err(|e| ModelError::Decode {
+                offset: HEADER_LEN,
+                reason: alloc::format!("{e}"),
+            })?;
+        if !rest.is_empty() {
+            return Err(ModelError::Decode {
+                offset: HEADER_LEN + payload.len() - rest.len(),
+                reason: alloc::format!("{} trailing bytes", rest.len()),
+            });
+        }
+        model.validate()?;
+        Ok(model)
+    }
+
+    /// Checks dimensions, indices and that every number is finite and in range.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        use alloc::format;
+        let inv = |field: String, reason: String| Err(ModelError::Invalid { field, reason });
+        let n = self.modes.len();
+        if n == 0 {
+            return inv("modes".into(), "at least one mode is needed".into());
+        }
+        for (i, m) in self.modes.iter().enumerate() {
+            if !(m.frequency_hz.is_finite() && m.frequency_hz >= 0.0) {
+                return inv(
+                    format!("modes[{i}].frequency_hz"),
+                    format!("finite and ≥ 0 expected, got {}", m.frequency_hz),
+                );
+            }
+            if !(m.damping_ratio.is_finite() && (0.0..1.0).contains(&m.damping_ratio)) {
+                return inv(
+                    format!("modes[{i}].damping_ratio"),
+                    format!("0 ≤ ζ < 1 expected, got {}", m.damping_ratio),
+                );
+            }
+        }
+        let v = &self.vehicle;
+        for (name, x) in [
+            ("vehicle.mass_kg", v.mass_kg),
+            ("vehicle.gravity_mps2", v.gravity_mps2),
+        ] {
+            if !(x.is_finite() && x > 0.0) {
+                return inv(name.into(), format!("finite and > 0 expected, got {x}"));
+            }
+        }
+        for (i, a) in self.attachments.iter().enumerate() {
+            if a.shape.len() != a.directions.len() * n {
+                return inv(
+                    format!("attachments[{i}] ({}).shape", a.name),
+                    format!(
+                        "{} values expected (directions × modes = {} × {n}), got {}",
+                        a.directions.len() * n,
+                        a.directions.len(),
+                        a.shape.len()
+                    ),
+                );
+            }
+            if let Some(k) = a.shape.iter().position(|x| !x.is_finite()) {
+                return inv(
+                    format!("attachments[{i}] ({}).shape[{k}]", a.name),
+                    "not finite".into(),
+                );
+            }
+        }
+        let na = self.attachments.len();
+        let need = |field: String, idx: usize, dirs: &[Direction]| -> Result<(), ModelError> {
+            let Some(a) = self.attachments.get(idx) else {
+                return inv(
+                    field,
+                    format!("attachment index {idx} out of range (0..{na})"),
+                );
+            };
+            for d in dirs {
+                if !a.directions.contains(d) {
+                    return inv(field, format!("attachment '{}' has no {d:?} row", a.name));
+                }
+            }
+            Ok(())
+        };
+        for (i, w) in self.wheels.iter().enumerate() {
+            need(
+                format!("wheels[{i}] ({}).centre", w.name),
+                w.centre,
+                &[Direction::X, Direction::Z],
+            )?;
+            if !(w.static_load_n.is_finite() && w.static_load_n >= 0.0) {
+                return inv(
+                    format!("wheels[{i}].static_load_n"),
+                    format!("finite and ≥ 0 expected, got {}", w.static_load_n),
+                );
+            }
+            validate_tire(&w.tire).map_err(|(f, r)| ModelError::Invalid {
+                field: format!("wheels[{i}].tire.{f}"),
+                reason: r,
+            })?;
+        }
+        for (i, d) in self.dampers.iter().enumerate() {
+            let xyz = [Direction::X, Direction::Y, Direction::Z];
+            need(format!("dampers[{i}] ({}).a", d.name), d.a, &xyz)?;
+            need(format!("dampers[{i}] ({}).b", d.name), d.b, &xyz)?;
+            if d.velocity_mps.len() < 2 || d.velocity_mps.len() != d.force_n.len() {
+                return inv(
+                    format!("dampers[{i}] ({}).velocity_mps/force_n", d.name),
+                    "two equally long tables of ≥ 2 points expected".into(),
+                );
+            }
+            if d.velocity_mps.windows(2).any(|w| !(w[1] > w[0]))
+                || d.force_n
+                    .iter()
+                    .chain(&d.velocity_mps)
+                    .any(|x| !x.is_finite())
+            {
+                return inv(
+                    format!("dampers[{i}] ({}).velocity_mps", d.name),
+                    "finite, strictly ascending velocities expected".into(),
+                );
+            }
+            unit_axis(&d.axis).map_err(|r| ModelError::Invalid {
+                field: format!("dampers[{i}].axis"),
+                reason: r,
+            })?;
+        }
+        for (i, s) in self.stops.iter().enumerate() {
+            let xyz = [Direction::X, Direction::Y, Direction::Z];
+            need(format!("stops[{i}] ({}).a", s.name), s.a, &xyz)?;
+            need(format!("stops[{i}] ({}).b", s.name), s.b, &xyz)?;
+            if !(s.gap_m.is_finite()
+                && s.gap_m >= 0.0
+                && s.stiffness_npm.is_finite()
+                && s.stiffness_npm >= 0.0
+                && s.stiffness2_npm2.is_finite()
+                && s.stiffness2_npm2 >= 0.0)
+            {
+                return inv(
+                    format!("stops[{i}] ({})", s.name),
+                    "finite, non-negative gap and stiffnesses expected".into(),
+                );
+            }
+            unit_axis(&s.axis).map_err(|r| ModelError::Invalid {
+                field: format!("stops[{i}].axis"),
+                reason: r,
+            })?;
+        }
+        for (i, r) in self.rig_points.iter().enumerate() {
+            need(
+                format!("rig_points[{i}] ({})", r.name),
+                r.attachment,
+                &[r.direction],
+            )?;
+        }
+        for (i, c) in self.components.iter().enumerate() {
+            if c.map.len() != c.modes * n {
+                return inv(
+                    format!("components[{i}] ({}).map", c.name),
+                    format!(
+                        "{} values expected (modes × system modes = {} × {n}), got {}",
+                        c.modes * n,
+                        c.modes,
+                        c.map.len()
+                    ),
+                );
+            }
+            if c.frequencies_hz.len() != c.modes {
+                return inv(
+                    format!("components[{i}] ({}).frequencies_hz", c.name),
+                    format!(
+                        "{} values expected, got {}",
+                        c.modes,
+                        c.frequencies_hz.len()
+                    ),
+                );
+            }
+            if c.nodes_m.len() % 3 != 0 {
+                return inv(
+                    format!("components[{i}] ({}).nodes_m", c.name),
+                    "a multiple of 3 values expected".into(),
+                );
+            }
+            let nn = c.nodes_m.len() / 3;
+            if !c.stress_shapes.is_empty() && c.stress_shapes.len() != c.modes * nn * 6 {
+                return inv(
+                    format!("components[{i}] ({}).stress_shapes", c.name),
+                    format!(
+                        "empty or modes × nodes × 6 = {} values expected, got {}",
+                        c.modes * nn * 6,
+                        c.stress_shapes.len()
+                    ),
+                );
+            }
+            if let Some(k) = c.map.iter().position(|x| !x.is_finite()) {
+                return inv(
+                    format!("components[{i}] ({}).map[{k}]", c.name),
+                    "not finite".into(),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+fn unit_axis(a: &[f64; 3]) -> Result<(), String> {
+    let n = crate::math::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    if (n - 1.0).abs() < 1e-6 {
+        Ok(())
+    } else {
+        Err(alloc::format!("unit vector expected, |axis| = {n}"))
+    }
+}
+
+fn validate_tire(t: &TireParams) -> Result<(), (&'static str, String)> {
+    let pos = [
+        ("free_radius_m", t.free_radius_m),
+        ("width_m", t.width_m),
+        ("vertical_stiffness_npm", t.vertical_stiffness_npm),
+        ("belt_mass_kg", t.belt_mass_kg),
+        ("belt_inertia_kgm2", t.belt_inertia_kgm2),
+        ("sidewall_stiffness_z_npm", t.sidewall_stiffness_z_npm),
+        ("sidewall_stiffness_x_npm", t.sidewall_stiffness_x_npm),
+        (
+            "sidewall_stiffness_rot_nmprad",
+            t.sidewall_stiffness_rot_nmprad,
+        ),
+        ("residual_stiffness_npm", t.residual_stiffness_npm),
+        ("mf.relaxation_length_m", t.mf.relaxation_length_m),
+        ("flex.radial_stiffness_npm2", t.flex.radial_stiffness_npm2),
+        (
+            "flex.tangential_stiffness_npm2",
+            t.flex.tangential_stiffness_npm2,
+        ),
+        ("flex.tread_stiffness_npm", t.flex.tread_stiffness_npm),
+    ];
+    for (f, x) in pos {
+        if !(x.is_finite() && x > 0.0) {
+            return Err((f, alloc::format!("finite and > 0 expected, got {x}")));
+        }
+    }
+    let nonneg = [
+        ("vertical_damping_nspm", t.vertical_damping_nspm),
+        ("sidewall_damping_z_nspm", t.sidewall_damping_z_nspm),
+        ("sidewall_damping_x_nspm", t.sidewall_damping_x_nspm),
+        (
+            "sidewall_damping_rot_nmsprad",
+            t.sidewall_damping_rot_nmsprad,
+        ),
+        ("residual_damping_nspm", t.residual_damping_nspm),
+        ("flex.radial_damping_nspm2", t.flex.radial_damping_nspm2),
+        (
+            "flex.tangential_damping_nspm2",
+            t.flex.tangential_damping_nspm2,
+        ),
+        ("flex.bending_stiffness_nm2", t.flex.bending_stiffness_nm2),
+        ("flex.tread_damping_nspm", t.flex.tread_damping_nspm),
+        ("flex.tread_depth_m", t.flex.tread_depth_m),
+        ("flex.friction", t.flex.friction),
+        ("mf.mu", t.mf.mu),
+    ];
+    for (f, x) in nonneg {
+        if !(x.is_finite() && x >= 0.0) {
+            return Err((f, alloc::format!("finite and ≥ 0 expected, got {x}")));
+        }
+    }
+    if t.tread_lines == 0 || t.tread_lines > crate::tire::MAX_TREAD_LINES {
+        return Err((
+            "tread_lines",
+            alloc::format!(
+                "1..={} expected, got {}",
+                crate::tire::MAX_TREAD_LINES,
+                t.tread_lines
+            ),
+        ));
+    }
+    if t.flex.segments < 50 || t.flex.segments > crate::tire::flex::MAX_SEGMENTS {
+        return Err((
+            "flex.segments",
+            alloc::format!(
+                "50..={} expected, got {}",
+                crate::tire::flex::MAX_SEGMENTS,
+                t.flex.segments
+            ),
+        ));
+    }
+    if t.flex.substeps < 4 || t.flex.substeps > 64 {
+        return Err((
+            "flex.substeps",
+            alloc::format!(
+                "4..=64 expected (sub-step ≤ 0.25 ms), got {}",
+                t.flex.substeps
+            ),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alloc::vec;
+
+    fn tiny() -> Model {
+        Model {
+            name: "tiny".into(),
+            vehicle: VehicleData {
+                mass_kg: 400.0,
+                wheelbase_m: 0.0,
+                track_m: 0.0,
+                gravity_mps2: 9.81,
+            },
+            modes: vec![
+                Mode {
+                    frequency_hz: 1.2,
+                    damping_ratio: 0.1,
+                },
+                Mode {
+                    frequency_hz: 11.0,
+                    damping_ratio: 0.05,
+                },
+            ],
+            attachments: vec![Attachment {
+                name: "FL_centre".into(),
+                kind: AttachmentKind::WheelCentre,
+                position_m: [1.2, 0.75, 0.3],
+                directions: vec![Direction::X, Direction::Z],
+                shape: vec![0.0, 0.0, 0.02, 0.2],
+            }],
+            wheels: vec![Wheel {
+                name: "FL".into(),
+                centre: 0,
+                x_m: 1.2,
+                y_m: 0.75,
+                static_load_n: 3900.0,
+                tire: TireParams::default(),
+            }],
+            dampers: vec![],
+            stops: vec![],
+            rig_points: vec![],
+            components: vec![Component {
+                name: "lca".into(),
+                modes: 1,
+                frequencies_hz: vec![300.0],
+                map: vec![0.5, -0.25],
+                dof: 600,
+                nodes_m: vec![0.0; 6],
+                stress_shapes: vec![1.0; 12],
+            }],
+        }
+    }
+
+    #[test]
+    fn round_trip_is_exact() {
+        let m = tiny();
+        let bytes = m.encode().unwrap();
+        assert_eq!(&bytes[..8], b"VPGMODEL");
+        assert_eq!(Model::decode(&bytes).unwrap(), m);
+    }
+
+    #[test]
+    fn corrupted_truncated_and_foreign_files_are_refused() {
+        let bytes = tiny().encode().unwrap();
+        let mut bad = bytes.clone();
+        let last = bad.len() - 3;
+        bad[last] ^= 0x40;
+        assert!(matches!(
+            Model::decode(&bad),
+            Err(ModelError::Checksum { .. })
+        ));
+        assert!(matches!(
+            Model::decode(&bytes[..bytes.len() - 1]),
+            Err(ModelError::Length { .. })
+        ));
+        assert!(matches!(
+            Model::decode(&bytes[..10]),
+            Err(ModelError::TooShort { len: 10 })
+        ));
+        let mut v2 = bytes.clone();
+        v2[8] = 2;
+        assert_eq!(
+            Model::decode(&v2).unwrap_err(),
+            ModelError::Version {
+                found: 2,
+                expected: FORMAT_VERSION
+            }
+        );
+        assert_eq!(
+            Model::decode(b"%%MatrixMarket matrix coordinate").unwrap_err(),
+            ModelError::BadMagic
+        );
+    }
+
+    #[test]
+    fn inconsistent_models_are_refused_naming_the_field() {
+        let mut m = tiny();
+        m.attachments[0].shape.pop();
+        let e = m.encode().unwrap_err();
+        assert!(
+            matches!(&e, ModelError::Invalid { field, .. } if field.contains("attachments[0] (FL_centre).shape")),
+            "{e}"
+        );
+        let mut m = tiny();
+        m.wheels[0].centre = 5;
+        assert!(
+            matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field.contains("wheels[0]"))
+        );
+        let mut m = tiny();
+        m.modes[1].damping_ratio = f64::NAN;
+        assert!(
+            matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field == "modes[1].damping_ratio")
+        );
+        let mut m = tiny();
+        m.components[0].map.push(0.0);
+        assert!(m.validate().is_err());
+        let mut m = tiny();
+        m.wheels[0].tire.flex.segments = 20;
+        assert!(
+            matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field == "wheels[0].tire.flex.segments")
+        );
+    }
+}

@@ -1,0 +1,231 @@
+//! The road as the real-time core sees it: a borrowed, regular grid of heights.
+//!
+//! Road files (OpenCRG, CSV tracks, generated surfaces) are parsed elsewhere (`profiles`)
+//! into an owned buffer at configure time; the loop only borrows it through [`RoadGrid`].
+//!
+//! Coordinates follow OpenCRG: `u` along the road (the direction of travel, m), `v` across it
+//! (positive to the left, m), `z` up (m).
+//!
+//! **Layout**: `z_m[iu * nv + iv]` is the height at `u = u0_m + iu·du_m`, `v = v0_m + iv·dv_m`
+//! (u-major: each longitudinal station stores its `nv` lateral values contiguously, as an
+//! OpenCRG file streams them). `nv == 1` is a single longitudinal track whose height does
+//! not depend on `v` (then `dv_m` is ignored).
+//!
+//! **Outside the grid** the height is continued constantly from the nearest edge (the
+//! coordinate is clamped to the grid), so a tire rolling off the end sees a flat road at the
+//! last height instead of a cliff; callers that care check [`RoadGrid::contains_u`].
+
+/// Why a road grid cannot be built from the given data.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RoadError {
+    #[error("road grid: {field} must be finite and positive, got {value}")]
+    BadSpacing { field: &'static str, value: f64 },
+    #[error("road grid: {field} must be finite, got {value}")]
+    BadOrigin { field: &'static str, value: f64 },
+    #[error("road grid: nu and nv must be at least 1 (nu = {nu}, nv = {nv})")]
+    Empty { nu: usize, nv: usize },
+    #[error("road grid: z_m has {len} values, expected nu*nv = {nu}*{nv}")]
+    Length { len: usize, nu: usize, nv: usize },
+    #[error("road grid: height at index {index} (iu {iu}, iv {iv}) is not finite")]
+    NonFinite { index: usize, iu: usize, iv: usize },
+}
+
+/// A borrowed regular height grid with bilinear interpolation. See the module docs for
+/// the layout and the behaviour outside the grid.
+#[derive(Clone, Copy, Debug)]
+pub struct RoadGrid<'a> {
+    pub u0_m: f64,
+    pub du_m: f64,
+    pub nu: usize,
+    pub v0_m: f64,
+    pub dv_m: f64,
+    pub nv: usize,
+    z_m: &'a [f32],
+}
+
+impl<'a> RoadGrid<'a> {
+    /// Checks the dimensions and that every height is finite (configure time, O(n)).
+    pub fn new(
+        u0_m: f64,
+        du_m: f64,
+        nu: usize,
+        v0_m: f64,
+        dv_m: f64,
+        nv: usize,
+        z_m: &'a [f32],
+    ) -> Result<Self, RoadError> {
+        if !(du_m.is_finite() && du_m > 0.0) {
+            return Err(RoadError::BadSpacing {
+                field: "du_m",
+                value: du_m,
+            });
+        }
+        if nv > 1 && !(dv_m.is_finite() && dv_m > 0.0) {
+            return Err(RoadError::BadSpacing {
+                field: "dv_m",
+                value: dv_m,
+            });
+        }
+        if !u0_m.is_finite() {
+            return Err(RoadError::BadOrigin {
+                field: "u0_m",
+                value: u0_m,
+            });
+        }
+        if !v0_m.is_finite() {
+            return Err(RoadError::BadOrigin {
+                field: "v0_m",
+                value: v0_m,
+            });
+        }
+        if nu == 0 || nv == 0 {
+            return Err(RoadError::Empty { nu, nv });
+        }
+        if nu.checked_mul(nv) != Some(z_m.len()) {
+            return Err(RoadError::Length {
+                len: z_m.len(),
+                nu,
+                nv,
+            });
+        }
+        if let Some(index) = z_m.iter().position(|z| !z.is_finite()) {
+            return Err(RoadError::NonFinite {
+                index,
+                iu: index / nv,
+                iv: index % nv,
+            });
+        }
+        Ok(Self {
+            u0_m,
+            du_m,
+            nu,
+            v0_m,
+            dv_m: if nv > 1 { dv_m } else { 1.0 },
+            nv,
+            z_m,
+        })
+    }
+
+    /// A single longitudinal track (`nv = 1`).
+    pub fn track(u0_m: f64, du_m: f64, z_m: &'a [f32]) -> Result<Self, RoadError> {
+        Self::new(u0_m, du_m, z_m.len(), 0.0, 1.0, 1, z_m)
+    }
+
+    /// The raw heights in the documented layout.
+    pub fn heights(&self) -> &'a [f32] {
+        self.z_m
+    }
+
+    /// Last grid station along `u` (m).
+    pub fn u_end_m(&self) -> f64 {
+        self.u0_m + (self.nu - 1) as f64 * self.du_m
+    }
+
+    /// Lateral extent `(v_min, v_max)` (m); a track reports `(v0, v0)`.
+    pub fn v_range_m(&self) -> (f64, f64) {
+        (self.v0_m, self.v0_m + (self.nv - 1) as f64 * self.dv_m)
+    }
+
+    /// Whether `u` lies within the grid's stations.
+    pub fn contains_u(&self, u_m: f64) -> bool {
+        u_m >= self.u0_m && u_m <= self.u_end_m()
+    }
+
+    /// Height (m) at `(u, v)`: bilinear between the four surrounding nodes, clamped to the
+    /// grid outside it. No allocation; NaN coordinates give the height at the grid origin.
+    #[inline]
+    pub fn height_m(&self, u_m: f64, v_m: f64) -> f64 {
+        let (iu, fu) = cell(u_m, self.u0_m, self.du_m, self.nu);
+        if self.nv == 1 {
+            let z0 = self.z_m[iu] as f64;
+            let z1 = self.z_m[(iu + 1).min(self.nu - 1)] as f64;
+            return z0 + fu * (z1 - z0);
+        }
+        let (iv, fv) = cell(v_m, self.v0_m, self.dv_m, self.nv);
+        let iu1 = (iu + 1).min(self.nu - 1);
+        let iv1 = (iv + 1).min(self.nv - 1);
+        let at = |a: usize, b: usize| self.z_m[a * self.nv + b] as f64;
+        let z00 = at(iu, iv);
+        let z01 = at(iu, iv1);
+        let z10 = at(iu1, iv);
+        let z11 = at(iu1, iv1);
+        let z0 = z00 + fv * (z01 - z00);
+        let z1 = z10 + fv * (z11 - z10);
+        z0 + fu * (z1 - z0)
+    }
+}
+
+/// Cell index and fraction of coordinate `x` on a grid of `n` nodes, clamped.
+#[inline]
+fn cell(x: f64, x0: f64, dx: f64, n: usize) -> (usize, f64) {
+    let s = (x - x0) / dx;
+    // `!(s > 0)` also catches NaN.
+    if !(s > 0.0) || n == 1 {
+        return (0, 0.0);
+    }
+    let last = (n - 1) as f64;
+    if s >= last {
+        return (n - 1, 0.0);
+    }
+    let i = crate::math::floor(s);
+    (i as usize, s - i)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bilinear_reproduces_a_plane_and_clamps() {
+        // z = 0.01 u + 0.02 v on a 5 x 3 grid, u0 = 1, du = 0.5, v0 = -1, dv = 1.
+        let (nu, nv) = (5, 3);
+        let mut z = [0f32; 15];
+        for iu in 0..nu {
+            for iv in 0..nv {
+                let u = 1.0 + 0.5 * iu as f64;
+                let v = -1.0 + iv as f64;
+                z[iu * nv + iv] = (0.01 * u + 0.02 * v) as f32;
+            }
+        }
+        let g = RoadGrid::new(1.0, 0.5, nu, -1.0, 1.0, nv, &z).unwrap();
+        let h = g.height_m(2.3, 0.4);
+        assert!((h - (0.023 + 0.008)).abs() < 1e-7, "{h}");
+        // Outside: clamped to the edge (u = 3, v = 1).
+        let h = g.height_m(10.0, 5.0);
+        assert!((h - (0.03 + 0.02)).abs() < 1e-7, "{h}");
+        let h = g.height_m(-10.0, -5.0);
+        assert!((h - (0.01 - 0.02)).abs() < 1e-7, "{h}");
+        assert_eq!(g.u_end_m(), 3.0);
+        assert_eq!(g.v_range_m(), (-1.0, 1.0));
+    }
+
+    #[test]
+    fn track_ignores_v() {
+        let z = [0.0f32, 0.1, 0.2];
+        let g = RoadGrid::track(0.0, 1.0, &z).unwrap();
+        assert!((g.height_m(1.5, 123.0) - 0.15).abs() < 1e-7);
+        assert!((g.height_m(2.0, -1.0) - 0.2).abs() < 1e-7);
+    }
+
+    #[test]
+    fn bad_grids_are_refused() {
+        let z = [0.0f32; 6];
+        assert!(matches!(
+            RoadGrid::new(0.0, 0.0, 3, 0.0, 1.0, 2, &z),
+            Err(RoadError::BadSpacing { .. })
+        ));
+        assert!(matches!(
+            RoadGrid::new(0.0, 1.0, 4, 0.0, 1.0, 2, &z),
+            Err(RoadError::Length { .. })
+        ));
+        let zn = [0.0f32, 0.0, f32::NAN, 0.0, 0.0, 0.0];
+        assert_eq!(
+            RoadGrid::new(0.0, 1.0, 3, 0.0, 1.0, 2, &zn).unwrap_err(),
+            RoadError::NonFinite {
+                index: 2,
+                iu: 1,
+                iv: 0
+            }
+        );
+    }
+}
