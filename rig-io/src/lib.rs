@@ -10,3 +10,4 @@ pub mod e2e;
 pub mod frame;
 
 pub use frame::Frame;
+pub mod bus;
