@@ -16,6 +16,7 @@ pub mod contact;
 pub mod crc32;
 pub mod io;
 pub mod math;
+pub mod modal;
 pub mod model;
 pub mod road;
 pub mod tire;

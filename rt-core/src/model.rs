@@ -110,6 +110,8 @@ pub struct FlexParams {
     pub tangential_damping_nspm2: f64,
     /// In-plane bending stiffness EI of the belt (N·m²).
     pub bending_stiffness_nm2: f64,
+    /// Circumferential (membrane) stiffness EA of the belt (N).
+    pub membrane_stiffness_n: f64,
     /// Radial stiffness of the tread elements of one segment (N/m) and their damping (N·s/m).
     pub tread_stiffness_npm: f64,
     pub tread_damping_nspm: f64,
@@ -133,6 +135,9 @@ pub struct FlexParams {
 pub struct TireParams {
     pub free_radius_m: f64,
     pub width_m: f64,
+    /// Spin inertia of rim, hub and brake disc (kg·m²): the flexible ring's wheel spins
+    /// freely, driven only by the tire's own contact forces.
+    pub wheel_inertia_kgm2: f64,
     /// Overall vertical stiffness k_z (N/m) and damping c_z (N·s/m) (point tire; the ring
     /// tire's series sidewall + residual stiffness equals k_z).
     pub vertical_stiffness_npm: f64,
@@ -171,6 +176,7 @@ impl Default for TireParams {
         Self {
             free_radius_m: r0,
             width_m: 0.205,
+            wheel_inertia_kgm2: 1.2,
             vertical_stiffness_npm: kz,
             vertical_damping_nspm: 150.0,
             tread_lines: 5,
@@ -194,19 +200,22 @@ impl Default for TireParams {
             },
             flex: FlexParams {
                 segments: 72,
-                // A ring on an elastic foundation of k_r per length carries ≈ k_r·(contact
-                // length) in vertical stiffness at small deflection; these values put the
-                // flex tire's static stiffness near k_z (checked in the tire tests).
-                radial_stiffness_npm2: 1.0e6 / ring_len * 1.0,
-                radial_damping_nspm2: 300.0 / ring_len,
-                tangential_stiffness_npm2: 0.6e6 / ring_len,
-                tangential_damping_nspm2: 300.0 / ring_len,
-                bending_stiffness_nm2: 40.0,
-                tread_stiffness_npm: 1.2e5,
-                tread_damping_nspm: 40.0,
+                // A rigid translation of the ring loads the foundation by (k_r + k_t)·π·R:
+                // 1.6 MN/m² in total puts the belt's vertical in-air mode at the same 75 Hz as
+                // the rigid ring's; the local ring bending and the tread give the contact its
+                // softness (overall stiffness checked against k_z in the tire tests).
+                radial_stiffness_npm2: 1.0e6,
+                radial_damping_nspm2: 2.0 * 0.05 * crate::math::sqrt(1.0e6 * mb / ring_len),
+                tangential_stiffness_npm2: 0.6e6,
+                tangential_damping_nspm2: 2.0 * 0.05 * crate::math::sqrt(0.6e6 * mb / ring_len),
+                bending_stiffness_nm2: 8.0,
+                // Moderated so that the membrane mode stays within the explicit sub-step.
+                membrane_stiffness_n: 4.0e4,
+                tread_stiffness_npm: 2.0e5,
+                tread_damping_nspm: 30.0,
                 tread_depth_m: 0.008,
                 friction: 1.0,
-                substeps: 4,
+                substeps: 8,
             },
         }
     }
@@ -613,6 +622,7 @@ fn validate_tire(t: &TireParams) -> Result<(), (&'static str, String)> {
     let pos = [
         ("free_radius_m", t.free_radius_m),
         ("width_m", t.width_m),
+        ("wheel_inertia_kgm2", t.wheel_inertia_kgm2),
         ("vertical_stiffness_npm", t.vertical_stiffness_npm),
         ("belt_mass_kg", t.belt_mass_kg),
         ("belt_inertia_kgm2", t.belt_inertia_kgm2),
@@ -630,6 +640,7 @@ fn validate_tire(t: &TireParams) -> Result<(), (&'static str, String)> {
             t.flex.tangential_stiffness_npm2,
         ),
         ("flex.tread_stiffness_npm", t.flex.tread_stiffness_npm),
+        ("flex.membrane_stiffness_n", t.flex.membrane_stiffness_n),
     ];
     for (f, x) in pos {
         if !(x.is_finite() && x > 0.0) {

@@ -1,11 +1,164 @@
 //! Tire models of three fidelities, as the seed compares them (Chapter 3, Section 5.2).
+//!
+//! All work per wheel in the wheel plane: the rim centre moves vertically (`z`) and
+//! longitudinally (`x`) with the car, the road under the wheel is averaged over
+//! [`TireParams::tread_lines`] lines across the tread width, and the rim spins at the
+//! rolling speed `Ω = V / R_e` (wheel spin follows from rolling; drive/brake torque is not
+//! modelled). Forces are returned as totals on the rim (vertical up, longitudinal forward);
+//! the plant subtracts the static load that the modes already balance.
+//!
+//! - [`point`]: UA-Tire-like radial spring-damper on the road under the centre (seed eq. 3.3).
+//! - [`ring`]: rigid-ring belt on sidewall springs, residual stiffness to the tandem-cam
+//!   effective road, Magic-Formula longitudinal force with relaxation length (PAC2002 with
+//!   belt dynamics, seed Section 3.3).
+//! - [`flex`]: flexible ring of ≥ 50 belt segments with tread elements on the raw road
+//!   (FTire-like, seed Section 3.2).
+
+pub mod flex;
+pub mod point;
+pub mod ring;
+
+use alloc::boxed::Box;
+
+pub use crate::model::TireParams;
+use crate::road::RoadGrid;
 
 /// Most lines across the tread width used to average a 3D road.
 pub const MAX_TREAD_LINES: usize = 9;
 
-pub mod flex {
-    //! Flexible-ring tire.
+/// Which tire model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum TireKind {
+    Point,
+    Ring,
+    Flex,
+}
 
-    /// Most belt segments of a flexible ring.
-    pub const MAX_SEGMENTS: usize = 128;
+impl TireKind {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            TireKind::Point => "point",
+            TireKind::Ring => "ring",
+            TireKind::Flex => "flex",
+        }
+    }
+}
+
+/// Motion of the rim for one step, in road coordinates.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RimMotion {
+    /// Road coordinate `u` under the rim centre (m) and the lateral line `v` (m).
+    pub u_m: f64,
+    pub v_m: f64,
+    /// Forward speed (m/s).
+    pub speed_mps: f64,
+    /// Rim centre vertical and longitudinal displacement from its design (statically loaded
+    /// on a road at z = 0) position (m), and velocities (m/s).
+    pub z_m: f64,
+    pub vz_mps: f64,
+    pub x_m: f64,
+    pub vx_mps: f64,
+}
+
+/// What a tire returns for one step (the mean over its internal sub-steps).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TireOutput {
+    /// Total vertical force on the rim (N, up), ≥ 0 for point and ring.
+    pub fz_n: f64,
+    /// Longitudinal force on the rim (N, forward).
+    pub fx_n: f64,
+    /// Road height the tire responds to (m): raw for point, effective for ring, the mean
+    /// contact height for flex.
+    pub contact_height_m: f64,
+    /// Radial deflection (m; negative: in the air).
+    pub deflection_m: f64,
+}
+
+/// The road across the tread: the mean height of `n` lines spread over the tread width.
+#[derive(Clone, Copy, Debug)]
+pub struct TreadRoad<'r, 'a> {
+    pub road: &'r RoadGrid<'a>,
+    v_lines: [f64; MAX_TREAD_LINES],
+    n: usize,
+}
+
+impl<'r, 'a> TreadRoad<'r, 'a> {
+    pub fn new(road: &'r RoadGrid<'a>, v_m: f64, width_m: f64, lines: usize) -> Self {
+        let n = lines.clamp(1, MAX_TREAD_LINES);
+        let mut v_lines = [v_m; MAX_TREAD_LINES];
+        if n > 1 && road.nv > 1 {
+            for (i, v) in v_lines.iter_mut().enumerate().take(n) {
+                *v = v_m + width_m * (i as f64 / (n - 1) as f64 - 0.5);
+            }
+        }
+        // A single track has no lateral variation: one line is exact.
+        let n = if road.nv > 1 { n } else { 1 };
+        Self { road, v_lines, n }
+    }
+    #[inline]
+    pub fn height_m(&self, u_m: f64) -> f64 {
+        let mut s = 0.0;
+        for i in 0..self.n {
+            s += self.road.height_m(u_m, self.v_lines[i]);
+        }
+        s / self.n as f64
+    }
+}
+
+/// One wheel's tire, of any fidelity. The flexible ring is boxed (configure-time
+/// allocation) because it is much larger than the point tire; so is the ring (its cam table).
+#[derive(Clone, Debug)]
+pub enum Tire {
+    Point(point::PointTire),
+    Ring(Box<ring::RingTire>),
+    Flex(Box<flex::FlexTire>),
+}
+
+impl Tire {
+    /// Builds the tire statically loaded with `static_load_n` on a flat road at z = 0.
+    pub fn new(kind: TireKind, params: &TireParams, static_load_n: f64) -> Self {
+        match kind {
+            TireKind::Point => Tire::Point(point::PointTire::new(params, static_load_n)),
+            TireKind::Ring => Tire::Ring(Box::new(ring::RingTire::new(params, static_load_n))),
+            TireKind::Flex => Tire::Flex(Box::new(flex::FlexTire::new(params, static_load_n))),
+        }
+    }
+
+    pub fn kind(&self) -> TireKind {
+        match self {
+            Tire::Point(_) => TireKind::Point,
+            Tire::Ring(_) => TireKind::Ring,
+            Tire::Flex(_) => TireKind::Flex,
+        }
+    }
+
+    /// Advances the tire over one plant step of `dt_s`; `rim` is the rim motion at the
+    /// middle of the step.
+    #[inline]
+    pub fn step(&mut self, road: &RoadGrid, rim: &RimMotion, dt_s: f64) -> TireOutput {
+        match self {
+            Tire::Point(t) => t.step(road, rim, dt_s),
+            Tire::Ring(t) => t.step(road, rim, dt_s),
+            Tire::Flex(t) => t.step(road, rim, dt_s),
+        }
+    }
+
+    /// Places the tire's internal state at rest on the road at the start position (static
+    /// equilibrium for the given rim position).
+    pub fn settle(&mut self, road: &RoadGrid, rim: &RimMotion) {
+        match self {
+            Tire::Point(t) => t.settle(road, rim),
+            Tire::Ring(t) => t.settle(road, rim),
+            Tire::Flex(t) => t.settle(road, rim),
+        }
+    }
+
+    /// Linearized vertical stiffness (N/m), used for the start-up static solve.
+    pub fn vertical_stiffness_npm(&self) -> f64 {
+        match self {
+            Tire::Point(t) => t.params().vertical_stiffness_npm,
+            Tire::Ring(t) => t.params().vertical_stiffness_npm,
+            Tire::Flex(t) => t.static_stiffness_npm(),
+        }
+    }
 }

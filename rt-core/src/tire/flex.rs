@@ -1,0 +1,473 @@
+//! The flexible-ring tire (FTire-like, seed Section 3.2).
+//!
+//! The belt is a ring of `N ≥ 50` segments (point masses) on the rim. Each segment has a
+//! radial deviation `w` (outward) and a tangential deviation `v` from its place on the
+//! undeformed belt of radius `R_b = R₀ − tread depth`, and feels
+//! - the radial and tangential elastic foundation (sidewall and inflation), stiffness and
+//!   damping per unit belt length;
+//! - the belt's extensional (membrane) stiffness EA through the strain
+//!   `ε = Δv/ℓ + w̄/R_b` between neighbours (linear ring theory);
+//! - in-plane bending EI through the curvature change `κ = Δ²w/ℓ² + w/R_b²` of three
+//!   consecutive segments;
+//! - a massless radial tread element (free length = tread depth) that touches the *raw*
+//!   road (no pre-filtering; averaged only across the tread width), with a tangential
+//!   bristle deflection limited by sliding friction `μ F_n`;
+//! - the inertial force of the accelerating rim frame.
+//!
+//! The forces on the rim are the foundation reactions summed over the ring; they are the
+//! means over `substeps` symplectic-Euler sub-steps (at least 4, i.e. ≤ 0.25 ms). The belt
+//! material rotates at the rolling speed. Because the ring's structure carries load around
+//! the circumference, its rim force does not drop to zero the moment the contact patch
+//! bridges a pothole, and the belt resolves several hundred Hz.
+
+use super::{RimMotion, TireOutput, TireParams, TreadRoad};
+use crate::math;
+use crate::road::RoadGrid;
+use core::f64::consts::PI;
+
+/// Most belt segments.
+pub const MAX_SEGMENTS: usize = 128;
+/// Beyond this tread compression the belt itself bottoms out (stiffness × 10).
+const BOTTOMING_FACTOR: f64 = 10.0;
+/// Lateral/tangential tread (bristle) stiffness relative to the radial one.
+const TANGENTIAL_TREAD_RATIO: f64 = 0.5;
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Segment {
+    w: f64,
+    wd: f64,
+    v: f64,
+    vd: f64,
+    /// Tangential bristle deflection of the tread element (m).
+    bristle: f64,
+    /// Penetration of the tread into the road at the previous sub-step (m, ≤ 0 free).
+    pen_prev: f64,
+    /// Global x of the tread tip at the previous sub-step (m).
+    x_tip_prev: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct FlexTire {
+    p: TireParams,
+    n: usize,
+    belt_radius_m: f64,
+    seg_len_m: f64,
+    seg_mass_kg: f64,
+    cos0: [f64; MAX_SEGMENTS],
+    sin0: [f64; MAX_SEGMENTS],
+    seg: [Segment; MAX_SEGMENTS],
+    static_seg: [Segment; MAX_SEGMENTS],
+    static_load_n: f64,
+    /// Rim centre height above a road at z = 0 at static equilibrium (m).
+    static_height_m: f64,
+    static_stiffness_npm: f64,
+    rolling_radius_m: f64,
+    theta: f64,
+    /// Wheel spin rate Ω (rad/s, forward rolling positive).
+    spin_rad_s: f64,
+    prev_vz: f64,
+    prev_vx: f64,
+    started: bool,
+    damping_scale: f64,
+    // Scratch, sized at configure time.
+    tension: [f64; MAX_SEGMENTS],
+    kappa: [f64; MAX_SEGMENTS],
+    fw: [f64; MAX_SEGMENTS],
+    fv: [f64; MAX_SEGMENTS],
+}
+
+/// Rim force of one sub-step (N, on the rim, global x forward and z up).
+#[derive(Clone, Copy, Debug, Default)]
+struct SubOut {
+    fx: f64,
+    fz: f64,
+    /// Moment of the foundation on the rim about the axle, in the +φ sense (N·m).
+    torque: f64,
+    contact_z_sum: f64,
+    contacts: usize,
+}
+
+impl FlexTire {
+    /// Builds the ring and finds its static equilibrium under `static_load_n` on a flat road
+    /// (a damped settling of the ring at Ω = 0 inside a secant iteration on the rim height).
+    pub fn new(p: &TireParams, static_load_n: f64) -> Self {
+        let n = p.flex.segments.clamp(50, MAX_SEGMENTS);
+        let belt_radius_m = p.free_radius_m - p.flex.tread_depth_m;
+        let seg_len_m = 2.0 * PI * belt_radius_m / n as f64;
+        let mut cos0 = [0.0; MAX_SEGMENTS];
+        let mut sin0 = [0.0; MAX_SEGMENTS];
+        for i in 0..n {
+            let phi = 2.0 * PI * i as f64 / n as f64;
+            cos0[i] = math::cos(phi);
+            sin0[i] = math::sin(phi);
+        }
+        let mut t = Self {
+            p: *p,
+            n,
+            belt_radius_m,
+            seg_len_m,
+            seg_mass_kg: p.belt_mass_kg / n as f64,
+            cos0,
+            sin0,
+            seg: [Segment::default(); MAX_SEGMENTS],
+            static_seg: [Segment::default(); MAX_SEGMENTS],
+            static_load_n,
+            static_height_m: p.free_radius_m,
+            static_stiffness_npm: p.vertical_stiffness_npm,
+            rolling_radius_m: p.free_radius_m,
+            theta: 0.0,
+            spin_rad_s: 0.0,
+            prev_vz: 0.0,
+            prev_vx: 0.0,
+            started: false,
+            damping_scale: 1.0,
+            tension: [0.0; MAX_SEGMENTS],
+            kappa: [0.0; MAX_SEGMENTS],
+            fw: [0.0; MAX_SEGMENTS],
+            fv: [0.0; MAX_SEGMENTS],
+        };
+        t.find_static_equilibrium();
+        t
+    }
+
+    pub fn params(&self) -> &TireParams {
+        &self.p
+    }
+
+    pub fn segments(&self) -> usize {
+        self.n
+    }
+
+    /// Vertical stiffness at the static load (N/m), from the static solve.
+    pub fn static_stiffness_npm(&self) -> f64 {
+        self.static_stiffness_npm
+    }
+
+    /// Static deflection: free radius minus the loaded rim height (m).
+    pub fn static_deflection_m(&self) -> f64 {
+        self.p.free_radius_m - self.static_height_m
+    }
+
+    /// Radial deviation of segment `i` (m), for tests.
+    pub fn radial_deviation_m(&self, i: usize) -> f64 {
+        self.seg[i % self.n].w
+    }
+
+    fn settle_force(&mut self, height_m: f64, duration_s: f64) -> f64 {
+        let z = [0.0f32; 2];
+        let road = RoadGrid::track(-100.0, 200.0, &z).expect("flat road");
+        let hs = 1e-3 / self.p.flex.substeps as f64;
+        let steps = (duration_s / hs) as usize;
+        self.damping_scale = 10.0;
+        let mut f = 0.0;
+        let tr = TreadRoad::new(&road, 0.0, self.p.width_m, 1);
+        for k in 0..steps {
+            let o = self.substep(&tr, 0.0, height_m, 0.0, 0.0, 0.0, 0.0, hs);
+            if k + 200 >= steps {
+                f += o.fz / 200.0;
+            }
+        }
+        self.damping_scale = 1.0;
+        f
+    }
+
+    fn find_static_equilibrium(&mut self) {
+        let f_s = self.static_load_n;
+        let kz = self.p.vertical_stiffness_npm;
+        // Secant on the rim height H: F(H) = F_s.
+        let mut h0 = self.p.free_radius_m - f_s / kz;
+        let mut f0 = self.settle_force(h0, 0.15);
+        let mut h1 = h0 - 0.002;
+        let mut f1 = self.settle_force(h1, 0.1);
+        for _ in 0..12 {
+            let slope = (f1 - f0) / (h1 - h0);
+            if !(slope < 0.0) || !slope.is_finite() {
+                break;
+            }
+            let h2 = h1 + (f_s - f1) / slope;
+            let f2 = self.settle_force(h2, 0.1);
+            h0 = h1;
+            f0 = f1;
+            h1 = h2;
+            f1 = f2;
+            if (f1 - f_s).abs() < 1e-3 * f_s.max(100.0) {
+                break;
+            }
+        }
+        let slope = (f1 - f0) / (h1 - h0);
+        self.static_stiffness_npm = if slope < 0.0 && slope.is_finite() {
+            -slope
+        } else {
+            kz
+        };
+        self.static_height_m = h1;
+        self.static_seg = self.seg;
+        self.rolling_radius_m = self.p.free_radius_m - self.static_deflection_m() / 3.0;
+    }
+
+    pub fn settle(&mut self, road: &RoadGrid, rim: &RimMotion) {
+        self.seg = self.static_seg;
+        self.theta = 0.0;
+        self.spin_rad_s = rim.speed_mps / self.rolling_radius_m;
+        self.prev_vz = rim.vz_mps;
+        self.prev_vx = rim.vx_mps;
+        // Tread tips: positions of this instant, no penetration history (first contact).
+        let tr = TreadRoad::new(road, rim.v_m, self.p.width_m, self.p.tread_lines);
+        let zc = self.static_height_m + rim.z_m;
+        let xc = rim.u_m + rim.x_m;
+        for i in 0..self.n {
+            let (c, s) = (self.cos0[i], self.sin0[i]);
+            let r_tip = self.belt_radius_m + self.seg[i].w + self.p.flex.tread_depth_m;
+            let x = xc + r_tip * s + self.seg[i].v * c;
+            let z = zc - r_tip * c + self.seg[i].v * s;
+            self.seg[i].x_tip_prev = x;
+            self.seg[i].pen_prev = if c > 0.0 { tr.height_m(x) - z } else { -1.0 };
+        }
+        self.started = true;
+    }
+
+    /// One sub-step with the rim centre at (`xc`, `zc`) moving at (`vxc`, `vzc`), rim frame
+    /// acceleration (`ax`, `az`), and the rim turned by `self.theta`.
+    fn substep(
+        &mut self,
+        tr: &TreadRoad,
+        xc: f64,
+        zc: f64,
+        _vxc: f64,
+        _vzc: f64,
+        ax: f64,
+        az: f64,
+        hs: f64,
+    ) -> SubOut {
+        let n = self.n;
+        let fp = self.p.flex;
+        let (l, r, m) = (self.seg_len_m, self.belt_radius_m, self.seg_mass_kg);
+        let ds = self.damping_scale;
+        let (ct, st) = (math::cos(self.theta), math::sin(self.theta));
+        let kr = fp.radial_stiffness_npm2 * l;
+        let cr = fp.radial_damping_nspm2 * l * ds;
+        let kt = fp.tangential_stiffness_npm2 * l;
+        let ctd = fp.tangential_damping_nspm2 * l * ds;
+        let ea = fp.membrane_stiffness_n;
+        let ei = fp.bending_stiffness_nm2;
+        let k_tread = fp.tread_stiffness_npm;
+        let c_tread = fp.tread_damping_nspm * ds;
+        let k_tt = TANGENTIAL_TREAD_RATIO * k_tread;
+        let d = fp.tread_depth_m;
+        // Membrane tension and curvature change (ring closes on itself).
+        for i in 0..n {
+            let j = if i + 1 == n { 0 } else { i + 1 };
+            let eps =
+                (self.seg[j].v - self.seg[i].v) / l + 0.5 * (self.seg[i].w + self.seg[j].w) / r;
+            self.tension[i] = ea * eps;
+            let h = if i == 0 { n - 1 } else { i - 1 };
+            self.kappa[i] = (self.seg[h].w - 2.0 * self.seg[i].w + self.seg[j].w) / (l * l)
+                + self.seg[i].w / (r * r);
+        }
+        let mut out = SubOut::default();
+        for i in 0..n {
+            let h = if i == 0 { n - 1 } else { i - 1 };
+            let j = if i + 1 == n { 0 } else { i + 1 };
+            // Current angle φ = φ₀ − θ from the downward vertical, positive forward.
+            let c = self.cos0[i] * ct + self.sin0[i] * st;
+            let s = self.sin0[i] * ct - self.cos0[i] * st;
+            let sg = self.seg[i];
+            let found_w = kr * sg.w + cr * sg.wd;
+            let found_v = kt * sg.v + ctd * sg.vd;
+            let mut fw = -found_w
+                - l * (self.tension[i] + self.tension[h]) / (2.0 * r)
+                - ei * l
+                    * ((self.kappa[h] - 2.0 * self.kappa[i] + self.kappa[j]) / (l * l)
+                        + self.kappa[i] / (r * r));
+            let mut fv = -found_v + self.tension[i] - self.tension[h];
+            // Inertial force of the rim frame: −m a projected on e_r = (s, −c), e_t = (c, s).
+            fw -= m * (ax * s - az * c);
+            fv -= m * (ax * c + az * s);
+            // Reaction on the rim (global): foundation force along e_r and e_t.
+            out.fx += found_w * s + found_v * c;
+            out.fz += -found_w * c + found_v * s;
+            out.torque += found_v * r;
+            // Tread element on the raw road (lower half of the ring only).
+            let seg = &mut self.seg[i];
+            if c > 0.2 {
+                let r_tip = r + sg.w + d;
+                let x = xc + r_tip * s + sg.v * c;
+                let z = zc - r_tip * c + sg.v * s;
+                let hx = tr.height_m(x);
+                let pen = hx - z;
+                let v_slide = (x - seg.x_tip_prev) / hs;
+                seg.x_tip_prev = x;
+                if pen > 0.0 {
+                    let mut fnorm = k_tread * pen;
+                    if pen > d {
+                        fnorm += (BOTTOMING_FACTOR - 1.0) * k_tread * (pen - d);
+                    }
+                    if seg.pen_prev > 0.0 {
+                        fnorm += c_tread * (pen - seg.pen_prev) / hs;
+                    }
+                    if fnorm < 0.0 {
+                        fnorm = 0.0;
+                    }
+                    let slope = (tr.height_m(x + 0.005) - tr.height_m(x - 0.005)) / 0.01;
+                    let inv = 1.0 / math::sqrt(1.0 + slope * slope);
+                    // Bristle: sticks with the road, slides beyond μ F_n.
+                    seg.bristle += v_slide * hs;
+                    let cap = fp.friction * fnorm / k_tt;
+                    if seg.bristle > cap {
+                        seg.bristle = cap;
+                    } else if seg.bristle < -cap {
+                        seg.bristle = -cap;
+                    }
+                    let ff = -k_tt * seg.bristle;
+                    let gx = (-slope * fnorm + ff) * inv;
+                    let gz = (fnorm + slope * ff) * inv;
+                    fw += gx * s - gz * c;
+                    fv += gx * c + gz * s;
+                    out.contact_z_sum += hx;
+                    out.contacts += 1;
+                } else {
+                    seg.bristle = 0.0;
+                }
+                seg.pen_prev = pen;
+            } else {
+                seg.pen_prev = -1.0;
+                seg.bristle = 0.0;
+            }
+            self.fw[i] = fw;
+            self.fv[i] = fv;
+        }
+        for i in 0..n {
+            let sg = &mut self.seg[i];
+            sg.wd += hs * self.fw[i] / m;
+            sg.vd += hs * self.fv[i] / m;
+            sg.w += hs * sg.wd;
+            sg.v += hs * sg.vd;
+        }
+        out
+    }
+
+    pub fn step(&mut self, road: &RoadGrid, rim: &RimMotion, dt_s: f64) -> TireOutput {
+        if !self.started {
+            self.settle(road, rim);
+        }
+        let tr = TreadRoad::new(road, rim.v_m, self.p.width_m, self.p.tread_lines);
+        let ns = self.p.flex.substeps.max(4);
+        let hs = dt_s / ns as f64;
+        let az = (rim.vz_mps - self.prev_vz) / dt_s;
+        let ax = (rim.vx_mps - self.prev_vx) / dt_s;
+        self.prev_vz = rim.vz_mps;
+        self.prev_vx = rim.vx_mps;
+        let (mut fx, mut fz, mut cz, mut nc) = (0.0, 0.0, 0.0, 0usize);
+        for k in 0..ns {
+            let t_rel = (k as f64 + 0.5) * hs - 0.5 * dt_s;
+            let zc = self.static_height_m + rim.z_m + rim.vz_mps * t_rel;
+            let xc = rim.u_m + rim.x_m + (rim.speed_mps + rim.vx_mps) * t_rel;
+            let o = self.substep(
+                &tr,
+                xc,
+                zc,
+                rim.speed_mps + rim.vx_mps,
+                rim.vz_mps,
+                ax,
+                az,
+                hs,
+            );
+            // Free wheel spin: the foundation's moment turns the rim (θ grows forward, the
+            // +φ sense is backward), so the wheel finds its free-rolling speed itself.
+            self.spin_rad_s -= hs * o.torque / self.p.wheel_inertia_kgm2;
+            self.theta += self.spin_rad_s * hs;
+            if self.theta > 2.0 * PI {
+                self.theta -= 2.0 * PI;
+            } else if self.theta < -2.0 * PI {
+                self.theta += 2.0 * PI;
+            }
+            fx += o.fx;
+            fz += o.fz;
+            cz += o.contact_z_sum;
+            nc += o.contacts;
+        }
+        let inv = 1.0 / ns as f64;
+        let contact = if nc > 0 {
+            cz / nc as f64
+        } else {
+            tr.height_m(rim.u_m + rim.x_m)
+        };
+        TireOutput {
+            fz_n: fz * inv,
+            fx_n: fx * inv,
+            contact_height_m: contact,
+            deflection_m: self.p.free_radius_m - (self.static_height_m + rim.z_m - contact),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn static_equilibrium_carries_the_load_with_a_tire_like_stiffness() {
+        let p = TireParams::default();
+        let t = FlexTire::new(&p, 4000.0);
+        assert!(t.segments() >= 50);
+        let k = t.static_stiffness_npm();
+        // Emergent from foundation, bending and tread: within ±30 % of the 230 kN/m class.
+        assert!((160e3..300e3).contains(&k), "flex static stiffness {k}");
+        let defl = t.static_deflection_m();
+        assert!(defl > 0.01 && defl < 0.03, "{defl}");
+        // Rolling at 50 km/h on a flat road keeps the static load within 5 % (the rotating
+        // ring is slightly softer than the standing one; no centrifugal stiffening is
+        // modelled), and the free-spinning wheel sees only a rolling resistance
+        // (|F_x| < 1.5 % of F_z) instead of a drive or brake force.
+        let z = [0.0f32; 2];
+        let road = RoadGrid::track(-100.0, 500.0, &z).unwrap();
+        let mut t = t;
+        let mut rim = RimMotion {
+            speed_mps: 13.9,
+            ..Default::default()
+        };
+        t.settle(&road, &rim);
+        let (mut f, mut fx) = (0.0, 0.0);
+        for k in 0..400 {
+            rim.u_m = 13.9 * k as f64 * 1e-3;
+            let o = t.step(&road, &rim, 1e-3);
+            if k >= 200 {
+                f += o.fz_n / 200.0;
+                fx += o.fx_n / 200.0;
+            }
+        }
+        assert!((f - 4000.0).abs() < 0.05 * 4000.0, "rolling mean {f}");
+        assert!(fx < 0.0 && fx.abs() < 0.015 * f, "rolling resistance {fx}");
+    }
+
+    #[test]
+    fn vertical_belt_mode_in_the_air_is_as_parameterized() {
+        // Rigid translation of the ring loads the foundation with (k_r + k_t)·π·R_b.
+        let p = TireParams::default();
+        let mut t = FlexTire::new(&p, 0.0);
+        let z = [-1.0f32; 2];
+        let road = RoadGrid::track(-100.0, 200.0, &z).unwrap();
+        let rim = RimMotion::default();
+        t.settle(&road, &rim);
+        for i in 0..t.n {
+            // Displace the ring downward by 1 mm: w = 1e-3·cos φ, v = −1e-3·sin φ.
+            t.seg[i].w = 1e-3 * t.cos0[i];
+            t.seg[i].v = -1e-3 * t.sin0[i];
+            t.seg[i].wd = 0.0;
+            t.seg[i].vd = 0.0;
+        }
+        let mut fz = [0.0f64; 300];
+        for f in fz.iter_mut() {
+            *f = t.step(&road, &rim, 1e-3).fz_n;
+        }
+        let crossings = fz
+            .windows(2)
+            .filter(|w| w[0].signum() != w[1].signum())
+            .count();
+        let f_meas = crossings as f64 / 2.0 / 0.3;
+        let rb = t.belt_radius_m;
+        let k = (p.flex.radial_stiffness_npm2 + p.flex.tangential_stiffness_npm2) * PI * rb;
+        let f_exp = (k / p.belt_mass_kg).sqrt() / (2.0 * PI);
+        assert!((f_meas - f_exp).abs() < 0.05 * f_exp, "{f_meas} vs {f_exp}");
+    }
+}
