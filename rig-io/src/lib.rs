@@ -10,4 +10,8 @@ pub mod e2e;
 pub mod frame;
 
 pub use frame::Frame;
+pub mod budget;
 pub mod bus;
+pub mod candump;
+pub mod dbc;
+pub mod rig;

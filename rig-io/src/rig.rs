@@ -1,0 +1,364 @@
+//! The rig configuration (`RIG.toml`): buses, actuator nodes with their limits, supervisor
+//! thresholds, and the rig mode. Parsed and validated once at start-up; everything after
+//! that borrows it. The documented defaults are the files in `rigs/` of the repository,
+//! embedded here: a road-mode 4-poster on CAN FD, and damper-in-the-loop on classic CAN.
+
+use serde::Deserialize;
+use std::path::Path;
+
+/// The embedded default rig (road mode 4-poster).
+pub const DEFAULT_ROAD_RIG: &str = include_str!("../../rigs/road-4poster.toml");
+/// The embedded damper-in-the-loop rig (hil mode).
+pub const DEFAULT_HIL_RIG: &str = include_str!("../../rigs/hil-damper.toml");
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RigMode {
+    /// 4-poster: wheel pans follow the road under each tire.
+    Road,
+    /// Component in the loop: the actuator imposes a model displacement on a specimen and
+    /// its measured force goes back into the model.
+    Hil,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SpecimenKind {
+    /// A vehicle corner (quarter car) standing on the wheel pan.
+    Corner,
+    /// A physical damper between the actuator and a fixed crosshead.
+    Damper,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigSection {
+    pub name: String,
+    pub mode: RigMode,
+    #[serde(default = "default_cycle_hz")]
+    pub cycle_hz: f64,
+    /// hil mode: the model element the specimen replaces.
+    #[serde(default)]
+    pub element: Option<String>,
+}
+
+fn default_cycle_hz() -> f64 {
+    1000.0
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BusConfig {
+    pub name: String,
+    /// CAN FD (with bit-rate switch) instead of classic CAN.
+    #[serde(default)]
+    pub fd: bool,
+    pub bitrate_bps: f64,
+    /// CAN FD data-phase bit rate; ignored for classic buses.
+    #[serde(default)]
+    pub data_bitrate_bps: Option<f64>,
+    #[serde(default = "default_max_load")]
+    pub max_load_percent: f64,
+}
+
+fn default_max_load() -> f64 {
+    70.0
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupervisorConfig {
+    pub stale_feedback_cycles: u32,
+    pub e2e_error_limit: u32,
+    pub e2e_window_cycles: u32,
+    pub heartbeat_timeout_cycles: u32,
+    pub overrun_limit: u32,
+    pub overrun_window_cycles: u32,
+    pub ramp_timeout_cycles: u32,
+    pub neutral_tolerance_m: f64,
+}
+
+impl Default for SupervisorConfig {
+    fn default() -> Self {
+        Self {
+            stale_feedback_cycles: 5,
+            e2e_error_limit: 5,
+            e2e_window_cycles: 100,
+            heartbeat_timeout_cycles: 350,
+            overrun_limit: 5,
+            overrun_window_cycles: 100,
+            ramp_timeout_cycles: 3000,
+            neutral_tolerance_m: 0.0005,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorConfig {
+    pub name: String,
+    /// CANopen node ID, 1..=127.
+    pub node: u8,
+    pub bus: String,
+    /// The model channel the actuator plays (road: FL FR RL RR; hil: the element name).
+    pub channel: String,
+    #[serde(default)]
+    pub neutral_m: f64,
+    /// Allowed travel either side of neutral.
+    pub stroke_m: f64,
+    pub max_velocity_mps: f64,
+    pub max_acceleration_mps2: f64,
+    pub max_force_n: f64,
+    pub specimen: SpecimenKind,
+    /// Closed position-loop bandwidth of the virtual servo-hydraulic actuator.
+    #[serde(default = "default_bandwidth")]
+    pub bandwidth_hz: f64,
+}
+
+fn default_bandwidth() -> f64 {
+    50.0
+}
+
+/// A whole rig.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigConfig {
+    pub rig: RigSection,
+    #[serde(rename = "bus")]
+    pub buses: Vec<BusConfig>,
+    #[serde(default)]
+    pub supervisor: SupervisorConfig,
+    #[serde(rename = "actuator")]
+    pub actuators: Vec<ActuatorConfig>,
+}
+
+/// A rig file that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum RigError {
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}: {field}: {what}")]
+    Invalid {
+        file: String,
+        field: String,
+        what: String,
+    },
+}
+
+impl RigConfig {
+    /// Parses and validates rig TOML; `file` names the source in errors.
+    pub fn from_toml(text: &str, file: &str) -> Result<Self, RigError> {
+        let cfg: RigConfig = toml::from_str(text).map_err(|e| RigError::Parse {
+            file: file.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        cfg.validate(file)?;
+        Ok(cfg)
+    }
+
+    /// Reads a rig file, or the embedded default road rig when `path` is `None`.
+    pub fn load(path: Option<&Path>) -> Result<Self, RigError> {
+        match path {
+            None => Self::from_toml(DEFAULT_ROAD_RIG, "<default rig>"),
+            Some(p) => {
+                let file = p.display().to_string();
+                let text = std::fs::read_to_string(p).map_err(|source| RigError::Read {
+                    file: file.clone(),
+                    source,
+                })?;
+                Self::from_toml(&text, &file)
+            }
+        }
+    }
+
+    /// The default rig for a mode.
+    pub fn default_for(mode: RigMode) -> Self {
+        let (text, name) = match mode {
+            RigMode::Road => (DEFAULT_ROAD_RIG, "<default road rig>"),
+            RigMode::Hil => (DEFAULT_HIL_RIG, "<default hil rig>"),
+        };
+        Self::from_toml(text, name).expect("embedded rig files are valid")
+    }
+
+    /// Cycle time in seconds.
+    pub fn dt_s(&self) -> f64 {
+        1.0 / self.rig.cycle_hz
+    }
+
+    pub fn bus_index(&self, name: &str) -> Option<usize> {
+        self.buses.iter().position(|b| b.name == name)
+    }
+
+    fn validate(&self, file: &str) -> Result<(), RigError> {
+        let bad = |field: String, what: &str| RigError::Invalid {
+            file: file.to_string(),
+            field,
+            what: what.to_string(),
+        };
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        if !pos(self.rig.cycle_hz) || self.rig.cycle_hz > 20_000.0 {
+            return Err(bad(
+                "rig.cycle_hz".into(),
+                "expected a rate in (0, 20000] Hz",
+            ));
+        }
+        if self.buses.is_empty() {
+            return Err(bad("bus".into(), "at least one [[bus]] is needed"));
+        }
+        for (i, b) in self.buses.iter().enumerate() {
+            let f = |k: &str| format!("bus[{i}] ({}).{k}", b.name);
+            if self.buses[..i].iter().any(|o| o.name == b.name) {
+                return Err(bad(f("name"), "duplicate bus name"));
+            }
+            if !pos(b.bitrate_bps) || b.bitrate_bps > 1_000_000.0 {
+                return Err(bad(
+                    f("bitrate_bps"),
+                    "expected a nominal bit rate in (0, 1000000] bit/s",
+                ));
+            }
+            if b.fd {
+                match b.data_bitrate_bps {
+                    Some(d) if pos(d) && d >= b.bitrate_bps && d <= 12_000_000.0 => {}
+                    _ => {
+                        return Err(bad(
+                            f("data_bitrate_bps"),
+                            "CAN FD needs a data bit rate between the nominal rate and 12 Mbit/s",
+                        ));
+                    }
+                }
+            }
+            if !pos(b.max_load_percent) || b.max_load_percent > 100.0 {
+                return Err(bad(f("max_load_percent"), "expected (0, 100]"));
+            }
+        }
+        if self.actuators.is_empty() {
+            return Err(bad(
+                "actuator".into(),
+                "at least one [[actuator]] is needed",
+            ));
+        }
+        for (i, a) in self.actuators.iter().enumerate() {
+            let f = |k: &str| format!("actuator[{i}] ({}).{k}", a.name);
+            if !(1..=127).contains(&a.node) {
+                return Err(bad(f("node"), "expected a CANopen node ID in 1..=127"));
+            }
+            if self.actuators[..i].iter().any(|o| o.node == a.node) {
+                return Err(bad(f("node"), "duplicate node ID"));
+            }
+            if self.actuators[..i].iter().any(|o| o.channel == a.channel) {
+                return Err(bad(f("channel"), "duplicate channel"));
+            }
+            if self.bus_index(&a.bus).is_none() {
+                return Err(bad(f("bus"), "no [[bus]] of that name"));
+            }
+            if !a.neutral_m.is_finite() || a.neutral_m.abs() > 0.3 {
+                return Err(bad(f("neutral_m"), "expected a finite offset within 0.3 m"));
+            }
+            // Feedback positions travel as i16 in 10 µm: ±327 mm.
+            if !pos(a.stroke_m) || a.neutral_m.abs() + a.stroke_m > 0.32 {
+                return Err(bad(
+                    f("stroke_m"),
+                    "expected a positive stroke with |neutral| + stroke <= 0.32 m",
+                ));
+            }
+            if !pos(a.max_velocity_mps) {
+                return Err(bad(f("max_velocity_mps"), "expected a positive number"));
+            }
+            if !pos(a.max_acceleration_mps2) {
+                return Err(bad(
+                    f("max_acceleration_mps2"),
+                    "expected a positive number",
+                ));
+            }
+            if !pos(a.max_force_n) || a.max_force_n > 32_000.0 {
+                return Err(bad(
+                    f("max_force_n"),
+                    "expected a positive force up to 32000 N (the feedback range)",
+                ));
+            }
+            if !pos(a.bandwidth_hz) || a.bandwidth_hz > 0.2 * self.rig.cycle_hz {
+                return Err(bad(
+                    f("bandwidth_hz"),
+                    "expected a positive bandwidth below a fifth of the cycle rate",
+                ));
+            }
+        }
+        let s = &self.supervisor;
+        for (k, v) in [
+            ("stale_feedback_cycles", s.stale_feedback_cycles),
+            ("e2e_error_limit", s.e2e_error_limit),
+            ("e2e_window_cycles", s.e2e_window_cycles),
+            ("heartbeat_timeout_cycles", s.heartbeat_timeout_cycles),
+            ("overrun_limit", s.overrun_limit),
+            ("overrun_window_cycles", s.overrun_window_cycles),
+            ("ramp_timeout_cycles", s.ramp_timeout_cycles),
+        ] {
+            if v == 0 {
+                return Err(bad(format!("supervisor.{k}"), "expected at least 1"));
+            }
+        }
+        if !pos(s.neutral_tolerance_m) {
+            return Err(bad(
+                "supervisor.neutral_tolerance_m".into(),
+                "expected a positive distance",
+            ));
+        }
+        if self.rig.mode == RigMode::Hil && self.rig.element.is_none() {
+            return Err(bad(
+                "rig.element".into(),
+                "hil mode needs the model element the specimen replaces",
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_rigs_are_valid() {
+        let r = RigConfig::default_for(RigMode::Road);
+        assert_eq!(r.actuators.len(), 4);
+        assert!(r.buses[0].fd);
+        let h = RigConfig::default_for(RigMode::Hil);
+        assert_eq!(h.rig.element.as_deref(), Some("damper_fl"));
+        assert_eq!(h.actuators[0].specimen, SpecimenKind::Damper);
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let bad = DEFAULT_ROAD_RIG.replacen("node = 2", "node = 1", 1);
+        let e = RigConfig::from_toml(&bad, "r.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("r.toml") && e.contains("actuator[1] (FR).node"),
+            "{e}"
+        );
+        let bad = DEFAULT_ROAD_RIG.replacen("stroke_m = 0.125", "stroke_m = nan", 1);
+        let e = RigConfig::from_toml(&bad, "r.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("actuator[0] (FL).stroke_m"), "{e}");
+        let bad = DEFAULT_ROAD_RIG.replacen("bus = \"can0\"", "bus = \"can9\"", 1);
+        let e = RigConfig::from_toml(&bad, "r.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bus"), "{e}");
+        let bad = DEFAULT_ROAD_RIG.replacen("cycle_hz", "cycle_khz", 1);
+        let e = RigConfig::from_toml(&bad, "r.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("r.toml") && e.contains("cycle_khz") && e.contains("line"),
+            "{e}"
+        );
+    }
+}

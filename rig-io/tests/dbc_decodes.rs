@@ -1,0 +1,118 @@
+//! The generated DBC, parsed by the independent can-dbc crate, decodes the frames our
+//! encoder produces to the values that went in.
+
+use can_dbc::{ByteOrder, Dbc, MessageId, ValueType};
+use rig_io::canopen::{Feedback, Message, NmtCommand, NmtState, Setpoint};
+use rig_io::rig::{RigConfig, RigMode};
+
+fn raw_signal(data: &[u8], start: u64, size: u64, signed: bool) -> f64 {
+    let mut word = [0u8; 8];
+    word[..data.len().min(8)].copy_from_slice(&data[..data.len().min(8)]);
+    let v = u64::from_le_bytes(word);
+    let mask = if size == 64 {
+        u64::MAX
+    } else {
+        (1u64 << size) - 1
+    };
+    let raw = (v >> start) & mask;
+    if signed && raw >> (size - 1) & 1 == 1 {
+        (raw as i64 - (1i64 << size)) as f64
+    } else {
+        raw as f64
+    }
+}
+
+fn decode(dbc: &Dbc, f: &rig_io::Frame, signal: &str) -> f64 {
+    let m = dbc
+        .messages
+        .iter()
+        .find(|m| m.id == MessageId::Standard(f.id()))
+        .unwrap_or_else(|| panic!("no DBC message for {:#x}", f.id()));
+    assert_eq!(m.size as usize, f.len(), "{}", m.name);
+    let s = m
+        .signals
+        .iter()
+        .find(|s| s.name == signal)
+        .unwrap_or_else(|| panic!("no signal {signal} in {}", m.name));
+    assert_eq!(s.byte_order, ByteOrder::LittleEndian);
+    raw_signal(
+        f.data(),
+        s.start_bit,
+        s.size,
+        s.value_type == ValueType::Signed,
+    ) * s.factor
+        + s.offset
+}
+
+#[test]
+fn dbc_decodes_every_rig_frame() {
+    for mode in [RigMode::Road, RigMode::Hil] {
+        let rig = RigConfig::default_for(mode);
+        let text = rig_io::dbc::rig_dbc(&rig);
+        let dbc = Dbc::try_from(text.as_str()).unwrap_or_else(|e| panic!("{e:?}\n{text}"));
+        // NMT, SYNC, then 4 messages per actuator.
+        assert_eq!(dbc.messages.len(), 2 + 4 * rig.actuators.len());
+        let fd = rig.buses[0].fd;
+        for a in &rig.actuators {
+            let n = &a.name;
+            let sp = Message::Setpoint {
+                node: a.node,
+                counter: 7,
+                setpoint: Setpoint {
+                    controlword: 0x0F,
+                    position_m: -0.043217,
+                },
+            }
+            .encode(fd)
+            .unwrap();
+            assert!((decode(&dbc, &sp, &format!("{n}_PositionSetpoint")) + 0.043217).abs() < 1e-9);
+            assert_eq!(decode(&dbc, &sp, &format!("{n}_Controlword")), 15.0);
+            assert_eq!(decode(&dbc, &sp, &format!("{n}_SetpointCounter")), 7.0);
+            assert_eq!(
+                decode(&dbc, &sp, &format!("{n}_SetpointCRC")),
+                sp.data()[0] as f64
+            );
+            let fb = Message::Feedback {
+                node: a.node,
+                counter: 3,
+                feedback: Feedback {
+                    statusword: 0x0237,
+                    position_m: 0.01234,
+                    force_n: -3517.0,
+                },
+            }
+            .encode(fd)
+            .unwrap();
+            assert!((decode(&dbc, &fb, &format!("{n}_Position")) - 0.01234).abs() < 1e-9);
+            assert_eq!(decode(&dbc, &fb, &format!("{n}_Force")), -3517.0);
+            assert_eq!(decode(&dbc, &fb, &format!("{n}_Statusword")), 0x0237 as f64);
+            let hb = Message::Heartbeat {
+                node: a.node,
+                state: NmtState::Operational,
+            }
+            .encode(fd)
+            .unwrap();
+            assert_eq!(decode(&dbc, &hb, &format!("{n}_NMTState")), 5.0);
+            let em = Message::Emcy {
+                node: a.node,
+                code: 0x8611,
+                register: 0x20,
+                info: [1, 0, 0, 0, 0],
+            }
+            .encode(fd)
+            .unwrap();
+            assert_eq!(decode(&dbc, &em, &format!("{n}_ErrorCode")), 0x8611 as f64);
+            assert_eq!(decode(&dbc, &em, &format!("{n}_ErrorInfo")), 1.0);
+        }
+        let nmt = Message::Nmt {
+            command: NmtCommand::Stop,
+            node: 2,
+        }
+        .encode(false)
+        .unwrap();
+        assert_eq!(decode(&dbc, &nmt, "NMT_Command"), 2.0);
+        assert_eq!(decode(&dbc, &nmt, "NMT_Node"), 2.0);
+        let sync = Message::Sync { counter: 200 }.encode(false).unwrap();
+        assert_eq!(decode(&dbc, &sync, "SYNC_Counter"), 200.0);
+    }
+}
