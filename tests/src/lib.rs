@@ -9,7 +9,11 @@ pub fn can_iface(test: &str) -> Option<String> {
     match std::env::var("VPG_CAN_IFACE") {
         Ok(s) if !s.is_empty() => Some(s),
         _ => {
-            eprintln!(
+            // Straight to stderr, past the test harness's output capture, so the skip is
+            // visible in every run.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
                 "SKIPPED {test}: VPG_CAN_IFACE is not set (run it through scripts/with-vcan, \
                  or set VPG_CAN_IFACE to a CAN interface that is up)"
             );
