@@ -8,3 +8,10 @@
 //! The contact (tire-envelope) filter used for drive files lives in `rt-core`, so that the
 //! drive file and the real-time tire see the same effective road.
 #![forbid(unsafe_code)]
+
+pub mod laplace;
+pub mod moving_average;
+pub mod psd;
+pub mod rough;
+pub mod special;
+pub mod spectrum;

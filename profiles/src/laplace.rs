@@ -1,0 +1,160 @@
+//! Excitations of the moving-average road: Gaussian white noise, the Laplace motion of the
+//! Laplace moving average (LMA, eqs. 4.17–4.20), the non-homogeneous Laplace model
+//! (eqs. 4.15–4.16) and the truncated jump series of the hybrid model.
+//!
+//! Every excitation here has unit variance per sample, so [`MovingAverage`] scales it to the
+//! target spectrum; they differ only in their distribution (kurtosis, clustering).
+//!
+//! Laplace motion (Bogsjö, Podgórski & Rychlik 2012): `Λ(s) = B(Γ(s))`, `Γ` a gamma process
+//! with `E dΓ = ds`, `Var dΓ = ν ds`. On a grid, `ΔΓ_i ~ Gamma(shape dx/ν, scale ν)` and
+//! `ΔΛ_i = √ΔΓ_i·Z_i`, so the excitation is `e_i = √(ΔΓ_i/dx)·Z_i`. The profile's excess
+//! kurtosis is then `3ν·∫f⁴/(∫f²)²` (eq. 4.19 inverted).
+//!
+//! The non-homogeneous Laplace model of eq. 4.15 uses one variance factor per block of length
+//! `L0`: `R_j ~ Gamma(shape L0/ν, scale ν/L0)` (mean 1, variance ν/L0). The thesis states
+//! "shape 1/ν, scale ν", i.e. ν measured in units of L0; with ν in metres, as here, the LMA is
+//! exactly the limit `L0 = dx` the thesis describes (`dx·R_j = ΔΓ_j`).
+//!
+//! The jump series (eqs. 4.17/4.18) is Rosiński's series for the gamma process on `[0, L]`:
+//! jump `J_i = ν·e^{−ν·γ_i/L}·W_i` at a uniform location `U_i`, `γ_i` the arrival times of a
+//! unit Poisson process, `W_i` standard exponential; the Laplace jump is `√J_i·Z_i`. Eq. 4.18
+//! prints `e^{+νγ/L}` (a sign typo: the series must converge) and omits the Gaussian factor
+//! `Z_i` (without it every irregularity would point up). Keeping the first `N` jumps keeps
+//! `1 − e^{−νN/L}` of the variance; eq. 4.20's `N = −2(L/ν)·ln p` leaves exactly `p²`,
+//! which the hybrid model's Gaussian part `p·Z0` supplies.
+
+use rand::{Rng, RngExt};
+use rand_distr::{Distribution, Exp1, Gamma, StandardNormal};
+
+/// Unit-variance Gaussian white noise.
+pub fn gaussian(m: usize, rng: &mut impl Rng) -> Vec<f64> {
+    (0..m).map(|_| StandardNormal.sample(rng)).collect()
+}
+
+/// Laplace-motion excitation with variance factors per block of `block_cells` samples
+/// (`block_cells = 1`: the LMA; larger: the non-homogeneous Laplace model). `nu_m` > 0.
+pub fn laplace(
+    m: usize,
+    dx_m: f64,
+    nu_m: f64,
+    block_cells: usize,
+    rng: &mut impl Rng,
+) -> Result<Vec<f64>, String> {
+    if !(nu_m.is_finite() && nu_m > 0.0) {
+        return Err(format!("Laplace nu must be finite and > 0, got {nu_m}"));
+    }
+    let block_cells = block_cells.max(1);
+    let l0 = block_cells as f64 * dx_m;
+    let gamma =
+        Gamma::new(l0 / nu_m, nu_m / l0).map_err(|e| format!("Laplace variance factor: {e}"))?;
+    let mut e = Vec::with_capacity(m);
+    while e.len() < m {
+        let r: f64 = gamma.sample(rng);
+        let s = r.sqrt();
+        for _ in 0..block_cells.min(m - e.len()) {
+            let z: f64 = StandardNormal.sample(rng);
+            e.push(s * z);
+        }
+    }
+    Ok(e)
+}
+
+/// Number of jumps eq. 4.20 keeps for irregularity parameter `p` on a circle of `length_m`.
+pub fn jump_count(p: f64, length_m: f64, nu_m: f64) -> f64 {
+    if p >= 1.0 {
+        0.0
+    } else {
+        (-2.0 * (length_m / nu_m) * p.ln()).ceil()
+    }
+}
+
+/// Most jumps we draw; beyond this `p` is so small that the pure LMA is the model meant.
+pub const MAX_JUMPS: f64 = 2e8;
+
+/// Hybrid excitation (eqs. 4.21/4.22): `p·W` plus the `N` largest Laplace jumps, so the total
+/// variance per sample is 1 (`p²` Gaussian + `1 − p²` jumps on average). `p = 0` is the full
+/// LMA; `p = 1` Gaussian.
+pub fn hybrid(
+    m: usize,
+    dx_m: f64,
+    nu_m: f64,
+    p: f64,
+    rng: &mut impl Rng,
+) -> Result<Vec<f64>, String> {
+    if !(0.0..=1.0).contains(&p) {
+        return Err(format!(
+            "irregularity parameter p must be in [0, 1], got {p}"
+        ));
+    }
+    if p == 0.0 {
+        return laplace(m, dx_m, nu_m, 1, rng);
+    }
+    if !(nu_m.is_finite() && nu_m > 0.0) {
+        return Err(format!("Laplace nu must be finite and > 0, got {nu_m}"));
+    }
+    let length = m as f64 * dx_m;
+    let n = jump_count(p, length, nu_m);
+    if n > MAX_JUMPS {
+        return Err(format!(
+            "p = {p} needs {n:.3e} irregularities; use p = 0 (the pure LMA) instead"
+        ));
+    }
+    let mut e: Vec<f64> = (0..m)
+        .map(|_| {
+            let z: f64 = StandardNormal.sample(rng);
+            p * z
+        })
+        .collect();
+    let mut gamma_t = 0.0;
+    for _ in 0..n as u64 {
+        let g: f64 = Exp1.sample(rng);
+        gamma_t += g;
+        let w: f64 = Exp1.sample(rng);
+        let jump = nu_m * (-nu_m * gamma_t / length).exp() * w;
+        let z: f64 = StandardNormal.sample(rng);
+        // u64 range: the same draw on 32- and 64-bit machines.
+        let at = rng.random_range(0..m as u64) as usize;
+        e[at] += (jump / dx_m).sqrt() * z;
+    }
+    Ok(e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn moments(e: &[f64]) -> (f64, f64) {
+        let n = e.len() as f64;
+        let m2 = e.iter().map(|v| v * v).sum::<f64>() / n;
+        let m4 = e.iter().map(|v| v.powi(4)).sum::<f64>() / n;
+        (m2, m4 / (m2 * m2))
+    }
+
+    #[test]
+    fn laplace_increments_have_unit_variance_and_gamma_kurtosis() {
+        // e = √R·Z, R ~ Gamma(dx/ν, ν/dx): E e² = 1, E e⁴ = 3(1 + ν/dx).
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let (dx, nu) = (0.01, 0.02);
+        let e = laplace(400_000, dx, nu, 1, &mut rng).unwrap();
+        let (m2, k) = moments(&e);
+        assert!((m2 - 1.0).abs() < 0.03, "{m2}");
+        let expect = 3.0 * (1.0 + nu / dx);
+        assert!((k / expect - 1.0).abs() < 0.1, "{k} vs {expect}");
+    }
+
+    #[test]
+    fn hybrid_excitation_splits_variance_p_squared() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (dx, nu, p) = (0.01, 0.5, 0.6);
+        let e = hybrid(1_000_000, dx, nu, p, &mut rng).unwrap();
+        let (m2, k) = moments(&e);
+        assert!((m2 - 1.0).abs() < 0.05, "{m2}");
+        assert!(k > 3.5, "jumps make it heavy-tailed: {k}");
+        let g = hybrid(100_000, dx, nu, 1.0, &mut rng).unwrap();
+        let (m2, k) = moments(&g);
+        assert!((m2 - 1.0).abs() < 0.02 && (k - 3.0).abs() < 0.1);
+        assert!(hybrid(10, dx, nu, 1.5, &mut rng).is_err());
+        assert!(laplace(10, dx, -1.0, 1, &mut rng).is_err());
+    }
+}
