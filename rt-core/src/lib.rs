@@ -18,5 +18,7 @@ pub mod io;
 pub mod math;
 pub mod modal;
 pub mod model;
+pub mod plant;
 pub mod road;
+pub mod synth;
 pub mod tire;

@@ -107,6 +107,8 @@ impl<'r, 'a> TreadRoad<'r, 'a> {
 
 /// One wheel's tire, of any fidelity. The flexible ring is boxed (configure-time
 /// allocation) because it is much larger than the point tire; so is the ring (its cam table).
+// 320 bytes of parameters inline for the point tire is fine; the big ones are boxed.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum Tire {
     Point(point::PointTire),

@@ -1,0 +1,811 @@
+//! The vehicle plant: the linear modal car integrated exactly per mode, with the nonlinear
+//! elements (tires, damper tables, bump/rebound stops, forces fed back from a rig specimen)
+//! entering as modal forces at their attachment rows.
+//!
+//! ## Coupling at 1 ms
+//! The element forces of a step are evaluated once, from the state predicted at the
+//! middle of the step (`q + h/2·q̇` for positions, `q̇` for velocities, the road at the
+//! mid-step travel), and held over the step while the modes advance exactly. For a spring
+//! acting on a mode this makes the one-step map area-preserving (determinant exactly 1,
+//! like Störmer–Verlet; a plain "force from the start of the step" hold has determinant
+//! `1 + (ω_k h)²/2` and pumps energy in). Stability holds while `ω_k h < 2` for the element
+//! stiffness seen by a mode: 318 Hz at 1 ms. Stiffer element dynamics (the tire belts) are
+//! sub-stepped inside the tire models.
+//!
+//! ## State
+//! Modal coordinates are deviations from static equilibrium; the element forces passed to
+//! the modes are deviations from their static preloads. At start the plant solves the
+//! static equilibrium on the road under the wheels (linearized tires) so that a road which
+//! does not start at z = 0 under every wheel still starts at rest.
+//!
+//! Configure time allocates everything; [`Plant::step`] only borrows.
+
+use alloc::vec;
+use alloc::vec::Vec;
+
+use crate::contact::envelope::TandemCam;
+use crate::io::{ChannelRole, Feedback, MAX_CHANNELS, Setpoints};
+use crate::modal::ModalStepper;
+use crate::model::{Direction, Model, ModelError, StopKind};
+use crate::road::RoadGrid;
+use crate::tire::{RimMotion, Tire, TireKind, TireOutput, TreadRoad};
+
+/// The fixed plant period (s).
+pub const DT_S: f64 = 1e-3;
+/// Most wheels a model may have.
+pub const MAX_WHEELS: usize = 8;
+/// Most points of a speed profile.
+pub const MAX_SPEED_POINTS: usize = 64;
+
+/// Vehicle speed over time: piecewise linear in `(t_s, v_mps)`, constant beyond the ends.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpeedProfile {
+    points: heapless::Vec<(f64, f64), MAX_SPEED_POINTS>,
+}
+
+impl SpeedProfile {
+    pub fn constant(speed_mps: f64) -> Self {
+        let mut points = heapless::Vec::new();
+        let _ = points.push((0.0, speed_mps));
+        Self { points }
+    }
+
+    /// From points with strictly ascending times; `None` if empty, too many, unsorted or
+    /// not finite.
+    pub fn from_points(p: &[(f64, f64)]) -> Option<Self> {
+        if p.is_empty() || p.len() > MAX_SPEED_POINTS {
+            return None;
+        }
+        if p.iter().any(|(t, v)| !t.is_finite() || !v.is_finite())
+            || p.windows(2).any(|w| !(w[1].0 > w[0].0))
+        {
+            return None;
+        }
+        let mut points = heapless::Vec::new();
+        for &x in p {
+            let _ = points.push(x);
+        }
+        Some(Self { points })
+    }
+
+    #[inline]
+    pub fn at(&self, t_s: f64) -> f64 {
+        let p = &self.points;
+        if t_s <= p[0].0 {
+            return p[0].1;
+        }
+        for w in p.windows(2) {
+            if t_s <= w[1].0 {
+                let f = (t_s - w[0].0) / (w[1].0 - w[0].0);
+                return w[0].1 + f * (w[1].1 - w[0].1);
+            }
+        }
+        p[p.len() - 1].1
+    }
+}
+
+/// How the plant is run.
+#[derive(Clone, Debug)]
+pub struct PlantConfig {
+    pub tire: TireKind,
+    pub speed: SpeedProfile,
+    /// Road coordinate of the vehicle reference point at t = 0 (m).
+    pub start_u_m: f64,
+    /// Lateral position of the vehicle centre line on the road (m).
+    pub lateral_offset_m: f64,
+    /// Actuator channels and what they do.
+    pub channels: heapless::Vec<ChannelRole, MAX_CHANNELS>,
+}
+
+#[derive(Clone, Debug)]
+struct WheelEl {
+    tire: Tire,
+    cam: TandemCam,
+    row_z: usize,
+    row_x: usize,
+    x_m: f64,
+    y_m: f64,
+    width_m: f64,
+    lines: usize,
+    static_load_n: f64,
+    out: TireOutput,
+    pan_m: f64,
+}
+
+#[derive(Clone, Debug)]
+struct TwoPoint {
+    rows_a: [usize; 3],
+    rows_b: [usize; 3],
+    axis: [f64; 3],
+}
+
+impl TwoPoint {
+    /// Stroke (extension positive) and its rate from row displacements and velocities.
+    #[inline]
+    fn stroke(&self, y: &[f64], yd: &[f64]) -> (f64, f64) {
+        let mut s = 0.0;
+        let mut sd = 0.0;
+        for k in 0..3 {
+            s += self.axis[k] * (y[self.rows_a[k]] - y[self.rows_b[k]]);
+            sd += self.axis[k] * (yd[self.rows_a[k]] - yd[self.rows_b[k]]);
+        }
+        (s, sd)
+    }
+    /// Adds a force `f` (positive pushing the ends apart) to the row forces.
+    #[inline]
+    fn apply(&self, f: f64, row_f: &mut [f64]) {
+        for k in 0..3 {
+            row_f[self.rows_a[k]] += f * self.axis[k];
+            row_f[self.rows_b[k]] -= f * self.axis[k];
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct DamperEl {
+    geo: TwoPoint,
+    v: Vec<f64>,
+    f: Vec<f64>,
+    force_n: f64,
+    stroke_m: f64,
+    stroke_rate_mps: f64,
+}
+
+#[derive(Clone, Debug)]
+struct StopEl {
+    geo: TwoPoint,
+    kind: StopKind,
+    gap_m: f64,
+    k1: f64,
+    k2: f64,
+    force_n: f64,
+}
+
+/// Why a plant cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("plant: {0}")]
+    Config(alloc::string::String),
+}
+
+/// The running vehicle.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    n: usize,
+    stepper: ModalStepper,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    f: Vec<f64>,
+    n_rows: usize,
+    rows: Vec<f64>,
+    y: Vec<f64>,
+    yd: Vec<f64>,
+    row_f: Vec<f64>,
+    wheels: Vec<WheelEl>,
+    dampers: Vec<DamperEl>,
+    stops: Vec<StopEl>,
+    channels: heapless::Vec<ChannelRole, MAX_CHANNELS>,
+    speed: SpeedProfile,
+    lateral_offset_m: f64,
+    t_s: f64,
+    s_m: f64,
+    speed_mps: f64,
+    speed_override: Option<f64>,
+    cycle: u64,
+}
+
+impl Plant {
+    /// Configure time: lays out the attachment rows used by elements, tabulates the cams,
+    /// builds the tires in their static state, and solves the start-up equilibrium.
+    pub fn new(model: &Model, cfg: &PlantConfig, road: &RoadGrid) -> Result<Self, PlantError> {
+        model.validate()?;
+        let n = model.n_modes();
+        if model.wheels.len() > MAX_WHEELS {
+            return Err(PlantError::Config(alloc::format!(
+                "{} wheels, at most {MAX_WHEELS}",
+                model.wheels.len()
+            )));
+        }
+        let mut keys: Vec<(usize, Direction)> = Vec::new();
+        let mut rows: Vec<f64> = Vec::new();
+        let mut row_of = |att: usize, dir: Direction, rows: &mut Vec<f64>| -> usize {
+            if let Some(i) = keys.iter().position(|&k| k == (att, dir)) {
+                return i;
+            }
+            // Validation guarantees the row exists.
+            let r = model.attachments[att].row(dir, n).unwrap_or(&[]);
+            rows.extend_from_slice(r);
+            rows.resize(rows.len() + (n - r.len()), 0.0);
+            keys.push((att, dir));
+            keys.len() - 1
+        };
+        let mut wheels = Vec::new();
+        for w in &model.wheels {
+            let row_z = row_of(w.centre, Direction::Z, &mut rows);
+            let row_x = row_of(w.centre, Direction::X, &mut rows);
+            let cam = TandemCam::new(w.tire.cam, crate::tire::ring::CAM_DX_M)
+                .map_err(|e| PlantError::Config(alloc::format!("wheel {}: {e}", w.name)))?;
+            wheels.push(WheelEl {
+                tire: Tire::new(cfg.tire, &w.tire, w.static_load_n),
+                cam,
+                row_z,
+                row_x,
+                x_m: w.x_m,
+                y_m: w.y_m,
+                width_m: w.tire.width_m,
+                lines: w.tire.tread_lines,
+                static_load_n: w.static_load_n,
+                out: TireOutput::default(),
+                pan_m: 0.0,
+            });
+        }
+        let xyz = [Direction::X, Direction::Y, Direction::Z];
+        let mut two_point = |a: usize, b: usize, axis: [f64; 3], rows: &mut Vec<f64>| TwoPoint {
+            rows_a: xyz.map(|d| row_of(a, d, rows)),
+            rows_b: xyz.map(|d| row_of(b, d, rows)),
+            axis,
+        };
+        let mut dampers = Vec::new();
+        for d in &model.dampers {
+            dampers.push(DamperEl {
+                geo: two_point(d.a, d.b, d.axis, &mut rows),
+                v: d.velocity_mps.clone(),
+                f: d.force_n.clone(),
+                force_n: 0.0,
+                stroke_m: 0.0,
+                stroke_rate_mps: 0.0,
+            });
+        }
+        let mut stops = Vec::new();
+        for s in &model.stops {
+            stops.push(StopEl {
+                geo: two_point(s.a, s.b, s.axis, &mut rows),
+                kind: s.kind,
+                gap_m: s.gap_m,
+                k1: s.stiffness_npm,
+                k2: s.stiffness2_npm2,
+                force_n: 0.0,
+            });
+        }
+        for (c, role) in cfg.channels.iter().enumerate() {
+            let ok = match *role {
+                ChannelRole::WheelPan { wheel } => wheel < wheels.len(),
+                ChannelRole::DamperStroke { damper, .. } => damper < dampers.len(),
+            };
+            if !ok {
+                return Err(PlantError::Config(alloc::format!(
+                    "channel {c}: {role:?} refers to a missing element"
+                )));
+            }
+        }
+        let n_rows = rows.len() / n.max(1);
+        let stepper = ModalStepper::new(
+            model.modes.iter().map(|m| {
+                (
+                    2.0 * core::f64::consts::PI * m.frequency_hz,
+                    m.damping_ratio,
+                )
+            }),
+            DT_S,
+        );
+        let mut p = Self {
+            n,
+            stepper,
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            f: vec![0.0; n],
+            n_rows,
+            rows,
+            y: vec![0.0; n_rows],
+            yd: vec![0.0; n_rows],
+            row_f: vec![0.0; n_rows],
+            wheels,
+            dampers,
+            stops,
+            channels: cfg.channels.clone(),
+            speed: cfg.speed.clone(),
+            lateral_offset_m: cfg.lateral_offset_m,
+            t_s: 0.0,
+            s_m: cfg.start_u_m,
+            speed_mps: cfg.speed.at(0.0),
+            speed_override: None,
+            cycle: 0,
+        };
+        p.solve_static_equilibrium(model, road);
+        Ok(p)
+    }
+
+    /// Start-up equilibrium on the road under the wheels, with linearized tires: the
+    /// tire force deviations `u` and rigid-body coordinates satisfy
+    /// `y_w = h_w − u_w/k_w` with `y = Σ_flex R R^T u / ω² + R_rig q_rig` and no net force
+    /// on the rigid modes. A flat road at z = 0 gives exactly q = 0.
+    fn solve_static_equilibrium(&mut self, model: &Model, road: &RoadGrid) {
+        let nw = self.wheels.len();
+        let heights: Vec<f64> = self
+            .wheels
+            .iter()
+            .map(|w| self.road_under(w, road, 0.0))
+            .collect();
+        if nw == 0 || heights.iter().all(|h| *h == 0.0) {
+            self.settle_tires(road);
+            return;
+        }
+        let n = self.n;
+        let omega2: Vec<f64> = model
+            .modes
+            .iter()
+            .map(|m| {
+                let w = 2.0 * core::f64::consts::PI * m.frequency_hz;
+                w * w
+            })
+            .collect();
+        let rigid: Vec<usize> = (0..n)
+            .filter(|&j| {
+                omega2[j] < 1e-6
+                    && self
+                        .wheels
+                        .iter()
+                        .any(|w| self.rows[w.row_z * n + j].abs() > 1e-12)
+            })
+            .collect();
+        let m = nw + rigid.len();
+        let mut a = vec![0.0; m * m];
+        let mut b = vec![0.0; m];
+        for wi in 0..nw {
+            let rw = &self.rows[self.wheels[wi].row_z * n..][..n];
+            for vi in 0..nw {
+                let rv = &self.rows[self.wheels[vi].row_z * n..][..n];
+                let mut s = 0.0;
+                for j in 0..n {
+                    if omega2[j] >= 1e-6 {
+                        s += rw[j] * rv[j] / omega2[j];
+                    }
+                }
+                a[wi * m + vi] = s;
+            }
+            a[wi * m + wi] += 1.0 / self.wheels[wi].tire.vertical_stiffness_npm();
+            for (r, &j) in rigid.iter().enumerate() {
+                a[wi * m + nw + r] = rw[j];
+                a[(nw + r) * m + wi] = rw[j];
+            }
+            b[wi] = heights[wi];
+        }
+        let x = solve_dense(&mut a, &mut b, m);
+        for j in 0..n {
+            let mut s = 0.0;
+            if omega2[j] >= 1e-6 {
+                for wi in 0..nw {
+                    s += self.rows[self.wheels[wi].row_z * n + j] * x[wi] / omega2[j];
+                }
+            }
+            self.q[j] = s;
+        }
+        for (r, &j) in rigid.iter().enumerate() {
+            self.q[j] = x[nw + r];
+        }
+        self.settle_tires(road);
+    }
+
+    fn settle_tires(&mut self, road: &RoadGrid) {
+        self.update_rows(0.0);
+        for i in 0..self.wheels.len() {
+            let rim = self.rim_motion(i, 0.0);
+            self.wheels[i].tire.settle(road, &rim);
+        }
+    }
+
+    fn road_under(&self, w: &WheelEl, road: &RoadGrid, t_rel: f64) -> f64 {
+        let tr = TreadRoad::new(road, self.lateral_offset_m + w.y_m, w.width_m, w.lines);
+        tr.height_m(self.s_m + self.speed_mps * t_rel + w.x_m)
+    }
+
+    /// Row displacements at `q + dt_pred·q̇` and row velocities at `q̇`.
+    #[inline]
+    fn update_rows(&mut self, dt_pred: f64) {
+        let n = self.n;
+        for r in 0..self.n_rows {
+            let row = &self.rows[r * n..(r + 1) * n];
+            let (mut s, mut sd) = (0.0, 0.0);
+            for j in 0..n {
+                s += row[j] * self.q[j];
+                sd += row[j] * self.qd[j];
+            }
+            self.y[r] = s + dt_pred * sd;
+            self.yd[r] = sd;
+        }
+    }
+
+    #[inline]
+    fn rim_motion(&self, i: usize, t_rel: f64) -> RimMotion {
+        let w = &self.wheels[i];
+        RimMotion {
+            u_m: self.s_m + self.speed_mps * t_rel + w.x_m,
+            v_m: self.lateral_offset_m + w.y_m,
+            speed_mps: self.speed_mps,
+            z_m: self.y[w.row_z],
+            vz_mps: self.yd[w.row_z],
+            x_m: self.y[w.row_x],
+            vx_mps: self.yd[w.row_x],
+        }
+    }
+
+    /// Overrides the speed profile from the next step (operator command).
+    pub fn set_speed(&mut self, speed_mps: f64) {
+        self.speed_override = Some(speed_mps);
+    }
+
+    /// Advances one period: element forces at the predicted mid-step state, exact modal
+    /// step, then this cycle's setpoints. No allocation.
+    pub fn step(&mut self, road: &RoadGrid, feedback: &Feedback, setpoints: &mut Setpoints) {
+        let h = DT_S;
+        self.speed_mps = match self.speed_override {
+            Some(v) => v,
+            None => self.speed.at(self.t_s + 0.5 * h),
+        };
+        self.update_rows(0.5 * h);
+        self.row_f.fill(0.0);
+        // Tires.
+        for i in 0..self.wheels.len() {
+            let rim = self.rim_motion(i, 0.5 * h);
+            let w = &mut self.wheels[i];
+            w.out = w.tire.step(road, &rim, h);
+            self.row_f[w.row_z] += w.out.fz_n - w.static_load_n;
+            self.row_f[w.row_x] += w.out.fx_n;
+            let tr = TreadRoad::new(road, rim.v_m, w.width_m, w.lines);
+            w.pan_m = w.cam.at(&|u| tr.height_m(u), rim.u_m).height_m;
+        }
+        // Dampers: table force, or the specimen's measured force in the loop.
+        for (di, d) in self.dampers.iter_mut().enumerate() {
+            let (s, sd) = d.geo.stroke(&self.y, &self.yd);
+            d.stroke_m = s;
+            d.stroke_rate_mps = sd;
+            let mut force = table(&d.v, &d.f, sd);
+            for (c, role) in self.channels.iter().enumerate() {
+                if let ChannelRole::DamperStroke {
+                    damper,
+                    force_feedback: true,
+                } = *role
+                    && damper == di
+                    && c < feedback.n
+                {
+                    force = feedback.ch[c].force_n;
+                }
+            }
+            d.force_n = force;
+            // The damper resists extension: on the ends it pulls them together.
+            d.geo.apply(-force, &mut self.row_f);
+        }
+        for st in self.stops.iter_mut() {
+            let (s, _) = st.geo.stroke(&self.y, &self.yd);
+            let pen = match st.kind {
+                StopKind::Bump => -s - st.gap_m,
+                StopKind::Rebound => s - st.gap_m,
+            };
+            st.force_n = if pen > 0.0 {
+                st.k1 * pen + st.k2 * pen * pen
+            } else {
+                0.0
+            };
+            let push = match st.kind {
+                StopKind::Bump => st.force_n,
+                StopKind::Rebound => -st.force_n,
+            };
+            st.geo.apply(push, &mut self.row_f);
+        }
+        // Generalized forces f = Σ_r rowᵣ · Fᵣ.
+        let n = self.n;
+        self.f.fill(0.0);
+        for r in 0..self.n_rows {
+            let fr = self.row_f[r];
+            if fr != 0.0 {
+                let row = &self.rows[r * n..(r + 1) * n];
+                for j in 0..n {
+                    self.f[j] += fr * row[j];
+                }
+            }
+        }
+        self.stepper.step(&mut self.q, &mut self.qd, &self.f);
+        self.s_m += self.speed_mps * h;
+        self.t_s += h;
+        self.cycle += 1;
+        // Setpoints from the new state.
+        setpoints.cycle = self.cycle;
+        setpoints.n = self.channels.len();
+        for (c, role) in self.channels.iter().enumerate() {
+            let sp = &mut setpoints.ch[c];
+            match *role {
+                ChannelRole::WheelPan { wheel } => {
+                    let w = &self.wheels[wheel];
+                    sp.velocity_mps = (w.pan_m - sp.position_m) / h;
+                    sp.position_m = w.pan_m;
+                    sp.force_n = w.out.fz_n;
+                }
+                ChannelRole::DamperStroke { damper, .. } => {
+                    let d = &self.dampers[damper];
+                    sp.position_m = d.stroke_m;
+                    sp.velocity_mps = d.stroke_rate_mps;
+                    sp.force_n = d.force_n;
+                }
+            }
+        }
+    }
+
+    pub fn n_modes(&self) -> usize {
+        self.n
+    }
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+    pub fn qd(&self) -> &[f64] {
+        &self.qd
+    }
+    /// Mutable state access, for tests that start from a given modal state.
+    pub fn state_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        (&mut self.q, &mut self.qd)
+    }
+    pub fn time_s(&self) -> f64 {
+        self.t_s
+    }
+    pub fn distance_m(&self) -> f64 {
+        self.s_m
+    }
+    pub fn speed_mps(&self) -> f64 {
+        self.speed_mps
+    }
+    pub fn cycle(&self) -> u64 {
+        self.cycle
+    }
+    pub fn n_wheels(&self) -> usize {
+        self.wheels.len()
+    }
+    /// Last tire output of wheel `i` (total forces on the rim).
+    pub fn wheel(&self, i: usize) -> &TireOutput {
+        &self.wheels[i].out
+    }
+    /// Wheel-pan (effective road) height under wheel `i` (m).
+    pub fn pan_height_m(&self, i: usize) -> f64 {
+        self.wheels[i].pan_m
+    }
+    pub fn n_dampers(&self) -> usize {
+        self.dampers.len()
+    }
+    /// Damper force (N, resisting extension) and stroke (m) of damper `i`.
+    pub fn damper(&self, i: usize) -> (f64, f64) {
+        (self.dampers[i].force_n, self.dampers[i].stroke_m)
+    }
+    pub fn n_stops(&self) -> usize {
+        self.stops.len()
+    }
+    pub fn stop_force_n(&self, i: usize) -> f64 {
+        self.stops[i].force_n
+    }
+    /// Whether every modal coordinate is finite (a diverged plant is a fault, not a panic).
+    pub fn is_finite(&self) -> bool {
+        self.q.iter().chain(self.qd.iter()).all(|x| x.is_finite())
+    }
+    /// Component modal coordinates `η = map · q` (for logs or checks; `out` has the
+    /// component's mode count).
+    pub fn component_coordinates(&self, map: &[f64], out: &mut [f64]) {
+        let n = self.n;
+        for (k, o) in out.iter_mut().enumerate() {
+            let row = &map[k * n..(k + 1) * n];
+            let mut s = 0.0;
+            for j in 0..n {
+                s += row[j] * self.q[j];
+            }
+            *o = s;
+        }
+    }
+}
+
+/// Linear interpolation in an ascending table, slope-extrapolated beyond the ends.
+#[inline]
+fn table(x: &[f64], y: &[f64], v: f64) -> f64 {
+    let n = x.len();
+    // Binary search for the segment.
+    let (mut lo, mut hi) = (0usize, n - 1);
+    if v <= x[1] {
+        lo = 0;
+        hi = 1;
+    } else if v >= x[n - 2] {
+        lo = n - 2;
+        hi = n - 1;
+    } else {
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if x[mid] <= v { lo = mid } else { hi = mid }
+        }
+    }
+    y[lo] + (v - x[lo]) * (y[hi] - y[lo]) / (x[hi] - x[lo])
+}
+
+/// Gaussian elimination with full pivoting; unknowns whose pivot vanishes are set to 0.
+fn solve_dense(a: &mut [f64], b: &mut [f64], m: usize) -> Vec<f64> {
+    let mut perm: Vec<usize> = (0..m).collect();
+    let scale = a.iter().fold(0.0f64, |s, x| s.max(x.abs())).max(1e-300);
+    let mut rank = m;
+    for k in 0..m {
+        let (mut pi, mut pj, mut best) = (k, k, 0.0);
+        for i in k..m {
+            for j in k..m {
+                if a[i * m + j].abs() > best {
+                    best = a[i * m + j].abs();
+                    pi = i;
+                    pj = j;
+                }
+            }
+        }
+        if best <= 1e-12 * scale {
+            rank = k;
+            break;
+        }
+        for j in 0..m {
+            a.swap(k * m + j, pi * m + j);
+        }
+        b.swap(k, pi);
+        for i in 0..m {
+            a.swap(i * m + k, i * m + pj);
+        }
+        perm.swap(k, pj);
+        for i in k + 1..m {
+            let f = a[i * m + k] / a[k * m + k];
+            if f != 0.0 {
+                for j in k..m {
+                    a[i * m + j] -= f * a[k * m + j];
+                }
+                b[i] -= f * b[k];
+            }
+        }
+    }
+    let mut y = vec![0.0; m];
+    for k in (0..rank).rev() {
+        let mut s = b[k];
+        for j in k + 1..rank {
+            s -= a[k * m + j] * y[j];
+        }
+        y[k] = s / a[k * m + k];
+    }
+    let mut x = vec![0.0; m];
+    for k in 0..m {
+        x[perm[k]] = y[k];
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::TireParams;
+    use crate::synth;
+    use core::f64::consts::PI;
+
+    fn cfg(tire: TireKind, v: f64) -> PlantConfig {
+        PlantConfig {
+            tire,
+            speed: SpeedProfile::constant(v),
+            start_u_m: 0.0,
+            lateral_offset_m: 0.0,
+            channels: heapless::Vec::new(),
+        }
+    }
+
+    fn zero_crossing_hz(x: &[f64], dt: f64) -> f64 {
+        let idx: Vec<usize> = (1..x.len())
+            .filter(|&i| x[i - 1] < 0.0 && x[i] >= 0.0)
+            .collect();
+        (idx.len() - 1) as f64 / ((idx[idx.len() - 1] - idx[0]) as f64 * dt)
+    }
+
+    #[test]
+    fn mass_on_point_tire_rings_at_sqrt_k_over_m_and_conserves_energy() {
+        let tp = TireParams {
+            vertical_damping_nspm: 0.0,
+            ..Default::default()
+        };
+        let m_kg = 400.0;
+        let model = synth::mass_on_tire(m_kg, &tp, 9.81);
+        let z = [0.0f32; 2];
+        let road = RoadGrid::track(-1e3, 2e3, &z).unwrap();
+        let mut p = Plant::new(&model, &cfg(TireKind::Point, 0.0), &road).unwrap();
+        // 2 mm below equilibrium (q = y·sqrt(m)), released at rest: stays in contact.
+        p.state_mut().0[0] = -0.002 * m_kg.sqrt();
+        let (fb, mut sp) = (Feedback::new(0), Setpoints::new(0));
+        let k = tp.vertical_stiffness_npm;
+        let energy = |p: &Plant| {
+            let y = p.q()[0] / m_kg.sqrt();
+            0.5 * p.qd()[0] * p.qd()[0] + 0.5 * k * y * y
+        };
+        let e0 = energy(&p);
+        let mut ys = Vec::new();
+        let mut worst: f64 = 0.0;
+        for _ in 0..100_000 {
+            p.step(&road, &fb, &mut sp);
+            ys.push(p.q()[0]);
+            worst = worst.max(((energy(&p) - e0) / e0).abs());
+        }
+        let f = zero_crossing_hz(&ys, DT_S);
+        let f_exact = (k / m_kg).sqrt() / (2.0 * PI);
+        assert!((f - f_exact).abs() < 1e-3 * f_exact, "{f} vs {f_exact}");
+        // Midpoint-predicted force hold: the energy oscillates by about (ωh)²/4 within each
+        // period (the shadow energy of a symplectic map) and never drifts over 1e5 steps.
+        let wh = 2.0 * PI * f_exact * DT_S;
+        assert!(worst < wh * wh / 2.0, "energy error {worst:e}");
+        // The same run with the naive start-of-step force hold would grow energy by
+        // (1 + (ωh)²/2)^(steps/2): here that is a factor > 10.
+        assert!((1.0 + wh * wh / 2.0f64).powf(50_000.0) > 10.0);
+    }
+
+    #[test]
+    fn mass_on_ring_tire_rings_at_the_series_stiffness() {
+        let tp = TireParams {
+            vertical_damping_nspm: 0.0,
+            residual_damping_nspm: 0.0,
+            ..Default::default()
+        };
+        let m_kg = 400.0;
+        let model = synth::mass_on_tire(m_kg, &tp, 9.81);
+        let z = [0.0f32; 2];
+        let road = RoadGrid::track(-1e3, 2e3, &z).unwrap();
+        let mut p = Plant::new(&model, &cfg(TireKind::Ring, 10.0), &road).unwrap();
+        p.state_mut().0[0] = -0.002 * m_kg.sqrt();
+        let (fb, mut sp) = (Feedback::new(0), Setpoints::new(0));
+        let mut ys = Vec::new();
+        for _ in 0..3000 {
+            p.step(&road, &fb, &mut sp);
+            ys.push(p.q()[0]);
+        }
+        let f = zero_crossing_hz(&ys, DT_S);
+        // Two-mass system (M on the sidewall spring, belt on the residual spring): the lower
+        // frequency from the 2×2 eigenproblem.
+        let (kb, kr, mb) = (
+            tp.sidewall_stiffness_z_npm,
+            tp.residual_stiffness_npm,
+            tp.belt_mass_kg,
+        );
+        let (a, b, c) = (m_kg * mb, -(kb * mb + (kb + kr) * m_kg), kb * kr);
+        let w2 = (-b - (b * b - 4.0 * a * c).sqrt()) / (2.0 * a);
+        let f_exact = w2.sqrt() / (2.0 * PI);
+        assert!((f - f_exact).abs() < 0.01 * f_exact, "{f} vs {f_exact}");
+        assert!((f_exact - (230e3 / m_kg).sqrt() / (2.0 * PI)).abs() < 0.05 * f_exact);
+    }
+
+    #[test]
+    fn full_car_rests_exactly_on_a_flat_road_and_settles_on_an_uneven_start() {
+        let model = synth::full_car(
+            &synth::CarParams::default(),
+            &TireParams::default(),
+            0,
+            false,
+            1,
+        );
+        let z = [0.0f32; 2];
+        let road = RoadGrid::track(-1e3, 2e3, &z).unwrap();
+        let mut p = Plant::new(&model, &cfg(TireKind::Point, 0.0), &road).unwrap();
+        let (fb, mut sp) = (Feedback::new(0), Setpoints::new(0));
+        for _ in 0..2000 {
+            p.step(&road, &fb, &mut sp);
+        }
+        assert!(p.q().iter().all(|x| *x == 0.0), "{:?}", p.q());
+        // A 3D road, raised 20 mm and cross-sloped 2 %: the start-up solve puts the car at
+        // rest (wheel-centre velocities stay below 0.1 mm/s with the dampers inert).
+        let (nu, nv) = (3, 3);
+        let mut zz = [0f32; 9];
+        for iu in 0..nu {
+            for iv in 0..nv {
+                zz[iu * nv + iv] = (0.02 + 0.02 * (iv as f64 - 1.0)) as f32;
+            }
+        }
+        let road = RoadGrid::new(-100.0, 100.0, nu, -1.0, 1.0, nv, &zz).unwrap();
+        let mut p = Plant::new(&model, &cfg(TireKind::Point, 0.0), &road).unwrap();
+        let mut worst: f64 = 0.0;
+        for _ in 0..1000 {
+            p.step(&road, &fb, &mut sp);
+            for i in 0..4 {
+                worst = worst.max((p.wheel(i).fz_n - model.wheels[i].static_load_n).abs());
+            }
+        }
+        assert!(worst < 1.0, "tire force deviation {worst} N");
+    }
+}
