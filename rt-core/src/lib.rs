@@ -20,5 +20,6 @@ pub mod modal;
 pub mod model;
 pub mod plant;
 pub mod road;
+pub mod supervisor;
 pub mod synth;
 pub mod tire;
