@@ -23,20 +23,27 @@ fn std_id(raw: u16) -> Id {
 /// Reads one frame with a generous deadline (the guest is emulated and jittery); the
 /// deadline only bounds a failing test, it asserts nothing about timing.
 fn read_classic(sock: &CanSocket) -> CanFrame {
-    sock.read_frame_timeout(Duration::from_secs(10)).expect("a classic frame within 10 s")
+    sock.read_frame_timeout(Duration::from_secs(10))
+        .expect("a classic frame within 10 s")
 }
 
 fn read_any(sock: &CanFdSocket) -> CanAnyFrame {
-    sock.read_frame_timeout(Duration::from_secs(10)).expect("a frame within 10 s")
+    sock.read_frame_timeout(Duration::from_secs(10))
+        .expect("a frame within 10 s")
 }
 
 #[test]
 fn classic_frames_both_ways() {
-    let Some(iface) = tests::can_iface("classic_frames_both_ways") else { return };
+    let Some(iface) = tests::can_iface("classic_frames_both_ways") else {
+        return;
+    };
     let a = CanSocket::open(&iface).expect("open socket a");
     let b = CanSocket::open(&iface).expect("open socket b");
     // The tests of this file run in parallel on one interface: each listens to its own IDs.
-    let mine = [CanFilter::new(0x111, 0x7FF), CanFilter::new(0x1234_5678 | EFF, 0x1FFF_FFFF | EFF)];
+    let mine = [
+        CanFilter::new(0x111, 0x7FF),
+        CanFilter::new(0x1234_5678 | EFF, 0x1FFF_FFFF | EFF),
+    ];
     a.set_filters(&mine).unwrap();
     b.set_filters(&mine).unwrap();
 
@@ -98,7 +105,9 @@ fn fd_frames_both_ways_and_classic_on_fd_socket() {
 
 #[test]
 fn kernel_id_filters() {
-    let Some(iface) = tests::can_iface("kernel_id_filters") else { return };
+    let Some(iface) = tests::can_iface("kernel_id_filters") else {
+        return;
+    };
     let tx = CanSocket::open(&iface).unwrap();
     let rx = CanSocket::open(&iface).unwrap();
     // Accept only TPDO1 of nodes 0x00..0x7F (0x180..0x1FF): id & 0x780 == 0x180.
@@ -106,14 +115,17 @@ fn kernel_id_filters() {
     rx.set_nonblocking(true).unwrap();
 
     for id in [0x080u16, 0x201, 0x181, 0x701, 0x1FF, 0x280] {
-        tx.write_frame(&CanDataFrame::new(std_id(id), &[id as u8]).unwrap()).unwrap();
+        tx.write_frame(&CanDataFrame::new(std_id(id), &[id as u8]).unwrap())
+            .unwrap();
     }
     let mut got = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(10);
     while got.len() < 2 && Instant::now() < deadline {
         match rx.read_frame() {
             Ok(f) => got.push(f.raw_id()),
-            Err(e) if e.kind() == ErrorKind::WouldBlock => std::thread::sleep(Duration::from_millis(1)),
+            Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                std::thread::sleep(Duration::from_millis(1))
+            }
             Err(e) => panic!("read: {e}"),
         }
     }
@@ -128,7 +140,9 @@ fn kernel_id_filters() {
 
 #[test]
 fn nonblocking_read_returns_would_block() {
-    let Some(iface) = tests::can_iface("nonblocking_read_returns_would_block") else { return };
+    let Some(iface) = tests::can_iface("nonblocking_read_returns_would_block") else {
+        return;
+    };
     let rx = CanSocket::open(&iface).unwrap();
     rx.set_filters(&[CanFilter::new(0x7EF, 0x7FF)]).unwrap();
     rx.set_nonblocking(true).unwrap();
@@ -142,7 +156,8 @@ fn nonblocking_read_returns_would_block() {
     assert!(t0.elapsed() < Duration::from_secs(2));
 
     let tx = CanSocket::open(&iface).unwrap();
-    tx.write_frame(&CanDataFrame::new(std_id(0x7EF), &[1, 2]).unwrap()).unwrap();
+    tx.write_frame(&CanDataFrame::new(std_id(0x7EF), &[1, 2]).unwrap())
+        .unwrap();
     let deadline = Instant::now() + Duration::from_secs(10);
     loop {
         match rx.read_frame() {
