@@ -6,5 +6,6 @@
 //! rainflow and fatigue damage → reports. The specification is chapter 2 of the seed thesis.
 #![forbid(unsafe_code)]
 
+pub mod matrix_io;
 pub mod report;
 pub mod superelement;
