@@ -6,6 +6,8 @@
 //! rainflow and fatigue damage → reports. The specification is chapter 2 of the seed thesis.
 #![forbid(unsafe_code)]
 
+pub mod eigen;
+pub mod fe;
 pub mod matrix_io;
 pub mod report;
 pub mod superelement;

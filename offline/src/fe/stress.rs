@@ -1,0 +1,92 @@
+//! Nodal stress recovery: element stresses evaluated at the element nodes and averaged
+//! over the elements that share a node, for any number of displacement fields at once
+//! (every mode of a component gets a stress shape this way).
+
+use super::assembly::DofMap;
+use super::mesh::Mesh;
+use super::{beam, hex8};
+use rayon::prelude::*;
+
+/// Stress tensors (σxx, σyy, σzz, τxy, τyz, τzx; Pa) at every mesh node for each field.
+/// `fields[f]` is a vector over the independent DOFs; the result is `[field][node]`.
+/// Nodes that belong to no element (spider masters) get zeros.
+pub fn nodal_stress(mesh: &Mesh, dofs: &DofMap, fields: &[&[f64]]) -> Vec<Vec<[f64; 6]>> {
+    let nn = mesh.nodes_m.len();
+    let nf = fields.len();
+    let mut count = vec![0u32; nn];
+    for h in &mesh.hexes {
+        for &a in &h.nodes {
+            count[a] += 1;
+        }
+    }
+    for b in &mesh.beams {
+        for &a in &b.nodes {
+            count[a] += 1;
+        }
+    }
+    // Each field is independent: parallel over fields, elements in a fixed order inside.
+    let ops: Vec<Option<nalgebra::SMatrix<f64, 48, 24>>> = mesh
+        .hexes
+        .par_iter()
+        .map(|h| {
+            let x: [[f64; 3]; 8] = std::array::from_fn(|a| mesh.nodes_m[h.nodes[a]]);
+            hex8::stress_operator(&x, &h.material)
+        })
+        .collect();
+    (0..nf)
+        .into_par_iter()
+        .map(|f| {
+            let x = fields[f];
+            let mut out = vec![[0.0; 6]; nn];
+            for (h, op) in mesh.hexes.iter().zip(&ops) {
+                let Some(op) = op else { continue };
+                let mut ue = nalgebra::SVector::<f64, 24>::zeros();
+                for a in 0..8 {
+                    let d = dofs.node_displacement(h.nodes[a], x);
+                    ue[3 * a] = d[0];
+                    ue[3 * a + 1] = d[1];
+                    ue[3 * a + 2] = d[2];
+                }
+                let s = op * ue;
+                for a in 0..8 {
+                    for c in 0..6 {
+                        out[h.nodes[a]][c] += s[6 * a + c];
+                    }
+                }
+            }
+            for b in &mesh.beams {
+                let d1 = dofs.node_displacement(b.nodes[0], x);
+                let d2 = dofs.node_displacement(b.nodes[1], x);
+                let ue: [f64; 12] = std::array::from_fn(|i| if i < 6 { d1[i] } else { d2[i - 6] });
+                let s = beam::nodal_stress(
+                    mesh.nodes_m[b.nodes[0]],
+                    mesh.nodes_m[b.nodes[1]],
+                    b.orientation,
+                    &b.section,
+                    &b.material,
+                    &ue,
+                );
+                for e in 0..2 {
+                    for c in 0..6 {
+                        out[b.nodes[e]][c] += s[e][c];
+                    }
+                }
+            }
+            for (a, o) in out.iter_mut().enumerate() {
+                if count[a] > 0 {
+                    let w = 1.0 / count[a] as f64;
+                    o.iter_mut().for_each(|v| *v *= w);
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// Von Mises equivalent stress of a tensor (σxx, σyy, σzz, τxy, τyz, τzx).
+pub fn von_mises(s: &[f64; 6]) -> f64 {
+    let [a, b, c, xy, yz, zx] = *s;
+    (0.5 * ((a - b).powi(2) + (b - c).powi(2) + (c - a).powi(2))
+        + 3.0 * (xy * xy + yz * yz + zx * zx))
+        .sqrt()
+}
