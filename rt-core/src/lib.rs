@@ -14,12 +14,18 @@ extern crate alloc;
 
 pub mod contact;
 pub mod crc32;
+#[cfg(feature = "std")]
+pub mod exec;
+pub mod hist;
 pub mod io;
+pub mod log;
 pub mod math;
 pub mod modal;
 pub mod model;
 pub mod plant;
 pub mod road;
+#[cfg(feature = "std")]
+pub mod rtos;
 pub mod supervisor;
 pub mod synth;
 pub mod tire;

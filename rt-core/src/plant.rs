@@ -535,6 +535,10 @@ impl Plant {
     pub fn n_modes(&self) -> usize {
         self.n
     }
+    /// Number of actuator channels configured.
+    pub fn n_channels(&self) -> usize {
+        self.channels.len()
+    }
     pub fn q(&self) -> &[f64] {
         &self.q
     }

@@ -1,0 +1,534 @@
+//! The executive: the fixed 1 kHz loop in its own thread (named `vpg-rt`), read → update
+//! → write each cycle, with a real-time or a virtual clock.
+//!
+//! - `Realtime`: absolute deadlines with `clock_nanosleep(TIMER_ABSTIME)`; before the loop
+//!   the thread asks for SCHED_FIFO, locks memory, pins itself to a CPU and prefaults its
+//!   stack. Each request that is refused (no privilege) becomes a warning in the report and
+//!   the run goes on without it.
+//! - `Stepped`: a virtual clock that advances one period per cycle without waiting; the
+//!   same inputs give the same log bytes on any machine.
+//!
+//! Everything the loop touches is allocated before the first cycle (histograms, scratch,
+//! queues); in the loop there is no allocation, no lock and no blocking call but the timer.
+//! A cycle overruns when its work ends after the next deadline; overruns are counted and
+//! handed to the supervisor, whose verdict ends the run.
+
+use alloc::string::String;
+use alloc::vec;
+use alloc::vec::Vec;
+
+use crossbeam::queue::ArrayQueue;
+
+use crate::hist::{Histogram, Percentiles};
+use crate::io::{
+    CycleStatus, Fault, FaultKind, Feedback, OperatorCommand, RigBus, Setpoints, Supervisor,
+    Verdict,
+};
+use crate::log::{LogMsg, LogSink};
+use crate::model::Model;
+use crate::plant::{DT_S, Plant};
+use crate::road::RoadGrid;
+use crate::rtos;
+
+/// Which clock paces the loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ClockKind {
+    Realtime,
+    Stepped,
+}
+
+impl ClockKind {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ClockKind::Realtime => "realtime",
+            ClockKind::Stepped => "stepped",
+        }
+    }
+}
+
+/// Functions called on the RT thread: `(before the first cycle, after the last)`.
+pub type LoopHooks = (fn(), fn());
+
+/// How to run.
+#[derive(Clone, Debug)]
+pub struct ExecConfig {
+    pub clock: ClockKind,
+    /// Cycles of the run proper; then a normal stop is requested.
+    pub cycles: u64,
+    /// Most cycles allowed for the supervisor's ramp-down after the stop request.
+    pub max_ramp_cycles: u64,
+    pub rt_priority: i32,
+    /// CPU to pin to (`None`: the last CPU).
+    pub cpu: Option<usize>,
+    pub prefault_stack_bytes: usize,
+    /// Log the system modal coordinates every cycle.
+    pub log_modes: bool,
+    /// Called on the RT thread right before the first and after the last cycle (tests use
+    /// them to count allocations made by the loop alone).
+    pub loop_hooks: Option<LoopHooks>,
+}
+
+impl Default for ExecConfig {
+    fn default() -> Self {
+        Self {
+            clock: ClockKind::Stepped,
+            cycles: 1000,
+            max_ramp_cycles: 10_000,
+            rt_priority: 80,
+            cpu: None,
+            prefault_stack_bytes: 256 << 10,
+            log_modes: true,
+            loop_hooks: None,
+        }
+    }
+}
+
+/// How the run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunState {
+    Completed,
+    SafeStop,
+}
+
+impl RunState {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            RunState::Completed => "completed",
+            RunState::SafeStop => "safe_stop",
+        }
+    }
+}
+
+/// What a run reports.
+#[derive(Clone, Debug)]
+pub struct RunReport {
+    pub cycles: u64,
+    pub overruns: u64,
+    pub state: RunState,
+    pub faults: Vec<Fault>,
+    pub latency_us: Percentiles,
+    pub step_us: Percentiles,
+    pub warnings: Vec<String>,
+    pub log_dropped: u64,
+    pub thread_name: String,
+}
+
+/// Names of the per-cycle log channels for a plant built from `model`, in the order
+/// [`fill_channels`] writes them.
+pub fn channel_names(model: &Model, n_channels: usize) -> Vec<String> {
+    let mut v: Vec<String> = vec!["t_s".into(), "s_m".into(), "speed_mps".into()];
+    for w in &model.wheels {
+        for q in ["fz_n", "fx_n", "road_m", "deflection_m", "pan_m"] {
+            v.push(alloc::format!("{}.{q}", w.name));
+        }
+    }
+    for d in &model.dampers {
+        v.push(alloc::format!("{}.force_n", d.name));
+        v.push(alloc::format!("{}.stroke_m", d.name));
+    }
+    for s in &model.stops {
+        v.push(alloc::format!("{}.force_n", s.name));
+    }
+    for c in 0..n_channels {
+        for q in ["sp_position_m", "sp_force_n", "fb_position_m", "fb_force_n"] {
+            v.push(alloc::format!("ch{c}.{q}"));
+        }
+    }
+    v
+}
+
+/// Writes this cycle's channel values into `out` (length from [`channel_names`]).
+#[inline]
+pub fn fill_channels(p: &Plant, sp: &Setpoints, fb: &Feedback, out: &mut [f64]) {
+    let mut k = 0;
+    let mut put = |x: f64| {
+        if k < out.len() {
+            out[k] = x;
+        }
+        k += 1;
+    };
+    put(p.time_s());
+    put(p.distance_m());
+    put(p.speed_mps());
+    for i in 0..p.n_wheels() {
+        let w = p.wheel(i);
+        put(w.fz_n);
+        put(w.fx_n);
+        put(w.contact_height_m);
+        put(w.deflection_m);
+        put(p.pan_height_m(i));
+    }
+    for i in 0..p.n_dampers() {
+        let (f, s) = p.damper(i);
+        put(f);
+        put(s);
+    }
+    for i in 0..p.n_stops() {
+        put(p.stop_force_n(i));
+    }
+    for c in 0..sp.n {
+        put(sp.ch[c].position_m);
+        put(sp.ch[c].force_n);
+        put(fb.ch[c].position_m);
+        put(fb.ch[c].force_n);
+    }
+}
+
+fn fault_code(k: FaultKind) -> u16 {
+    k as u16
+}
+
+/// Runs the loop on a new thread `vpg-rt` and waits for it. `n_log_channels` is the
+/// length of [`channel_names`].
+pub fn run(
+    plant: &mut Plant,
+    road: &RoadGrid,
+    bus: &mut dyn RigBus,
+    supervisor: &mut dyn Supervisor,
+    sink: &LogSink,
+    operator: &ArrayQueue<OperatorCommand>,
+    n_log_channels: usize,
+    cfg: &ExecConfig,
+) -> RunReport {
+    std::thread::scope(|s| {
+        let h = std::thread::Builder::new()
+            .name("vpg-rt".into())
+            .stack_size(8 << 20)
+            .spawn_scoped(s, || {
+                rt_thread(
+                    plant,
+                    road,
+                    bus,
+                    supervisor,
+                    sink,
+                    operator,
+                    n_log_channels,
+                    cfg,
+                )
+            });
+        match h {
+            Ok(h) => h
+                .join()
+                .unwrap_or_else(|_| failed_report("the RT thread panicked")),
+            Err(e) => failed_report(&alloc::format!("cannot start the RT thread: {e}")),
+        }
+    })
+}
+
+fn failed_report(why: &str) -> RunReport {
+    RunReport {
+        cycles: 0,
+        overruns: 0,
+        state: RunState::SafeStop,
+        faults: vec![Fault {
+            kind: FaultKind::Other,
+            channel: None,
+            cycle: 0,
+            detail: 0,
+        }],
+        latency_us: Percentiles::default(),
+        step_us: Percentiles::default(),
+        warnings: vec![why.into()],
+        log_dropped: 0,
+        thread_name: String::new(),
+    }
+}
+
+fn rt_thread(
+    plant: &mut Plant,
+    road: &RoadGrid,
+    bus: &mut dyn RigBus,
+    supervisor: &mut dyn Supervisor,
+    sink: &LogSink,
+    operator: &ArrayQueue<OperatorCommand>,
+    n_log_channels: usize,
+    cfg: &ExecConfig,
+) -> RunReport {
+    let mut warnings = Vec::new();
+    let thread_name = std::thread::current().name().unwrap_or("").into();
+    if cfg.clock == ClockKind::Realtime {
+        let errs = |what: &str, e: i32| {
+            alloc::format!("{what} refused (errno {e}): running without it, latency will suffer")
+        };
+        if let Err(e) = rtos::lock_memory() {
+            warnings.push(errs("mlockall", e));
+        }
+        let cpu = cfg.cpu.unwrap_or(rtos::cpus().saturating_sub(1));
+        if let Err(e) = rtos::pin_to_cpu(cpu) {
+            warnings.push(errs(&alloc::format!("pinning to CPU {cpu}"), e));
+        }
+        if let Err(e) = rtos::set_fifo(cfg.rt_priority) {
+            warnings.push(errs(
+                &alloc::format!("SCHED_FIFO priority {}", cfg.rt_priority),
+                e,
+            ));
+        }
+        rtos::prefault_stack(cfg.prefault_stack_bytes);
+    }
+    // Configure-time allocation of everything the loop touches.
+    let mut lat = Histogram::new();
+    let mut step = Histogram::new();
+    let mut chan = vec![0.0; n_log_channels];
+    let n_ch = bus_channels(plant);
+    let mut fb = Feedback::new(n_ch);
+    let mut sp = Setpoints::new(n_ch);
+    let mut faults: heapless::Vec<Fault, 16> = heapless::Vec::new();
+    let period_ns = (DT_S * 1e9) as u64;
+    let mut overruns = 0u64;
+    let mut consecutive = 0u32;
+    let mut last_step_ns = 0u64;
+    let mut stop_requested = false;
+    let mut end_fault: Option<Fault> = None;
+    let mut cycle = 0u64;
+    let start_ns = rtos::monotonic_ns() + period_ns;
+    let mut deadline = start_ns;
+    if let Some((enter, _)) = cfg.loop_hooks {
+        enter();
+    }
+    loop {
+        let latency_ns = match cfg.clock {
+            ClockKind::Realtime => {
+                rtos::sleep_until_ns(deadline);
+                rtos::monotonic_ns().saturating_sub(deadline)
+            }
+            ClockKind::Stepped => 0,
+        };
+        let t0 = rtos::monotonic_ns();
+        let mut estop = false;
+        while let Some(cmd) = operator.pop() {
+            match cmd {
+                OperatorCommand::Stop => stop_requested = true,
+                OperatorCommand::EStop => estop = true,
+                OperatorCommand::SetSpeed { speed_mps } => {
+                    if speed_mps.is_finite() {
+                        plant.set_speed(speed_mps)
+                    }
+                }
+            }
+        }
+        if cycle >= cfg.cycles {
+            stop_requested = true;
+        }
+        bus.read(cycle, &mut fb);
+        plant.step(road, &fb, &mut sp);
+        let mut bus_fault = bus.poll_fault();
+        if !plant.is_finite() && bus_fault.is_none() {
+            bus_fault = Some(Fault {
+                kind: FaultKind::PlantDiverged,
+                channel: None,
+                cycle,
+                detail: 0,
+            });
+        }
+        let status = CycleStatus {
+            cycle,
+            overruns,
+            consecutive_overruns: consecutive,
+            latency_ns,
+            last_step_ns,
+            estop,
+            stop_requested,
+        };
+        if let Some(f) = bus_fault {
+            let _ = faults.push(f);
+            sink.push(LogMsg::Event {
+                cycle,
+                code: fault_code(f.kind),
+                channel: f.channel.map(|c| c as i16).unwrap_or(-1),
+                detail: f.detail,
+            });
+        }
+        let verdict = supervisor.supervise(&status, &fb, &mut sp, bus_fault);
+        bus.write(cycle, &sp);
+        fill_channels(plant, &sp, &fb, &mut chan);
+        sink.channels(cycle, &chan);
+        if cfg.log_modes {
+            sink.modal(cycle, plant.q());
+        }
+        let t1 = rtos::monotonic_ns();
+        last_step_ns = t1 - t0;
+        step.record_ns(last_step_ns);
+        lat.record_ns(latency_ns);
+        if cfg.clock == ClockKind::Realtime {
+            if t1 > deadline + period_ns {
+                overruns += 1;
+                consecutive += 1;
+                // Far behind: resynchronize instead of firing a burst of late cycles.
+                if t1 > deadline + 10 * period_ns {
+                    deadline = t1;
+                }
+            } else {
+                consecutive = 0;
+            }
+            deadline += period_ns;
+        }
+        cycle += 1;
+        match verdict {
+            Verdict::Finished { fault } => {
+                if let Some(f) = fault {
+                    if !faults.iter().any(|x| x == &f) {
+                        let _ = faults.push(f);
+                        sink.push(LogMsg::Event {
+                            cycle: f.cycle,
+                            code: fault_code(f.kind),
+                            channel: f.channel.map(|c| c as i16).unwrap_or(-1),
+                            detail: f.detail,
+                        });
+                    }
+                    end_fault = Some(f);
+                }
+                break;
+            }
+            Verdict::Run | Verdict::RampingDown => {}
+        }
+        if cycle > cfg.cycles + cfg.max_ramp_cycles {
+            let f = Fault {
+                kind: FaultKind::Other,
+                channel: None,
+                cycle,
+                detail: 0,
+            };
+            let _ = faults.push(f);
+            end_fault = Some(f);
+            warnings.push("the supervisor did not finish its ramp-down in time".into());
+            break;
+        }
+    }
+    if let Some((_, leave)) = cfg.loop_hooks {
+        leave();
+    }
+    RunReport {
+        cycles: cycle,
+        overruns,
+        state: if end_fault.is_some() || !faults.is_empty() {
+            RunState::SafeStop
+        } else {
+            RunState::Completed
+        },
+        faults: faults.iter().copied().collect(),
+        latency_us: lat.percentiles(),
+        step_us: step.percentiles(),
+        warnings,
+        log_dropped: sink.dropped(),
+        thread_name,
+    }
+}
+
+fn bus_channels(p: &Plant) -> usize {
+    p.n_channels()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::{ChannelRole, FollowerActuator, PassThrough};
+    use crate::log::{LogHeader, Logger, parse};
+    use crate::model::TireParams;
+    use crate::plant::{PlantConfig, SpeedProfile};
+    use crate::synth;
+    use crate::tire::TireKind;
+
+    /// A 20 mm, 0.5 m long bump at u = 10 m on a flat road.
+    fn bump_road() -> alloc::vec::Vec<f32> {
+        (0..4000)
+            .map(|i| if (1000..1050).contains(&i) { 0.02 } else { 0.0 })
+            .collect()
+    }
+
+    fn run_once(clock: ClockKind) -> (RunReport, alloc::vec::Vec<u8>) {
+        let model = synth::full_car(
+            &synth::CarParams::default(),
+            &TireParams::default(),
+            0,
+            false,
+            1,
+        );
+        let z = bump_road();
+        let road = RoadGrid::track(0.0, 0.01, &z).unwrap();
+        let mut channels = heapless::Vec::new();
+        for w in 0..4 {
+            channels.push(ChannelRole::WheelPan { wheel: w }).unwrap();
+        }
+        let cfg = PlantConfig {
+            tire: TireKind::Point,
+            speed: SpeedProfile::constant(10.0),
+            start_u_m: 0.0,
+            lateral_offset_m: 0.0,
+            channels,
+        };
+        let mut plant = Plant::new(&model, &cfg, &road).unwrap();
+        let names = channel_names(&model, 4);
+        let header = LogHeader {
+            model: model.name.clone(),
+            tire: "point".into(),
+            clock: clock.as_str().into(),
+            seed: 1,
+            dt_s: DT_S,
+            speed_mps: 10.0,
+            channels: names.clone(),
+            modes: model.n_modes() as u32,
+            components: alloc::vec![],
+        };
+        let (logger, sink) = Logger::start(alloc::vec::Vec::new(), header, 1 << 16).unwrap();
+        let mut bus = FollowerActuator::new(4, 50.0, DT_S);
+        let ops = ArrayQueue::new(8);
+        let ex = ExecConfig {
+            clock,
+            cycles: 1500,
+            ..Default::default()
+        };
+        let rep = run(
+            &mut plant,
+            &road,
+            &mut bus,
+            &mut PassThrough,
+            &sink,
+            &ops,
+            names.len(),
+            &ex,
+        );
+        let (bytes, _) = logger
+            .finish(rep.cycles, rep.overruns, rep.state.as_str())
+            .unwrap();
+        (rep, bytes)
+    }
+
+    #[test]
+    fn stepped_runs_complete_and_are_bit_identical() {
+        let (a, la) = run_once(ClockKind::Stepped);
+        let (b, lb) = run_once(ClockKind::Stepped);
+        assert_eq!(b.cycles, a.cycles);
+        assert_eq!(a.state, RunState::Completed);
+        assert_eq!(a.cycles, 1501);
+        assert_eq!(a.thread_name, "vpg-rt");
+        assert_eq!(la, lb);
+        let p = parse(&la).unwrap();
+        let s = p.summary();
+        assert!(s.complete && s.dropped == 0 && s.records == 1501, "{s:?}");
+        // The bump reaches the front wheels at t = (10 − 1.1)/10 s: the wheel-pan setpoint
+        // (channel 0) follows the cam-filtered road and the actuator follows the setpoint.
+        let names = &p.header.channels;
+        let sp0 = names.iter().position(|n| n == "ch0.sp_position_m").unwrap();
+        let fb0 = names.iter().position(|n| n == "ch0.fb_position_m").unwrap();
+        let fz = names.iter().position(|n| n == "FL.fz_n").unwrap();
+        let rows = p.rows();
+        let peak_sp = rows.iter().map(|r| r.1[sp0]).fold(0.0, f64::max);
+        let peak_fb = rows.iter().map(|r| r.1[fb0]).fold(0.0, f64::max);
+        assert!(peak_sp > 0.015 && peak_sp <= 0.02 + 1e-9, "{peak_sp}");
+        assert!(
+            peak_fb > 0.8 * peak_sp && peak_fb <= peak_sp + 1e-9,
+            "{peak_fb}"
+        );
+        let fz_max = rows.iter().map(|r| r.1[fz]).fold(0.0, f64::max);
+        assert!(fz_max > 5000.0, "bump load {fz_max}");
+    }
+
+    #[test]
+    fn realtime_clock_runs_and_reports_latency() {
+        let (r, _) = run_once(ClockKind::Realtime);
+        assert_eq!(r.state, RunState::Completed);
+        assert!(r.latency_us.max > 0.0);
+        // On a shared machine overruns can happen, but not in most cycles.
+        assert!(r.overruns < r.cycles / 2, "{} overruns", r.overruns);
+    }
+}

@@ -1,0 +1,630 @@
+//! The run log: what the loop hands to the logger, and the crash-safe file format.
+//!
+//! ## From the loop
+//! The RT thread pushes fixed-size [`LogMsg`]s into a bounded lock-free queue
+//! (`crossbeam::queue::ArrayQueue`, allocated at start-up). A push never blocks: when the
+//! queue is full the message is dropped and counted ([`LogSink::dropped`]); the logger
+//! writes the count into the log, so a loss is never silent.
+//!
+//! ## The file
+//! `"VPGLOG\0\0"` · format version (u32 LE), then frames until the end:
+//! `payload length (u32 LE) · CRC-32 of the payload (u32 LE) · payload (postcard `Record`)`.
+//! The first frame is the [`LogHeader`], the last of a complete log the
+//! [`Record::Footer`]. A run killed mid-write leaves a torn last frame (short or failing
+//! its CRC): the reader reports where it starts and everything before it stays readable.
+
+use alloc::string::String;
+use alloc::vec::Vec;
+use serde::{Deserialize, Serialize};
+
+pub const MAGIC: [u8; 8] = *b"VPGLOG\0\0";
+pub const FORMAT_VERSION: u32 = 1;
+/// Channel values per message.
+pub const CHANNEL_CHUNK: usize = 32;
+/// Modal coordinates per message.
+pub const MODAL_CHUNK: usize = 64;
+/// Frames larger than this are refused by the reader as corruption.
+const MAX_FRAME: u32 = 64 << 20;
+
+/// A fixed-size message from the loop to the logger.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LogMsg {
+    /// Channel values `offset..offset+n` of a cycle (see [`LogHeader::channels`]).
+    Channels {
+        cycle: u64,
+        offset: u16,
+        n: u8,
+        vals: [f64; CHANNEL_CHUNK],
+    },
+    /// System modal coordinates `offset..offset+n` of a cycle.
+    Modal {
+        cycle: u64,
+        offset: u32,
+        n: u8,
+        vals: [f32; MODAL_CHUNK],
+    },
+    /// An event (fault, supervisor action) with its cycle.
+    Event {
+        cycle: u64,
+        code: u16,
+        channel: i16,
+        detail: u32,
+    },
+}
+
+/// What the log is about: written first.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LogHeader {
+    pub model: String,
+    pub tire: String,
+    pub clock: String,
+    pub seed: u64,
+    pub dt_s: f64,
+    pub speed_mps: f64,
+    /// Names of the per-cycle channels, with units in the names (`FL.fz_n`).
+    pub channels: Vec<String>,
+    /// Number of system modal coordinates logged per cycle (0: not logged).
+    pub modes: u32,
+    /// Components of the model: name and its number of modes (`η = map · q` offline).
+    pub components: Vec<(String, u32)>,
+}
+
+/// One frame's content.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Record {
+    Header(LogHeader),
+    Channels {
+        cycle: u64,
+        offset: u16,
+        vals: Vec<f64>,
+    },
+    Modal {
+        cycle: u64,
+        offset: u32,
+        vals: Vec<f32>,
+    },
+    Event {
+        cycle: u64,
+        code: u16,
+        channel: i16,
+        detail: u32,
+    },
+    /// Messages the loop could not queue so far (cumulative).
+    Dropped {
+        total: u64,
+    },
+    Footer {
+        cycles: u64,
+        dropped: u64,
+        overruns: u64,
+        state: String,
+    },
+}
+
+impl Record {
+    pub fn from_msg(m: &LogMsg) -> Self {
+        match *m {
+            LogMsg::Channels {
+                cycle,
+                offset,
+                n,
+                vals,
+            } => Record::Channels {
+                cycle,
+                offset,
+                vals: vals[..n as usize].to_vec(),
+            },
+            LogMsg::Modal {
+                cycle,
+                offset,
+                n,
+                vals,
+            } => Record::Modal {
+                cycle,
+                offset,
+                vals: vals[..n as usize].to_vec(),
+            },
+            LogMsg::Event {
+                cycle,
+                code,
+                channel,
+                detail,
+            } => Record::Event {
+                cycle,
+                code,
+                channel,
+                detail,
+            },
+        }
+    }
+}
+
+/// File header bytes.
+pub fn file_header() -> [u8; 12] {
+    let mut h = [0u8; 12];
+    h[..8].copy_from_slice(&MAGIC);
+    h[8..].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+    h
+}
+
+/// Appends one frame for `rec` to `out`.
+pub fn encode_frame(rec: &Record, out: &mut Vec<u8>) {
+    // Serializing our own plain types into a Vec cannot fail.
+    let payload = postcard::to_allocvec(rec).unwrap_or_default();
+    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    out.extend_from_slice(&crate::crc32::crc32(&payload).to_le_bytes());
+    out.extend_from_slice(&payload);
+}
+
+/// Why a log cannot be read at all.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LogError {
+    #[error("log: not a vpg log (bad magic at offset 0)")]
+    BadMagic,
+    #[error("log: format version {found}, this build reads {expected}")]
+    Version { found: u32, expected: u32 },
+    #[error("log: no header frame at offset 12 ({0})")]
+    NoHeader(String),
+}
+
+/// A log read back: every intact frame, and where (if anywhere) it stopped being intact.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParsedLog {
+    pub header: LogHeader,
+    pub records: Vec<Record>,
+    /// Byte offset of a torn or corrupt frame, and why; `None` when every byte was read.
+    pub torn_at: Option<(usize, String)>,
+}
+
+/// Parses a log, keeping every frame before the first bad one.
+pub fn parse(bytes: &[u8]) -> Result<ParsedLog, LogError> {
+    if bytes.len() < 12 || bytes[..8] != MAGIC {
+        return Err(LogError::BadMagic);
+    }
+    let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
+    if version != FORMAT_VERSION {
+        return Err(LogError::Version {
+            found: version,
+            expected: FORMAT_VERSION,
+        });
+    }
+    let mut off = 12;
+    let mut records = Vec::new();
+    let mut torn_at = None;
+    while off < bytes.len() {
+        match frame_at(bytes, off) {
+            Ok((rec, next)) => {
+                records.push(rec);
+                off = next;
+            }
+            Err(why) => {
+                torn_at = Some((off, why));
+                break;
+            }
+        }
+    }
+    let header = match records.first() {
+        Some(Record::Header(h)) => h.clone(),
+        _ => {
+            let why = torn_at
+                .as_ref()
+                .map(|t| t.1.clone())
+                .unwrap_or_else(|| "first frame is not a header".into());
+            return Err(LogError::NoHeader(why));
+        }
+    };
+    records.remove(0);
+    Ok(ParsedLog {
+        header,
+        records,
+        torn_at,
+    })
+}
+
+fn frame_at(bytes: &[u8], off: usize) -> Result<(Record, usize), String> {
+    let rest = &bytes[off..];
+    if rest.len() < 8 {
+        return Err(alloc::format!(
+            "frame header cut short ({} of 8 bytes)",
+            rest.len()
+        ));
+    }
+    let len = u32::from_le_bytes([rest[0], rest[1], rest[2], rest[3]]);
+    let crc = u32::from_le_bytes([rest[4], rest[5], rest[6], rest[7]]);
+    if len > MAX_FRAME {
+        return Err(alloc::format!("frame length {len} is implausible"));
+    }
+    let len = len as usize;
+    if rest.len() < 8 + len {
+        return Err(alloc::format!(
+            "frame payload cut short ({} of {len} bytes)",
+            rest.len() - 8
+        ));
+    }
+    let payload = &rest[8..8 + len];
+    let computed = crate::crc32::crc32(payload);
+    if computed != crc {
+        return Err(alloc::format!(
+            "frame checksum mismatch (stored {crc:#010x}, computed {computed:#010x})"
+        ));
+    }
+    let rec: Record =
+        postcard::from_bytes(payload).map_err(|e| alloc::format!("frame does not decode: {e}"))?;
+    Ok((rec, off + 8 + len))
+}
+
+/// Per-cycle view of a parsed log.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    /// Cycles with a complete channel record.
+    pub records: u64,
+    pub complete: bool,
+    pub dropped: u64,
+    pub events: u64,
+    pub footer: Option<(u64, u64, u64, String)>,
+}
+
+impl ParsedLog {
+    pub fn summary(&self) -> Summary {
+        let nch = self.header.channels.len();
+        let mut records = 0u64;
+        let mut dropped = 0u64;
+        let mut events = 0;
+        let mut footer = None;
+        let mut cur_cycle = u64::MAX;
+        let mut have = 0usize;
+        for r in &self.records {
+            match r {
+                Record::Channels { cycle, vals, .. } => {
+                    if *cycle != cur_cycle {
+                        cur_cycle = *cycle;
+                        have = 0;
+                    }
+                    have += vals.len();
+                    if have == nch {
+                        records += 1;
+                    }
+                }
+                Record::Dropped { total } => dropped = dropped.max(*total),
+                Record::Event { .. } => events += 1,
+                Record::Footer {
+                    cycles,
+                    dropped: d,
+                    overruns,
+                    state,
+                } => {
+                    dropped = dropped.max(*d);
+                    footer = Some((*cycles, *d, *overruns, state.clone()));
+                }
+                _ => {}
+            }
+        }
+        Summary {
+            records,
+            complete: footer.is_some() && self.torn_at.is_none(),
+            dropped,
+            events,
+            footer,
+        }
+    }
+
+    /// Complete cycles as rows: `(cycle, channel values)`; cycles with a dropped chunk
+    /// are left out.
+    pub fn rows(&self) -> Vec<(u64, Vec<f64>)> {
+        let nch = self.header.channels.len();
+        let mut out: Vec<(u64, Vec<f64>)> = Vec::new();
+        let mut cur: Option<(u64, Vec<f64>, usize)> = None;
+        for r in &self.records {
+            if let Record::Channels {
+                cycle,
+                offset,
+                vals,
+            } = r
+            {
+                if cur.as_ref().map(|c| c.0) != Some(*cycle) {
+                    if let Some((c, v, got)) = cur.take()
+                        && got == nch
+                    {
+                        out.push((c, v));
+                    }
+                    cur = Some((*cycle, alloc::vec![f64::NAN; nch], 0));
+                }
+                if let Some((_, v, got)) = cur.as_mut() {
+                    let o = *offset as usize;
+                    if o + vals.len() <= nch {
+                        v[o..o + vals.len()].copy_from_slice(vals);
+                        *got += vals.len();
+                    }
+                }
+            }
+        }
+        if let Some((c, v, got)) = cur
+            && got == nch
+        {
+            out.push((c, v));
+        }
+        out
+    }
+}
+
+#[cfg(feature = "std")]
+pub use sink::*;
+
+#[cfg(feature = "std")]
+mod sink {
+    use super::*;
+    use crossbeam::queue::ArrayQueue;
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+    /// The loop's end of the log queue.
+    #[derive(Debug, Clone)]
+    pub struct LogSink {
+        q: Arc<ArrayQueue<LogMsg>>,
+        dropped: Arc<AtomicU64>,
+    }
+
+    impl LogSink {
+        /// Never blocks; a full queue drops and counts.
+        #[inline]
+        pub fn push(&self, m: LogMsg) {
+            if self.q.push(m).is_err() {
+                self.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        pub fn dropped(&self) -> u64 {
+            self.dropped.load(Ordering::Relaxed)
+        }
+        /// Channel values of a cycle, chunked.
+        #[inline]
+        pub fn channels(&self, cycle: u64, vals: &[f64]) {
+            for (k, chunk) in vals.chunks(CHANNEL_CHUNK).enumerate() {
+                let mut a = [0.0; CHANNEL_CHUNK];
+                a[..chunk.len()].copy_from_slice(chunk);
+                self.push(LogMsg::Channels {
+                    cycle,
+                    offset: (k * CHANNEL_CHUNK) as u16,
+                    n: chunk.len() as u8,
+                    vals: a,
+                });
+            }
+        }
+        /// Modal coordinates of a cycle, chunked, as f32.
+        #[inline]
+        pub fn modal(&self, cycle: u64, q: &[f64]) {
+            for (k, chunk) in q.chunks(MODAL_CHUNK).enumerate() {
+                let mut a = [0.0f32; MODAL_CHUNK];
+                for (d, s) in a.iter_mut().zip(chunk) {
+                    *d = *s as f32;
+                }
+                self.push(LogMsg::Modal {
+                    cycle,
+                    offset: (k * MODAL_CHUNK) as u32,
+                    n: chunk.len() as u8,
+                    vals: a,
+                });
+            }
+        }
+    }
+
+    /// The logger thread's handle: drains the queue into a writer, frame by frame.
+    pub struct Logger<W> {
+        dropped: Arc<AtomicU64>,
+        done: Arc<AtomicBool>,
+        thread: std::thread::JoinHandle<std::io::Result<(W, u64)>>,
+    }
+
+    /// What the logger reports at the end.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub struct LogStats {
+        pub bytes: u64,
+        pub dropped: u64,
+    }
+
+    impl<W: std::io::Write + Send + 'static> Logger<W> {
+        /// Starts the logger thread `vpg-log` writing to `w` (header first). `capacity`
+        /// messages of queue are allocated here.
+        pub fn start(
+            mut w: W,
+            header: LogHeader,
+            capacity: usize,
+        ) -> std::io::Result<(Self, LogSink)> {
+            let q = Arc::new(ArrayQueue::new(capacity.max(16)));
+            let dropped = Arc::new(AtomicU64::new(0));
+            let done = Arc::new(AtomicBool::new(false));
+            let mut buf = Vec::with_capacity(1 << 16);
+            buf.extend_from_slice(&file_header());
+            encode_frame(&Record::Header(header), &mut buf);
+            w.write_all(&buf)?;
+            let (q2, d2, done2) = (q.clone(), dropped.clone(), done.clone());
+            let thread = std::thread::Builder::new()
+                .name("vpg-log".into())
+                .spawn(move || {
+                    let mut bytes = buf.len() as u64;
+                    let mut last_dropped = 0;
+                    let mut since_flush = std::time::Instant::now();
+                    loop {
+                        let finishing = done2.load(Ordering::Acquire);
+                        buf.clear();
+                        while let Some(m) = q2.pop() {
+                            encode_frame(&Record::from_msg(&m), &mut buf);
+                            if buf.len() > 1 << 20 {
+                                break;
+                            }
+                        }
+                        let d = d2.load(Ordering::Relaxed);
+                        if d != last_dropped {
+                            encode_frame(&Record::Dropped { total: d }, &mut buf);
+                            last_dropped = d;
+                        }
+                        if !buf.is_empty() {
+                            w.write_all(&buf)?;
+                            bytes += buf.len() as u64;
+                        }
+                        if since_flush.elapsed().as_millis() >= 100 {
+                            w.flush()?;
+                            since_flush = std::time::Instant::now();
+                        }
+                        if finishing && q2.is_empty() {
+                            break;
+                        }
+                        if buf.is_empty() {
+                            std::thread::sleep(std::time::Duration::from_millis(1));
+                        }
+                    }
+                    w.flush()?;
+                    Ok((w, bytes))
+                })?;
+            Ok((
+                Self {
+                    dropped: dropped.clone(),
+                    done,
+                    thread,
+                },
+                LogSink { q, dropped },
+            ))
+        }
+
+        /// Drains what is left, appends the final drop count and the footer, flushes, and
+        /// returns the writer (for the caller to sync and rename) with the totals.
+        pub fn finish(
+            self,
+            cycles: u64,
+            overruns: u64,
+            state: &str,
+        ) -> std::io::Result<(W, LogStats)> {
+            self.done.store(true, Ordering::Release);
+            let (mut w, mut bytes) = self
+                .thread
+                .join()
+                .unwrap_or_else(|_| Err(std::io::Error::other("logger thread panicked")))?;
+            let dropped = self.dropped.load(Ordering::Relaxed);
+            let mut buf = Vec::new();
+            encode_frame(&Record::Dropped { total: dropped }, &mut buf);
+            encode_frame(
+                &Record::Footer {
+                    cycles,
+                    dropped,
+                    overruns,
+                    state: state.into(),
+                },
+                &mut buf,
+            );
+            w.write_all(&buf)?;
+            w.flush()?;
+            bytes += buf.len() as u64;
+            Ok((w, LogStats { bytes, dropped }))
+        }
+    }
+}
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+    use alloc::vec;
+
+    fn header() -> LogHeader {
+        LogHeader {
+            model: "m".into(),
+            tire: "point".into(),
+            clock: "stepped".into(),
+            seed: 1,
+            dt_s: 1e-3,
+            speed_mps: 13.9,
+            channels: vec!["a".into(), "b".into()],
+            modes: 3,
+            components: vec![],
+        }
+    }
+
+    fn write_log(cycles: u64) -> Vec<u8> {
+        let (logger, sink) = Logger::start(Vec::new(), header(), 1024).unwrap();
+        for c in 0..cycles {
+            sink.channels(c, &[c as f64, -(c as f64)]);
+            sink.modal(c, &[0.1, 0.2, 0.3]);
+        }
+        let (bytes, stats) = logger.finish(cycles, 0, "completed").unwrap();
+        assert_eq!(stats.dropped, 0);
+        bytes
+    }
+
+    #[test]
+    fn round_trip_and_torn_tail() {
+        let bytes = write_log(100);
+        let p = parse(&bytes).unwrap();
+        assert_eq!(p.header, header());
+        let s = p.summary();
+        assert_eq!((s.records, s.complete, s.dropped), (100, true, 0));
+        let rows = p.rows();
+        assert_eq!(rows[42], (42, vec![42.0, -42.0]));
+        // Cut the file in the middle of a frame: torn tail detected, the rest readable.
+        let hdr_end =
+            12 + 8 + u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]) as usize;
+        assert!(matches!(
+            parse(&bytes[..hdr_end - 1]),
+            Err(LogError::NoHeader(_))
+        ));
+        for cut in [bytes.len() - 3, bytes.len() / 2, hdr_end + 5] {
+            let p = parse(&bytes[..cut]).unwrap();
+            let (off, why) = p.torn_at.clone().expect("torn tail detected");
+            assert!(off < cut && !why.is_empty());
+            let s = p.summary();
+            assert!(!s.complete);
+            assert!(s.records <= 100);
+            let rows = p.rows();
+            assert!(
+                rows.iter()
+                    .enumerate()
+                    .all(|(i, r)| r.0 == i as u64 && r.1[0] == i as f64)
+            );
+        }
+        // A flipped bit in the middle: reported as a checksum mismatch at that frame.
+        let mut bad = bytes.clone();
+        let mid = bytes.len() / 2;
+        bad[mid] ^= 1;
+        let p = parse(&bad).unwrap();
+        assert!(p.torn_at.is_some());
+        assert_eq!(parse(b"not a log at all").unwrap_err(), LogError::BadMagic);
+    }
+
+    #[test]
+    fn a_full_queue_drops_and_counts_without_blocking() {
+        // A writer that stalls (after the header) until released: the 16-message queue
+        // fills and every further push is dropped, quickly.
+        use std::sync::atomic::{AtomicBool, Ordering};
+        struct Gate(Vec<u8>, std::sync::Arc<AtomicBool>, usize);
+        impl std::io::Write for Gate {
+            fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+                self.2 += 1;
+                while self.2 > 1 && !self.1.load(Ordering::Acquire) {
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                }
+                self.0.extend_from_slice(b);
+                Ok(b.len())
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        let release = std::sync::Arc::new(AtomicBool::new(false));
+        let (logger, sink) =
+            Logger::start(Gate(Vec::new(), release.clone(), 0), header(), 16).unwrap();
+        let t0 = std::time::Instant::now();
+        for c in 0..10_000 {
+            sink.channels(c, &[1.0, 2.0]);
+            if c == 100 {
+                // Give the logger time to pop what is there and block in its write.
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+        }
+        assert!(t0.elapsed().as_millis() < 500, "pushing blocked");
+        release.store(true, Ordering::Release);
+        let dropped_now = sink.dropped();
+        assert!(dropped_now > 9800, "{dropped_now}");
+        let (w, stats) = logger.finish(10_000, 0, "completed").unwrap();
+        let p = parse(&w.0).unwrap();
+        let s = p.summary();
+        assert_eq!(s.dropped, stats.dropped);
+        assert_eq!(s.records + s.dropped, 10_000);
+    }
+}
