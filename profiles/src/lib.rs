@@ -9,9 +9,13 @@
 //! drive file and the real-time tire see the same effective road.
 #![forbid(unsafe_code)]
 
+pub mod belgian;
 pub mod laplace;
 pub mod moving_average;
+pub mod multivariate;
+pub mod obstacle;
 pub mod psd;
 pub mod rough;
 pub mod special;
 pub mod spectrum;
+pub mod surface;

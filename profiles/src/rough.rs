@@ -77,6 +77,10 @@ impl RoughRoad {
     pub fn excitation(&self, plan: &MovingAverage, rng: &mut impl Rng) -> Result<Vec<f64>, String> {
         let m = plan.circle_len();
         let dx = plan.dx_m();
+        if plan.variance_m2() == 0.0 {
+            // A zero spectrum (e.g. roughness switched off): any excitation gives a flat road.
+            return Ok(laplace::gaussian(m, rng));
+        }
         match self.excitation {
             Excitation::Gaussian => Ok(laplace::gaussian(m, rng)),
             Excitation::Laplace {
