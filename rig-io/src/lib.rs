@@ -10,8 +10,12 @@ pub mod e2e;
 pub mod frame;
 
 pub use frame::Frame;
+pub mod actuator;
 pub mod budget;
 pub mod bus;
 pub mod candump;
 pub mod dbc;
+pub mod drive;
+pub mod master;
 pub mod rig;
+pub mod virtual_rig;

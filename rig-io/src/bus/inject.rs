@@ -11,7 +11,7 @@
 //! ```text
 //! SPEC  := RULE { ";" RULE }
 //! RULE  := KIND [ ":" PARAM { "," PARAM } ]
-//! KIND  := drop | dup | delay | reorder | crc | counter | silence | errframe
+//! KIND  := drop | dup | delay | reorder | crc | counter | dlc | unknown | silence | errframe
 //! PARAM := id=COBID          only frames with this identifier (hex with 0x, or decimal)
 //!        | node=N            only frames of node N (any of its COB-IDs)
 //!        | from=CYCLE        first cycle the rule acts in (default 0)
@@ -21,8 +21,10 @@
 //!        | by=N              counter: how far the E2E counter jumps (default 3)
 //!        | type=busoff|passive|warning|overflow   errframe: the error reported (default busoff)
 //! ```
-//! `reorder` holds a matching frame back and sends it right behind the next frame that
-//! passes. `silence:node=N` drops every frame node N produces (TPDO, heartbeat, EMCY), as if its
+//! `reorder` swaps each pair of consecutive matching frames (the first is held until the
+//! second has passed). `dlc` removes the last data byte (a wrong length). `unknown:id=X`
+//! injects a frame with identifier X (eight zero bytes) into the receive path once per cycle
+//! of its window. `silence:node=N` drops every frame node N produces (TPDO, heartbeat, EMCY), as if its
 //! transceiver died. `errframe` injects one error frame into the receive path in every
 //! `every`-th cycle of its window. Example: `crc:node=2,from=100,until=110;silence:node=3,from=500`.
 
@@ -43,6 +45,8 @@ pub enum FaultKind {
     CorruptCrc,
     CounterJump { by: u8 },
     Silence,
+    Truncate,
+    UnknownFrame,
     ErrorFrame(ErrorKindInjected),
 }
 
@@ -199,10 +203,17 @@ pub fn parse_spec(spec: &str) -> Result<Vec<Rule>, InjectError> {
                 FaultKind::Silence
             }
             "errframe" => FaultKind::ErrorFrame(etype),
+            "dlc" => FaultKind::Truncate,
+            "unknown" => {
+                if rule.id.is_none() {
+                    return Err(err("unknown needs id=COBID".into()));
+                }
+                FaultKind::UnknownFrame
+            }
             k => {
                 return Err(err(format!(
                     "unknown fault {k:?} (expected drop, dup, delay, reorder, crc, counter, \
-                     silence or errframe)"
+                     dlc, unknown, silence or errframe)"
                 )));
             }
         };
@@ -224,6 +235,8 @@ pub struct InjectStats {
     pub crc_corrupted: u64,
     pub counter_jumps: u64,
     pub silenced: u64,
+    pub truncated: u64,
+    pub injected_frames: u64,
     pub error_frames: u64,
 }
 
@@ -317,6 +330,17 @@ impl<B: Bus> Inject<B> {
         }
         for i in 0..self.rules.len() {
             let r = self.rules[i].rule;
+            if r.kind == FaultKind::UnknownFrame
+                && self.cycle >= r.from
+                && self.cycle < r.until
+                && (self.cycle - r.from).is_multiple_of(r.every)
+                && self.rx_out.len() < QUEUE_CAPACITY
+                && let Some(id) = r.id
+                && let Ok(f) = Frame::classic(id, &[0; 8])
+            {
+                self.stats.injected_frames += 1;
+                self.rx_out.push_back(BusEvent::Frame(f));
+            }
             if let FaultKind::ErrorFrame(k) = r.kind
                 && self.cycle >= r.from
                 && self.cycle < r.until
@@ -347,7 +371,10 @@ impl<B: Bus> Inject<B> {
         let cycle = self.cycle;
         for i in 0..self.rules.len() {
             let r = self.rules[i].rule;
-            if cycle < r.from || cycle >= r.until || matches!(r.kind, FaultKind::ErrorFrame(_)) {
+            if cycle < r.from
+                || cycle >= r.until
+                || matches!(r.kind, FaultKind::ErrorFrame(_) | FaultKind::UnknownFrame)
+            {
                 continue;
             }
             if r.id.is_some_and(|id| id != f.id()) {
@@ -388,10 +415,23 @@ impl<B: Bus> Inject<B> {
                     }
                     return Ok(());
                 }
-                FaultKind::Reorder => {
-                    if st.held.is_none() {
+                FaultKind::Reorder => match st.held.take() {
+                    None => {
                         st.held = Some((dir, f));
                         return Ok(());
+                    }
+                    Some((d, h)) => {
+                        self.stats.reordered += 1;
+                        self.emit(dir, f)?;
+                        return self.emit(d, h);
+                    }
+                },
+                FaultKind::Truncate => {
+                    if !f.is_empty()
+                        && let Ok(t) = Frame::new(f.id(), &f.data()[..f.len() - 1], f.is_fd())
+                    {
+                        self.stats.truncated += 1;
+                        f = t;
                     }
                 }
                 FaultKind::CorruptCrc => {
@@ -410,18 +450,10 @@ impl<B: Bus> Inject<B> {
                         self.stats.counter_jumps += 1;
                     }
                 }
-                FaultKind::ErrorFrame(_) => {}
+                FaultKind::ErrorFrame(_) | FaultKind::UnknownFrame => {}
             }
         }
-        self.emit(dir, f)?;
-        // A held frame goes out right behind the frame that overtook it.
-        for i in 0..self.rules.len() {
-            if let Some((d, h)) = self.rules[i].held.take() {
-                self.stats.reordered += 1;
-                self.emit(d, h)?;
-            }
-        }
-        Ok(())
+        self.emit(dir, f)
     }
 }
 
@@ -591,11 +623,19 @@ mod tests {
         assert_eq!(syncs_before, 3);
 
         let (v, s) = run("reorder:node=1", 4);
-        assert_eq!(s.reordered, 4);
+        assert_eq!(s.reordered, 2);
         assert_eq!(v.len(), 12);
-        // Node 1's feedback now arrives after node 2's in every cycle.
-        let ids: Vec<u16> = v.iter().map(|f| f.id()).collect();
-        assert_eq!(&ids[..3], &[COB_SYNC, 0x182, 0x181]);
+        // Node 1's feedback of cycles 1 and 2 arrive swapped, in cycle 2.
+        let n1: Vec<u8> = v
+            .iter()
+            .filter(|f| f.id() == 0x181)
+            .map(|f| f.data()[1] & 0x0F)
+            .collect();
+        assert_eq!(n1, [1, 0, 3, 2]);
+
+        let (v, s) = run("dlc:id=0x182,from=2,until=3", 3);
+        assert_eq!(s.truncated, 1);
+        assert!(v.iter().any(|f| f.id() == 0x182 && f.len() == 7));
     }
 
     #[test]

@@ -1,0 +1,381 @@
+//! A virtual drive: one CANopen node that plays an actuator of the rig. It runs the NMT
+//! slave (boot-up, pre-operational, operational, stopped), the CiA 402 state machine, the
+//! servo-hydraulic actuator and its specimen, produces heartbeats and EMCY messages, and
+//! answers every SYNC with its feedback PDO.
+//!
+//! Timing follows CANopen synchronous PDOs: a setpoint received before SYNC n is applied at
+//! SYNC n; the physics then advances one cycle and the feedback sampled at its end is sent.
+//! Everything advances on SYNC, never on a wall clock, so a stepped run is deterministic.
+//!
+//! Internal faults (its own watchdogs) raise an EMCY and run the CiA 402 fault reaction: the
+//! drive ramps itself to neutral at a safe speed and then reports Fault.
+
+use crate::actuator::{SUBSTEPS, ServoActuator, ServoParams, Specimen};
+use crate::canopen::{Feedback, Message, NmtCommand, NmtState, PdoReceiver, PdoSender};
+use crate::cia402::{Cia402, DriveState};
+use crate::frame::Frame;
+use crate::rig::ActuatorConfig;
+
+/// EMCY error codes the virtual drive raises (CiA 301 / CiA 402 ranges).
+pub mod emcy {
+    /// Error reset or no error.
+    pub const NO_ERROR: u16 = 0x0000;
+    /// CiA 402 following error.
+    pub const FOLLOWING_ERROR: u16 = 0x8611;
+    /// RPDO timeout: setpoints stopped arriving while enabled.
+    pub const RPDO_TIMEOUT: u16 = 0x8250;
+    /// Protocol error: E2E checks of setpoints failed repeatedly.
+    pub const E2E_PROTOCOL: u16 = 0x8200;
+    /// Manufacturer-specific: the rod hit a mechanical end stop.
+    pub const END_STOP: u16 = 0xFF01;
+    /// Manufacturer-specific: load-cell force beyond the specimen's limit.
+    pub const OVERLOAD: u16 = 0xFF02;
+}
+
+/// Tunables of a virtual drive's own watchdogs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveConfig {
+    pub node: u8,
+    pub neutral_m: f64,
+    pub cycle_s: f64,
+    pub fd: bool,
+    pub heartbeat_every_cycles: u32,
+    /// SYNCs without a valid setpoint, while enabled, before the drive faults.
+    pub rpdo_timeout_cycles: u32,
+    /// Consecutive bad setpoint frames before the drive faults.
+    pub e2e_fault_count: u32,
+    pub following_error_m: f64,
+    pub overload_n: f64,
+    /// Speed of the drive's own fault-reaction ramp.
+    pub fault_ramp_mps: f64,
+}
+
+impl DriveConfig {
+    pub fn from_actuator(a: &ActuatorConfig, cycle_s: f64, fd: bool) -> Self {
+        Self {
+            node: a.node,
+            neutral_m: a.neutral_m,
+            cycle_s,
+            fd,
+            heartbeat_every_cycles: ((crate::budget::HEARTBEAT_PERIOD_S / cycle_s).round() as u32)
+                .max(1),
+            rpdo_timeout_cycles: 20,
+            e2e_fault_count: 10,
+            following_error_m: 0.02,
+            overload_n: 1.2 * a.max_force_n,
+            fault_ramp_mps: 0.05,
+        }
+    }
+}
+
+/// Statistics of one drive.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DriveStats {
+    pub syncs: u64,
+    pub setpoints: u64,
+    pub bad_frames: u64,
+    pub emcys: u64,
+}
+
+/// One virtual drive.
+#[derive(Debug, Clone)]
+pub struct VirtualDrive {
+    pub cfg: DriveConfig,
+    nmt: NmtState,
+    cia: Cia402,
+    pub actuator: ServoActuator,
+    pub specimen: Specimen,
+    force_n: f64,
+    tx: PdoSender,
+    rx: PdoReceiver,
+    pending_sp: Option<f64>,
+    demand_m: f64,
+    hold_m: f64,
+    since_rpdo: u32,
+    bad_in_row: u32,
+    since_heartbeat: u32,
+    fault_code: u16,
+    pub stats: DriveStats,
+    booted: bool,
+}
+
+impl VirtualDrive {
+    pub fn new(cfg: DriveConfig, servo: ServoParams, specimen: Specimen) -> Self {
+        let force = specimen.static_force_n();
+        Self {
+            actuator: ServoActuator::new(servo, cfg.neutral_m),
+            specimen,
+            force_n: force,
+            nmt: NmtState::BootUp,
+            cia: Cia402::new(),
+            tx: PdoSender::new(),
+            rx: PdoReceiver::new(2),
+            pending_sp: None,
+            demand_m: cfg.neutral_m,
+            hold_m: cfg.neutral_m,
+            since_rpdo: 0,
+            bad_in_row: 0,
+            since_heartbeat: 0,
+            fault_code: 0,
+            stats: DriveStats::default(),
+            booted: false,
+            cfg,
+        }
+    }
+
+    /// A drive for a rig actuator with the default servo and its specimen.
+    pub fn for_actuator(a: &ActuatorConfig, cycle_s: f64, fd: bool) -> Self {
+        let servo = ServoParams {
+            bandwidth_hz: a.bandwidth_hz,
+            valve_bandwidth_hz: 250.0,
+            valve_rate_per_s: 400.0,
+            max_velocity_mps: 1.25 * a.max_velocity_mps,
+            stall_force_n: 2.5 * a.max_force_n,
+            end_stop_m: a.neutral_m.abs() + 1.1 * a.stroke_m,
+        };
+        Self::new(
+            DriveConfig::from_actuator(a, cycle_s, fd),
+            servo,
+            Specimen::default_for(a.specimen),
+        )
+    }
+
+    pub fn nmt_state(&self) -> NmtState {
+        self.nmt
+    }
+    pub fn drive_state(&self) -> DriveState {
+        self.cia.state()
+    }
+    pub fn position_m(&self) -> f64 {
+        self.actuator.x_m
+    }
+    pub fn force_n(&self) -> f64 {
+        self.force_n
+    }
+    pub fn fault_code(&self) -> u16 {
+        self.fault_code
+    }
+
+    fn send(&self, m: Message, out: &mut impl FnMut(Frame)) {
+        if let Ok(f) = m.encode(self.cfg.fd) {
+            out(f);
+        }
+    }
+
+    /// Power-up: the boot-up message, then pre-operational.
+    pub fn boot(&mut self, out: &mut impl FnMut(Frame)) {
+        self.nmt = NmtState::PreOperational;
+        self.booted = true;
+        self.since_heartbeat = 0;
+        self.send(
+            Message::Heartbeat {
+                node: self.cfg.node,
+                state: NmtState::BootUp,
+            },
+            out,
+        );
+    }
+
+    fn raise(&mut self, code: u16, info: u8, out: &mut impl FnMut(Frame)) {
+        if matches!(
+            self.cia.state(),
+            DriveState::Fault | DriveState::FaultReactionActive
+        ) {
+            return;
+        }
+        self.fault_code = code;
+        // The fault reaction ramps from where the rod is now.
+        self.hold_m = self.actuator.x_m;
+        self.cia.fault();
+        self.stats.emcys += 1;
+        // Error register: bit 0 generic, bit 4 communication, bit 7 manufacturer.
+        let register = match code {
+            emcy::RPDO_TIMEOUT | emcy::E2E_PROTOCOL => 0x11,
+            emcy::END_STOP | emcy::OVERLOAD => 0x81,
+            _ => 0x01,
+        };
+        self.send(
+            Message::Emcy {
+                node: self.cfg.node,
+                code,
+                register,
+                info: [info, 0, 0, 0, 0],
+            },
+            out,
+        );
+    }
+
+    /// Handles one frame from the bus; replies go to `out`.
+    pub fn on_frame(&mut self, f: &Frame, out: &mut impl FnMut(Frame)) {
+        if !self.booted {
+            return;
+        }
+        let node = self.cfg.node;
+        match Message::decode(f) {
+            Ok(Message::Nmt { command, node: n }) if n == 0 || n == node => match command {
+                NmtCommand::Start => self.nmt = NmtState::Operational,
+                NmtCommand::Stop => self.nmt = NmtState::Stopped,
+                NmtCommand::EnterPreOperational => self.nmt = NmtState::PreOperational,
+                NmtCommand::ResetNode => {
+                    self.cia = Cia402::new();
+                    self.fault_code = 0;
+                    self.hold_m = self.actuator.x_m;
+                    self.tx = PdoSender::new();
+                    self.rx = PdoReceiver::new(2);
+                    self.boot(out);
+                }
+                NmtCommand::ResetCommunication => {
+                    self.tx = PdoSender::new();
+                    self.rx = PdoReceiver::new(2);
+                    self.boot(out);
+                }
+            },
+            Ok(Message::Sync { .. }) => self.on_sync(out),
+            Ok(Message::Setpoint { node: n, .. }) if n == node => {
+                if self.nmt != NmtState::Operational {
+                    return;
+                }
+                match self.rx.check(f) {
+                    Ok(_) => {
+                        let Ok(Message::Setpoint { setpoint, .. }) = Message::decode(f) else {
+                            return;
+                        };
+                        self.bad_in_row = 0;
+                        self.stats.setpoints += 1;
+                        let before = self.cia.state();
+                        let after = self.cia.apply(setpoint.controlword);
+                        if after.is_enabled() && !before.is_enabled() {
+                            self.hold_m = self.actuator.x_m;
+                        }
+                        if before == DriveState::Fault && after != DriveState::Fault {
+                            self.fault_code = 0;
+                            self.send(
+                                Message::Emcy {
+                                    node,
+                                    code: emcy::NO_ERROR,
+                                    register: 0,
+                                    info: [0; 5],
+                                },
+                                out,
+                            );
+                        }
+                        self.pending_sp = Some(setpoint.position_m);
+                    }
+                    Err(_) => self.bad_frame(out),
+                }
+            }
+            Err(_) => {
+                // A damaged frame addressed to us counts; others' traffic is not our concern.
+                if f.id() == crate::canopen::COB_RPDO1 + node as u16
+                    && self.nmt == NmtState::Operational
+                {
+                    self.bad_frame(out);
+                }
+            }
+            Ok(_) => {}
+        }
+    }
+
+    fn bad_frame(&mut self, out: &mut impl FnMut(Frame)) {
+        self.stats.bad_frames += 1;
+        self.bad_in_row += 1;
+        if self.bad_in_row >= self.cfg.e2e_fault_count && self.cia.state().is_enabled() {
+            self.raise(emcy::E2E_PROTOCOL, self.bad_in_row.min(255) as u8, out);
+        }
+    }
+
+    fn on_sync(&mut self, out: &mut impl FnMut(Frame)) {
+        self.stats.syncs += 1;
+        let dt = self.cfg.cycle_s;
+        let state = self.cia.state();
+        // What the position loop follows this cycle.
+        let (target, pressure) = match state {
+            DriveState::OperationEnabled if self.nmt == NmtState::Operational => {
+                if let Some(sp) = self.pending_sp.take() {
+                    self.since_rpdo = 0;
+                    self.demand_m = sp;
+                } else {
+                    self.since_rpdo += 1;
+                    if self.since_rpdo > self.cfg.rpdo_timeout_cycles {
+                        self.raise(emcy::RPDO_TIMEOUT, 0, out);
+                    }
+                }
+                (self.demand_m, true)
+            }
+            DriveState::FaultReactionActive | DriveState::QuickStopActive => {
+                let step = self.cfg.fault_ramp_mps * dt;
+                let d = self.cfg.neutral_m - self.hold_m;
+                self.hold_m += d.clamp(-step, step);
+                if (self.hold_m - self.cfg.neutral_m).abs() < 1e-9
+                    && (self.actuator.x_m - self.cfg.neutral_m).abs() < 1e-3
+                {
+                    self.cia.fault_reaction_done();
+                    self.cia.quick_stop_done();
+                }
+                (self.hold_m, true)
+            }
+            DriveState::SwitchedOn | DriveState::Fault => (self.hold_m, true),
+            _ => (self.hold_m, false),
+        };
+        if state.is_enabled() {
+            self.hold_m = self.actuator.x_m;
+        }
+        let h = dt / SUBSTEPS as f64;
+        let mut end_stop = false;
+        for _ in 0..SUBSTEPS {
+            let sp = pressure.then_some(target);
+            self.actuator.step(h, sp, 0.0, self.force_n);
+            end_stop |= self.actuator.at_end_stop;
+            self.force_n = self
+                .specimen
+                .step(h, self.actuator.x_m, self.actuator.v_mps);
+        }
+        if state.is_enabled() {
+            if end_stop {
+                self.raise(emcy::END_STOP, 0, out);
+            } else if (target - self.actuator.x_m).abs() > self.cfg.following_error_m {
+                self.raise(emcy::FOLLOWING_ERROR, 0, out);
+            } else if self.force_n.abs() > self.cfg.overload_n {
+                self.raise(emcy::OVERLOAD, 0, out);
+            }
+        }
+        if self.nmt == NmtState::Operational {
+            let counter = self.tx.next_counter();
+            self.send(
+                Message::Feedback {
+                    node: self.cfg.node,
+                    counter,
+                    feedback: Feedback {
+                        statusword: self.cia.state().statusword(),
+                        position_m: self.actuator.x_m,
+                        force_n: self.force_n,
+                    },
+                },
+                out,
+            );
+        }
+        self.since_heartbeat += 1;
+        if self.since_heartbeat >= self.cfg.heartbeat_every_cycles {
+            self.heartbeat(out);
+        }
+    }
+
+    /// Sends a heartbeat now (also used by the actuator process when SYNC is absent).
+    pub fn heartbeat(&mut self, out: &mut impl FnMut(Frame)) {
+        self.since_heartbeat = 0;
+        self.send(
+            Message::Heartbeat {
+                node: self.cfg.node,
+                state: self.nmt,
+            },
+            out,
+        );
+    }
+
+    /// The controller went silent (no SYNC for too long) while enabled: fault reaction.
+    pub fn sync_lost(&mut self, out: &mut impl FnMut(Frame)) {
+        if self.cia.state().is_enabled() {
+            self.raise(emcy::RPDO_TIMEOUT, 1, out);
+        }
+    }
+}

@@ -1,0 +1,513 @@
+//! The controller's side of the rig bus: `CanRig` implements `rt_core::io::RigBus`.
+//!
+//! **read** drains each bus without blocking: feedback PDOs (E2E-checked; a bad CRC,
+//! counter jump, repeat or wrong length is counted and the value is not used), heartbeats,
+//! EMCYs and error frames. It turns what it sees into the faults the supervisor latches:
+//! E2E errors beyond the limit within the window, heartbeat timeout, drive EMCY (or a drive
+//! reporting Fault in its statusword), bus-off. **write** sends each drive its setpoint PDO
+//! (with the CiA 402 controlword that walks it to Operation enabled), then SYNC on every bus.
+//! NMT start goes out before the first cycle, NMT stop with [`CanRig::stop_nodes`] (and on
+//! drop, so a run that ends any way leaves the nodes stopped).
+//!
+//! In stepped mode over a real bus, `read` may wait (bounded) for the feedback of the last
+//! SYNC so that a two-process run is deterministic.
+
+use crate::bus::{Bus, BusEvent};
+use crate::canopen::{
+    COB_EMCY, COB_HEARTBEAT, COB_TPDO1, DecodeError, Message, NmtCommand, NmtState, PdoReceiver,
+    PdoSender, SYNC_COUNTER_MAX, Setpoint,
+};
+use crate::cia402::{DriveState, controlword, controlword_toward_enabled};
+use crate::rig::RigConfig;
+use heapless::Deque;
+use rt_core::io::{Fault, FaultKind, Feedback, RigBus, Setpoints};
+use std::time::{Duration, Instant};
+
+/// Largest E2E error limit the window detector remembers.
+const MAX_E2E_LIMIT: usize = 64;
+
+/// Counters of the controller's bus traffic.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RigStats {
+    pub frames_tx: u64,
+    pub frames_rx: u64,
+    pub tx_errors: u64,
+    pub feedback_ok: u64,
+    pub bad_crc: u64,
+    pub counter_jumps: u64,
+    pub repeated: u64,
+    pub wrong_dlc: u64,
+    pub unknown_id: u64,
+    pub heartbeats: u64,
+    pub emcys: u64,
+    pub error_frames: u64,
+    pub error_passive: u64,
+    pub bus_off: u64,
+    pub feedback_timeouts: u64,
+}
+
+#[derive(Debug, Clone)]
+struct Chan {
+    node: u8,
+    bus: usize,
+    tx: PdoSender,
+    rx: PdoReceiver,
+    cw: u16,
+    drive: Option<DriveState>,
+    fb: rt_core::io::ChannelFeedback,
+    has_fb: bool,
+    fresh: bool,
+    last_hb_cycle: u64,
+    hb_state: Option<NmtState>,
+    hb_reported: bool,
+    fault_reported: bool,
+    err_cycles: [u64; MAX_E2E_LIMIT],
+    err_head: usize,
+    err_total: u64,
+    e2e_reported: bool,
+}
+
+/// The controller's end of the rig's CAN buses.
+pub struct CanRig {
+    buses: Vec<Box<dyn Bus>>,
+    fd: Vec<bool>,
+    chans: Vec<Chan>,
+    faults: Deque<Fault, 32>,
+    faults_lost: u64,
+    pub stats: RigStats,
+    sync_counter: u8,
+    cycle: u64,
+    dt_s: f64,
+    e2e_limit: usize,
+    e2e_window: u64,
+    hb_timeout: u64,
+    started: bool,
+    stopped: bool,
+    wait_feedback: Option<Duration>,
+    awaiting: usize,
+    bus_off_reported: bool,
+}
+
+impl CanRig {
+    /// A controller for `rig` over `buses` (one per `[[bus]]`, in order).
+    pub fn new(rig: &RigConfig, buses: Vec<Box<dyn Bus>>) -> Self {
+        assert_eq!(buses.len(), rig.buses.len(), "one bus per [[bus]]");
+        let s = &rig.supervisor;
+        let chans = rig
+            .actuators
+            .iter()
+            .map(|a| Chan {
+                node: a.node,
+                bus: rig.bus_index(&a.bus).expect("validated rig"),
+                tx: PdoSender::new(),
+                rx: PdoReceiver::new(1),
+                cw: 0,
+                drive: None,
+                fb: Default::default(),
+                has_fb: false,
+                fresh: false,
+                last_hb_cycle: 0,
+                hb_state: None,
+                hb_reported: false,
+                fault_reported: false,
+                err_cycles: [0; MAX_E2E_LIMIT],
+                err_head: 0,
+                err_total: 0,
+                e2e_reported: false,
+            })
+            .collect();
+        Self {
+            fd: rig.buses.iter().map(|b| b.fd).collect(),
+            buses,
+            chans,
+            faults: Deque::new(),
+            faults_lost: 0,
+            stats: RigStats::default(),
+            sync_counter: 0,
+            cycle: 0,
+            dt_s: rig.dt_s(),
+            e2e_limit: (s.e2e_error_limit as usize).clamp(1, MAX_E2E_LIMIT),
+            e2e_window: s.e2e_window_cycles as u64,
+            hb_timeout: s.heartbeat_timeout_cycles as u64,
+            started: false,
+            stopped: false,
+            wait_feedback: None,
+            awaiting: 0,
+            bus_off_reported: false,
+        }
+    }
+
+    /// In stepped runs over a real bus: wait up to `timeout` in `read` for every drive's
+    /// feedback to the last SYNC.
+    pub fn with_feedback_wait(mut self, timeout: Duration) -> Self {
+        self.wait_feedback = Some(timeout);
+        self
+    }
+
+    /// Kernel filter list for a bus: the COB-IDs the controller listens to.
+    pub fn filters_for(rig: &RigConfig, bus: &str) -> Vec<(u16, u16)> {
+        rig.actuators
+            .iter()
+            .filter(|a| a.bus == bus)
+            .flat_map(|a| {
+                let n = a.node as u16;
+                [
+                    (COB_TPDO1 + n, 0x7FF),
+                    (COB_HEARTBEAT + n, 0x7FF),
+                    (COB_EMCY + n, 0x7FF),
+                ]
+            })
+            .collect()
+    }
+
+    /// Faults that did not fit the queue.
+    pub fn faults_lost(&self) -> u64 {
+        self.faults_lost
+    }
+
+    /// Whether every drive reports Operation enabled.
+    pub fn all_enabled(&self) -> bool {
+        self.chans
+            .iter()
+            .all(|c| c.drive.is_some_and(|d| d.is_enabled()))
+    }
+
+    /// The drive state last reported by channel `i`.
+    pub fn drive_state(&self, i: usize) -> Option<DriveState> {
+        self.chans.get(i).and_then(|c| c.drive)
+    }
+
+    fn push_fault(&mut self, f: Fault) {
+        if self.faults.push_back(f).is_err() {
+            self.faults_lost += 1;
+        }
+    }
+
+    fn send(&mut self, bus: usize, m: Message) {
+        let fd = self.fd[bus];
+        if let Ok(f) = m.encode(fd) {
+            match self.buses[bus].send(&f) {
+                Ok(()) => self.stats.frames_tx += 1,
+                Err(_) => self.stats.tx_errors += 1,
+            }
+        }
+    }
+
+    /// NMT start of every node on every bus (sent before the first cycle).
+    pub fn start_nodes(&mut self) {
+        for b in 0..self.buses.len() {
+            self.send(
+                b,
+                Message::Nmt {
+                    command: NmtCommand::Start,
+                    node: 0,
+                },
+            );
+        }
+        self.started = true;
+    }
+
+    /// NMT stop of every node on every bus. Idempotent.
+    pub fn stop_nodes(&mut self) {
+        if self.stopped {
+            return;
+        }
+        self.stopped = true;
+        for b in 0..self.buses.len() {
+            self.send(
+                b,
+                Message::Nmt {
+                    command: NmtCommand::Stop,
+                    node: 0,
+                },
+            );
+        }
+    }
+
+    fn e2e_error(&mut self, i: usize, cycle: u64) {
+        let limit = self.e2e_limit;
+        let window = self.e2e_window;
+        let c = &mut self.chans[i];
+        c.err_cycles[c.err_head] = cycle;
+        c.err_head = (c.err_head + 1) % limit;
+        c.err_total += 1;
+        // The oldest of the last `limit` errors sits at the head.
+        if !c.e2e_reported
+            && c.err_total >= limit as u64
+            && cycle - c.err_cycles[c.err_head] < window
+        {
+            c.e2e_reported = true;
+            let f = Fault {
+                kind: FaultKind::E2eErrors,
+                channel: Some(i as u8),
+                cycle,
+                detail: limit as u32,
+            };
+            self.push_fault(f);
+        }
+    }
+
+    fn chan_of(&self, bus: usize, node: u8) -> Option<usize> {
+        self.chans
+            .iter()
+            .position(|c| c.bus == bus && c.node == node)
+    }
+
+    fn handle(&mut self, bus: usize, ev: BusEvent, cycle: u64) {
+        let f = match ev {
+            BusEvent::Error(e) => {
+                self.stats.error_frames += 1;
+                if e.error_passive() {
+                    self.stats.error_passive += 1;
+                }
+                if e.bus_off() {
+                    self.stats.bus_off += 1;
+                    if !self.bus_off_reported {
+                        self.bus_off_reported = true;
+                        self.push_fault(Fault {
+                            kind: FaultKind::BusOff,
+                            channel: None,
+                            cycle,
+                            detail: bus as u32,
+                        });
+                    }
+                }
+                return;
+            }
+            BusEvent::Frame(f) => f,
+        };
+        self.stats.frames_rx += 1;
+        let node = (f.id() & 0x7F) as u8;
+        let tpdo_chan = if f.id() & !0x7F == COB_TPDO1 {
+            self.chan_of(bus, node)
+        } else {
+            None
+        };
+        match Message::decode(&f) {
+            Ok(Message::Feedback { feedback, .. }) => {
+                let Some(i) = tpdo_chan else {
+                    self.stats.unknown_id += 1;
+                    return;
+                };
+                match self.chans[i].rx.check(&f) {
+                    Ok(_) => {
+                        self.stats.feedback_ok += 1;
+                        let dt = self.dt_s;
+                        let c = &mut self.chans[i];
+                        let v = if c.has_fb {
+                            (feedback.position_m - c.fb.position_m) / dt
+                        } else {
+                            0.0
+                        };
+                        if !c.fresh && self.awaiting > 0 {
+                            self.awaiting -= 1;
+                        }
+                        c.fb.position_m = feedback.position_m;
+                        c.fb.velocity_mps = v;
+                        c.fb.force_n = feedback.force_n;
+                        c.has_fb = true;
+                        c.fresh = true;
+                        let ds = DriveState::from_statusword(feedback.statusword);
+                        let was_enabled = c.drive.is_some_and(|d| d.is_enabled());
+                        c.drive = ds;
+                        if was_enabled
+                            && matches!(
+                                ds,
+                                Some(DriveState::Fault | DriveState::FaultReactionActive)
+                            )
+                            && !c.fault_reported
+                        {
+                            c.fault_reported = true;
+                            let f = Fault {
+                                kind: FaultKind::DriveEmcy,
+                                channel: Some(i as u8),
+                                cycle,
+                                detail: feedback.statusword as u32,
+                            };
+                            self.push_fault(f);
+                        }
+                    }
+                    Err(e) => {
+                        match e {
+                            DecodeError::CounterJump { .. } => self.stats.counter_jumps += 1,
+                            DecodeError::Repeated { .. } => self.stats.repeated += 1,
+                            _ => self.stats.bad_crc += 1,
+                        }
+                        self.e2e_error(i, cycle);
+                    }
+                }
+            }
+            Ok(Message::Heartbeat { node, state }) => {
+                self.stats.heartbeats += 1;
+                if let Some(i) = self.chan_of(bus, node) {
+                    let c = &mut self.chans[i];
+                    c.last_hb_cycle = cycle;
+                    let was = c.hb_state;
+                    c.hb_state = Some(state);
+                    // A node that boots again during the run lost its state: fault.
+                    if state == NmtState::BootUp && was.is_some() && self.started && cycle > 0 {
+                        let f = Fault {
+                            kind: FaultKind::Other,
+                            channel: Some(i as u8),
+                            cycle,
+                            detail: node as u32,
+                        };
+                        self.push_fault(f);
+                    }
+                }
+            }
+            Ok(Message::Emcy { node, code, .. }) => {
+                self.stats.emcys += 1;
+                if code != 0
+                    && let Some(i) = self.chan_of(bus, node)
+                {
+                    self.chans[i].fault_reported = true;
+                    self.push_fault(Fault {
+                        kind: FaultKind::DriveEmcy,
+                        channel: Some(i as u8),
+                        cycle,
+                        detail: code as u32,
+                    });
+                }
+            }
+            Ok(_) => {}
+            Err(e) => {
+                match e {
+                    DecodeError::WrongDlc { .. } => self.stats.wrong_dlc += 1,
+                    DecodeError::BadCrc { .. } => self.stats.bad_crc += 1,
+                    DecodeError::UnknownId { .. } => self.stats.unknown_id += 1,
+                    _ => self.stats.unknown_id += 1,
+                }
+                if let Some(i) = tpdo_chan {
+                    self.e2e_error(i, cycle);
+                }
+            }
+        }
+    }
+
+    fn drain(&mut self, cycle: u64) {
+        for b in 0..self.buses.len() {
+            // Bounded: a babbling bus cannot keep the loop here forever.
+            for _ in 0..256 {
+                match self.buses[b].recv() {
+                    Ok(Some(ev)) => self.handle(b, ev, cycle),
+                    Ok(None) => break,
+                    Err(_) => {
+                        self.stats.tx_errors += 1;
+                        break;
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl RigBus for CanRig {
+    fn read(&mut self, cycle: u64, fb: &mut Feedback) {
+        self.cycle = cycle;
+        for c in self.chans.iter_mut() {
+            c.fresh = false;
+        }
+        self.drain(cycle);
+        if let Some(timeout) = self.wait_feedback
+            && self.awaiting > 0
+        {
+            let end = Instant::now() + timeout;
+            'wait: while self.awaiting > 0 {
+                let now = Instant::now();
+                if now >= end {
+                    self.stats.feedback_timeouts += 1;
+                    break;
+                }
+                for b in 0..self.buses.len() {
+                    let slice = (end - now).min(Duration::from_millis(2));
+                    match self.buses[b].wait(slice) {
+                        Ok(Some(ev)) => {
+                            self.handle(b, ev, cycle);
+                            self.drain(cycle);
+                            continue 'wait;
+                        }
+                        Ok(None) => {}
+                        Err(_) => break 'wait,
+                    }
+                }
+            }
+        }
+        self.awaiting = 0;
+        for i in 0..self.chans.len() {
+            let c = &self.chans[i];
+            if !c.hb_reported && cycle.saturating_sub(c.last_hb_cycle) > self.hb_timeout {
+                self.chans[i].hb_reported = true;
+                self.push_fault(Fault {
+                    kind: FaultKind::HeartbeatTimeout,
+                    channel: Some(i as u8),
+                    cycle,
+                    detail: self.hb_timeout as u32,
+                });
+            }
+        }
+        fb.cycle = cycle;
+        fb.n = self.chans.len().min(rt_core::io::MAX_CHANNELS);
+        for (i, c) in self.chans.iter().take(fb.n).enumerate() {
+            fb.ch[i] = c.fb;
+            fb.ch[i].fresh = c.fresh;
+        }
+    }
+
+    fn write(&mut self, cycle: u64, sp: &Setpoints) {
+        if !self.started {
+            self.start_nodes();
+        }
+        if self.stopped {
+            return;
+        }
+        for i in 0..self.chans.len() {
+            let c = &mut self.chans[i];
+            c.cw = match c.drive {
+                Some(d) if d.is_enabled() => controlword::ENABLE_OPERATION,
+                d => controlword_toward_enabled(d, c.cw),
+            };
+            let position_m = if i < sp.n {
+                sp.ch[i].position_m
+            } else {
+                c.fb.position_m
+            };
+            let counter = c.tx.next_counter();
+            let (bus, node, cw) = (c.bus, c.node, c.cw);
+            self.send(
+                bus,
+                Message::Setpoint {
+                    node,
+                    counter,
+                    setpoint: Setpoint {
+                        controlword: cw,
+                        position_m,
+                    },
+                },
+            );
+        }
+        self.sync_counter = self.sync_counter % SYNC_COUNTER_MAX + 1;
+        for b in 0..self.buses.len() {
+            self.send(
+                b,
+                Message::Sync {
+                    counter: self.sync_counter,
+                },
+            );
+        }
+        self.awaiting = self.chans.len();
+        self.cycle = cycle;
+    }
+
+    fn poll_fault(&mut self) -> Option<Fault> {
+        self.faults.pop_front()
+    }
+}
+
+impl Drop for CanRig {
+    fn drop(&mut self) {
+        if self.started {
+            self.stop_nodes();
+        }
+    }
+}

@@ -1,0 +1,177 @@
+//! The virtual rig hardware: every drive of a rig on its bus endpoints, pumped by the
+//! frames that arrive. `vpg rig actuators` runs one in its own process over SocketCAN; tests
+//! and `--bus loopback` run one in-process, where [`LoopbackRig`] pumps it right after the
+//! controller's write so that each SYNC is answered within the same cycle, deterministically.
+
+use crate::bus::loopback::Loopback;
+use crate::bus::{Bus, BusError, BusEvent};
+use crate::drive::VirtualDrive;
+use crate::frame::Frame;
+use crate::master::CanRig;
+use crate::rig::RigConfig;
+use rt_core::io::{Fault, Feedback, RigBus, Setpoints};
+
+/// The drives of a rig and the buses they sit on.
+pub struct VirtualRig {
+    buses: Vec<Box<dyn Bus>>,
+    /// Per drive: its bus index.
+    pub drives: Vec<(usize, VirtualDrive)>,
+    out: Vec<Frame>,
+    pub tx_errors: u64,
+    pub error_frames: u64,
+}
+
+impl VirtualRig {
+    pub fn new(rig: &RigConfig, buses: Vec<Box<dyn Bus>>) -> Self {
+        let drives = rig
+            .actuators
+            .iter()
+            .map(|a| {
+                let b = rig.bus_index(&a.bus).expect("validated rig");
+                (
+                    b,
+                    VirtualDrive::for_actuator(a, rig.dt_s(), rig.buses[b].fd),
+                )
+            })
+            .collect();
+        Self {
+            buses,
+            drives,
+            out: Vec::with_capacity(64),
+            tx_errors: 0,
+            error_frames: 0,
+        }
+    }
+
+    fn flush(&mut self, bus: usize) {
+        for f in self.out.drain(..) {
+            if self.buses[bus].send(&f).is_err() {
+                self.tx_errors += 1;
+            }
+        }
+    }
+
+    /// Powers up every drive (boot-up messages).
+    pub fn boot(&mut self) {
+        for k in 0..self.drives.len() {
+            let (b, d) = &mut self.drives[k];
+            let b = *b;
+            let out = &mut self.out;
+            d.boot(&mut |f| out.push(f));
+            self.flush(b);
+        }
+    }
+
+    /// Hands one frame from bus `bus` to its drives.
+    pub fn on_frame(&mut self, bus: usize, f: &Frame) {
+        for k in 0..self.drives.len() {
+            if self.drives[k].0 != bus {
+                continue;
+            }
+            let out = &mut self.out;
+            self.drives[k].1.on_frame(f, &mut |f| out.push(f));
+            self.flush(bus);
+        }
+    }
+
+    /// Processes everything waiting on every bus. Returns the number of events handled.
+    pub fn pump(&mut self) -> Result<usize, BusError> {
+        let mut n = 0;
+        for b in 0..self.buses.len() {
+            while let Some(ev) = self.buses[b].recv()? {
+                n += 1;
+                match ev {
+                    BusEvent::Frame(f) => self.on_frame(b, &f),
+                    BusEvent::Error(_) => self.error_frames += 1,
+                }
+            }
+        }
+        Ok(n)
+    }
+
+    /// Waits up to `timeout` on bus `bus` for one event and handles it.
+    pub fn wait_one(&mut self, bus: usize, timeout: std::time::Duration) -> Result<bool, BusError> {
+        match self.buses[bus].wait(timeout)? {
+            Some(BusEvent::Frame(f)) => {
+                self.on_frame(bus, &f);
+                Ok(true)
+            }
+            Some(BusEvent::Error(_)) => {
+                self.error_frames += 1;
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
+
+    /// Heartbeats from every drive (when SYNC is absent).
+    pub fn heartbeats(&mut self) {
+        for k in 0..self.drives.len() {
+            let b = self.drives[k].0;
+            let out = &mut self.out;
+            self.drives[k].1.heartbeat(&mut |f| out.push(f));
+            self.flush(b);
+        }
+    }
+
+    /// The controller went silent: every enabled drive runs its fault reaction.
+    pub fn sync_lost(&mut self) {
+        for k in 0..self.drives.len() {
+            let b = self.drives[k].0;
+            let out = &mut self.out;
+            self.drives[k].1.sync_lost(&mut |f| out.push(f));
+            self.flush(b);
+        }
+    }
+
+    pub fn bus_count(&self) -> usize {
+        self.buses.len()
+    }
+
+    /// True when every drive has been stopped by NMT.
+    pub fn all_stopped(&self) -> bool {
+        self.drives
+            .iter()
+            .all(|(_, d)| d.nmt_state() == crate::canopen::NmtState::Stopped)
+    }
+}
+
+/// Controller and virtual rig in one process over loopback buses: the `RigBus` of
+/// `vpg rig run --bus loopback` and of the tests. `wrap` may put fault injection between
+/// the controller and each bus.
+pub struct LoopbackRig {
+    pub master: CanRig,
+    pub rig: VirtualRig,
+}
+
+impl LoopbackRig {
+    pub fn new(cfg: &RigConfig, wrap: impl Fn(usize, Box<dyn Bus>) -> Box<dyn Bus>) -> Self {
+        let mut master_buses: Vec<Box<dyn Bus>> = Vec::new();
+        let mut rig_buses: Vec<Box<dyn Bus>> = Vec::new();
+        for i in 0..cfg.buses.len() {
+            let mut lb = Loopback::new(2, 4096);
+            let m = lb.endpoint().expect("two endpoints");
+            let r = lb.endpoint().expect("two endpoints");
+            master_buses.push(wrap(i, Box::new(m)));
+            rig_buses.push(Box::new(r));
+        }
+        let mut rig = VirtualRig::new(cfg, rig_buses);
+        rig.boot();
+        let master = CanRig::new(cfg, master_buses);
+        Self { master, rig }
+    }
+}
+
+impl RigBus for LoopbackRig {
+    fn read(&mut self, cycle: u64, fb: &mut Feedback) {
+        self.master.read(cycle, fb);
+    }
+    fn write(&mut self, cycle: u64, sp: &Setpoints) {
+        self.master.write(cycle, sp);
+        // The drives answer within the cycle, as they would on a wire.
+        let _ = self.rig.pump();
+    }
+    fn poll_fault(&mut self) -> Option<Fault> {
+        self.master.poll_fault()
+    }
+}
