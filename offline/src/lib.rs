@@ -6,8 +6,11 @@
 //! rainflow and fatigue damage → reports. The specification is chapter 2 of the seed thesis.
 #![forbid(unsafe_code)]
 
+pub mod cb;
 pub mod eigen;
+pub mod fatigue;
 pub mod fe;
 pub mod matrix_io;
 pub mod report;
 pub mod superelement;
+pub mod vehicle;

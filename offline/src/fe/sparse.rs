@@ -123,3 +123,19 @@ pub fn from_dense(d: &nalgebra::DMatrix<f64>) -> Csc {
     }
     from_triplets(d.nrows(), d.ncols(), &t)
 }
+
+/// Dense column-major copy (n_rows × n_cols) of a tall sparse block with few columns.
+pub fn to_dense_cols(a: &Csc) -> Vec<f64> {
+    let nr = a.nrows();
+    let mut d = vec![0.0; nr * a.ncols()];
+    let sym = a.symbolic();
+    let cp = sym.col_ptr();
+    let ri = sym.row_idx();
+    let v = a.val();
+    for j in 0..a.ncols() {
+        for p in cp[j]..cp[j + 1] {
+            d[j * nr + ri[p]] += v[p];
+        }
+    }
+    d
+}
