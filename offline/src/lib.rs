@@ -8,6 +8,7 @@
 
 pub mod cb;
 pub mod eigen;
+pub mod fatigue;
 pub mod fe;
 pub mod matrix_io;
 pub mod report;
