@@ -7,6 +7,7 @@
 #![forbid(unsafe_code)]
 
 pub mod cb;
+pub mod components;
 pub mod eigen;
 pub mod fatigue;
 pub mod fe;
