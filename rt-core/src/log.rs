@@ -308,6 +308,44 @@ impl ParsedLog {
         }
     }
 
+    /// System modal coordinates of every cycle logged completely: `(cycle, q)`; cycles
+    /// with a dropped chunk are left out. Component coordinates follow as `η = map · q`.
+    pub fn modal_rows(&self) -> Vec<(u64, Vec<f32>)> {
+        let n = self.header.modes as usize;
+        let mut out: Vec<(u64, Vec<f32>)> = Vec::new();
+        let mut cur: Option<(u64, Vec<f32>, usize)> = None;
+        let flush = |cur: Option<(u64, Vec<f32>, usize)>, out: &mut Vec<(u64, Vec<f32>)>| {
+            if let Some((c, v, got)) = cur
+                && got == n
+                && n > 0
+            {
+                out.push((c, v));
+            }
+        };
+        for r in &self.records {
+            if let Record::Modal {
+                cycle,
+                offset,
+                vals,
+            } = r
+            {
+                if cur.as_ref().map(|c| c.0) != Some(*cycle) {
+                    flush(cur.take(), &mut out);
+                    cur = Some((*cycle, alloc::vec![f32::NAN; n], 0));
+                }
+                if let Some((_, v, got)) = cur.as_mut() {
+                    let o = *offset as usize;
+                    if o + vals.len() <= n {
+                        v[o..o + vals.len()].copy_from_slice(vals);
+                        *got += vals.len();
+                    }
+                }
+            }
+        }
+        flush(cur, &mut out);
+        out
+    }
+
     /// Complete cycles as rows: `(cycle, channel values)`; cycles with a dropped chunk
     /// are left out.
     pub fn rows(&self) -> Vec<(u64, Vec<f64>)> {
@@ -557,6 +595,9 @@ mod tests {
         assert_eq!((s.records, s.complete, s.dropped), (100, true, 0));
         let rows = p.rows();
         assert_eq!(rows[42], (42, vec![42.0, -42.0]));
+        let q = p.modal_rows();
+        assert_eq!(q.len(), 100);
+        assert_eq!(q[7], (7, vec![0.1f32, 0.2, 0.3]));
         // Cut the file in the middle of a frame: torn tail detected, the rest readable.
         let hdr_end =
             12 + 8 + u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]) as usize;

@@ -25,7 +25,14 @@ struct Cli {
 
 // One variant per command group; the group's module owns its arguments and its work.
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// The rig controller: run a model on a road at 1 kHz against the rig's actuators.
+    #[command(subcommand)]
+    Rig(cmd::rig::RigCommand),
+    /// Read run logs: summary and export.
+    #[command(subcommand)]
+    Log(cmd::log::LogCommand),
+}
 
 fn main() {
     let cli = match Cli::try_parse() {
@@ -36,6 +43,9 @@ fn main() {
         }
     };
     let g = cli.global;
-    let result: Result<(), cli::CliError> = match cli.command {};
+    let result: Result<(), cli::CliError> = match cli.command {
+        Command::Rig(c) => cmd::rig::run(c, &g),
+        Command::Log(c) => cmd::log::run(c, &g),
+    };
     std::process::exit(cli::finish(result, &g));
 }

@@ -1,1 +1,3 @@
 //! Command groups of the `vpg` tool, one module each.
+pub mod log;
+pub mod rig;

@@ -1,0 +1,430 @@
+//! `vpg rig`: the rig controller. `vpg rig run` loads a model and a road, builds the plant
+//! with the chosen tire, and runs the 1 kHz loop against the rig's actuators, logging every
+//! cycle; the other subcommands (rig configuration, bus budget, DBC, virtual actuators) come
+//! from rig-io.
+
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Subcommand, ValueEnum};
+use rt_core::exec::{self, ClockKind, ExecConfig, RunState};
+use rt_core::io::{
+    ChannelRole, FollowerActuator, MAX_CHANNELS, OperatorCommand, RigBus, Supervisor,
+};
+use rt_core::log::{LogHeader, Logger};
+use rt_core::model::Model;
+use rt_core::plant::{DT_S, Plant, PlantConfig, SpeedProfile};
+use rt_core::road::RoadGrid;
+use rt_core::tire::TireKind;
+use serde_json::json;
+
+use crate::cli::{CliError, GlobalArgs, print_json, read_input};
+
+#[derive(Subcommand)]
+pub enum RigCommand {
+    /// Run a model on a road against the rig (or its in-process stand-in) at 1 kHz.
+    ///
+    /// The vehicle drives the road at the given speed; per cycle the plant computes tire,
+    /// damper and stop forces, the modal response and the actuator setpoints, the
+    /// supervisor checks them, and the log receives every channel and the modal
+    /// coordinates. Exit status 1 when the run ended in a safe stop.
+    Run(RunArgs),
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum TireArg {
+    /// Radial spring-damper under the rim centre (UA-Tire-like).
+    Point,
+    /// Rigid-ring belt on the tandem-cam effective road, MF longitudinal force.
+    Ring,
+    /// Flexible ring of belt segments with tread elements on the raw road.
+    Flex,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ClockArg {
+    /// Absolute 1 ms deadlines (clock_nanosleep), SCHED_FIFO when permitted.
+    Realtime,
+    /// Virtual clock: as fast as possible, bit-identical logs for the same inputs.
+    Stepped,
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// Model file (`vpg model build`).
+    #[arg(long, value_name = "MODEL")]
+    pub model: PathBuf,
+    /// Road: a `.csv` track (columns `u_m,z_m`, constant spacing).
+    #[arg(long, value_name = "ROAD")]
+    pub road: PathBuf,
+    /// Vehicle speed (km/h).
+    #[arg(long, value_name = "V")]
+    pub speed_kmh: f64,
+    /// Duration of the run (s); the run proper is duration × 1000 cycles.
+    #[arg(long, value_name = "S")]
+    pub duration: f64,
+    /// Log file to write (crash-safe framed records; read with `vpg log`).
+    #[arg(long, value_name = "RUN.vpglog")]
+    pub log: PathBuf,
+    /// Tire model of every wheel.
+    #[arg(long, value_enum, default_value = "ring")]
+    pub tire: TireArg,
+    /// Rig configuration (RIG.toml); default: the embedded 4-poster road rig.
+    #[arg(long, value_name = "RIG.toml")]
+    pub rig: Option<PathBuf>,
+    /// Bus to the actuators: `loopback` (in-process stand-in actuators that follow the
+    /// setpoints with the rig's position-loop bandwidth).
+    #[arg(long, default_value = "loopback")]
+    pub bus: String,
+    /// Clock pacing the loop.
+    #[arg(long, value_enum, default_value = "realtime")]
+    pub clock: ClockArg,
+    /// Seed recorded with the run (runs are deterministic for the same inputs and seed).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Road coordinate u (m) of the vehicle reference at the start.
+    #[arg(long, default_value_t = 0.0)]
+    pub start_m: f64,
+    /// Do not log the system modal coordinates (smaller logs; no stress recovery).
+    #[arg(long)]
+    pub no_modes: bool,
+}
+
+pub fn run(cmd: RigCommand, g: &GlobalArgs) -> Result<(), CliError> {
+    match cmd {
+        RigCommand::Run(a) => run_rig(a, g),
+    }
+}
+
+/// Reads a road file into (u0, du, heights).
+pub fn load_road(path: &Path) -> Result<(f64, f64, Vec<f32>), CliError> {
+    let name = path.display();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if ext != "csv" {
+        return Err(CliError::Input(format!(
+            "{name}: road files ending .{ext} are not read here; expected a .csv track (u_m,z_m)"
+        )));
+    }
+    let bytes = read_input(path)?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        CliError::Input(format!(
+            "{name}: not UTF-8 text at byte {}",
+            e.utf8_error().valid_up_to()
+        ))
+    })?;
+    let mut u = Vec::new();
+    let mut z = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        if u.is_empty()
+            && z.is_empty()
+            && line.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        {
+            // Header line.
+            continue;
+        }
+        let mut it = line.split(',').map(str::trim);
+        let parse = |s: Option<&str>, col: &str| -> Result<f64, CliError> {
+            let s = s.ok_or_else(|| {
+                CliError::Input(format!("{name}: line {}: missing column {col}", i + 1))
+            })?;
+            let v: f64 = s.parse().map_err(|_| {
+                CliError::Input(format!(
+                    "{name}: line {}: {col} = {s:?} is not a number",
+                    i + 1
+                ))
+            })?;
+            if !v.is_finite() {
+                return Err(CliError::Input(format!(
+                    "{name}: line {}: {col} is not finite",
+                    i + 1
+                )));
+            }
+            Ok(v)
+        };
+        u.push(parse(it.next(), "u_m")?);
+        z.push(parse(it.next(), "z_m")? as f32);
+    }
+    if u.len() < 2 {
+        return Err(CliError::Input(format!(
+            "{name}: at least two samples expected, got {}",
+            u.len()
+        )));
+    }
+    let du = (u[u.len() - 1] - u[0]) / (u.len() - 1) as f64;
+    if du.is_nan() || du <= 0.0 {
+        return Err(CliError::Input(format!("{name}: u_m must increase")));
+    }
+    for (i, w) in u.windows(2).enumerate() {
+        if ((w[1] - w[0]) - du).abs() > 1e-6 * du.max(1e-3) + 1e-9 {
+            return Err(CliError::Input(format!(
+                "{name}: sample {}: spacing {} m differs from the mean {du} m (a constant spacing is expected)",
+                i + 2,
+                w[1] - w[0]
+            )));
+        }
+    }
+    Ok((u[0], du, z))
+}
+
+fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    if !(a.speed_kmh.is_finite() && (0.0..=400.0).contains(&a.speed_kmh)) {
+        return Err(CliError::Usage(format!(
+            "--speed-kmh {}: expected 0..400",
+            a.speed_kmh
+        )));
+    }
+    if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 86_400.0) {
+        return Err(CliError::Usage(format!(
+            "--duration {}: expected a positive number of seconds up to 86400",
+            a.duration
+        )));
+    }
+    if !a.start_m.is_finite() {
+        return Err(CliError::Usage("--start-m must be finite".into()));
+    }
+    if a.bus != "loopback" {
+        return Err(CliError::Usage(format!(
+            "--bus {}: this build drives `loopback` (in-process actuators)",
+            a.bus
+        )));
+    }
+    let model_bytes = read_input(&a.model)?;
+    let model = Model::decode(&model_bytes)
+        .map_err(|e| CliError::Input(format!("{}: {e}", a.model.display())))?;
+    let (u0, du, z) = load_road(&a.road)?;
+    let road = RoadGrid::track(u0, du, &z)
+        .map_err(|e| CliError::Input(format!("{}: {e}", a.road.display())))?;
+    let rig = rig_io::rig::RigConfig::load(a.rig.as_deref())
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    // Channels: road rigs drive the wheel pans named like the wheels, hil rigs the named
+    // damper with its measured force in the loop.
+    let mut channels: heapless::Vec<ChannelRole, MAX_CHANNELS> = heapless::Vec::new();
+    let rig_name = a
+        .rig
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_else(|| "<default rig>".into());
+    for (i, act) in rig.actuators.iter().enumerate() {
+        let role = match rig.rig.mode {
+            rig_io::rig::RigMode::Road => model
+                .wheels
+                .iter()
+                .position(|w| w.name == act.channel)
+                .map(|wheel| ChannelRole::WheelPan { wheel }),
+            rig_io::rig::RigMode::Hil => model
+                .dampers
+                .iter()
+                .position(|d| d.name == act.channel)
+                .map(|damper| ChannelRole::DamperStroke {
+                    damper,
+                    force_feedback: true,
+                }),
+        };
+        let role = role.ok_or_else(|| {
+            CliError::Input(format!(
+                "{rig_name}: actuator[{i}] ({}): channel {:?} names no {} of the model",
+                act.name,
+                act.channel,
+                match rig.rig.mode {
+                    rig_io::rig::RigMode::Road => "wheel",
+                    rig_io::rig::RigMode::Hil => "damper",
+                }
+            ))
+        })?;
+        channels.push(role).map_err(|_| {
+            CliError::Input(format!("{rig_name}: more than {MAX_CHANNELS} actuators"))
+        })?;
+    }
+    let tire = match a.tire {
+        TireArg::Point => TireKind::Point,
+        TireArg::Ring => TireKind::Ring,
+        TireArg::Flex => TireKind::Flex,
+    };
+    let speed_mps = a.speed_kmh / 3.6;
+    let pcfg = PlantConfig {
+        tire,
+        speed: SpeedProfile::constant(speed_mps),
+        start_u_m: a.start_m,
+        lateral_offset_m: 0.0,
+        channels: channels.clone(),
+    };
+    let mut plant = Plant::new(&model, &pcfg, &road)
+        .map_err(|e| CliError::Input(format!("{}: {e}", a.model.display())))?;
+    let limits: Vec<rt_core::supervisor::ChannelLimits> = rig
+        .actuators
+        .iter()
+        .map(|x| rt_core::supervisor::ChannelLimits {
+            neutral_m: x.neutral_m,
+            stroke_m: x.stroke_m,
+            max_velocity_mps: x.max_velocity_mps,
+            max_acceleration_mps2: x.max_acceleration_mps2,
+            max_force_n: x.max_force_n,
+        })
+        .collect();
+    let s = &rig.supervisor;
+    let wd = rt_core::supervisor::WatchdogConfig {
+        stale_feedback_cycles: s.stale_feedback_cycles,
+        overrun_limit: s.overrun_limit,
+        overrun_window_cycles: s.overrun_window_cycles,
+        ramp_timeout_cycles: s.ramp_timeout_cycles,
+        neutral_tolerance_m: s.neutral_tolerance_m,
+        ..Default::default()
+    };
+    let start: Vec<f64> = rig.actuators.iter().map(|x| x.neutral_m).collect();
+    let mut supervisor = rt_core::supervisor::SafetySupervisor::new(&limits, &start, wd, DT_S)
+        .map_err(|e| CliError::Input(format!("{rig_name}: supervisor: {e:?}")))?;
+    let bandwidth = rig
+        .actuators
+        .first()
+        .map(|x| x.bandwidth_hz)
+        .unwrap_or(50.0);
+    let mut follower = FollowerActuator::new(channels.len(), bandwidth, DT_S);
+    for (c, role) in channels.iter().enumerate() {
+        if let ChannelRole::DamperStroke { damper, .. } = *role {
+            // The stand-in specimen: a linear damper with the model damper's rate at 0 m/s.
+            let d = &model.dampers[damper];
+            let c_nspm = slope_at_zero(&d.velocity_mps, &d.force_n);
+            follower = follower.with_specimen_damping(c, c_nspm);
+        }
+    }
+    let bus: &mut dyn RigBus = &mut follower;
+    let clock = match a.clock {
+        ClockArg::Realtime => ClockKind::Realtime,
+        ClockArg::Stepped => ClockKind::Stepped,
+    };
+    let names = exec::channel_names(&model, channels.len());
+    let log_modes = !a.no_modes;
+    let header = LogHeader {
+        model: model.name.clone(),
+        tire: tire.as_str().into(),
+        clock: clock.as_str().into(),
+        seed: a.seed,
+        dt_s: DT_S,
+        speed_mps,
+        channels: names.clone(),
+        modes: if log_modes { model.n_modes() as u32 } else { 0 },
+        components: model
+            .components
+            .iter()
+            .map(|c| (c.name.clone(), c.modes as u32))
+            .collect(),
+    };
+    // The log is written in place: it is crash-safe by construction (framed, checksummed,
+    // footer last), so a killed run leaves a log that `vpg log info` reports as incomplete.
+    let file = std::fs::File::create(&a.log)
+        .map_err(|e| CliError::Input(format!("{}: cannot create: {e}", a.log.display())))?;
+    let w = std::io::BufWriter::with_capacity(1 << 20, file);
+    let per_cycle = names.len().div_ceil(rt_core::log::CHANNEL_CHUNK)
+        + if log_modes {
+            model.n_modes().div_ceil(rt_core::log::MODAL_CHUNK)
+        } else {
+            0
+        };
+    // Two seconds of messages of queue: the logger can stall that long without a loss.
+    let (logger, sink) = Logger::start(w, header, (per_cycle * 2000).clamp(4096, 1 << 22))
+        .map_err(|e| CliError::Input(format!("{}: cannot write: {e}", a.log.display())))?;
+    let ops = crossbeam::queue::ArrayQueue::<OperatorCommand>::new(16);
+    let cycles = (a.duration * 1000.0).round() as u64;
+    let ecfg = ExecConfig {
+        clock,
+        cycles,
+        log_modes,
+        ..Default::default()
+    };
+    let sup: &mut dyn Supervisor = &mut supervisor;
+    let rep = exec::run(&mut plant, &road, bus, sup, &sink, &ops, names.len(), &ecfg);
+    for w in &rep.warnings {
+        if !g.quiet {
+            eprintln!("vpg: warning: {w}");
+        }
+    }
+    let (w, stats) = logger
+        .finish(rep.cycles, rep.overruns, rep.state.as_str())
+        .map_err(|e| {
+            CliError::Failed(format!("{}: writing the log failed: {e}", a.log.display()))
+        })?;
+    if let Ok(f) = w.into_inner() {
+        let _ = f.sync_all();
+    }
+    let faults: Vec<serde_json::Value> = rep
+        .faults
+        .iter()
+        .map(|f| json!({"kind": f.kind.as_str(), "channel": f.channel, "cycle": f.cycle, "detail": f.detail}))
+        .collect();
+    let pct = |p: &rt_core::hist::Percentiles| json!({"p50": p.p50, "p99": p.p99, "p999": p.p999, "max": p.max});
+    if g.json {
+        print_json(&json!({
+            "cycles": rep.cycles,
+            "overruns": rep.overruns,
+            "state": rep.state.as_str(),
+            "faults": faults,
+            "latency_us": pct(&rep.latency_us),
+            "step_us": pct(&rep.step_us),
+            "log": a.log.display().to_string(),
+            "log_dropped": stats.dropped,
+            "log_bytes": stats.bytes,
+            "tire": tire.as_str(),
+            "clock": clock.as_str(),
+            "thread": rep.thread_name,
+            "warnings": rep.warnings,
+        }));
+    } else {
+        println!(
+            "rig run: {} cycles ({} tire, {} clock), state {}",
+            rep.cycles,
+            tire.as_str(),
+            clock.as_str(),
+            rep.state.as_str()
+        );
+        println!(
+            "  overruns {}, step time p50/p99/p99.9/max {:.1}/{:.1}/{:.1}/{:.1} µs",
+            rep.overruns, rep.step_us.p50, rep.step_us.p99, rep.step_us.p999, rep.step_us.max
+        );
+        if clock == ClockKind::Realtime {
+            println!(
+                "  wake-up latency p50/p99/p99.9/max {:.1}/{:.1}/{:.1}/{:.1} µs",
+                rep.latency_us.p50, rep.latency_us.p99, rep.latency_us.p999, rep.latency_us.max
+            );
+        }
+        println!(
+            "  log {} ({} bytes, {} messages dropped)",
+            a.log.display(),
+            stats.bytes,
+            stats.dropped
+        );
+        for f in &rep.faults {
+            println!(
+                "  fault: {} at cycle {}{}",
+                f.kind.as_str(),
+                f.cycle,
+                f.channel
+                    .map(|c| format!(" (channel {c})"))
+                    .unwrap_or_default()
+            );
+        }
+    }
+    if rep.state == RunState::SafeStop {
+        return Err(CliError::Failed(format!(
+            "the run ended in a safe stop after {} cycles",
+            rep.cycles
+        )));
+    }
+    Ok(())
+}
+
+fn slope_at_zero(v: &[f64], f: &[f64]) -> f64 {
+    // Secant through the points around v = 0.
+    let i = v
+        .iter()
+        .position(|x| *x > 0.0)
+        .unwrap_or(v.len() - 1)
+        .max(1);
+    (f[i] - f[i - 1]) / (v[i] - v[i - 1])
+}
