@@ -10,12 +10,19 @@
 #![forbid(unsafe_code)]
 
 pub mod belgian;
+pub mod crg;
+pub mod generate;
 pub mod laplace;
 pub mod moving_average;
 pub mod multivariate;
 pub mod obstacle;
 pub mod psd;
+pub mod road_file;
 pub mod rough;
 pub mod special;
 pub mod spectrum;
 pub mod surface;
+
+pub use generate::{Grid, Model, generate};
+pub use road_file::{load_road, read_road};
+pub use surface::Surface;
