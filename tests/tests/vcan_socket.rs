@@ -16,6 +16,14 @@ use socketcan::{
 /// it matches 29-bit IDs only.
 const EFF: u32 = 0x8000_0000;
 
+/// Frames that reached a socket between `open` and `set_filters` (other tests of this file
+/// share the bus) are read away, so each test sees only its own traffic afterwards.
+fn drain<S: Socket>(sock: &S) {
+    sock.set_nonblocking(true).unwrap();
+    while sock.read_frame().is_ok() {}
+    sock.set_nonblocking(false).unwrap();
+}
+
 fn std_id(raw: u16) -> Id {
     Id::Standard(StandardId::new(raw).expect("11-bit id"))
 }
@@ -46,6 +54,8 @@ fn classic_frames_both_ways() {
     ];
     a.set_filters(&mine).unwrap();
     b.set_filters(&mine).unwrap();
+    drain(&a);
+    drain(&b);
 
     let f = CanDataFrame::new(std_id(0x111), &[1, 2, 3, 4, 5, 6, 7, 8]).unwrap();
     a.write_frame(&f).unwrap();
@@ -71,6 +81,8 @@ fn fd_frames_both_ways_and_classic_on_fd_socket() {
     let b = CanFdSocket::open(&iface).expect("open FD socket b");
     a.set_filters(&[CanFilter::new(0x200, 0x7F0)]).unwrap();
     b.set_filters(&[CanFilter::new(0x200, 0x7F0)]).unwrap();
+    drain(&a);
+    drain(&b);
 
     let payload: Vec<u8> = (0..64u8).collect();
     let f = CanFdFrame::new(std_id(0x201), &payload).unwrap();
@@ -112,6 +124,7 @@ fn kernel_id_filters() {
     let rx = CanSocket::open(&iface).unwrap();
     // Accept only TPDO1 of nodes 0x00..0x7F (0x180..0x1FF): id & 0x780 == 0x180.
     rx.set_filters(&[CanFilter::new(0x180, 0x780)]).unwrap();
+    drain(&rx);
     rx.set_nonblocking(true).unwrap();
 
     for id in [0x080u16, 0x201, 0x181, 0x701, 0x1FF, 0x280] {
@@ -145,6 +158,7 @@ fn nonblocking_read_returns_would_block() {
     };
     let rx = CanSocket::open(&iface).unwrap();
     rx.set_filters(&[CanFilter::new(0x7EF, 0x7FF)]).unwrap();
+    drain(&rx);
     rx.set_nonblocking(true).unwrap();
     assert!(rx.nonblocking().unwrap());
     let t0 = Instant::now();
