@@ -18,4 +18,5 @@ pub mod dbc;
 pub mod drive;
 pub mod master;
 pub mod rig;
+pub mod runtime;
 pub mod virtual_rig;

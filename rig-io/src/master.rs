@@ -65,6 +65,10 @@ struct Chan {
     err_head: usize,
     err_total: u64,
     e2e_reported: bool,
+    /// hil damper channel: report the force as the model's damper force (positive
+    /// resisting extension, the static gas force tared off) instead of the load-cell force.
+    damper: bool,
+    tare_n: Option<f64>,
 }
 
 /// The controller's end of the rig's CAN buses.
@@ -114,6 +118,8 @@ impl CanRig {
                 err_head: 0,
                 err_total: 0,
                 e2e_reported: false,
+                damper: a.specimen == crate::rig::SpecimenKind::Damper,
+                tare_n: None,
             })
             .collect();
         Self {
@@ -304,10 +310,20 @@ impl CanRig {
                         }
                         c.fb.position_m = feedback.position_m;
                         c.fb.velocity_mps = v;
-                        c.fb.force_n = feedback.force_n;
+                        let ds = DriveState::from_statusword(feedback.statusword);
+                        c.fb.force_n = if c.damper {
+                            // Tare at rest, before the drive is enabled (as rigs zero load
+                            // cells); the load cell pushes on the damper, the model's damper
+                            // force resists extension: opposite signs.
+                            if !ds.is_some_and(|d| d.is_enabled()) && c.tare_n.is_none() {
+                                c.tare_n = Some(feedback.force_n);
+                            }
+                            c.tare_n.unwrap_or(feedback.force_n) - feedback.force_n
+                        } else {
+                            feedback.force_n
+                        };
                         c.has_fb = true;
                         c.fresh = true;
-                        let ds = DriveState::from_statusword(feedback.statusword);
                         let was_enabled = c.drive.is_some_and(|d| d.is_enabled());
                         c.drive = ds;
                         if was_enabled
