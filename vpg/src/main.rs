@@ -32,6 +32,9 @@ enum Command {
     /// Read run logs: summary and export.
     #[command(subcommand)]
     Log(cmd::log::LogCommand),
+    /// Reduced models: Craig-Bampton reduction of your own FE matrices.
+    #[command(subcommand)]
+    Model(cmd::model::ModelCommand),
 }
 
 fn main() {
@@ -46,6 +49,7 @@ fn main() {
     let result: Result<(), cli::CliError> = match cli.command {
         Command::Rig(c) => cmd::rig::run(c, &g),
         Command::Log(c) => cmd::log::run(c, &g),
+        Command::Model(c) => cmd::model::run(c, &g),
     };
     std::process::exit(cli::finish(result, &g));
 }

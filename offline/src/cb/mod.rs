@@ -22,6 +22,9 @@ use faer::{Accum, MatRef, Par, Side};
 use nalgebra::DMatrix;
 use thiserror::Error;
 
+/// Dense reduced matrices.
+pub type Dense = DMatrix<f64>;
+
 /// Why a reduction failed.
 #[derive(Debug, Error)]
 pub enum CbError {

@@ -13,6 +13,17 @@ pub fn from_triplets(nrows: usize, ncols: usize, t: &[Triplet<usize, usize, f64>
     Csc::try_new_from_triplets(nrows, ncols, t).expect("triplet indices in range")
 }
 
+/// Builds a matrix from (row, col, value) entries, summing duplicates.
+pub fn from_coo(
+    nrows: usize,
+    ncols: usize,
+    entries: impl Iterator<Item = (usize, usize, f64)>,
+) -> Csc {
+    let t: Vec<Triplet<usize, usize, f64>> =
+        entries.map(|(i, j, v)| Triplet::new(i, j, v)).collect();
+    from_triplets(nrows, ncols, &t)
+}
+
 /// y ← A x.
 pub fn matvec(a: &Csc, x: &[f64], y: &mut [f64]) {
     y.iter_mut().for_each(|v| *v = 0.0);

@@ -1,3 +1,5 @@
 //! Command groups of the `vpg` tool, one module each.
 pub mod log;
+pub mod model;
+pub mod model_reduce;
 pub mod rig;

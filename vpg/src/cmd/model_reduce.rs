@@ -1,0 +1,351 @@
+//! `vpg model reduce`: Craig-Bampton reduction of a user's component (K and M from Matrix
+//! Market or Nastran OP4, a boundary DOF list) to the boundary DOFs plus N fixed-interface
+//! modes, then orthogonalization (seed eqs. 2.11–2.18). Writes the reduced pair and the
+//! orthogonalization basis; prints fixed-interface and orthogonal frequencies.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use offline::cb::{self, CbError};
+use offline::eigen::lanczos::LanczosOptions;
+use offline::fe::sparse::Csc;
+use offline::matrix_io::{self, CscMatrix, op4};
+use serde_json::json;
+
+use crate::cli::{CliError, GlobalArgs, print_json, write_atomic_with};
+
+#[derive(Args)]
+pub struct ReduceArgs {
+    /// Stiffness matrix K (`.mtx` Matrix Market or `.op4` Nastran OP4, ASCII or binary).
+    #[arg(long, value_name = "K")]
+    pub stiffness: PathBuf,
+    /// Mass matrix M (same formats; may be the same OP4 file as K with `--m-name`).
+    #[arg(long, value_name = "M")]
+    pub mass: PathBuf,
+    /// Text file of 0-based boundary (interface) DOF indices.
+    #[arg(long, value_name = "DOFS")]
+    pub boundary: PathBuf,
+    /// Number of fixed-interface normal modes to keep.
+    #[arg(long, value_name = "N")]
+    pub modes: usize,
+    /// Output: `.op4` (ASCII OP4 with matrices KCB, MCB, TORTH) or `.json` (the same
+    /// matrices as row arrays plus the frequencies).
+    #[arg(short = 'o', long = "output", value_name = "OUT")]
+    pub output: PathBuf,
+    /// Name of K in a multi-matrix OP4 file.
+    #[arg(long, value_name = "NAME")]
+    pub k_name: Option<String>,
+    /// Name of M in a multi-matrix OP4 file.
+    #[arg(long, value_name = "NAME")]
+    pub m_name: Option<String>,
+    /// Also write `mcb.mtx` and `kcb.mtx` (Matrix Market) into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub export_mtx: Option<PathBuf>,
+    /// Seed of the eigen-solver's start block (results agree to solver tolerance for any
+    /// seed; the same seed gives the same bytes).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+fn read(path: &Path, name: Option<&str>, what: &str) -> Result<CscMatrix, CliError> {
+    let m = matrix_io::read_matrix(path, name).map_err(|e| CliError::Input(e.to_string()))?;
+    if m.nrows != m.ncols {
+        return Err(CliError::Input(format!(
+            "{}: {what} is {}x{}, expected a square matrix",
+            path.display(),
+            m.nrows,
+            m.ncols
+        )));
+    }
+    if let Some(p) = m.values.iter().position(|v| !v.is_finite()) {
+        return Err(CliError::Input(format!(
+            "{}: {what} has a non-finite entry (stored value #{p})",
+            path.display()
+        )));
+    }
+    if !m.is_symmetric(1e-9) {
+        return Err(CliError::Input(format!(
+            "{}: {what} is not symmetric (expected both triangles of a symmetric matrix, or a Matrix Market `symmetric` file)",
+            path.display()
+        )));
+    }
+    Ok(m)
+}
+
+fn to_faer(m: &CscMatrix) -> Csc {
+    offline::fe::sparse::from_coo(m.nrows, m.ncols, m.triplets())
+}
+
+pub fn run(a: ReduceArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    let ext = a
+        .output
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if ext != "op4" && ext != "json" {
+        return Err(CliError::Usage(format!(
+            "-o {}: expected a file ending .op4 or .json",
+            a.output.display()
+        )));
+    }
+    let k = read(&a.stiffness, a.k_name.as_deref(), "K")?;
+    let m = read(&a.mass, a.m_name.as_deref(), "M")?;
+    if k.nrows != m.nrows {
+        return Err(CliError::Input(format!(
+            "{}: M is {}x{} but K ({}) is {}x{}",
+            a.mass.display(),
+            m.nrows,
+            m.ncols,
+            a.stiffness.display(),
+            k.nrows,
+            k.ncols
+        )));
+    }
+    let n = k.nrows;
+    let boundary = matrix_io::read_boundary_dofs(&a.boundary, Some(n))
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    if a.modes > n - boundary.len() {
+        return Err(CliError::Usage(format!(
+            "--modes {}: the interior has only {} DOFs",
+            a.modes,
+            n - boundary.len()
+        )));
+    }
+    let opts = LanczosOptions {
+        seed: a.seed,
+        ..Default::default()
+    };
+    let red =
+        cb::reduce(&to_faer(&k), &to_faer(&m), &boundary, a.modes, &opts).map_err(|e| match e {
+            CbError::Unconstrained => CliError::Input(format!("{}: {e}", a.boundary.display())),
+            e => CliError::Failed(e.to_string()),
+        })?;
+    let orth = cb::orthogonalize(&red.m_cb, &red.k_cb, red.fixed_lambda.first().copied())
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let fixed_hz: Vec<f64> = red
+        .fixed_lambda
+        .iter()
+        .map(|&l| offline::eigen::lambda_to_hz(l))
+        .collect();
+    let orth_hz = orth.hz();
+
+    let kcb = CscMatrix::from_dense(&red.k_cb);
+    let mcb = CscMatrix::from_dense(&red.m_cb);
+    let tor = CscMatrix::from_dense(&orth.t);
+    if ext == "op4" {
+        write_atomic_with(&a.output, |w| {
+            op4::write_ascii(
+                w,
+                &[("KCB", &kcb), ("MCB", &mcb), ("TORTH", &tor)],
+                op4::Op4Layout::Dense,
+            )
+        })?;
+    } else {
+        let rows = |d: &cb::Dense| -> Vec<Vec<f64>> {
+            d.row_iter().map(|r| r.iter().copied().collect()).collect()
+        };
+        let doc = json!({
+            "boundary_dof": boundary,
+            "fixed_interface_hz": fixed_hz,
+            "orthogonal_hz": orth_hz,
+            "rigid_modes": orth.rigid_modes,
+            "k_cb": rows(&red.k_cb),
+            "m_cb": rows(&red.m_cb),
+            "t_orth": rows(&orth.t),
+        });
+        write_atomic_with(&a.output, |w| {
+            serde_json::to_writer(&mut *w, &doc).map_err(std::io::Error::other)
+        })?;
+    }
+    if let Some(dir) = &a.export_mtx {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            CliError::Input(format!("{}: cannot create directory: {e}", dir.display()))
+        })?;
+        write_atomic_with(&dir.join("mcb.mtx"), |w| {
+            matrix_io::mtx::write(w, &mcb, true)
+        })?;
+        write_atomic_with(&dir.join("kcb.mtx"), |w| {
+            matrix_io::mtx::write(w, &kcb, true)
+        })?;
+    }
+    if g.json {
+        print_json(&json!({
+            "fixed_interface_hz": fixed_hz,
+            "orthogonal_hz": orth_hz,
+            "rigid_modes": orth.rigid_modes,
+            "boundary_dof": boundary,
+            "output": a.output.display().to_string(),
+        }));
+    } else {
+        println!(
+            "reduced {n} DOFs to {} boundary DOFs + {} fixed-interface modes -> {}",
+            boundary.len(),
+            fixed_hz.len(),
+            a.output.display()
+        );
+        let show = |v: &[f64]| {
+            v.iter()
+                .take(12)
+                .map(|f| format!("{f:.3}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        println!(
+            "fixed-interface modes (Hz): {}{}",
+            show(&fixed_hz),
+            if fixed_hz.len() > 12 { ", ..." } else { "" }
+        );
+        println!(
+            "orthogonalized modes (Hz): {}{}",
+            show(&orth_hz),
+            if orth_hz.len() > 12 { ", ..." } else { "" }
+        );
+        println!("rigid-body modes: {}", orth.rigid_modes);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use offline::fe::{Material, Mesh, Rbe2, add_block, assembly::assemble};
+
+    fn write_mtx(path: &Path, m: &Csc) {
+        let d = offline::fe::sparse::to_dense(m);
+        let c = CscMatrix::from_dense(&d);
+        let mut f = std::fs::File::create(path).unwrap();
+        matrix_io::mtx::write(&mut f, &c, true).unwrap();
+    }
+
+    /// A free steel bar with spiders at both ends, written as Matrix Market files.
+    fn bar_files(dir: &Path) -> (Csc, Csc, Vec<usize>) {
+        let mut mesh = Mesh::default();
+        add_block(
+            &mut mesh,
+            [6, 2, 1],
+            [0.0; 3],
+            [0.6, 0.05, 0.03],
+            Material::STEEL,
+        );
+        let face = |x: f64, mesh: &Mesh| {
+            (0..mesh.nodes_m.len())
+                .filter(|&i| (mesh.nodes_m[i][0] - x).abs() < 1e-12)
+                .collect::<Vec<_>>()
+        };
+        let (s0, s1) = (face(0.0, &mesh), face(0.6, &mesh));
+        let m0 = mesh.add_node([0.0, 0.025, 0.015]);
+        let m1 = mesh.add_node([0.6, 0.025, 0.015]);
+        mesh.spiders.push(Rbe2 {
+            master: m0,
+            slaves: s0,
+        });
+        mesh.spiders.push(Rbe2 {
+            master: m1,
+            slaves: s1,
+        });
+        let asm = assemble(&mesh).unwrap();
+        let mut bd = asm.dofs.node6(m0).unwrap().to_vec();
+        bd.extend(asm.dofs.node6(m1).unwrap());
+        write_mtx(&dir.join("k.mtx"), &asm.k);
+        write_mtx(&dir.join("m.mtx"), &asm.m);
+        let text: Vec<String> = bd.iter().map(|d| d.to_string()).collect();
+        std::fs::write(dir.join("b.txt"), text.join("\n")).unwrap();
+        (asm.k, asm.m, bd)
+    }
+
+    fn args(dir: &Path, out: &str) -> ReduceArgs {
+        ReduceArgs {
+            stiffness: dir.join("k.mtx"),
+            mass: dir.join("m.mtx"),
+            boundary: dir.join("b.txt"),
+            modes: 8,
+            output: dir.join(out),
+            k_name: None,
+            m_name: None,
+            export_mtx: Some(dir.join("export")),
+            seed: 1,
+        }
+    }
+
+    fn tmpdir(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("vpg-model-reduce-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn reduces_matrix_market_files_like_the_library() {
+        let dir = tmpdir("ok");
+        let (k, m, bd) = bar_files(&dir);
+        let g = GlobalArgs {
+            json: false,
+            quiet: true,
+        };
+        run(args(&dir, "red.json"), &g).unwrap();
+        let doc: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("red.json")).unwrap()).unwrap();
+        let red = cb::reduce(&k, &m, &bd, 8, &Default::default()).unwrap();
+        let orth = cb::orthogonalize(&red.m_cb, &red.k_cb, Some(red.fixed_lambda[0])).unwrap();
+        assert_eq!(doc["rigid_modes"], 6);
+        let hz: Vec<f64> = doc["orthogonal_hz"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(hz.len(), 12 + 8);
+        for (a, b) in hz.iter().zip(orth.hz()).skip(6) {
+            assert!((a - b).abs() < 1e-6 * b, "{a} vs {b}");
+        }
+        assert_eq!(doc["fixed_interface_hz"].as_array().unwrap().len(), 8);
+        // Exported M_cb reads back with M_qq = I.
+        let mcb = matrix_io::read_matrix(&dir.join("export/mcb.mtx"), None).unwrap();
+        assert_eq!(mcb.nrows, 20);
+        assert!((mcb.get(12, 12) - 1.0).abs() < 1e-9 && mcb.get(12, 13).abs() < 1e-9);
+        run(args(&dir, "red.op4"), &g).unwrap();
+        let mats = op4::parse(&std::fs::read(dir.join("red.op4")).unwrap(), "red.op4").unwrap();
+        assert_eq!(mats.len(), 3);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn bad_inputs_are_input_errors_without_output() {
+        let dir = tmpdir("bad");
+        bar_files(&dir);
+        let g = GlobalArgs {
+            json: false,
+            quiet: true,
+        };
+        // Boundary DOF out of range.
+        std::fs::write(dir.join("b.txt"), "0 1 2\n999999\n").unwrap();
+        let e = run(args(&dir, "x.json"), &g).unwrap_err();
+        assert!(
+            matches!(e, CliError::Input(ref s) if s.contains("b.txt:2")),
+            "{e}"
+        );
+        // Boundary that does not hold the component: K_II singular.
+        std::fs::write(dir.join("b.txt"), "0\n").unwrap();
+        let e = run(args(&dir, "x.json"), &g).unwrap_err();
+        assert!(
+            matches!(e, CliError::Input(ref s) if s.contains("singular")),
+            "{e}"
+        );
+        // Non-symmetric K.
+        std::fs::write(
+            dir.join("k.mtx"),
+            "%%MatrixMarket matrix coordinate real general\n2 2 2\n1 1 1.0\n1 2 5.0\n",
+        )
+        .unwrap();
+        let e = run(args(&dir, "x.json"), &g).unwrap_err();
+        assert!(
+            matches!(e, CliError::Input(ref s) if s.contains("not symmetric")),
+            "{e}"
+        );
+        assert!(!dir.join("x.json").exists());
+        // Output extension.
+        let e = run(args(&dir, "x.txt"), &g).unwrap_err();
+        assert!(matches!(e, CliError::Usage(_)));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
