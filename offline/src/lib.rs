@@ -14,3 +14,4 @@ pub mod fe;
 pub mod matrix_io;
 pub mod report;
 pub mod superelement;
+pub mod vehicle;

@@ -1,0 +1,583 @@
+//! From the vehicle config to the linear structure: the parts of a MacPherson front and a
+//! twist-beam rear, the elastic elements between them, and the points where the nonlinear
+//! elements (tires, dampers, stops) and the rig act.
+//!
+//! Topology (left side; the right is mirrored):
+//! - body ←4 bushings→ subframe; subframe ←front and rear bushings→ LCA ←ball joint→ knuckle;
+//!   body ←top mount→ strut rod ←rod guide (cylindrical joint)→ knuckle (strut tube);
+//!   coil spring body (top mount) → lower seat on the knuckle; tie rod subframe → knuckle;
+//!   anti-roll bar between the two knuckles' drop-link points, relative to the subframe.
+//! - body ←pivot bushing→ trailing arm (with hub and wheel); the twist beam joins the two arms
+//!   at the beam centre (stiff in bending, soft in torsion); coil spring body → arm.
+//! - Tires are not in the free structure: they are the plant's nonlinear elements. Their
+//!   linear contact stiffness is kept apart ([`Layout::tire_springs`]) for the static
+//!   equilibrium (the car standing on its tires) and the on-tire modal analysis: vertical
+//!   and lateral at the contact point, longitudinal at the wheel centre (the wheel spins on
+//!   its bearing, so the carrier's pitch does not drag the contact patch).
+//!
+//! The wheel's spin is not a structural DOF (it follows from rolling in the plant); wheel,
+//! tire and brake masses belong to the knuckle or trailing arm.
+
+use super::config::{
+    BushingConfig, BushingMaterial, ComponentModel, DamperTable, PartConfig, StopConfig,
+    VehicleConfig,
+};
+use super::structure::{
+    Element, Material, Row, Structure, StructureError, bushing_axes, mirror_superelement,
+};
+use crate::superelement::Superelement;
+
+/// Supplies Craig-Bampton superelements for components marked `model = "flexible"`.
+pub trait ComponentLibrary {
+    /// A superelement for the LEFT-side component `kind` ("lca", "subframe", ...) with
+    /// boundary nodes at the given named hard points (vehicle frame, m).
+    fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, String>;
+}
+
+/// What the layout asks of the component library.
+#[derive(Clone, Debug)]
+pub struct ComponentRequest<'a> {
+    pub kind: &'a str,
+    pub hard_points: Vec<(&'static str, [f64; 3])>,
+    pub modes: Option<usize>,
+    pub mesh: Option<&'a str>,
+}
+
+/// A library that has no flexible components: every component must be rigid.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RigidOnly;
+
+impl ComponentLibrary for RigidOnly {
+    fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, String> {
+        Err(format!(
+            "no flexible `{}` component is available in this build; set model = \"rigid\"",
+            request.kind
+        ))
+    }
+}
+
+/// Why the layout cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LayoutError {
+    #[error("{field}: {message}")]
+    Component { field: String, message: String },
+    #[error(transparent)]
+    Structure(#[from] StructureError),
+}
+
+/// Kind of an output point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PointKind {
+    WheelCentre,
+    TireContact,
+    DamperEnd,
+    Actuator,
+    Other,
+}
+
+/// A named material point of a part.
+#[derive(Clone, Debug)]
+pub struct OutputPoint {
+    pub name: String,
+    pub kind: PointKind,
+    pub part: usize,
+    pub position_m: [f64; 3],
+}
+
+/// A wheel of the car.
+#[derive(Clone, Debug)]
+pub struct WheelInfo {
+    pub name: String,
+    /// Index into [`Layout::points`] of the wheel centre and of the tire contact point.
+    pub centre: usize,
+    pub contact: usize,
+}
+
+/// A damper (with its stops) between two output points.
+#[derive(Clone, Debug)]
+pub struct DamperInfo {
+    pub name: String,
+    /// Upper (body side) and lower (wheel side) end: indices into [`Layout::points`].
+    pub upper: usize,
+    pub lower: usize,
+    /// Unit axis from lower to upper.
+    pub axis: [f64; 3],
+    pub table: DamperTable,
+    pub bump: StopConfig,
+    pub rebound: StopConfig,
+}
+
+/// The linear structure with everything the model file needs to know about it.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    pub structure: Structure,
+    /// Linear tire contact springs (vertical, longitudinal, lateral per wheel).
+    pub tire_springs: Vec<Element>,
+    pub points: Vec<OutputPoint>,
+    pub wheels: Vec<WheelInfo>,
+    pub dampers: Vec<DamperInfo>,
+    /// Indices of flexible parts.
+    pub flexible_parts: Vec<usize>,
+    pub wheelbase_m: f64,
+    pub track_front_m: f64,
+    pub track_rear_m: f64,
+}
+
+fn mirror(p: [f64; 3]) -> [f64; 3] {
+    [p[0], -p[1], p[2]]
+}
+
+fn inertia_tensor(p: &PartConfig, right: bool) -> [[f64; 3]; 3] {
+    let [ixx, iyy, izz] = p.inertia_kgm2;
+    let [mut ixy, mut iyz, izx] = p.products_kgm2;
+    if right {
+        ixy = -ixy;
+        iyz = -iyz;
+    }
+    [[ixx, -ixy, -izx], [-ixy, iyy, -iyz], [-izx, -iyz, izz]]
+}
+
+fn material(b: &BushingConfig) -> Material {
+    match b.material {
+        BushingMaterial::Rubber => Material::Rubber,
+        BushingMaterial::Steel => Material::Steel,
+    }
+}
+
+struct Builder<'a> {
+    s: Structure,
+    lib: &'a dyn ComponentLibrary,
+    flexible: Vec<usize>,
+    points: Vec<OutputPoint>,
+}
+
+impl Builder<'_> {
+    /// Adds a part, rigid or flexible. `hard_points` are left-side positions.
+    fn part(
+        &mut self,
+        field: &str,
+        name: &str,
+        kind: &str,
+        cfg: &PartConfig,
+        right: bool,
+        hard_points: Vec<(&'static str, [f64; 3])>,
+    ) -> Result<usize, LayoutError> {
+        let side = |p: [f64; 3]| if right { mirror(p) } else { p };
+        match cfg.model {
+            ComponentModel::Rigid => Ok(self.s.add_rigid(
+                name,
+                cfg.mass_kg,
+                side(cfg.cg_m),
+                inertia_tensor(cfg, right),
+            )),
+            ComponentModel::Flexible => {
+                let req = ComponentRequest {
+                    kind,
+                    hard_points,
+                    modes: cfg.modes,
+                    mesh: cfg.mesh.as_deref(),
+                };
+                let se = self
+                    .lib
+                    .superelement(&req)
+                    .map_err(|message| LayoutError::Component {
+                        field: format!("{field}.model"),
+                        message,
+                    })?;
+                let se = if right {
+                    mirror_superelement(&se, name)
+                } else {
+                    let mut se = se;
+                    se.name = name.to_string();
+                    se
+                };
+                let idx = self.s.add_flexible(se)?;
+                self.flexible.push(idx);
+                Ok(idx)
+            }
+        }
+    }
+
+    fn bushing(
+        &mut self,
+        name: &str,
+        a: usize,
+        b: usize,
+        p: [f64; 3],
+        cfg: &BushingConfig,
+        right: bool,
+    ) -> Result<(), LayoutError> {
+        let axis = cfg.axis.unwrap_or([1.0, 0.0, 0.0]);
+        let axis = if right { mirror(axis) } else { axis };
+        let p = if right { mirror(p) } else { p };
+        self.s.add_bushing(
+            name,
+            a,
+            Some(b),
+            p,
+            bushing_axes(axis),
+            cfg.k_trans_npm,
+            cfg.k_rot_nmprad,
+            material(cfg),
+        )?;
+        Ok(())
+    }
+
+    fn point(&mut self, name: String, kind: PointKind, part: usize, p: [f64; 3]) -> usize {
+        self.points.push(OutputPoint {
+            name,
+            kind,
+            part,
+            position_m: p,
+        });
+        self.points.len() - 1
+    }
+}
+
+/// Builds the structure of the car in `cfg`, with flexible components from `lib`.
+pub fn build_layout(
+    cfg: &VehicleConfig,
+    lib: &dyn ComponentLibrary,
+) -> Result<Layout, LayoutError> {
+    let mut b = Builder {
+        s: Structure::default(),
+        lib,
+        flexible: Vec::new(),
+        points: Vec::new(),
+    };
+    let f = &cfg.front;
+    let r = &cfg.rear;
+    let mut body_points: Vec<(&'static str, [f64; 3])> = Vec::new();
+    for (i, m) in cfg.subframe.mounts_m.iter().enumerate() {
+        let _ = i;
+        body_points.push(("subframe_mount", *m));
+    }
+    body_points.extend([
+        ("strut_top", f.strut_top_m),
+        ("rear_pivot", r.pivot_m),
+        ("rear_spring_upper", r.spring_upper_m),
+        ("rear_damper_upper", r.damper_upper_m),
+    ]);
+    let body = b.part("body", "body", "biw", &cfg.body, false, body_points)?;
+    let mut sub_points: Vec<(&'static str, [f64; 3])> = cfg
+        .subframe
+        .mounts_m
+        .iter()
+        .map(|m| ("mount", *m))
+        .collect();
+    sub_points.extend([
+        ("lca_front", f.lca_front_m),
+        ("lca_rear", f.lca_rear_m),
+        ("tie_rod_inner", f.tie_rod_inner_m),
+        ("arb_bearing", f.arb_link_m),
+    ]);
+    let subframe = b.part(
+        "subframe",
+        "subframe",
+        "subframe",
+        &cfg.subframe.part,
+        false,
+        sub_points,
+    )?;
+    for &m in &cfg.subframe.mounts_m {
+        for right in [false, true] {
+            let side = if right { "R" } else { "L" };
+            let name = format!("subframe_mount_{side}_{:.0}", m[0] * 1000.0);
+            b.bushing(&name, body, subframe, m, &cfg.subframe.mount_bushing, right)?;
+        }
+    }
+
+    let mut wheels = Vec::new();
+    let mut dampers = Vec::new();
+    let mut arb_rows: Vec<Row> = Vec::new();
+    for right in [false, true] {
+        let c = if right { "FR" } else { "FL" };
+        let side = |p: [f64; 3]| if right { mirror(p) } else { p };
+        let knuckle = b.part(
+            "front.knuckle",
+            &format!("knuckle_{c}"),
+            "knuckle",
+            &f.knuckle,
+            right,
+            vec![
+                ("ball_joint", f.ball_joint_m),
+                ("strut_guide", f.strut_guide_m),
+                ("spring_seat", f.spring_seat_m),
+                ("tie_rod_outer", f.tie_rod_outer_m),
+                ("arb_link", f.arb_link_m),
+                ("wheel_centre", f.wheel_centre_m),
+            ],
+        )?;
+        let lca = b.part(
+            "front.lca",
+            &format!("lca_{c}"),
+            "lca",
+            &f.lca,
+            right,
+            vec![
+                ("lca_front", f.lca_front_m),
+                ("lca_rear", f.lca_rear_m),
+                ("ball_joint", f.ball_joint_m),
+            ],
+        )?;
+        let rod = b.part(
+            "front.strut_rod",
+            &format!("strut_rod_{c}"),
+            "strut_rod",
+            &f.strut_rod,
+            right,
+            vec![
+                ("strut_top", f.strut_top_m),
+                ("strut_guide", f.strut_guide_m),
+            ],
+        )?;
+        b.bushing(
+            &format!("lca_front_bushing_{c}"),
+            subframe,
+            lca,
+            f.lca_front_m,
+            &f.lca_front_bushing,
+            right,
+        )?;
+        b.bushing(
+            &format!("lca_rear_bushing_{c}"),
+            subframe,
+            lca,
+            f.lca_rear_m,
+            &f.lca_rear_bushing,
+            right,
+        )?;
+        b.bushing(
+            &format!("ball_joint_{c}"),
+            lca,
+            knuckle,
+            f.ball_joint_m,
+            &f.ball_joint,
+            right,
+        )?;
+        b.bushing(
+            &format!("top_mount_{c}"),
+            body,
+            rod,
+            f.strut_top_m,
+            &f.top_mount,
+            right,
+        )?;
+        b.bushing(
+            &format!("strut_guide_{c}"),
+            rod,
+            knuckle,
+            f.strut_guide_m,
+            &f.strut_guide,
+            right,
+        )?;
+        b.s.add_axial(
+            &format!("spring_{c}"),
+            knuckle,
+            side(f.spring_seat_m),
+            body,
+            side(f.strut_top_m),
+            f.spring_rate_npm,
+            Material::Steel,
+        )?;
+        b.s.add_axial(
+            &format!("tie_rod_{c}"),
+            subframe,
+            side(f.tie_rod_inner_m),
+            knuckle,
+            side(f.tie_rod_outer_m),
+            f.tie_rod_stiffness_npm,
+            Material::Steel,
+        )?;
+        // ARB: vertical travel of the drop-link point relative to the subframe.
+        let lk = b.s.point_rows(knuckle, side(f.arb_link_m))?;
+        let ls = b.s.point_rows(subframe, side(f.arb_link_m))?;
+        arb_rows.push(lk[2].combine(1.0, &ls[2], -1.0));
+        // Wheel, damper and stop points.
+        let wc = side(f.wheel_centre_m);
+        let centre = b.point(
+            format!("wheel_centre_{c}"),
+            PointKind::WheelCentre,
+            knuckle,
+            wc,
+        );
+        let contact = b.point(
+            format!("tire_contact_{c}"),
+            PointKind::TireContact,
+            knuckle,
+            [wc[0], wc[1], 0.0],
+        );
+        wheels.push(WheelInfo {
+            name: c.to_string(),
+            centre,
+            contact,
+        });
+        let upper = b.point(
+            format!("damper_upper_{c}"),
+            PointKind::DamperEnd,
+            rod,
+            side(f.strut_top_m),
+        );
+        let lower = b.point(
+            format!("damper_lower_{c}"),
+            PointKind::DamperEnd,
+            knuckle,
+            side(f.strut_guide_m),
+        );
+        let axis = super::structure::normalize(super::structure::sub(
+            side(f.strut_top_m),
+            side(f.strut_guide_m),
+        ));
+        dampers.push(DamperInfo {
+            name: format!("damper_{c}"),
+            upper,
+            lower,
+            axis,
+            table: cfg.dampers.front.clone(),
+            bump: f.bump_stop.clone(),
+            rebound: f.rebound_stop.clone(),
+        });
+    }
+    if f.arb_rate_npm > 0.0 {
+        let row = arb_rows[0].combine(1.0, &arb_rows[1], -1.0);
+        b.s.add_scalar("anti_roll_bar_front", row, f.arb_rate_npm, Material::Steel);
+    }
+
+    // Twist-beam rear: two trailing arms joined at the beam centre.
+    let mut arms = Vec::new();
+    for right in [false, true] {
+        let c = if right { "RR" } else { "RL" };
+        let side = |p: [f64; 3]| if right { mirror(p) } else { p };
+        if r.arm.model == ComponentModel::Flexible {
+            return Err(LayoutError::Component {
+                field: "rear.arm.model".into(),
+                message: "a flexible twist-beam axle is not supported yet; set model = \"rigid\""
+                    .into(),
+            });
+        }
+        let arm = b.part(
+            "rear.arm",
+            &format!("arm_{c}"),
+            "trailing_arm",
+            &r.arm,
+            right,
+            vec![],
+        )?;
+        b.bushing(
+            &format!("pivot_bushing_{c}"),
+            body,
+            arm,
+            r.pivot_m,
+            &r.pivot_bushing,
+            right,
+        )?;
+        b.s.add_axial(
+            &format!("spring_{c}"),
+            arm,
+            side(r.spring_lower_m),
+            body,
+            side(r.spring_upper_m),
+            r.spring_rate_npm,
+            Material::Steel,
+        )?;
+        let wc = side(r.wheel_centre_m);
+        let centre = b.point(format!("wheel_centre_{c}"), PointKind::WheelCentre, arm, wc);
+        let contact = b.point(
+            format!("tire_contact_{c}"),
+            PointKind::TireContact,
+            arm,
+            [wc[0], wc[1], 0.0],
+        );
+        wheels.push(WheelInfo {
+            name: c.to_string(),
+            centre,
+            contact,
+        });
+        let upper = b.point(
+            format!("damper_upper_{c}"),
+            PointKind::DamperEnd,
+            body,
+            side(r.damper_upper_m),
+        );
+        let lower = b.point(
+            format!("damper_lower_{c}"),
+            PointKind::DamperEnd,
+            arm,
+            side(r.damper_lower_m),
+        );
+        let axis = super::structure::normalize(super::structure::sub(
+            side(r.damper_upper_m),
+            side(r.damper_lower_m),
+        ));
+        dampers.push(DamperInfo {
+            name: format!("damper_{c}"),
+            upper,
+            lower,
+            axis,
+            table: cfg.dampers.rear.clone(),
+            bump: r.bump_stop.clone(),
+            rebound: r.rebound_stop.clone(),
+        });
+        arms.push(arm);
+    }
+    b.bushing(
+        "twist_beam",
+        arms[0],
+        arms[1],
+        r.beam_centre_m,
+        &r.beam_joint,
+        false,
+    )?;
+
+    // Tire contact stiffness (standing car), kept apart from the free structure.
+    let tire_kz = cfg
+        .tire()
+        .map_err(|(field, message)| LayoutError::Component { field, message })?
+        .vertical_stiffness_npm;
+    let mut tire_springs = Vec::new();
+    for w in &wheels {
+        let p = &b.points[w.contact];
+        let rows = b.s.point_rows(p.part, p.position_m)?;
+        // The wheel spins on its bearing, so the longitudinal contact force reaches the
+        // carrier at the wheel centre (the carrier's pitch does not drag the contact patch);
+        // lateral and vertical forces act at the contact point.
+        let c = &b.points[w.centre];
+        let centre_rows = b.s.point_rows(c.part, c.position_m)?;
+        for (dir, k, row) in [
+            (
+                0usize,
+                cfg.tire_contact.longitudinal_stiffness_npm,
+                &centre_rows[0],
+            ),
+            (1, cfg.tire_contact.lateral_stiffness_npm, &rows[1]),
+            (2, tire_kz, &rows[2]),
+        ] {
+            tire_springs.push(Element {
+                name: format!("tire_{}.{}", w.name, ["kx", "ky", "kz"][dir]),
+                k,
+                row: row.clone(),
+                material: Material::Steel,
+            });
+        }
+    }
+    // Extra attachments from the config.
+    for a in &cfg.attachments {
+        let part = b.s.part_index(&a.part)?;
+        // Validate now that the point exists on the part (flexible parts need a node).
+        b.s.point_rows(part, a.position_m)?;
+        b.point(a.name.clone(), PointKind::Actuator, part, a.position_m);
+    }
+    let track_front_m = 2.0 * f.wheel_centre_m[1];
+    let track_rear_m = 2.0 * r.wheel_centre_m[1];
+    Ok(Layout {
+        structure: b.s,
+        tire_springs,
+        points: b.points,
+        wheels,
+        dampers,
+        flexible_parts: b.flexible,
+        wheelbase_m: f.wheel_centre_m[0] - r.wheel_centre_m[0],
+        track_front_m,
+        track_rear_m,
+    })
+}

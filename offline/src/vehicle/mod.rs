@@ -1,0 +1,437 @@
+//! # The modal vehicle model
+//!
+//! Turns a vehicle config (TOML, [`config`]) into the model file the real-time core loads
+//! (`rt_core::model::Model`): the car's linear structure ([`layout`], [`structure`]: rigid
+//! bodies, Craig-Bampton superelements, springs, bushings, anti-roll bar) linearized about its
+//! static equilibrium under gravity, diagonalized into mass-normalized system modes
+//! ([`modes`]), with mode-shape rows at every point where a nonlinear element (tire, damper,
+//! stop) or the rig acts, the static preloads, and the maps from system modal coordinates to
+//! each flexible component's orthogonalized modal coordinates (seed chapters 2.2–2.6).
+//!
+//! The free structure (without tires) is what the model file carries: it has six rigid-body
+//! modes at 0 Hz, because the car is held by its tires, which the plant evaluates nonlinearly
+//! (lift-off, enveloping, belt dynamics). The static equilibrium and the familiar ride modes
+//! (bounce, pitch, roll, wheel hop) are those of the car standing on the linearized tires;
+//! [`Built::on_tire_modes`] gives them.
+
+pub mod config;
+pub mod layout;
+pub mod modes;
+pub mod structure;
+
+use nalgebra::{DMatrix, DVector};
+use rt_core::model as rtm;
+
+pub use config::{ConfigError, DEFAULT_TOML, VehicleConfig};
+pub use layout::{ComponentLibrary, ComponentRequest, Layout, LayoutError, PointKind, RigidOnly};
+pub use modes::{Modes, ModesError};
+
+use structure::{Material, PartBody};
+
+/// Eigenvalues below this (rad²/s², i.e. about 0.016 Hz) are rigid-body modes.
+const RIGID_OMEGA2: f64 = 1e-2;
+
+/// Why a model cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("{source_name}: {error}")]
+    Layout {
+        source_name: String,
+        error: LayoutError,
+    },
+    #[error("{source_name}: {error}")]
+    Modes {
+        source_name: String,
+        error: ModesError,
+    },
+    #[error(
+        "{source_name}: {count} rigid-body modes in the free structure, expected 6 (a part or joint is not held: {hint})"
+    )]
+    Mechanism {
+        source_name: String,
+        count: usize,
+        hint: String,
+    },
+    #[error("{source_name}: the assembled model is invalid: {error}")]
+    Model {
+        source_name: String,
+        error: rtm::ModelError,
+    },
+}
+
+/// Everything the build produced: the structure, its modes and equilibrium, and the model.
+#[derive(Clone, Debug)]
+pub struct Built {
+    pub layout: Layout,
+    pub mass: DMatrix<f64>,
+    /// Stiffness of the free structure (no tires).
+    pub stiffness_free: DMatrix<f64>,
+    /// Stiffness with the linear tire contact springs.
+    pub stiffness_on_tires: DMatrix<f64>,
+    /// All modes of the free structure (the model file keeps those up to the cutoff).
+    pub free_modes: Modes,
+    /// Number of free modes kept in the model file.
+    pub kept_modes: usize,
+    /// Modal damping ratio of each kept mode.
+    pub damping_ratios: Vec<f64>,
+    /// Static displacement of the design position from the unloaded state, standing on the
+    /// linearized tires under gravity.
+    pub static_u: DVector<f64>,
+    /// Static vertical tire loads (N, compression positive), per wheel FL FR RL RR.
+    pub wheel_loads_n: Vec<f64>,
+    /// Static force (N, tension positive) of each structural element at equilibrium.
+    pub element_static_force_n: Vec<f64>,
+    pub total_mass_kg: f64,
+    pub gravity_mps2: f64,
+    pub model: rtm::Model,
+}
+
+impl Built {
+    /// Modes of the car standing on its linearized tires (ride modes), all of them.
+    pub fn on_tire_modes(&self) -> Result<Modes, ModesError> {
+        modes::solve_modes(&self.stiffness_on_tires, &self.mass, RIGID_OMEGA2)
+    }
+
+    /// Kinetic-energy fraction of mode shape `phi` in each part and in each of a rigid part's
+    /// six DOFs (x, y, z, rx, ry, rz; diagonal inertia terms). Fractions sum to 1 over parts.
+    pub fn energy_by_part(&self, phi: &[f64]) -> Vec<(String, f64, [f64; 6])> {
+        let v = DVector::from_column_slice(phi);
+        let total = (v.transpose() * &self.mass * &v)[(0, 0)];
+        let mut out = Vec::new();
+        for p in &self.layout.structure.parts {
+            let n = p.n_dof();
+            let o = p.offset;
+            let sub = v.rows(o, n);
+            let mp = self.mass.view((o, o), (n, n));
+            let e = (sub.transpose() * mp * sub)[(0, 0)] / total;
+            let mut dofs = [0.0; 6];
+            if let PartBody::Rigid { .. } = p.body {
+                for d in 0..6 {
+                    dofs[d] = self.mass[(o + d, o + d)] * v[o + d] * v[o + d] / total;
+                }
+            }
+            out.push((p.name.clone(), e, dofs));
+        }
+        out
+    }
+}
+
+/// Builds the model of the car in `cfg` (`source_name` names the config in errors).
+pub fn build(
+    cfg: &VehicleConfig,
+    lib: &dyn ComponentLibrary,
+    source_name: &str,
+) -> Result<Built, BuildError> {
+    cfg.validate()
+        .map_err(|(field, message)| ConfigError::Invalid {
+            source_name: source_name.to_string(),
+            field,
+            message,
+        })?;
+    let layout = layout::build_layout(cfg, lib).map_err(|error| BuildError::Layout {
+        source_name: source_name.to_string(),
+        error,
+    })?;
+    let s = &layout.structure;
+    let mass = s.mass();
+    let stiffness_free = s.stiffness();
+    let mut stiffness_on_tires = stiffness_free.clone();
+    for e in &layout.tire_springs {
+        for &(i, ci) in &e.row.0 {
+            for &(j, cj) in &e.row.0 {
+                stiffness_on_tires[(i, j)] += e.k * ci * cj;
+            }
+        }
+    }
+    let modes_err = |error| BuildError::Modes {
+        source_name: source_name.to_string(),
+        error,
+    };
+    // Static equilibrium on the tires under gravity.
+    let g = cfg.gravity_mps2;
+    let f_g = s.gravity_load(g);
+    let static_u = modes::solve_static(&stiffness_on_tires, &f_g).map_err(modes_err)?;
+    let u = static_u.as_slice();
+    let wheel_loads_n: Vec<f64> = layout
+        .tire_springs
+        .iter()
+        .filter(|e| e.name.ends_with(".kz"))
+        .map(|e| -e.k * e.row.dot(u))
+        .collect();
+    let element_static_force_n: Vec<f64> = s.elements.iter().map(|e| e.k * e.row.dot(u)).collect();
+
+    let free_modes = modes::solve_modes(&stiffness_free, &mass, RIGID_OMEGA2).map_err(modes_err)?;
+    let rigid = free_modes.omega2.iter().filter(|&&w| w == 0.0).count();
+    if rigid != 6 {
+        return Err(BuildError::Mechanism {
+            source_name: source_name.to_string(),
+            count: rigid,
+            hint: if rigid > 6 {
+                "look for a zero bushing stiffness that leaves a part free".into()
+            } else {
+                "the free car must be able to move as a whole".into()
+            },
+        });
+    }
+    let kept_modes = free_modes
+        .omega2
+        .iter()
+        .take_while(|&&w| w.sqrt() / (2.0 * std::f64::consts::PI) <= cfg.max_frequency_hz)
+        .count();
+    let damping_ratios = modal_damping(cfg, &layout, &free_modes, kept_modes);
+    let total_mass_kg = s.total_mass_kg();
+
+    let mut built = Built {
+        layout,
+        mass,
+        stiffness_free,
+        stiffness_on_tires,
+        free_modes,
+        kept_modes,
+        damping_ratios,
+        static_u,
+        wheel_loads_n,
+        element_static_force_n,
+        total_mass_kg,
+        gravity_mps2: g,
+        model: rtm::Model {
+            name: String::new(),
+            vehicle: rtm::VehicleData {
+                mass_kg: 0.0,
+                wheelbase_m: 0.0,
+                track_m: 0.0,
+                gravity_mps2: g,
+            },
+            modes: Vec::new(),
+            attachments: Vec::new(),
+            wheels: Vec::new(),
+            dampers: Vec::new(),
+            stops: Vec::new(),
+            rig_points: Vec::new(),
+            components: Vec::new(),
+        },
+    };
+    let tire = cfg
+        .tire()
+        .map_err(|(field, message)| ConfigError::Invalid {
+            source_name: source_name.to_string(),
+            field,
+            message,
+        })?;
+    built.model = to_model(cfg, &built, &tire);
+    built.model.validate().map_err(|error| BuildError::Model {
+        source_name: source_name.to_string(),
+        error,
+    })?;
+    Ok(built)
+}
+
+/// Modal strain-energy damping: ζ_i = Σ_e ζ_e U_e,i / U_i over the elements and the
+/// flexible parts' own stiffness (U the strain energy of mode i).
+fn modal_damping(cfg: &VehicleConfig, layout: &Layout, modes: &Modes, kept: usize) -> Vec<f64> {
+    let s = &layout.structure;
+    (0..kept)
+        .map(|i| {
+            let w2 = modes.omega2[i];
+            if w2 == 0.0 {
+                return 0.0;
+            }
+            let phi = modes.phi.column(i);
+            let phi = phi.as_slice();
+            let mut zu = 0.0;
+            for e in &s.elements {
+                let d = e.row.dot(phi);
+                let z = match e.material {
+                    Material::Rubber => cfg.damping.bushing_ratio,
+                    Material::Steel => cfg.damping.steel_ratio,
+                };
+                zu += z * e.k * d * d;
+            }
+            for p in &s.parts {
+                if let PartBody::Flexible(se) = &p.body {
+                    let n = se.k_cb.nrows();
+                    let v = DVector::from_column_slice(&phi[p.offset..p.offset + n]);
+                    zu += cfg.damping.component_ratio * (v.transpose() * &se.k_cb * &v)[(0, 0)];
+                }
+            }
+            // Σ U_e = ω² for a mass-normalized mode; the ratio stays a weighted mean.
+            (zu / w2).clamp(0.0, 0.99)
+        })
+        .collect()
+}
+
+fn to_model(cfg: &VehicleConfig, b: &Built, tire: &rtm::TireParams) -> rtm::Model {
+    let layout = &b.layout;
+    let s = &layout.structure;
+    let n = b.kept_modes;
+    let phi = b.free_modes.phi.columns(0, n);
+    let modes: Vec<rtm::Mode> = (0..n)
+        .map(|i| rtm::Mode {
+            frequency_hz: b.free_modes.frequency_hz(i),
+            damping_ratio: b.damping_ratios[i],
+        })
+        .collect();
+    let mut attachments = Vec::new();
+    for p in &layout.points {
+        use rtm::Direction::*;
+        let (kind, dirs): (rtm::AttachmentKind, Vec<rtm::Direction>) = match p.kind {
+            PointKind::WheelCentre => (rtm::AttachmentKind::WheelCentre, vec![X, Y, Z, Rx, Ry, Rz]),
+            PointKind::TireContact => (rtm::AttachmentKind::TireContact, vec![X, Y, Z]),
+            PointKind::DamperEnd => (rtm::AttachmentKind::DamperEnd, vec![X, Y, Z]),
+            PointKind::Actuator => (rtm::AttachmentKind::Actuator, vec![X, Y, Z]),
+            PointKind::Other => (rtm::AttachmentKind::Other, vec![X, Y, Z]),
+        };
+        // point_rows succeeded while the layout was built.
+        let rows = s
+            .point_rows(p.part, p.position_m)
+            .expect("output points were checked when the layout was built");
+        let mut shape = Vec::with_capacity(dirs.len() * n);
+        for d in &dirs {
+            let row = &rows[*d as usize];
+            for j in 0..n {
+                shape.push(row.0.iter().map(|&(k, c)| c * phi[(k, j)]).sum());
+            }
+        }
+        attachments.push(rtm::Attachment {
+            name: p.name.clone(),
+            kind,
+            position_m: p.position_m,
+            directions: dirs,
+            shape,
+        });
+    }
+    let wheels = layout
+        .wheels
+        .iter()
+        .zip(&b.wheel_loads_n)
+        .map(|(w, &load)| {
+            let c = &layout.points[w.centre];
+            rtm::Wheel {
+                name: w.name.clone(),
+                centre: w.centre,
+                x_m: c.position_m[0],
+                y_m: c.position_m[1],
+                static_load_n: load,
+                tire: *tire,
+            }
+        })
+        .collect();
+    let mut dampers = Vec::new();
+    let mut stops = Vec::new();
+    for d in &layout.dampers {
+        // Signed table: extension (rebound) positive, compression (bound) negative.
+        let t = &d.table;
+        let mut v = Vec::new();
+        let mut f = Vec::new();
+        for i in (1..t.speed_mps.len()).rev() {
+            v.push(-t.speed_mps[i]);
+            f.push(-t.bound_force_n[i]);
+        }
+        for i in 0..t.speed_mps.len() {
+            v.push(t.speed_mps[i]);
+            f.push(t.rebound_force_n[i]);
+        }
+        dampers.push(rtm::Damper {
+            name: d.name.clone(),
+            a: d.upper,
+            b: d.lower,
+            axis: d.axis,
+            velocity_mps: v,
+            force_n: f,
+            static_force_n: 0.0,
+        });
+        for (kind, st, label) in [
+            (rtm::StopKind::Bump, &d.bump, "bump_stop"),
+            (rtm::StopKind::Rebound, &d.rebound, "rebound_stop"),
+        ] {
+            stops.push(rtm::Stop {
+                name: format!("{label}_{}", &d.name["damper_".len()..]),
+                kind,
+                a: d.upper,
+                b: d.lower,
+                axis: d.axis,
+                gap_m: st.clearance_m,
+                stiffness_npm: st.stiffness_npm,
+                stiffness2_npm2: st.stiffness2_npm2,
+            });
+        }
+    }
+    let mut rig_points = Vec::new();
+    for (i, p) in layout.points.iter().enumerate() {
+        match p.kind {
+            PointKind::TireContact => rig_points.push(rtm::RigPoint {
+                name: format!("wheel_pan_{}", &p.name["tire_contact_".len()..]),
+                attachment: i,
+                direction: rtm::Direction::Z,
+            }),
+            PointKind::Actuator => rig_points.push(rtm::RigPoint {
+                name: p.name.clone(),
+                attachment: i,
+                direction: rtm::Direction::Z,
+            }),
+            _ => {}
+        }
+    }
+    let mut components = Vec::new();
+    for &pi in &layout.flexible_parts {
+        let p = &s.parts[pi];
+        let PartBody::Flexible(se) = &p.body else {
+            continue;
+        };
+        let ncb = se.m_cb.nrows();
+        let r0 = se.rigid_modes;
+        let nc = se.t_orth.ncols() - r0;
+        // η = Tᵀ M_cb x_cb (Tᵀ M T = I), x_cb = Φ_part q.
+        let t_el = se.t_orth.columns(r0, nc);
+        let phi_p = phi.rows(p.offset, ncb);
+        let map_m = t_el.transpose() * &se.m_cb * phi_p;
+        let mut map = Vec::with_capacity(nc * n);
+        for r in 0..nc {
+            for j in 0..n {
+                map.push(map_m[(r, j)]);
+            }
+        }
+        let mut stress = Vec::new();
+        if !se.stress_shapes.is_empty() {
+            for mode in &se.stress_shapes[r0.min(se.stress_shapes.len())..] {
+                for st in mode {
+                    stress.extend(st.iter().map(|&x| x as f32));
+                }
+            }
+        }
+        components.push(rtm::Component {
+            name: p.name.clone(),
+            modes: nc,
+            frequencies_hz: se.orth_hz[r0..].to_vec(),
+            map,
+            dof: if se.nodes_m.is_empty() {
+                ncb
+            } else {
+                3 * se.nodes_m.len()
+            },
+            nodes_m: se.nodes_m.iter().flat_map(|p| p.iter().copied()).collect(),
+            stress_shapes: stress,
+        });
+    }
+    rtm::Model {
+        name: cfg.name.clone(),
+        vehicle: rtm::VehicleData {
+            mass_kg: b.total_mass_kg,
+            wheelbase_m: layout.wheelbase_m,
+            track_m: 0.5 * (layout.track_front_m + layout.track_rear_m),
+            gravity_mps2: b.gravity_mps2,
+        },
+        modes,
+        attachments,
+        wheels,
+        dampers,
+        stops,
+        rig_points,
+        components,
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,717 @@
+//! Tests of the vehicle model against statics, analytic vibration results and the model
+//! file's own consistency.
+
+use super::structure::{Material, Structure, bushing_axes, mirror_superelement};
+use super::*;
+use crate::superelement::{BoundaryNode, Superelement};
+
+fn default_built() -> Built {
+    build(&VehicleConfig::default_car(), &RigidOnly, "default").expect("default car builds")
+}
+
+/// The on-tire mode where `dof` of `part` carries the largest kinetic-energy fraction,
+/// among modes below `max_hz`: (frequency, fraction).
+fn dominant(b: &Built, modes: &Modes, part: &str, dof: usize, max_hz: f64) -> (f64, f64) {
+    let mut best = (0.0, -1.0);
+    for i in 0..modes.omega2.len() {
+        let f = modes.frequency_hz(i);
+        if f == 0.0 || f > max_hz {
+            continue;
+        }
+        let e = b.energy_by_part(modes.phi.column(i).as_slice());
+        let frac: f64 = e
+            .iter()
+            .filter(|(n, _, _)| n == part)
+            .map(|(_, _, d)| d[dof])
+            .sum();
+        if frac > best.1 {
+            best = (f, frac);
+        }
+    }
+    best
+}
+
+#[test]
+fn default_car_is_a_c_segment_sedan() {
+    let cfg = VehicleConfig::default_car();
+    let b = default_built();
+    assert!(
+        (1300.0..=1450.0).contains(&b.total_mass_kg),
+        "mass {}",
+        b.total_mass_kg
+    );
+    assert!((b.layout.wheelbase_m - 2.64).abs() < 1e-12);
+    assert!((1.50..=1.60).contains(&b.layout.track_front_m));
+    assert_eq!(b.model.wheels.len(), 4);
+    assert_eq!(b.model.dampers.len(), 4);
+    assert_eq!(b.model.stops.len(), 8);
+    assert_eq!(cfg.tire().unwrap().vertical_stiffness_npm, 230e3);
+    // Rigid car: no flexible components.
+    assert!(b.model.components.is_empty());
+}
+
+#[test]
+fn static_wheel_loads_sum_to_weight_and_split_by_lever_rule() {
+    let b = default_built();
+    let mg = b.total_mass_kg * b.gravity_mps2;
+    let sum: f64 = b.wheel_loads_n.iter().sum();
+    assert!(((sum - mg) / mg).abs() < 1e-3, "sum {sum} vs m g {mg}");
+    // Tighter: the solve is exact to round-off.
+    assert!(((sum - mg) / mg).abs() < 1e-9);
+    // The axle split follows from the pitch moment balance alone (the car is symmetric):
+    // F_front = m g (x_cg − x_rear) / wheelbase, with the CG of all parts.
+    let s = &b.layout.structure;
+    let mut mx = 0.0;
+    for p in &s.parts {
+        if let PartBody::Rigid { mass_kg, cg_m, .. } = &p.body {
+            mx += mass_kg * cg_m[0];
+        }
+    }
+    let x_cg = mx / b.total_mass_kg;
+    let x_rear = -b.layout.wheelbase_m;
+    let front = mg * (x_cg - x_rear) / b.layout.wheelbase_m;
+    let f_front = b.wheel_loads_n[0] + b.wheel_loads_n[1];
+    assert!((f_front / front - 1.0).abs() < 1e-6, "{f_front} vs {front}");
+    // Left/right symmetric.
+    assert!((b.wheel_loads_n[0] / b.wheel_loads_n[1] - 1.0).abs() < 1e-9);
+    assert!((b.wheel_loads_n[2] / b.wheel_loads_n[3] - 1.0).abs() < 1e-9);
+    // Front axle load share of a front-engined C-segment car: 58–64 %.
+    assert!(
+        (0.58..0.64).contains(&(f_front / mg)),
+        "front share {}",
+        f_front / mg
+    );
+    // The model carries them.
+    for (w, l) in b.model.wheels.iter().zip(&b.wheel_loads_n) {
+        assert_eq!(w.static_load_n, *l);
+    }
+    // Coil springs are compressed by the weight (negative = compression) and carry most
+    // of the corner load: front spring force ≈ corner sprung load / motion ratio, 2.5–5 kN.
+    let names: Vec<&str> = s.elements.iter().map(|e| e.name.as_str()).collect();
+    let i = names.iter().position(|n| *n == "spring_FL").unwrap();
+    let f = b.element_static_force_n[i];
+    assert!(
+        (-5000.0..-2500.0).contains(&f),
+        "spring_FL static force {f}"
+    );
+}
+
+#[test]
+fn ride_modes_are_in_the_usual_ranges() {
+    let b = default_built();
+    let m = b.on_tire_modes().unwrap();
+    let (bounce, fb) = dominant(&b, &m, "body", 2, 5.0);
+    let (pitch, fp) = dominant(&b, &m, "body", 4, 5.0);
+    let (roll, fr) = dominant(&b, &m, "body", 3, 5.0);
+    let (hop_f, fh) = dominant(&b, &m, "knuckle_FL", 2, 40.0);
+    let (hop_r, fhr) = dominant(&b, &m, "arm_RL", 2, 40.0);
+    eprintln!(
+        "bounce {bounce:.3} Hz ({fb:.2}), pitch {pitch:.3} Hz ({fp:.2}), roll {roll:.3} Hz ({fr:.2}), hop front {hop_f:.2} Hz ({fh:.2}), rear {hop_r:.2} Hz ({fhr:.2})"
+    );
+    assert!((1.0..=1.6).contains(&bounce), "bounce {bounce}");
+    assert!((1.0..=1.8).contains(&pitch), "pitch {pitch}");
+    assert!((1.0..=2.5).contains(&roll), "roll {roll}");
+    assert!((10.0..=15.0).contains(&hop_f), "front wheel hop {hop_f}");
+    assert!((10.0..=15.0).contains(&hop_r), "rear wheel hop {hop_r}");
+    // Bounce and pitch are distinct modes, each dominated by its body motion.
+    assert!(fb > 0.4 && fp > 0.4 && fr > 0.3);
+    assert!((bounce - pitch).abs() > 0.01);
+    // Quarter-car estimate of the front hop: sqrt((k_tire + wheel rate)/m_unsprung)/2π
+    // lies within 20 % (the LCA, strut rod and the bushings' rates shift it a little).
+    let mu: f64 = 33.0 + 0.5 * 3.8 + 0.5 * 1.2;
+    let est = ((230e3 + 28e3) / mu).sqrt() / (2.0 * std::f64::consts::PI);
+    assert!(
+        (hop_f / est - 1.0).abs() < 0.2,
+        "hop {hop_f} vs estimate {est}"
+    );
+}
+
+#[test]
+fn free_modes_are_mass_normalized_and_six_are_rigid() {
+    let b = default_built();
+    let fm = &b.free_modes;
+    let rigid = fm.omega2.iter().filter(|&&w| w == 0.0).count();
+    assert_eq!(rigid, 6);
+    let n = fm.phi.ncols();
+    let mm = fm.phi.transpose() * &b.mass * &fm.phi;
+    let kk = fm.phi.transpose() * &b.stiffness_free * &fm.phi;
+    let kmax = fm.omega2.iter().cloned().fold(0.0, f64::max);
+    for i in 0..n {
+        for j in 0..n {
+            let e = if i == j { 1.0 } else { 0.0 };
+            assert!((mm[(i, j)] - e).abs() < 1e-9, "M[{i},{j}] = {}", mm[(i, j)]);
+            let ke = if i == j { fm.omega2[i] } else { 0.0 };
+            assert!((kk[(i, j)] - ke).abs() < 1e-9 * kmax, "K[{i},{j}]");
+        }
+    }
+    // Strain energy by elements equals ω² for each elastic mode (assembly consistency).
+    for i in 6..n {
+        let phi = fm.phi.column(i);
+        let u: f64 = b
+            .layout
+            .structure
+            .elements
+            .iter()
+            .map(|e| {
+                let d = e.row.dot(phi.as_slice());
+                e.k * d * d
+            })
+            .sum();
+        assert!(
+            (u / fm.omega2[i] - 1.0).abs() < 1e-7,
+            "mode {i}: {u} vs {}",
+            fm.omega2[i]
+        );
+    }
+    // The first elastic mode of the free car is a suspension mode of a few Hz (no tires).
+    assert!(fm.frequency_hz(6) > 0.5);
+    // Modal damping is a strain-energy mean of the element ratios.
+    for (i, z) in b.damping_ratios.iter().enumerate() {
+        if i < 6 {
+            assert_eq!(*z, 0.0);
+        } else {
+            assert!((0.002 - 1e-12..=0.05 + 1e-12).contains(z), "ζ[{i}] = {z}");
+        }
+    }
+}
+
+/// The model file's rows alone rebuild the car on its tires: adding the linear tire springs
+/// at the contact rows to diag(ω²) must give the on-tire ride frequencies of the full
+/// assembly (mode truncation at 400 Hz costs a little static flexibility).
+#[test]
+fn model_rows_reproduce_on_tire_modes() {
+    let b = default_built();
+    let m = &b.model;
+    let n = m.n_modes();
+    let mut k = DMatrix::<f64>::zeros(n, n);
+    for (j, mode) in m.modes.iter().enumerate() {
+        let w = 2.0 * std::f64::consts::PI * mode.frequency_hz;
+        k[(j, j)] = w * w;
+    }
+    let cfg = VehicleConfig::default_car();
+    let kz = cfg.tire().unwrap().vertical_stiffness_npm;
+    for a in m.attachments.iter() {
+        let springs: &[(rtm::Direction, f64)] = match a.kind {
+            rtm::AttachmentKind::TireContact => &[
+                (rtm::Direction::Y, cfg.tire_contact.lateral_stiffness_npm),
+                (rtm::Direction::Z, kz),
+            ],
+            rtm::AttachmentKind::WheelCentre => &[(
+                rtm::Direction::X,
+                cfg.tire_contact.longitudinal_stiffness_npm,
+            )],
+            _ => &[],
+        };
+        for &(dir, kk) in springs {
+            let r = a.row(dir, n).unwrap();
+            for i in 0..n {
+                for j in 0..n {
+                    k[(i, j)] += kk * r[i] * r[j];
+                }
+            }
+        }
+    }
+    let reduced = modes::solve_modes(&k, &DMatrix::identity(n, n), 1e-6).unwrap();
+    let full = b.on_tire_modes().unwrap();
+    let mut checked = 0;
+    for i in 0..n {
+        let f_full = full.frequency_hz(i);
+        if f_full > 30.0 {
+            break;
+        }
+        let f_red = reduced.frequency_hz(i);
+        assert!(
+            (f_red / f_full - 1.0).abs() < 0.01,
+            "mode {i}: {f_red} vs {f_full}"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 10, "only {checked} modes below 30 Hz");
+}
+
+#[test]
+fn model_file_round_trips_and_refuses_corruption() {
+    let b = default_built();
+    let bytes = b.model.encode().unwrap();
+    let back = rtm::Model::decode(&bytes).unwrap();
+    assert_eq!(back, b.model);
+    let mut bad = bytes.clone();
+    let k = bad.len() / 2;
+    bad[k] ^= 0x40;
+    assert!(matches!(
+        rtm::Model::decode(&bad),
+        Err(rtm::ModelError::Checksum { .. })
+    ));
+    let mut other = bytes.clone();
+    other[8] = other[8].wrapping_add(1);
+    assert!(matches!(
+        rtm::Model::decode(&other),
+        Err(rtm::ModelError::Version { .. })
+    ));
+    assert!(rtm::Model::decode(&bytes[..bytes.len() - 3]).is_err());
+    // Same config, same bytes.
+    assert_eq!(default_built().model.encode().unwrap(), bytes);
+}
+
+#[test]
+fn dampers_and_stops_are_oriented_and_tabulated() {
+    let b = default_built();
+    let m = &b.model;
+    for d in &m.dampers {
+        // Upper end above the lower one: the axis from lower to upper points up.
+        assert!(d.axis[2] > 0.9, "{} axis {:?}", d.name, d.axis);
+        // Signed table through zero, extension positive and larger than compression (a
+        // passenger-car damper has about 2–3 times more rebound than bound force).
+        let i0 = d.velocity_mps.iter().position(|&v| v == 0.0).unwrap();
+        assert_eq!(d.force_n[i0], 0.0);
+        let last = d.force_n.len() - 1;
+        assert!(d.force_n[last] > 0.0 && d.force_n[0] < 0.0);
+        assert!(d.force_n[last] > 1.5 * -d.force_n[0]);
+    }
+    // Damper stroke row of mode j: n·(φ_upper − φ_lower); a unit stroke relative velocity.
+    // Rebound stops have larger gaps than bump stops on this car.
+    assert!(m.stops.iter().all(|s| s.gap_m > 0.04));
+    // Front dampers on the strut: the upper end on the rod; the lower end on the knuckle.
+    assert_eq!(m.attachments[m.dampers[0].a].name, "damper_upper_FL");
+    assert_eq!(m.attachments[m.dampers[0].b].name, "damper_lower_FL");
+    assert_eq!(m.rig_points.len(), 4);
+}
+
+#[test]
+fn config_errors_name_the_field() {
+    let bad = DEFAULT_TOML.replace("mass_kg = 1260.0", "mass_kg = -5.0");
+    let e = VehicleConfig::from_toml(&bad, "car.toml").unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("car.toml") && msg.contains("body.mass_kg"),
+        "{msg}"
+    );
+    let bad = DEFAULT_TOML.replace("spring_rate_npm = 30000.0", "spring_rate_npm = nan");
+    let msg = VehicleConfig::from_toml(&bad, "car.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("front.spring_rate_npm"), "{msg}");
+    let bad = DEFAULT_TOML.replace("gravity_mps2 = 9.81", "gravity_mps2 = 9.81\ngravity = 1");
+    let msg = VehicleConfig::from_toml(&bad, "car.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("line") && msg.contains("gravity"), "{msg}");
+    let bad = DEFAULT_TOML.replace("belt_mass_kg = 7.2", "belt_mass_kg = 7.2\nbelt_mas = 1.0");
+    let msg = VehicleConfig::from_toml(&bad, "car.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("tire.belt_mas") && msg.contains("unknown"),
+        "{msg}"
+    );
+    let bad = DEFAULT_TOML.replace("belt_mass_kg = 7.2", "belt_mass_kg = \"heavy\"");
+    let msg = VehicleConfig::from_toml(&bad, "car.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("tire.belt_mass_kg"), "{msg}");
+    // Integers are accepted for floats.
+    let ok = DEFAULT_TOML.replace("belt_mass_kg = 7.2", "belt_mass_kg = 7");
+    assert_eq!(
+        VehicleConfig::from_toml(&ok, "car.toml")
+            .unwrap()
+            .tire()
+            .unwrap()
+            .belt_mass_kg,
+        7.0
+    );
+    // A hard point on the wrong side.
+    let bad = DEFAULT_TOML.replace(
+        "ball_joint_m = [0.0, 0.720, 0.160]",
+        "ball_joint_m = [0.0, -0.720, 0.160]",
+    );
+    let msg = VehicleConfig::from_toml(&bad, "car.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("front.ball_joint_m"), "{msg}");
+    // A flexible part without a library is refused with the field named.
+    let flex = DEFAULT_TOML.replace("lca = { mass_kg", "lca = { model = \"flexible\", mass_kg");
+    let cfg = VehicleConfig::from_toml(&flex, "car.toml").unwrap();
+    let msg = build(&cfg, &RigidOnly, "car.toml").unwrap_err().to_string();
+    assert!(msg.contains("front.lca.model"), "{msg}");
+}
+
+#[test]
+fn a_mechanism_is_reported() {
+    // Free the LCA rear bushing and the front bushing's rotations: the LCA can then spin
+    // about the line through its front bushing and ball joint.
+    let bad = DEFAULT_TOML
+        .replace(
+            "lca_rear_bushing = { k_trans_npm = [1.0e6, 2.5e6, 2.5e6], k_rot_nmprad = [300.0, 300.0, 300.0]",
+            "lca_rear_bushing = { k_trans_npm = [0.0, 0.0, 0.0], k_rot_nmprad = [0.0, 0.0, 0.0]",
+        )
+        .replace(
+            "k_rot_nmprad = [300.0, 400.0, 400.0], axis = [1.0, 0.0, 0.0]",
+            "k_rot_nmprad = [0.0, 0.0, 0.0], axis = [1.0, 0.0, 0.0]",
+        );
+    let cfg = VehicleConfig::from_toml(&bad, "car.toml").unwrap();
+    let e = build(&cfg, &RigidOnly, "car.toml").unwrap_err();
+    assert!(
+        matches!(e, BuildError::Mechanism { count, .. } if count > 6)
+            || matches!(e, BuildError::Modes { .. }),
+        "{e}"
+    );
+}
+
+/// A rigid box on four vertical ground springs: heave √(4k/m), pitch √(k·Σx²/Iyy),
+/// roll √(k·Σy²/Ixx).
+#[test]
+fn rigid_body_on_springs_matches_analytic() {
+    let mut s = Structure::default();
+    let (m, ixx, iyy) = (1000.0, 400.0, 1600.0);
+    let body = s.add_rigid(
+        "body",
+        m,
+        [0.0, 0.0, 0.5],
+        [[ixx, 0.0, 0.0], [0.0, iyy, 0.0], [0.0, 0.0, 1800.0]],
+    );
+    let k = 20_000.0;
+    for (x, y) in [(1.2, 0.75), (1.2, -0.75), (-1.3, 0.75), (-1.3, -0.75)] {
+        s.add_bushing(
+            "corner",
+            body,
+            None,
+            [x, y, 0.5],
+            bushing_axes([1.0, 0.0, 0.0]),
+            [5.0e4, 5.0e4, k],
+            [0.0, 0.0, 0.0],
+            Material::Steel,
+        )
+        .unwrap();
+    }
+    let modes = modes::solve_modes(&s.stiffness(), &s.mass(), 1e-6).unwrap();
+    let f: Vec<f64> = modes.frequencies_hz();
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let heave = (4.0 * k / m).sqrt() / two_pi;
+    // Springs at x = 1.2 and −1.3 about the CG: heave and pitch couple (k·Σx = −0.2k·2);
+    // solve the 2×2 exactly.
+    let sx: f64 = 2.0 * (1.2 - 1.3);
+    let sxx: f64 = 2.0 * (1.2f64.powi(2) + 1.3f64.powi(2));
+    let (a, bb, c) = (4.0 * k / m, -k * sx / (m * iyy).sqrt(), k * sxx / iyy);
+    let mean = 0.5 * (a + c);
+    let d = (0.25 * (a - c).powi(2) + bb * bb).sqrt();
+    let (l1, l2) = (mean - d, mean + d);
+    let roll = (k * 4.0 * 0.75f64.powi(2) / ixx).sqrt() / two_pi;
+    for target in [l1.sqrt() / two_pi, l2.sqrt() / two_pi, roll] {
+        assert!(
+            f.iter().any(|&x| (x / target - 1.0).abs() < 1e-9),
+            "{target} not in {f:?} (heave alone {heave})"
+        );
+    }
+    // Static: the weight is carried by the springs.
+    let u = modes::solve_static(&s.stiffness(), &s.gravity_load(9.81)).unwrap();
+    let load: f64 = s
+        .elements
+        .iter()
+        .filter(|e| e.name.ends_with(".kz"))
+        .map(|e| e.k * e.row.dot(u.as_slice()))
+        .sum();
+    // Ground springs' rows measure ground minus body: compressed by the weight.
+    assert!((load / (m * 9.81) - 1.0).abs() < 1e-10, "{load}");
+}
+
+/// The rigid-body mass matrix of a body about a reference point (6×6 [u; θ] at the point).
+fn rigid_mass_about(m: f64, inertia_cg: [[f64; 3]; 3], r_cg: [f64; 3]) -> DMatrix<f64> {
+    // u_cg = u + θ × r  =>  T = [I, −[r]×; 0, I]; M = Tᵀ diag(m, I_cg) T.
+    let mut t = DMatrix::<f64>::identity(6, 6);
+    let [rx, ry, rz] = r_cg;
+    let skew = [[0.0, -rz, ry], [rz, 0.0, -rx], [-ry, rx, 0.0]];
+    for i in 0..3 {
+        for j in 0..3 {
+            t[(i, 3 + j)] = -skew[i][j];
+        }
+    }
+    let mut d = DMatrix::<f64>::zeros(6, 6);
+    for i in 0..3 {
+        d[(i, i)] = m;
+        for j in 0..3 {
+            d[(3 + i, 3 + j)] = inertia_cg[i][j];
+        }
+    }
+    t.transpose() * d * t
+}
+
+/// A superelement with one boundary node and one interior mode built by hand from a rigid
+/// carrier with an internal mass on a vertical spring (Craig-Bampton by hand: the
+/// constraint mode carries the mass rigidly, the fixed-interface mode has ω² = k/m₂).
+fn hand_superelement(node: [f64; 3]) -> (Superelement, f64, f64) {
+    let (m1, m2, k) = (10.0, 2.0, 8.0e4);
+    let inertia = [[0.3, 0.0, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, 0.5]];
+    let cg = [node[0] + 0.1, node[1] + 0.05, node[2] - 0.02];
+    let r = [cg[0] - node[0], cg[1] - node[1], cg[2] - node[2]];
+    // Carrier + internal point mass m2 at the CG moving rigidly with the carrier.
+    let mut mbb = rigid_mass_about(m1, inertia, r);
+    mbb += rigid_mass_about(m2, [[0.0; 3]; 3], r);
+    let mut m_cb = DMatrix::<f64>::zeros(7, 7);
+    m_cb.view_mut((0, 0), (6, 6)).copy_from(&mbb);
+    // Coupling: interior displacement z = (rigid z at the CG) + φ q, φ = 1/√m2.
+    let phi = 1.0 / m2.sqrt();
+    // Rigid z at the CG: uz + θx r_y − θy r_x.
+    let rz_row = [0.0, 0.0, 1.0, r[1], -r[0], 0.0];
+    for i in 0..6 {
+        m_cb[(i, 6)] = m2 * phi * rz_row[i];
+        m_cb[(6, i)] = m_cb[(i, 6)];
+    }
+    m_cb[(6, 6)] = 1.0;
+    let mut k_cb = DMatrix::<f64>::zeros(7, 7);
+    k_cb[(6, 6)] = k / m2;
+    let se = Superelement {
+        name: "carrier".into(),
+        boundary: vec![BoundaryNode {
+            name: "hub".into(),
+            position_m: node,
+        }],
+        n_interior_modes: 1,
+        m_cb,
+        k_cb,
+        t_orth: DMatrix::identity(7, 7),
+        orth_hz: vec![0.0; 7],
+        rigid_modes: 6,
+        nodes_m: vec![],
+        stress_shapes: vec![],
+        surface_nodes: vec![],
+        mass_kg: m1 + m2,
+        cg_m: cg,
+        inertia_kgm2: inertia,
+    };
+    (se, m2, k)
+}
+
+#[test]
+fn superelement_matches_equivalent_rigid_assembly() {
+    let node = [0.3, 0.6, 0.4];
+    let (se, m2, k) = hand_superelement(node);
+    let ground = |s: &mut Structure, part: usize| {
+        s.add_bushing(
+            "mount",
+            part,
+            None,
+            node,
+            bushing_axes([1.0, 0.0, 0.0]),
+            [1e5, 2e5, 3e5],
+            [1e3, 2e3, 3e3],
+            Material::Rubber,
+        )
+        .unwrap();
+    };
+    // Flexible version.
+    let mut a = Structure::default();
+    let p = a.add_flexible(se.clone()).unwrap();
+    ground(&mut a, p);
+    // Rigid version: carrier and the internal mass as a tiny-inertia body on a z spring.
+    let mut b = Structure::default();
+    let cg = se.cg_m;
+    let carrier = b.add_rigid(
+        "carrier",
+        10.0,
+        cg,
+        [[0.3, 0.0, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, 0.5]],
+    );
+    ground(&mut b, carrier);
+    // The internal mass only moves in z relative to the carrier: stiff x, y and rotations.
+    let inner = b.add_rigid(
+        "inner",
+        m2,
+        cg,
+        [[1e-9, 0.0, 0.0], [0.0, 1e-9, 0.0], [0.0, 0.0, 1e-9]],
+    );
+    b.add_bushing(
+        "inner",
+        carrier,
+        Some(inner),
+        cg,
+        bushing_axes([1.0, 0.0, 0.0]),
+        [1e12, 1e12, k],
+        [0.0, 0.0, 0.0],
+        Material::Steel,
+    )
+    .unwrap();
+    let fa = modes::solve_modes(&a.stiffness(), &a.mass(), 1e-6)
+        .unwrap()
+        .frequencies_hz();
+    let fb = modes::solve_modes(&b.stiffness(), &b.mass(), 1e-6)
+        .unwrap()
+        .frequencies_hz();
+    // The rigid version has 5 more (spurious, very high or zero-inertia) DOFs; the 7
+    // physical modes below 1 kHz must agree.
+    let fb: Vec<f64> = fb.into_iter().filter(|&f| f > 0.1 && f < 1e3).collect();
+    assert_eq!(fa.len(), 7);
+    assert_eq!(fb.len(), 7, "{fb:?}");
+    for (x, y) in fa.iter().zip(&fb) {
+        assert!((x / y - 1.0).abs() < 1e-5, "{fa:?} vs {fb:?}");
+    }
+    // Gravity on the superelement: total vertical load m g.
+    let g = a.gravity_load(9.81);
+    let rz = {
+        let mut v = DVector::zeros(7);
+        v[2] = 1.0;
+        v
+    };
+    assert!(((g.transpose() * rz)[(0, 0)] + 12.0 * 9.81).abs() < 1e-12);
+}
+
+#[test]
+fn mirrored_superelement_has_mirrored_frequencies_and_positions() {
+    let node = [0.3, 0.6, 0.4];
+    let (se, _, _) = hand_superelement(node);
+    let right = mirror_superelement(&se, "carrier_R");
+    assert_eq!(right.boundary[0].position_m, [0.3, -0.6, 0.4]);
+    let mount = |s: &mut Structure, part: usize, p: [f64; 3], axis: [f64; 3]| {
+        s.add_bushing(
+            "mount",
+            part,
+            None,
+            p,
+            bushing_axes(axis),
+            [1e5, 2e5, 3e5],
+            [1e3, 2e3, 3e3],
+            Material::Rubber,
+        )
+        .unwrap();
+    };
+    let mut a = Structure::default();
+    let pa = a.add_flexible(se).unwrap();
+    mount(&mut a, pa, node, [1.0, 0.3, 0.2]);
+    let mut b = Structure::default();
+    let pb = b.add_flexible(right).unwrap();
+    mount(&mut b, pb, [0.3, -0.6, 0.4], [1.0, -0.3, 0.2]);
+    let fa = modes::solve_modes(&a.stiffness(), &a.mass(), 1e-6)
+        .unwrap()
+        .frequencies_hz();
+    let fb = modes::solve_modes(&b.stiffness(), &b.mass(), 1e-6)
+        .unwrap()
+        .frequencies_hz();
+    for (x, y) in fa.iter().zip(&fb) {
+        assert!((x / y - 1.0).abs() < 1e-9, "{fa:?} vs {fb:?}");
+    }
+}
+
+#[test]
+fn flexible_component_map_recovers_component_coordinates() {
+    // A library that supplies the hand-made superelement as the LCA, with its boundary
+    // nodes at the LCA hard points: three nodes, rigidly tied, plus one interior mode.
+    struct Lib;
+    impl ComponentLibrary for Lib {
+        fn superelement(&self, req: &ComponentRequest<'_>) -> Result<Superelement, String> {
+            assert_eq!(req.kind, "lca");
+            Ok(three_node_lca(&req.hard_points))
+        }
+    }
+    let flex = DEFAULT_TOML.replace("lca = { mass_kg", "lca = { model = \"flexible\", mass_kg");
+    let cfg = VehicleConfig::from_toml(&flex, "car.toml").unwrap();
+    let b = build(&cfg, &Lib, "car.toml").unwrap();
+    assert_eq!(b.model.components.len(), 2);
+    let c = &b.model.components[0];
+    assert_eq!(c.name, "lca_FL");
+    let n = b.model.n_modes();
+    assert_eq!(c.map.len(), c.modes * n);
+    // For each kept system mode j: η = map[:, j] must equal Tᵀ M_cb φ_part,j, and
+    // the component's CB coordinates rebuilt from η (with its rigid part) give φ back.
+    let s = &b.layout.structure;
+    let pi = s.part_index("lca_FL").unwrap();
+    let p = &s.parts[pi];
+    let PartBody::Flexible(se) = &p.body else {
+        panic!()
+    };
+    let ncb = se.m_cb.nrows();
+    for j in [6usize, 10, n - 1] {
+        let x = b.free_modes.phi.column(j).rows(p.offset, ncb).into_owned();
+        let eta_all = se.t_orth.transpose() * &se.m_cb * &x;
+        let back = &se.t_orth * &eta_all;
+        assert!((back - &x).amax() < 1e-9 * x.amax().max(1e-12));
+        for r in 0..c.modes {
+            let v = c.map[r * n + j];
+            assert!((v - eta_all[se.rigid_modes + r]).abs() < 1e-12);
+        }
+    }
+    // The flexible LCA car's ride modes stay in range (the LCA's mode is far above).
+    let m = b.on_tire_modes().unwrap();
+    let (hop, _) = dominant(&b, &m, "knuckle_FL", 2, 40.0);
+    assert!((10.0..=15.0).contains(&hop), "{hop}");
+    // Model round trip with the component.
+    let back = rtm::Model::decode(&b.model.encode().unwrap()).unwrap();
+    assert_eq!(back.components[1].name, "lca_FR");
+}
+
+/// A three-node "LCA" superelement: a rigid arm (mass 3.8 kg) whose three hard points are
+/// tied by stiff elastic links, reduced to CB form by hand (all interior DOFs are boundary
+/// nodes, so the reduction is exact) plus one fixed-interface mode of an internal mass.
+fn three_node_lca(hard: &[(&'static str, [f64; 3])]) -> Superelement {
+    // Build with a Structure of three small rigid bodies joined by stiff bushings, then
+    // take its M and K as the CB matrices of a 3-node superelement (rotations and
+    // translations of each node are the physical boundary DOFs).
+    let mut s = Structure::default();
+    let mut ids = Vec::new();
+    for (_, p) in hard {
+        ids.push(s.add_rigid(
+            "n",
+            1.2,
+            *p,
+            [[1e-3, 0.0, 0.0], [0.0, 1e-3, 0.0], [0.0, 0.0, 1e-3]],
+        ));
+    }
+    for a in 0..3 {
+        let b = (a + 1) % 3;
+        let pa = hard[a].1;
+        let pb = hard[b].1;
+        let mid = [
+            (pa[0] + pb[0]) / 2.0,
+            (pa[1] + pb[1]) / 2.0,
+            (pa[2] + pb[2]) / 2.0,
+        ];
+        s.add_bushing(
+            "arm",
+            ids[a],
+            Some(ids[b]),
+            mid,
+            bushing_axes([1.0, 0.0, 0.0]),
+            [2e8, 2e8, 2e8],
+            [2e5, 2e5, 2e5],
+            Material::Steel,
+        )
+        .unwrap();
+    }
+    let m_b = s.mass();
+    let k_b = s.stiffness();
+    let nb = 18;
+    let mut m_cb = DMatrix::<f64>::zeros(nb + 1, nb + 1);
+    let mut k_cb = DMatrix::<f64>::zeros(nb + 1, nb + 1);
+    m_cb.view_mut((0, 0), (nb, nb)).copy_from(&m_b);
+    k_cb.view_mut((0, 0), (nb, nb)).copy_from(&k_b);
+    // Interior mode: an internal 0.2 kg mass on a 1e6 N/m spring at node 0 (ω² = 5e6).
+    m_cb[(nb, nb)] = 1.0;
+    k_cb[(nb, nb)] = 5e6;
+    let mi: f64 = 0.2;
+    let phi = 1.0 / mi.sqrt();
+    m_cb[(2, nb)] = mi * phi;
+    m_cb[(nb, 2)] = mi * phi;
+    m_cb[(2, 2)] += mi;
+    let modes = modes::solve_modes(&k_cb, &m_cb, 1e-3).unwrap();
+    let rigid = modes.omega2.iter().filter(|&&w| w == 0.0).count();
+    Superelement {
+        name: "lca".into(),
+        boundary: hard
+            .iter()
+            .map(|(n, p)| BoundaryNode {
+                name: n.to_string(),
+                position_m: *p,
+            })
+            .collect(),
+        n_interior_modes: 1,
+        orth_hz: modes.frequencies_hz(),
+        t_orth: modes.phi,
+        rigid_modes: rigid,
+        m_cb,
+        k_cb,
+        nodes_m: vec![],
+        stress_shapes: vec![],
+        surface_nodes: vec![],
+        mass_kg: 3.6 + mi,
+        cg_m: hard[0].1,
+        inertia_kgm2: [[0.03, 0.0, 0.0], [0.0, 0.05, 0.0], [0.0, 0.0, 0.07]],
+    }
+}
