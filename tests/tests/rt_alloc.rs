@@ -1,0 +1,161 @@
+//! Zero allocations in the real-time loop: a counting global allocator counts what the
+//! `vpg-rt` thread allocates between its first and its last cycle (the executive's loop
+//! hooks mark that span on the RT thread only; the logger thread may allocate freely).
+//! A supervisor that allocates once per cycle is the negative control.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use rt_core::exec::{self, ClockKind, ExecConfig};
+use rt_core::io::{
+    ChannelRole, CycleStatus, Fault, Feedback, FollowerActuator, PassThrough, Setpoints,
+    Supervisor, Verdict,
+};
+use rt_core::log::{LogHeader, Logger};
+use rt_core::model::{Model, TireParams};
+use rt_core::plant::{DT_S, Plant, PlantConfig, SpeedProfile};
+use rt_core::road::RoadGrid;
+use rt_core::synth;
+use rt_core::tire::TireKind;
+
+struct Counting;
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    static IN_LOOP: Cell<bool> = const { Cell::new(false) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if IN_LOOP.with(|f| f.get()) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: forwarding the caller's layout to the system allocator.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: `p` came from `alloc` above with this layout.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, new: usize) -> *mut u8 {
+        if IN_LOOP.with(|f| f.get()) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: as for alloc/dealloc.
+        unsafe { System.realloc(p, l, new) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn enter() {
+    IN_LOOP.with(|f| f.set(true));
+}
+fn leave() {
+    IN_LOOP.with(|f| f.set(false));
+}
+
+/// Allocates once per cycle (the negative control).
+struct Leaky(PassThrough, Vec<Vec<u8>>);
+impl Supervisor for Leaky {
+    fn supervise(
+        &mut self,
+        s: &CycleStatus,
+        fb: &Feedback,
+        sp: &mut Setpoints,
+        f: Option<Fault>,
+    ) -> Verdict {
+        self.1.push(Vec::with_capacity(8));
+        self.0.supervise(s, fb, sp, f)
+    }
+}
+
+fn run(model: &Model, tire: TireKind, cycles: u64, sup: &mut dyn Supervisor) -> u64 {
+    let z: Vec<f32> = (0..200_000)
+        .map(|i| (0.01 * ((i as f64) * 0.013).sin()) as f32)
+        .collect();
+    let road = RoadGrid::track(0.0, 0.01, &z).unwrap();
+    let mut channels = heapless::Vec::new();
+    for w in 0..4 {
+        channels.push(ChannelRole::WheelPan { wheel: w }).unwrap();
+    }
+    let cfg = PlantConfig {
+        tire,
+        speed: SpeedProfile::constant(13.9),
+        start_u_m: 0.0,
+        lateral_offset_m: 0.0,
+        channels,
+    };
+    let mut plant = Plant::new(model, &cfg, &road).unwrap();
+    let names = exec::channel_names(model, 4);
+    let header = LogHeader {
+        model: model.name.clone(),
+        tire: tire.as_str().into(),
+        clock: "stepped".into(),
+        seed: 1,
+        dt_s: DT_S,
+        speed_mps: 13.9,
+        channels: names.clone(),
+        modes: model.n_modes() as u32,
+        components: vec![],
+    };
+    let (logger, sink) = Logger::start(std::io::sink(), header, 1 << 14).unwrap();
+    let mut bus = FollowerActuator::new(4, 50.0, DT_S);
+    let ops = crossbeam::queue::ArrayQueue::new(8);
+    let ex = ExecConfig {
+        clock: ClockKind::Stepped,
+        cycles,
+        loop_hooks: Some((enter, leave)),
+        ..Default::default()
+    };
+    ALLOCS.store(0, Ordering::Relaxed);
+    let rep = exec::run(
+        &mut plant,
+        &road,
+        &mut bus,
+        sup,
+        &sink,
+        &ops,
+        names.len(),
+        &ex,
+    );
+    let n = ALLOCS.load(Ordering::Relaxed);
+    let _ = logger
+        .finish(rep.cycles, rep.overruns, rep.state.as_str())
+        .unwrap();
+    assert_eq!(rep.cycles, cycles + 1);
+    n
+}
+
+#[test]
+fn the_loop_allocates_nothing_over_1e5_steps_and_the_control_is_caught() {
+    // Default car, ring tires (cam tables, belt state), logging modal coordinates: 1e5 cycles.
+    let car = synth::full_car(
+        &synth::CarParams::default(),
+        &TireParams::default(),
+        0,
+        false,
+        1,
+    );
+    assert_eq!(run(&car, TireKind::Ring, 100_000, &mut PassThrough), 0);
+    // Negative control: one allocation per cycle is seen, every one of them.
+    let mut leaky = Leaky(PassThrough, Vec::with_capacity(0));
+    let n = run(&car, TireKind::Point, 1000, &mut leaky);
+    assert!(n >= 1001, "counted {n}");
+}
+
+#[test]
+fn thesis_scale_car_with_flex_tires_allocates_nothing() {
+    // 3,276 flexible modes plus four flexible-ring tires (the heaviest configuration);
+    // 2,000 cycles keep the debug-profile test within seconds (the 1e5-cycle run of this
+    // configuration is the `rt_step` benchmark, which asserts the same count).
+    let car = synth::full_car(
+        &synth::CarParams::default(),
+        &TireParams::default(),
+        3276,
+        false,
+        1,
+    );
+    assert_eq!(run(&car, TireKind::Flex, 2000, &mut PassThrough), 0);
+}

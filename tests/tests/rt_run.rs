@@ -1,0 +1,213 @@
+//! `vpg rig run` end to end over the in-process loopback stand-in, `vpg log info` and
+//! `vpg log export`, bit-identical stepped runs, and refusals of bad input (exit 2, the
+//! file named, no log left behind).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use rt_core::model::TireParams;
+use rt_core::synth;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vpg-rt-run-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write_inputs(d: &Path) -> (PathBuf, PathBuf) {
+    let model = synth::full_car(
+        &synth::CarParams::default(),
+        &TireParams::default(),
+        24,
+        true,
+        1,
+    );
+    let m = d.join("car.vpgm");
+    std::fs::write(&m, model.encode().unwrap()).unwrap();
+    // A 90 mm curb at u = 9 m on a 30 m track, 10 mm spacing.
+    let mut csv = String::from("u_m,z_m\n");
+    for i in 0..3000 {
+        let u = i as f64 * 0.01;
+        csv.push_str(&format!("{u},{}\n", if u >= 9.0 { 0.09 } else { 0.0 }));
+    }
+    let r = d.join("curb.csv");
+    std::fs::write(&r, csv).unwrap();
+    (m, r)
+}
+
+fn vpg(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(tests::vpg_bin()).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+fn rig_run(m: &Path, r: &Path, log: &Path, tire: &str) -> (i32, String, String) {
+    vpg(&[
+        "rig",
+        "run",
+        "--model",
+        m.to_str().unwrap(),
+        "--road",
+        r.to_str().unwrap(),
+        "--speed-kmh",
+        "50",
+        "--duration",
+        "1.5",
+        "--log",
+        log.to_str().unwrap(),
+        "--tire",
+        tire,
+        "--clock",
+        "stepped",
+        "--bus",
+        "loopback",
+        "--json",
+    ])
+}
+
+#[test]
+fn rig_run_loopback_logs_every_cycle_and_stepped_runs_are_bit_identical() {
+    let d = dir("e2e");
+    let (m, r) = write_inputs(&d);
+    let (la, lb) = (d.join("a.vpglog"), d.join("b.vpglog"));
+    let (code, out, err) = rig_run(&m, &r, &la, "ring");
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["state"], "completed");
+    // 1,500 cycles of run, then the supervisor's ramp to neutral.
+    let cycles = j["cycles"].as_u64().unwrap();
+    assert!((1501..1501 + 3000).contains(&cycles), "{cycles}");
+    assert_eq!(j["overruns"], 0);
+    assert!(j["thread"].as_str().unwrap().starts_with("vpg-rt"));
+    for k in ["p50", "p99", "p999", "max"] {
+        assert!(j["step_us"][k].as_f64().unwrap() > 0.0);
+        assert!(j["latency_us"][k].is_number());
+    }
+    assert_eq!(j["faults"].as_array().unwrap().len(), 0);
+    let (code, _, err) = rig_run(&m, &r, &lb, "ring");
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::read(&la).unwrap(),
+        std::fs::read(&lb).unwrap(),
+        "stepped logs differ"
+    );
+
+    let (code, out, err) = vpg(&["log", "info", la.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let i: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(i["records"], cycles);
+    assert_eq!(i["complete"], true);
+    assert_eq!(i["dropped"], 0);
+    assert!(
+        i["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c == "FL.fz_n")
+    );
+    assert_eq!(i["components"].as_array().unwrap().len(), 6);
+    assert_eq!(i["modes"], 31);
+
+    let csv = d.join("a.csv");
+    let (code, _, err) = vpg(&[
+        "log",
+        "export",
+        la.to_str().unwrap(),
+        "--format",
+        "csv",
+        "-o",
+        csv.to_str().unwrap(),
+        "--modes",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(head[0], "cycle");
+    assert_eq!(head.len(), 1 + i["channels"].as_array().unwrap().len() + 31);
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len() as u64, cycles);
+    // The curb (front wheel at u = 9 m from t ≈ 0.57 s) loads the front-left tire well
+    // beyond its static load; the wheel-pan setpoint reaches the curb height, and after
+    // the stop the supervisor has ramped it back to neutral.
+    let fz = head.iter().position(|h| *h == "FL.fz_n").unwrap();
+    let pan = head.iter().position(|h| *h == "ch0.sp_position_m").unwrap();
+    let peak = rows.iter().map(|r| r[fz]).fold(0.0, f64::max);
+    assert!(peak > 6000.0, "{peak}");
+    let pan_run = rows[1400][pan];
+    assert!((pan_run - 0.09).abs() < 1e-6, "{pan_run}");
+    let pan_end = rows.last().unwrap()[pan];
+    assert!(pan_end.abs() <= 0.0005 + 1e-12, "{pan_end}");
+}
+
+#[test]
+fn a_torn_log_is_reported_incomplete_and_the_rest_stays_readable() {
+    let d = dir("torn");
+    let (m, r) = write_inputs(&d);
+    let log = d.join("t.vpglog");
+    let (code, _, err) = rig_run(&m, &r, &log, "point");
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(&log).unwrap();
+    let cut = d.join("cut.vpglog");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let (code, out, err) = vpg(&["log", "info", cut.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let i: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(i["complete"], false);
+    let recs = i["records"].as_u64().unwrap();
+    assert!(recs > 500 && recs < 1500, "{recs}");
+    assert!(i["torn_tail"]["offset"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn bad_inputs_exit_2_naming_the_file_and_leave_no_log() {
+    let d = dir("bad");
+    let (m, r) = write_inputs(&d);
+    let log = d.join("x.vpglog");
+    // A corrupted model file.
+    let mut bytes = std::fs::read(&m).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0xFF;
+    let bad_m = d.join("bad.vpgm");
+    std::fs::write(&bad_m, bytes).unwrap();
+    let (code, _, err) = rig_run(&bad_m, &r, &log, "point");
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("bad.vpgm") && err.contains("checksum"),
+        "{err}"
+    );
+    assert!(!log.exists());
+    // A road with a non-number on line 4.
+    let bad_r = d.join("bad.csv");
+    std::fs::write(&bad_r, "u_m,z_m\n0,0\n0.01,0\n0.02,abc\n").unwrap();
+    let (code, _, err) = rig_run(&m, &bad_r, &log, "point");
+    assert_eq!(code, 2);
+    assert!(err.contains("bad.csv") && err.contains("line 4"), "{err}");
+    assert!(!log.exists());
+    // Out-of-range speed.
+    let (code, _, err) = vpg(&[
+        "rig",
+        "run",
+        "--model",
+        m.to_str().unwrap(),
+        "--road",
+        r.to_str().unwrap(),
+        "--speed-kmh",
+        "NaN",
+        "--duration",
+        "1",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    // Not a log.
+    let (code, _, err) = vpg(&["log", "info", r.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("curb.csv"), "{err}");
+}
