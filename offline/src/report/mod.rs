@@ -40,3 +40,45 @@ impl PlotError {
         }
     }
 }
+
+pub mod chart;
+
+/// Draws a PNG of `size` pixels with `draw` and puts it at `path` atomically: drawn to a
+/// temporary name in the same folder, then renamed, so a failed or killed plot never leaves a
+/// file at `path` that looks complete.
+pub fn write_png<F>(
+    path: &std::path::Path,
+    size: (u32, u32),
+    what: &str,
+    draw: F,
+) -> Result<(), PlotError>
+where
+    F: FnOnce(
+        &plotters::drawing::DrawingArea<plotters::prelude::BitMapBackend, plotters::coord::Shift>,
+    ) -> Result<(), PlotError>,
+{
+    use plotters::prelude::*;
+    ensure_font();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp_name = format!(".{name}.tmp-{}.png", std::process::id());
+    let tmp = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.join(tmp_name),
+        _ => std::path::PathBuf::from(tmp_name),
+    };
+    let result = (|| {
+        {
+            let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+            root.fill(&WHITE).map_err(|e| PlotError::new(what, e))?;
+            draw(&root)?;
+            root.present().map_err(|e| PlotError::new(what, e))?;
+        }
+        std::fs::rename(&tmp, path).map_err(|e| PlotError::new(what, e))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
