@@ -180,6 +180,9 @@ pub struct Plant {
     f: Vec<f64>,
     n_rows: usize,
     rows: Vec<f64>,
+    /// Indices of rows with a nonzero entry (an all-zero row, e.g. a direction a reduced
+    /// model does not excite, costs nothing per step).
+    live_rows: Vec<usize>,
     y: Vec<f64>,
     yd: Vec<f64>,
     row_f: Vec<f64>,
@@ -281,6 +284,9 @@ impl Plant {
             }
         }
         let n_rows = rows.len() / n.max(1);
+        let live_rows: Vec<usize> = (0..n_rows)
+            .filter(|&r| rows[r * n..(r + 1) * n].iter().any(|x| *x != 0.0))
+            .collect();
         let stepper = ModalStepper::new(
             model.modes.iter().map(|m| {
                 (
@@ -298,6 +304,7 @@ impl Plant {
             f: vec![0.0; n],
             n_rows,
             rows,
+            live_rows,
             y: vec![0.0; n_rows],
             yd: vec![0.0; n_rows],
             row_f: vec![0.0; n_rows],
@@ -405,7 +412,7 @@ impl Plant {
     #[inline]
     fn update_rows(&mut self, dt_pred: f64) {
         let n = self.n;
-        for r in 0..self.n_rows {
+        for &r in &self.live_rows {
             let row = &self.rows[r * n..(r + 1) * n];
             let (mut s, mut sd) = (0.0, 0.0);
             for j in 0..n {
@@ -497,7 +504,7 @@ impl Plant {
         // Generalized forces f = Σ_r rowᵣ · Fᵣ.
         let n = self.n;
         self.f.fill(0.0);
-        for r in 0..self.n_rows {
+        for &r in &self.live_rows {
             let fr = self.row_f[r];
             if fr != 0.0 {
                 let row = &self.rows[r * n..(r + 1) * n];
@@ -534,6 +541,11 @@ impl Plant {
 
     pub fn n_modes(&self) -> usize {
         self.n
+    }
+    /// Attachment rows laid out for the elements, and how many of them are nonzero
+    /// (the per-step cost is about `2 · live · n_modes` multiply-adds).
+    pub fn rows(&self) -> (usize, usize) {
+        (self.n_rows, self.live_rows.len())
     }
     /// Number of actuator channels configured.
     pub fn n_channels(&self) -> usize {
