@@ -87,6 +87,68 @@ fn dist(p: [f64; 2], a: [f64; 2]) -> f64 {
     ((p[0] - a[0]).powi(2) + (p[1] - a[1]).powi(2)).sqrt()
 }
 
+/// Builds the arm in the plane of three hard points (vehicle frame, m): the eyes and the
+/// boss are centred on them, the bores' axes along the plane normal, and the interface
+/// nodes sit exactly on the points (named `names`: front eye, rear eye, ball joint).
+/// Err when the points are (nearly) collinear or too close for the eyes to fit.
+pub fn build_at(
+    p: &LcaParams,
+    front: [f64; 3],
+    rear: [f64; 3],
+    ball: [f64; 3],
+    names: [&str; 3],
+) -> Result<Component, String> {
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let unit = |a: [f64; 3]| {
+        let l = dot(a, a).sqrt();
+        [a[0] / l, a[1] / l, a[2] / l]
+    };
+    let fr = sub(rear, front);
+    let fb = sub(ball, front);
+    let span = dot(fr, fr).sqrt();
+    let nrm = cross(fr, fb);
+    if [front, rear, ball].iter().flatten().any(|v| !v.is_finite()) {
+        return Err("hard point coordinates must be finite".into());
+    }
+    let min_gap = 2.0 * p.eye_outer_radius_m.max(p.boss_outer_radius_m);
+    if span < min_gap
+        || dot(fb, fb).sqrt() < min_gap
+        || dot(sub(ball, rear), sub(ball, rear)).sqrt() < min_gap
+    {
+        return Err(format!(
+            "hard points closer than {min_gap} m: the eyes and the boss do not fit"
+        ));
+    }
+    if dot(nrm, nrm).sqrt() < 1e-3 * span * dot(fb, fb).sqrt() {
+        return Err("the two bushing points and the ball joint are collinear".into());
+    }
+    let (e1, n) = (unit(fr), unit(nrm));
+    let e2 = cross(n, e1);
+    let local = LcaParams {
+        front_eye_m: [0.0, 0.0],
+        rear_eye_m: [span, 0.0],
+        ball_joint_m: [dot(fb, e1), dot(fb, e2)],
+        ..p.clone()
+    };
+    let mut c = build(&local);
+    for x in c.mesh.nodes_m.iter_mut() {
+        let (u, v, w) = (x[0], x[1], x[2]);
+        *x = std::array::from_fn(|i| front[i] + u * e1[i] + v * e2[i] + w * n[i]);
+    }
+    for (b, name) in c.boundary.iter_mut().zip(names) {
+        b.0 = name.to_string();
+    }
+    Ok(c)
+}
+
 /// Builds the meshed arm with interface nodes `front_bushing`, `rear_bushing`, `ball_joint`.
 pub fn build(p: &LcaParams) -> Component {
     let h = p.mesh_size_m;

@@ -89,6 +89,88 @@ pub fn superelement(
     reduce_component(&c, &opts)
 }
 
+/// A built-in flexible component whose interface nodes sit at the given hard points
+/// (vehicle frame, m), reduced with `n_modes` (None = Table 2.1). Supported: `lca`
+/// (hard points `lca_front`, `lca_rear`, `ball_joint`), and the two-point members
+/// `tie_rod` and `strut_rod` (a 16 mm solid bar and a 22 mm piston rod). `mesh` is
+/// `coarse`, `standard` (default) or `thesis`.
+pub fn superelement_at(
+    kind: &str,
+    hard_points: &[(&str, [f64; 3])],
+    n_modes: Option<usize>,
+    mesh: Option<&str>,
+) -> Result<Superelement, String> {
+    let f = match mesh.unwrap_or("standard") {
+        "coarse" => Fidelity::Coarse,
+        "standard" => Fidelity::Standard,
+        "thesis" | "thesis-scale" => Fidelity::ThesisScale,
+        other => {
+            return Err(format!(
+                "mesh {other:?}: expected coarse, standard or thesis"
+            ));
+        }
+    };
+    let point = |name: &str| {
+        hard_points
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|p| p.1)
+            .ok_or_else(|| format!("component `{kind}` needs hard point `{name}`"))
+    };
+    let (comp, table) = match kind {
+        "lca" => {
+            let names = ["lca_front", "lca_rear", "ball_joint"];
+            let c = lca::build_at(
+                &lca::LcaParams::for_fidelity(f),
+                point(names[0])?,
+                point(names[1])?,
+                point(names[2])?,
+                names,
+            )?;
+            (c, table_2_1_modes(Kind::Lca))
+        }
+        "tie_rod" | "strut_rod" => {
+            if hard_points.len() != 2 {
+                return Err(format!(
+                    "component `{kind}` takes exactly two hard points, got {}",
+                    hard_points.len()
+                ));
+            }
+            let section = if kind == "tie_rod" {
+                BeamSection::tube(0.016, 0.008)
+            } else {
+                BeamSection::tube(0.022, 0.011)
+            };
+            let mut fr = Frame::default();
+            fr.joint(hard_points[0].0, hard_points[0].1);
+            fr.joint(hard_points[1].0, hard_points[1].1);
+            fr.member(
+                hard_points[0].0,
+                hard_points[1].0,
+                per_member(f, 8, 20, 60),
+                section,
+                [0.0, 0.0, 1.0],
+            );
+            (
+                fr.into_component(kind, &[hard_points[0].0, hard_points[1].0]),
+                table_2_1_modes(Kind::TieRod),
+            )
+        }
+        other => {
+            return Err(format!(
+                "no built-in flexible `{other}` at arbitrary hard points (available: lca, tie_rod, strut_rod); set model = \"rigid\""
+            ));
+        }
+    };
+    let asm_dof = comp.mesh.nodes_m.len() * 6;
+    let wanted = n_modes.unwrap_or(table).min(asm_dof);
+    let opts = ReduceOptions {
+        n_modes: wanted,
+        ..Default::default()
+    };
+    reduce_component(&comp, &opts).map_err(|e| e.to_string())
+}
+
 /// Number of modes of each flexible body in the seed's vehicle model (Table 2.1).
 pub fn table_2_1_modes(kind: Kind) -> usize {
     match kind {

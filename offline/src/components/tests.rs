@@ -103,3 +103,44 @@ fn biw_first_global_modes_in_table_5_1_range() {
         hz[12]
     );
 }
+
+#[test]
+fn lca_at_hard_points_puts_interfaces_on_them() {
+    let pts = [
+        ("lca_front", [0.1, 0.35, 0.2]),
+        ("lca_rear", [-0.25, 0.37, 0.22]),
+        ("ball_joint", [0.0, 0.72, 0.15]),
+    ];
+    let se = superelement_at("lca", &pts, Some(10), Some("coarse")).unwrap();
+    for (b, (name, p)) in se.boundary.iter().zip(pts) {
+        assert_eq!(b.name, name);
+        for i in 0..3 {
+            assert!((b.position_m[i] - p[i]).abs() < 1e-12);
+        }
+    }
+    assert_eq!(se.rigid_modes, 6);
+    assert!(
+        superelement_at("lca", &pts[..2], None, None)
+            .unwrap_err()
+            .contains("ball_joint")
+    );
+    let line = [
+        ("lca_front", [0.0, 0.0, 0.0]),
+        ("lca_rear", [0.5, 0.0, 0.0]),
+        ("ball_joint", [1.0, 0.0, 0.0]),
+    ];
+    assert!(
+        superelement_at("lca", &line, None, None)
+            .unwrap_err()
+            .contains("collinear")
+    );
+    let rod = superelement_at(
+        "tie_rod",
+        &[("a", [0.0; 3]), ("b", [0.0, 0.3, 0.0])],
+        Some(6),
+        Some("coarse"),
+    )
+    .unwrap();
+    assert_eq!(rod.rigid_modes, 6);
+    assert!(superelement_at("knuckle", &pts, None, None).is_err());
+}
