@@ -13,5 +13,6 @@ pub mod fatigue;
 pub mod fe;
 pub mod matrix_io;
 pub mod report;
+pub mod stress;
 pub mod superelement;
 pub mod vehicle;

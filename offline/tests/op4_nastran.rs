@@ -89,7 +89,7 @@ fn sixty_four_bit_binary_equals_ascii() {
     }
     let r1 = read("rd.op4", "R1");
     assert_eq!((r1.nrows, r1.ncols), (5, 6));
-    assert_eq!(r1.get(0, 0), 1.23314083328218890e0);
+    assert_eq!(r1.get(0, 0), 1.233_140_833_282_189);
     assert_eq!(read("rd.op4", "R2").nnz(), 0);
 }
 

@@ -35,6 +35,9 @@ enum Command {
     /// Reduced models: Craig-Bampton reduction of your own FE matrices.
     #[command(subcommand)]
     Model(cmd::model::ModelCommand),
+    /// Fatigue of plain signals: rainflow counting and Palmgren-Miner damage.
+    #[command(subcommand)]
+    Fatigue(cmd::fatigue::FatigueCommand),
 }
 
 fn main() {
@@ -50,6 +53,7 @@ fn main() {
         Command::Rig(c) => cmd::rig::run(c, &g),
         Command::Log(c) => cmd::log::run(c, &g),
         Command::Model(c) => cmd::model::run(c, &g),
+        Command::Fatigue(c) => cmd::fatigue::run(c, &g),
     };
     std::process::exit(cli::finish(result, &g));
 }
