@@ -26,3 +26,5 @@ pub mod surface;
 pub use generate::{Grid, Model, generate};
 pub use road_file::{load_road, read_road};
 pub use surface::Surface;
+pub mod drive;
+pub mod rpc3;

@@ -4,6 +4,8 @@
 //! DejaVu Sans from the `dejavu` crate once per process, so no system font library
 //! (fontconfig/freetype) is needed on a fresh machine. One file per kind of picture.
 
+pub mod psd;
+
 use std::sync::Once;
 
 static FONT: Once = Once::new();

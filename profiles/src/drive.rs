@@ -1,0 +1,462 @@
+//! Four-poster rig drive files from a road: the wheel-pan displacements `FL FR RL RR` a
+//! vehicle would see driving the road at constant speed.
+//!
+//! Steps, in order:
+//! 1. Tracks: the left wheels run on `v = +track/2`, the right on `v = −track/2`
+//!    (OpenCRG: v positive to the left), sampled along u at the road's spacing.
+//! 2. Optional tire envelope: the tandem elliptical cam effective road of `rt-core`
+//!    ([`rt_core::contact::envelope::TandemCam`], the same code the real-time tire uses).
+//! 3. Time: the front axle starts at `u0 + wheelbase`, so the rear wheels start on the road;
+//!    the rear tracks are the front tracks delayed by `wheelbase / speed`.
+//! 4. Anti-aliasing and resampling: the spatial profile is low-passed (zero phase, FFT, a
+//!    raised-cosine edge from 0.8 to 1.0 of the rig's Nyquist expressed in cycles/m,
+//!    `rate / (2·speed)`) when the rig samples more coarsely than the road, then
+//!    interpolated linearly at the wheel positions of each rig sample.
+//! 5. Centring: the common mean of the four channels is removed (the rig works around
+//!    mid-stroke; one mean for all four keeps the road's geometry between axles).
+//! 6. Optional high-pass (zero phase, FFT, raised-cosine edge from 0.5 to 1.0 of the corner)
+//!    to remove long waves that exceed the actuators' stroke.
+//! 7. Cosine taper in and out (`0.5·(1 − cos(π·t/T))`), so the rig starts and ends at rest.
+//! 8. Limits: peak displacement (vs. half the stroke), velocity and acceleration (central
+//!    differences) of every channel are reported, with the limits they violate.
+
+use crate::surface::Surface;
+use realfft::RealFftPlanner;
+use rt_core::contact::envelope::{CamParams, TandemCam};
+
+/// Channel names in file order.
+pub const CHANNELS: [&str; 4] = ["FL", "FR", "RL", "RR"];
+
+/// Actuator limits of the rig.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RigLimits {
+    /// Total stroke (m): displacement must stay within ±stroke/2.
+    pub stroke_m: f64,
+    pub velocity_mps: f64,
+    pub acceleration_mps2: f64,
+}
+
+impl Default for RigLimits {
+    /// A road-simulator class 4-poster: 250 mm stroke, 2.5 m/s, 250 m/s².
+    fn default() -> Self {
+        RigLimits {
+            stroke_m: 0.25,
+            velocity_mps: 2.5,
+            acceleration_mps2: 250.0,
+        }
+    }
+}
+
+/// Tire envelope option: free radius and contact half-length (m).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Envelope {
+    pub radius_m: f64,
+    pub contact_half_length_m: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DriveParams {
+    pub speed_mps: f64,
+    pub wheelbase_m: f64,
+    pub track_m: f64,
+    pub rate_hz: f64,
+    pub taper_s: f64,
+    pub highpass_hz: Option<f64>,
+    pub envelope: Option<Envelope>,
+    pub limits: RigLimits,
+}
+
+/// Peak values of one channel.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Peaks {
+    pub displacement_m: f64,
+    pub velocity_mps: f64,
+    pub acceleration_mps2: f64,
+}
+
+/// A violated limit.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Violation {
+    pub channel: String,
+    pub quantity: String,
+    pub peak: f64,
+    pub limit: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct DriveFile {
+    pub dt_s: f64,
+    /// FL, FR, RL, RR wheel-pan displacement (m).
+    pub channels: [Vec<f64>; 4],
+    pub peaks: [Peaks; 4],
+    pub violations: Vec<Violation>,
+}
+
+fn positive(name: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{name} must be finite and > 0, got {v}"))
+    }
+}
+
+/// Builds the drive file of `surface` for `p`.
+pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
+    positive("speed", p.speed_mps)?;
+    positive("wheelbase", p.wheelbase_m)?;
+    positive("track", p.track_m)?;
+    positive("rate", p.rate_hz)?;
+    positive("stroke", p.limits.stroke_m)?;
+    positive("velocity limit", p.limits.velocity_mps)?;
+    positive("acceleration limit", p.limits.acceleration_mps2)?;
+    if !(p.taper_s.is_finite() && p.taper_s >= 0.0) {
+        return Err(format!("taper must be finite and >= 0, got {}", p.taper_s));
+    }
+    if let Some(h) = p.highpass_hz {
+        positive("high-pass frequency", h)?;
+    }
+    let du = surface.du_m;
+    let road_len = surface.u_end_m() - surface.u0_m;
+    if road_len <= p.wheelbase_m {
+        return Err(format!(
+            "the road ({road_len:.3} m) must be longer than the wheelbase ({} m)",
+            p.wheelbase_m
+        ));
+    }
+    let duration = (road_len - p.wheelbase_m) / p.speed_mps;
+    let dt = 1.0 / p.rate_hz;
+    let n_t = (duration / dt).floor() as usize + 1;
+    if !(2..=200_000_000).contains(&n_t) {
+        return Err(format!("drive file of {n_t} samples is out of range"));
+    }
+    let (v_left, v_right) = (0.5 * p.track_m, -0.5 * p.track_m);
+    let track = |v: f64| -> Vec<f64> {
+        (0..surface.nu)
+            .map(|iu| surface.height_m(surface.u0_m + iu as f64 * du, v))
+            .collect()
+    };
+    let mut left = track(v_left);
+    let mut right = track(v_right);
+    for (name, t) in [("left", &left), ("right", &right)] {
+        if let Some(i) = t.iter().position(|z| !z.is_finite()) {
+            return Err(format!(
+                "{name} track has no height at u = {:.3} m (missing data)",
+                surface.u0_m + i as f64 * du
+            ));
+        }
+    }
+    if let Some(e) = p.envelope {
+        let cam = TandemCam::new(CamParams::for_tire(e.radius_m, e.contact_half_length_m), du)
+            .map_err(|e| e.to_string())?;
+        for t in [&mut left, &mut right] {
+            let mut h = vec![0.0; t.len()];
+            let mut s = vec![0.0; t.len()];
+            cam.filter_profile(t, &mut h, &mut s)
+                .map_err(|e| e.to_string())?;
+            *t = h;
+        }
+    }
+    // Anti-aliasing: the rig's Nyquist in cycles/m.
+    let n_nyq_rig = p.rate_hz / (2.0 * p.speed_mps);
+    let n_nyq_road = 1.0 / (2.0 * du);
+    if n_nyq_rig < n_nyq_road {
+        for t in [&mut left, &mut right] {
+            fft_filter(t, du, |n| lowpass_gain(n, n_nyq_rig));
+        }
+    }
+    let at = |t: &[f64], u: f64| -> f64 {
+        let s = ((u - surface.u0_m) / du).clamp(0.0, (t.len() - 1) as f64);
+        let i = (s.floor() as usize).min(t.len() - 2);
+        let f = s - i as f64;
+        t[i] + f * (t[i + 1] - t[i])
+    };
+    let mut ch: [Vec<f64>; 4] = Default::default();
+    for k in 0..n_t {
+        let u_front = surface.u0_m + p.wheelbase_m + k as f64 * dt * p.speed_mps;
+        let u_rear = u_front - p.wheelbase_m;
+        ch[0].push(at(&left, u_front));
+        ch[1].push(at(&right, u_front));
+        ch[2].push(at(&left, u_rear));
+        ch[3].push(at(&right, u_rear));
+    }
+    let mean = ch.iter().map(|c| c.iter().sum::<f64>()).sum::<f64>() / (4 * n_t) as f64;
+    for c in &mut ch {
+        c.iter_mut().for_each(|x| *x -= mean);
+    }
+    if let Some(fc) = p.highpass_hz {
+        for c in &mut ch {
+            fft_filter(c, dt, |f| highpass_gain(f, fc));
+        }
+    }
+    let n_taper = ((p.taper_s / dt).round() as usize).min(n_t / 2);
+    for c in &mut ch {
+        for i in 0..n_taper {
+            let w = 0.5 * (1.0 - (std::f64::consts::PI * i as f64 / n_taper as f64).cos());
+            c[i] *= w;
+            c[n_t - 1 - i] *= w;
+        }
+    }
+    let peaks = [0, 1, 2, 3].map(|i| peaks(&ch[i], dt));
+    let mut violations = Vec::new();
+    for (i, pk) in peaks.iter().enumerate() {
+        let name = CHANNELS[i].to_string();
+        for (q, peak, limit) in [
+            ("displacement", pk.displacement_m, 0.5 * p.limits.stroke_m),
+            ("velocity", pk.velocity_mps, p.limits.velocity_mps),
+            (
+                "acceleration",
+                pk.acceleration_mps2,
+                p.limits.acceleration_mps2,
+            ),
+        ] {
+            if peak > limit {
+                violations.push(Violation {
+                    channel: name.clone(),
+                    quantity: q.into(),
+                    peak,
+                    limit,
+                });
+            }
+        }
+    }
+    Ok(DriveFile {
+        dt_s: dt,
+        channels: ch,
+        peaks,
+        violations,
+    })
+}
+
+fn peaks(x: &[f64], dt: f64) -> Peaks {
+    let mut p = Peaks {
+        displacement_m: 0.0,
+        velocity_mps: 0.0,
+        acceleration_mps2: 0.0,
+    };
+    for i in 0..x.len() {
+        p.displacement_m = p.displacement_m.max(x[i].abs());
+        if i > 0 && i + 1 < x.len() {
+            p.velocity_mps = p
+                .velocity_mps
+                .max(((x[i + 1] - x[i - 1]) / (2.0 * dt)).abs());
+            p.acceleration_mps2 = p
+                .acceleration_mps2
+                .max(((x[i + 1] - 2.0 * x[i] + x[i - 1]) / (dt * dt)).abs());
+        }
+    }
+    p
+}
+
+/// Raised-cosine low-pass: 1 below 0.8·fc, 0 above fc.
+fn lowpass_gain(f: f64, fc: f64) -> f64 {
+    let a = 0.8 * fc;
+    if f <= a {
+        1.0
+    } else if f >= fc {
+        0.0
+    } else {
+        0.5 * (1.0 + (std::f64::consts::PI * (f - a) / (fc - a)).cos())
+    }
+}
+
+/// Raised-cosine high-pass: 0 below fc/2, 1 above fc.
+fn highpass_gain(f: f64, fc: f64) -> f64 {
+    let a = 0.5 * fc;
+    if f <= a {
+        0.0
+    } else if f >= fc {
+        1.0
+    } else {
+        0.5 * (1.0 - (std::f64::consts::PI * (f - a) / (fc - a)).cos())
+    }
+}
+
+/// Zero-phase filter of `x` (spacing `d`) by a real gain over frequency (1/unit of d).
+/// The record is mirrored (even extension) so the ends do not wrap into each other.
+fn fft_filter(x: &mut [f64], d: f64, gain: impl Fn(f64) -> f64) {
+    let n = x.len();
+    if n < 4 {
+        return;
+    }
+    let m = crate::moving_average::fft_size(2 * n);
+    let mut buf = vec![0.0; m];
+    buf[..n].copy_from_slice(x);
+    for i in n..m {
+        // Mirror, then hold the first value in any remaining pad.
+        buf[i] = if i < 2 * n { x[2 * n - 1 - i] } else { x[0] };
+    }
+    let mut planner = RealFftPlanner::<f64>::new();
+    let fwd = planner.plan_fft_forward(m);
+    let inv = planner.plan_fft_inverse(m);
+    let mut spec = fwd.make_output_vec();
+    fwd.process(&mut buf, &mut spec).expect("plan sizes");
+    for (k, s) in spec.iter_mut().enumerate() {
+        *s *= gain(k as f64 / (m as f64 * d));
+    }
+    spec[0].im = 0.0;
+    if m.is_multiple_of(2) {
+        spec[m / 2].im = 0.0;
+    }
+    let mut out = inv.make_output_vec();
+    inv.process(&mut spec, &mut out).expect("plan sizes");
+    for i in 0..n {
+        x[i] = out[i] / m as f64;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::obstacle::{self, Obstacle};
+
+    fn params() -> DriveParams {
+        DriveParams {
+            speed_mps: 10.0,
+            wheelbase_m: 2.7,
+            track_m: 1.5,
+            rate_hz: 500.0,
+            taper_s: 0.0,
+            highpass_hz: None,
+            envelope: None,
+            limits: RigLimits::default(),
+        }
+    }
+
+    #[test]
+    fn rear_is_front_delayed_by_wheelbase_over_speed() {
+        let s = obstacle::generate(&Obstacle::CLEAT, 30.0, 2.0, 0.01, 0.5).unwrap();
+        let p = params();
+        let d = drive(&s, &p).unwrap();
+        let argmax = |c: &[f64]| (0..c.len()).max_by(|&a, &b| c[a].total_cmp(&c[b])).unwrap();
+        let f = argmax(&d.channels[0]);
+        let r = argmax(&d.channels[2]);
+        let delay_s = (r - f) as f64 * d.dt_s;
+        assert!((delay_s - 2.7 / 10.0).abs() <= d.dt_s, "{delay_s}");
+        // Front hits the cleat at u = 10 m: t = (10 − 2.7)/10 s.
+        assert!(((f as f64 * d.dt_s) - 0.73).abs() < 0.01);
+        // Left and right identical on a cleat across the road.
+        assert_eq!(d.channels[0], d.channels[1]);
+        // Duration: (30 − 2.7)/10 s at 500 Hz.
+        assert_eq!(
+            d.channels[0].len(),
+            (27.3f64 / 10.0 * 500.0).floor() as usize + 1
+        );
+    }
+
+    #[test]
+    fn washboard_out_of_phase_reaches_left_and_right_tracks_shifted() {
+        let w = Obstacle::Washboard {
+            amplitude_m: 0.01,
+            wavelength_m: 2.0,
+            out_of_phase: true,
+            phase_shift_rad: std::f64::consts::FRAC_PI_2,
+        };
+        let s = obstacle::generate(&w, 40.0, 2.0, 0.01, 0.1).unwrap();
+        let d = drive(
+            &s,
+            &DriveParams {
+                taper_s: 0.5,
+                ..params()
+            },
+        )
+        .unwrap();
+        // 5 Hz at 10 m/s; the left leads by a quarter period; taper brings both ends to 0.
+        let (l, r) = (&d.channels[0], &d.channels[1]);
+        let dot: f64 = l.iter().zip(r).map(|(a, b)| a * b).sum();
+        let ll: f64 = l.iter().map(|a| a * a).sum();
+        assert!((dot / ll).abs() < 0.05, "{}", dot / ll);
+        assert_eq!(l[0], 0.0);
+        assert!(l.last().unwrap().abs() < 1e-12);
+        // Peak velocity of A·sin(2π·5t): 2π·5·A.
+        let pk = d.peaks[0];
+        assert!((pk.velocity_mps / (2.0 * std::f64::consts::PI * 5.0 * 0.01) - 1.0).abs() < 0.02);
+    }
+
+    #[test]
+    fn limits_high_pass_and_anti_aliasing() {
+        // A 90 mm curb at 20 m/s violates acceleration; the stroke limit of 50 mm is violated
+        // by the step itself, and a high-pass brings the end back to zero.
+        let s = obstacle::generate(&Obstacle::CURB, 30.0, 2.0, 0.01, 0.5).unwrap();
+        let mut p = DriveParams {
+            speed_mps: 20.0,
+            ..params()
+        };
+        p.limits.stroke_m = 0.05;
+        let d = drive(&s, &p).unwrap();
+        assert!(d.violations.iter().any(|v| v.quantity == "displacement"));
+        assert!(d.violations.iter().any(|v| v.quantity == "acceleration"));
+        let hp = drive(
+            &s,
+            &DriveParams {
+                highpass_hz: Some(1.0),
+                taper_s: 0.1,
+                ..p
+            },
+        )
+        .unwrap();
+        assert!(hp.peaks[0].displacement_m < d.peaks[0].displacement_m);
+        // Anti-aliasing: a 1 cm-wavelength-scale road (washboard λ = 4 cm) at 20 m/s is 500 Hz,
+        // above the 100 Hz rig's Nyquist: it must vanish, not alias.
+        let w = Obstacle::Washboard {
+            amplitude_m: 0.01,
+            wavelength_m: 0.04,
+            out_of_phase: false,
+            phase_shift_rad: 0.0,
+        };
+        let s = obstacle::generate(&w, 100.0, 2.0, 0.01, 0.5).unwrap();
+        let d = drive(
+            &s,
+            &DriveParams {
+                rate_hz: 100.0,
+                speed_mps: 20.0,
+                ..params()
+            },
+        )
+        .unwrap();
+        // Away from the record's ends (where the road starts abruptly) nothing is left.
+        let c = &d.channels[0];
+        let mid = c[50..c.len() - 50]
+            .iter()
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!(mid < 1e-4, "{mid}");
+        assert!(
+            drive(
+                &s,
+                &DriveParams {
+                    wheelbase_m: 140.0,
+                    ..params()
+                }
+            )
+            .is_err()
+        );
+        assert!(
+            drive(
+                &s,
+                &DriveParams {
+                    speed_mps: -1.0,
+                    ..params()
+                }
+            )
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn envelope_smooths_a_cleat() {
+        let s = obstacle::generate(&Obstacle::CLEAT, 30.0, 2.0, 0.01, 0.5).unwrap();
+        let p = DriveParams {
+            envelope: Some(Envelope {
+                radius_m: 0.3,
+                contact_half_length_m: 0.08,
+            }),
+            ..params()
+        };
+        let raw = drive(&s, &params()).unwrap();
+        let env = drive(&s, &p).unwrap();
+        // The tire swallows a 5 cm cleat: a longer, gentler event, never above the cleat.
+        let width = |c: &[f64]| c.iter().filter(|x| **x > 0.002).count();
+        assert!(width(&env.channels[0]) > width(&raw.channels[0]));
+        assert!(env.peaks[0].acceleration_mps2 < raw.peaks[0].acceleration_mps2);
+        assert!(env.peaks[0].displacement_m <= raw.peaks[0].displacement_m + 1e-9);
+    }
+}
