@@ -19,4 +19,5 @@ pub mod drive;
 pub mod master;
 pub mod rig;
 pub mod runtime;
+pub mod signal;
 pub mod virtual_rig;

@@ -4,3 +4,4 @@ pub mod log;
 pub mod model;
 pub mod model_reduce;
 pub mod rig;
+pub mod rig_io;

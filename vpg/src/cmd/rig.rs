@@ -7,9 +7,7 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand, ValueEnum};
 use rt_core::exec::{self, ClockKind, ExecConfig, RunState};
-use rt_core::io::{
-    ChannelRole, FollowerActuator, MAX_CHANNELS, OperatorCommand, RigBus, Supervisor,
-};
+use rt_core::io::{ChannelRole, MAX_CHANNELS, OperatorCommand, RigBus, Supervisor};
 use rt_core::log::{LogHeader, Logger};
 use rt_core::model::Model;
 use rt_core::plant::{DT_S, Plant, PlantConfig, SpeedProfile};
@@ -28,6 +26,13 @@ pub enum RigCommand {
     /// supervisor checks them, and the log receives every channel and the modal
     /// coordinates. Exit status 1 when the run ended in a safe stop.
     Run(RunArgs),
+    /// The virtual actuators: a separate process playing the rig's drives on SocketCAN
+    /// (CiA 402 drives, servo-hydraulic actuators, specimens) until SIGINT/SIGTERM or NMT stop.
+    Actuators(crate::cmd::rig_io::ActuatorsArgs),
+    /// Worst-case CAN bus load of the rig (bit stuffing included); exit 2 when over budget.
+    Budget(crate::cmd::rig_io::BudgetArgs),
+    /// Write a DBC file that decodes every frame the rig sends.
+    Dbc(crate::cmd::rig_io::DbcArgs),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -71,10 +76,14 @@ pub struct RunArgs {
     /// Rig configuration (RIG.toml); default: the embedded 4-poster road rig.
     #[arg(long, value_name = "RIG.toml")]
     pub rig: Option<PathBuf>,
-    /// Bus to the actuators: `loopback` (in-process stand-in actuators that follow the
-    /// setpoints with the rig's position-loop bandwidth).
+    /// Bus to the actuators: `loopback` (the virtual rig in-process: CiA 402 drives,
+    /// servo-hydraulic actuators and specimens over an in-process CAN bus) or
+    /// `socketcan:IFACE` (`vpg rig actuators` or real drives on a SocketCAN interface).
     #[arg(long, default_value = "loopback")]
     pub bus: String,
+    /// Fault injection between the controller and the bus (see `vpg rig actuators --help`).
+    #[arg(long, value_name = "SPEC")]
+    pub inject: Option<String>,
     /// Clock pacing the loop.
     #[arg(long, value_enum, default_value = "realtime")]
     pub clock: ClockArg,
@@ -92,6 +101,9 @@ pub struct RunArgs {
 pub fn run(cmd: RigCommand, g: &GlobalArgs) -> Result<(), CliError> {
     match cmd {
         RigCommand::Run(a) => run_rig(a, g),
+        RigCommand::Actuators(a) => crate::cmd::rig_io::actuators(a, g),
+        RigCommand::Budget(a) => crate::cmd::rig_io::budget(a, g),
+        RigCommand::Dbc(a) => crate::cmd::rig_io::dbc(a, g),
     }
 }
 
@@ -189,12 +201,6 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if !a.start_m.is_finite() {
         return Err(CliError::Usage("--start-m must be finite".into()));
     }
-    if a.bus != "loopback" {
-        return Err(CliError::Usage(format!(
-            "--bus {}: this build drives `loopback` (in-process actuators)",
-            a.bus
-        )));
-    }
     let model_bytes = read_input(&a.model)?;
     let model = Model::decode(&model_bytes)
         .map_err(|e| CliError::Input(format!("{}: {e}", a.model.display())))?;
@@ -280,21 +286,13 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let start: Vec<f64> = rig.actuators.iter().map(|x| x.neutral_m).collect();
     let mut supervisor = rt_core::supervisor::SafetySupervisor::new(&limits, &start, wd, DT_S)
         .map_err(|e| CliError::Input(format!("{rig_name}: supervisor: {e:?}")))?;
-    let bandwidth = rig
-        .actuators
-        .first()
-        .map(|x| x.bandwidth_hz)
-        .unwrap_or(50.0);
-    let mut follower = FollowerActuator::new(channels.len(), bandwidth, DT_S);
-    for (c, role) in channels.iter().enumerate() {
-        if let ChannelRole::DamperStroke { damper, .. } = *role {
-            // The stand-in specimen: a linear damper with the model damper's rate at 0 m/s.
-            let d = &model.dampers[damper];
-            let c_nspm = slope_at_zero(&d.velocity_mps, &d.force_n);
-            follower = follower.with_specimen_damping(c, c_nspm);
-        }
-    }
-    let bus: &mut dyn RigBus = &mut follower;
+    let (mut conn, inject_stats) = crate::cmd::rig_io::open_connection(
+        &rig,
+        &a.bus,
+        a.inject.as_deref(),
+        matches!(a.clock, ClockArg::Stepped),
+    )?;
+    let bus: &mut dyn RigBus = &mut conn;
     let clock = match a.clock {
         ClockArg::Realtime => ClockKind::Realtime,
         ClockArg::Stepped => ClockKind::Stepped,
@@ -340,6 +338,9 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     };
     let sup: &mut dyn Supervisor = &mut supervisor;
     let rep = exec::run(&mut plant, &road, bus, sup, &sink, &ops, names.len(), &ecfg);
+    // The supervisor has parked every actuator (or the run ended): stop the nodes.
+    conn.stop_nodes();
+    let bus_report = crate::cmd::rig_io::connection_report(&conn, &inject_stats);
     for w in &rep.warnings {
         if !g.quiet {
             eprintln!("vpg: warning: {w}");
@@ -374,6 +375,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "clock": clock.as_str(),
             "thread": rep.thread_name,
             "warnings": rep.warnings,
+            "bus": bus_report,
         }));
     } else {
         println!(
@@ -417,14 +419,4 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         )));
     }
     Ok(())
-}
-
-fn slope_at_zero(v: &[f64], f: &[f64]) -> f64 {
-    // Secant through the points around v = 0.
-    let i = v
-        .iter()
-        .position(|x| *x > 0.0)
-        .unwrap_or(v.len() - 1)
-        .max(1);
-    (f[i] - f[i - 1]) / (v[i] - v[i - 1])
 }

@@ -1,0 +1,397 @@
+//! `vpg rig actuators`, `vpg rig budget`, `vpg rig dbc`: the rig-io side of `vpg rig`, and
+//! the bus connection that `vpg rig run` uses (`--bus loopback|socketcan:IFACE`,
+//! `--inject SPEC`).
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use rig_io::budget::{bus_loads, check_budget};
+use rig_io::bus::socketcan::SocketCanBus;
+use rig_io::bus::{Bus, BusSpec};
+use rig_io::candump;
+use rig_io::canopen::{COB_NMT, COB_RPDO1, COB_SYNC, NmtState};
+use rig_io::rig::RigConfig;
+use rig_io::runtime::{RigConnection, SharedInjectStats};
+use rig_io::virtual_rig::VirtualRig;
+use serde_json::json;
+
+use crate::cli::{CliError, GlobalArgs, print_json, write_atomic};
+
+const INJECT_HELP: &str = "Fault injection between the controller and the bus: RULE[;RULE...], \
+RULE = KIND[:KEY=VALUE,...]; KIND drop|dup|delay|reorder|crc|counter|dlc|unknown|silence|errframe; \
+keys id=COBID node=N from=CYCLE until=CYCLE every=N cycles=N (delay) by=N (counter) \
+type=busoff|passive|warning|overflow (errframe). Cycles count SYNC frames. \
+Example: crc:node=2,from=100,until=110;silence:node=3,from=500";
+
+fn load_rig(path: &Option<PathBuf>) -> Result<RigConfig, CliError> {
+    RigConfig::load(path.as_deref()).map_err(|e| CliError::Input(e.to_string()))
+}
+
+fn parse_bus(s: &str) -> Result<BusSpec, CliError> {
+    s.parse::<BusSpec>()
+        .map_err(|e| CliError::Usage(format!("--bus: {e}")))
+}
+
+/// The controller's rig connection for `vpg rig run`: checks the budget, opens the buses,
+/// wraps them with `--inject`.
+pub fn open_connection(
+    rig: &RigConfig,
+    bus: &str,
+    inject: Option<&str>,
+    stepped: bool,
+) -> Result<(RigConnection, SharedInjectStats), CliError> {
+    let spec = parse_bus(bus)?;
+    RigConnection::open(rig, &spec, inject, stepped).map_err(|e| match e {
+        rig_io::runtime::RuntimeError::Inject(e) => CliError::Usage(e.to_string()),
+        rig_io::runtime::RuntimeError::Bus(e) => CliError::Failed(e.to_string()),
+        e => CliError::Input(e.to_string()),
+    })
+}
+
+/// Bus statistics of a finished run, for the JSON report.
+pub fn connection_report(conn: &RigConnection, inject: &SharedInjectStats) -> serde_json::Value {
+    let s = conn.stats();
+    let inj: Vec<serde_json::Value> = inject
+        .lock()
+        .map(|v| {
+            v.iter()
+                .map(|i| {
+                    json!({"dropped": i.dropped, "duplicated": i.duplicated, "delayed": i.delayed,
+                    "reordered": i.reordered, "crc_corrupted": i.crc_corrupted,
+                    "counter_jumps": i.counter_jumps, "truncated": i.truncated,
+                    "silenced": i.silenced, "injected_frames": i.injected_frames,
+                    "error_frames": i.error_frames})
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    json!({
+        "frames_tx": s.frames_tx, "frames_rx": s.frames_rx, "tx_errors": s.tx_errors,
+        "feedback_ok": s.feedback_ok, "bad_crc": s.bad_crc, "counter_jumps": s.counter_jumps,
+        "repeated": s.repeated, "wrong_dlc": s.wrong_dlc, "unknown_id": s.unknown_id,
+        "heartbeats": s.heartbeats, "emcys": s.emcys, "error_frames": s.error_frames,
+        "error_passive": s.error_passive, "bus_off": s.bus_off,
+        "feedback_timeouts": s.feedback_timeouts, "inject": inj,
+    })
+}
+
+#[derive(Args)]
+pub struct BudgetArgs {
+    /// Rig configuration (RIG.toml); default: the embedded 4-poster road rig.
+    #[arg(long, value_name = "RIG.toml")]
+    pub rig: Option<PathBuf>,
+}
+
+/// `vpg rig budget`: worst-case load of every bus; exit 2 when a bus is over its limit.
+pub fn budget(a: BudgetArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    let rig = load_rig(&a.rig)?;
+    let loads = bus_loads(&rig);
+    if g.json {
+        let buses: Vec<serde_json::Value> = loads
+            .iter()
+            .map(|l| {
+                json!({"bus": l.bus, "fd": l.fd, "nodes": l.nodes,
+                "frames_per_cycle": l.frames_per_cycle, "frames_per_s": l.frames_per_s,
+                "bits_per_s": l.bits_per_s, "load_percent": l.load_percent,
+                "max_load_percent": l.max_load_percent, "over_budget": l.over_budget()})
+            })
+            .collect();
+        print_json(&json!({
+            "rig": rig.rig.name,
+            "cycle_hz": rig.rig.cycle_hz,
+            "buses": buses,
+            "load_percent": loads.iter().map(|l| l.load_percent).fold(0.0, f64::max),
+            "within_budget": loads.iter().all(|l| !l.over_budget()),
+        }));
+    } else {
+        println!(
+            "rig {} at {} Hz (worst-case bit stuffing):",
+            rig.rig.name, rig.rig.cycle_hz
+        );
+        for l in &loads {
+            println!(
+                "  bus {:6} {:7} {} nodes, {} frames/cycle, {:.0} frames/s, {:.0} bit/s, load {:.1} % (limit {:.0} %){}",
+                l.bus,
+                if l.fd { "CAN FD" } else { "classic" },
+                l.nodes,
+                l.frames_per_cycle,
+                l.frames_per_s,
+                l.bits_per_s,
+                l.load_percent,
+                l.max_load_percent,
+                if l.over_budget() { "  OVER BUDGET" } else { "" }
+            );
+        }
+    }
+    check_budget(&rig).map_err(|e| CliError::Input(e.to_string()))?;
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct DbcArgs {
+    /// Rig configuration (RIG.toml); default: the embedded 4-poster road rig.
+    #[arg(long, value_name = "RIG.toml")]
+    pub rig: Option<PathBuf>,
+    /// Output DBC file.
+    #[arg(short = 'o', long = "output", value_name = "rig.dbc")]
+    pub output: PathBuf,
+}
+
+/// `vpg rig dbc`: a DBC that decodes every frame the rig sends.
+pub fn dbc(a: DbcArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    let rig = load_rig(&a.rig)?;
+    let text = rig_io::dbc::rig_dbc(&rig);
+    write_atomic(&a.output, text.as_bytes())?;
+    let messages = 2 + 4 * rig.actuators.len();
+    if g.json {
+        print_json(
+            &json!({"dbc": a.output.display().to_string(), "messages": messages,
+            "nodes": rig.actuators.len()}),
+        );
+    } else {
+        println!("wrote {} ({messages} messages)", a.output.display());
+    }
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct ActuatorsArgs {
+    /// Bus: `socketcan:IFACE` (several buses: `socketcan:IF1,IF2` in [[bus]] order).
+    #[arg(long)]
+    pub bus: String,
+    /// Rig configuration (RIG.toml); default: the embedded 4-poster road rig.
+    #[arg(long, value_name = "RIG.toml")]
+    pub rig: Option<PathBuf>,
+    #[arg(long, value_name = "SPEC", help = INJECT_HELP)]
+    pub inject: Option<String>,
+    /// Write every frame the actuators receive and send to FILE in candump log format.
+    #[arg(long, value_name = "FILE")]
+    pub capture: Option<PathBuf>,
+    /// Give up when no controller appears within this many seconds (0: wait forever).
+    #[arg(long, default_value_t = 0.0)]
+    pub idle_timeout_s: f64,
+}
+
+/// `vpg rig actuators`: the virtual rig hardware as its own process, until SIGINT/SIGTERM
+/// or an NMT stop of every node.
+pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    let rig = load_rig(&a.rig)?;
+    check_budget(&rig).map_err(|e| CliError::Input(e.to_string()))?;
+    let spec = parse_bus(&a.bus)?;
+    let BusSpec::SocketCan(ifaces) = spec else {
+        return Err(CliError::Usage(
+            "--bus: the actuator process needs socketcan:IFACE (loopback runs in-process with `vpg rig run --bus loopback`)".into(),
+        ));
+    };
+    if !(a.idle_timeout_s.is_finite() && a.idle_timeout_s >= 0.0) {
+        return Err(CliError::Usage(
+            "--idle-timeout-s: expected a number >= 0".into(),
+        ));
+    }
+    let names: Vec<&str> = ifaces.split(',').collect();
+    if names.len() != rig.buses.len() {
+        return Err(CliError::Usage(format!(
+            "--bus names {} interface(s) but the rig has {} bus(es)",
+            names.len(),
+            rig.buses.len()
+        )));
+    }
+    let rules = match &a.inject {
+        Some(s) => {
+            rig_io::bus::inject::parse_spec(s).map_err(|e| CliError::Usage(e.to_string()))?
+        }
+        None => Vec::new(),
+    };
+    let capture_log: CaptureLog = Default::default();
+    let mut buses: Vec<Box<dyn Bus>> = Vec::new();
+    for (b, name) in rig.buses.iter().zip(&names) {
+        let mut filters = vec![(COB_NMT, 0x7FF), (COB_SYNC, 0x7FF)];
+        for act in rig.actuators.iter().filter(|x| x.bus == b.name) {
+            filters.push((COB_RPDO1 + act.node as u16, 0x7FF));
+        }
+        let bus = SocketCanBus::open(name, b.fd, &filters)
+            .map_err(|e| CliError::Failed(e.to_string()))?;
+        let bus: Box<dyn Bus> = if rules.is_empty() {
+            Box::new(bus)
+        } else {
+            Box::new(rig_io::bus::inject::Inject::new(bus, rules.clone()))
+        };
+        let bus: Box<dyn Bus> = match &a.capture {
+            Some(_) => Box::new(Capturing::new(bus, name, capture_log.clone())),
+            None => bus,
+        };
+        buses.push(bus);
+    }
+    rig_io::signal::install()
+        .map_err(|e| CliError::Failed(format!("cannot install signal handlers: {e}")))?;
+    let mut vr = VirtualRig::new(&rig, buses);
+    vr.boot();
+    if !g.quiet && !g.json {
+        eprintln!(
+            "vpg rig actuators: {} node(s) of rig {} on {}; waiting for the controller (SIGINT/SIGTERM or NMT stop ends)",
+            rig.actuators.len(),
+            rig.rig.name,
+            ifaces
+        );
+    }
+    let started = Instant::now();
+    let mut last_sync = None::<Instant>;
+    let mut last_hb = Instant::now();
+    let mut seen_operational = false;
+    let mut sync_lost_signalled = false;
+    let reason = loop {
+        if rig_io::signal::stop_requested() {
+            break "signal";
+        }
+        let syncs_before: u64 = vr.drives.iter().map(|(_, d)| d.stats.syncs).sum();
+        for b in 0..vr.bus_count() {
+            vr.wait_one(b, Duration::from_millis(5))
+                .map_err(|e| CliError::Failed(e.to_string()))?;
+            vr.pump().map_err(|e| CliError::Failed(e.to_string()))?;
+        }
+        let syncs: u64 = vr.drives.iter().map(|(_, d)| d.stats.syncs).sum();
+        let now = Instant::now();
+        if syncs > syncs_before {
+            last_sync = Some(now);
+            last_hb = now;
+            sync_lost_signalled = false;
+        } else if now.duration_since(last_hb)
+            >= Duration::from_secs_f64(rig_io::budget::HEARTBEAT_PERIOD_S)
+        {
+            // No SYNC pacing the heartbeat: produce it from the wall clock.
+            vr.heartbeats();
+            last_hb = now;
+        }
+        if let Some(t) = last_sync
+            && now.duration_since(t) > Duration::from_millis(500)
+            && !sync_lost_signalled
+        {
+            // The controller went silent: drives that are enabled run their fault reaction.
+            vr.sync_lost();
+            sync_lost_signalled = true;
+        }
+        if vr
+            .drives
+            .iter()
+            .any(|(_, d)| d.nmt_state() == NmtState::Operational)
+        {
+            seen_operational = true;
+        }
+        if seen_operational && vr.all_stopped() {
+            break "nmt_stop";
+        }
+        if a.idle_timeout_s > 0.0
+            && !seen_operational
+            && now.duration_since(started).as_secs_f64() > a.idle_timeout_s
+        {
+            break "idle_timeout";
+        }
+    };
+    // Captured frames (the wrappers are inside the virtual rig): write them now.
+    let mut capture_lines = 0usize;
+    if let Some(path) = &a.capture {
+        let mut text = String::new();
+        let lines = capture_log
+            .lock()
+            .map(|mut v| std::mem::take(&mut *v))
+            .unwrap_or_default();
+        for line in lines {
+            text.push_str(&line);
+            text.push('\n');
+            capture_lines += 1;
+        }
+        write_atomic(path, text.as_bytes())?;
+    }
+    let nodes: Vec<serde_json::Value> = vr
+        .drives
+        .iter()
+        .map(|(_, d)| {
+            json!({"node": d.cfg.node, "nmt": format!("{:?}", d.nmt_state()),
+            "drive": format!("{:?}", d.drive_state()), "syncs": d.stats.syncs,
+            "setpoints": d.stats.setpoints, "bad_frames": d.stats.bad_frames,
+            "emcys": d.stats.emcys, "position_m": d.position_m(), "force_n": d.force_n(),
+            "fault_code": d.fault_code()})
+        })
+        .collect();
+    if g.json {
+        print_json(&json!({"reason": reason, "nodes": nodes, "capture_frames": capture_lines}));
+    } else {
+        println!("vpg rig actuators: stopped ({reason})");
+        for (_, d) in &vr.drives {
+            println!(
+                "  node {}: {:?}/{:?}, {} SYNCs, {} setpoints, {} bad frames, {} EMCYs, at {:.4} m, {:.0} N",
+                d.cfg.node,
+                d.nmt_state(),
+                d.drive_state(),
+                d.stats.syncs,
+                d.stats.setpoints,
+                d.stats.bad_frames,
+                d.stats.emcys,
+                d.position_m(),
+                d.force_n()
+            );
+        }
+    }
+    if reason == "idle_timeout" {
+        return Err(CliError::Failed(format!(
+            "no controller appeared within {} s",
+            a.idle_timeout_s
+        )));
+    }
+    Ok(())
+}
+
+type CaptureLog = std::sync::Arc<std::sync::Mutex<Vec<String>>>;
+
+/// A bus that records every frame in candump log format (outside any real-time loop).
+struct Capturing {
+    inner: Box<dyn Bus>,
+    iface: String,
+    t0: Instant,
+    lines: CaptureLog,
+}
+
+impl Capturing {
+    fn new(inner: Box<dyn Bus>, iface: &str, lines: CaptureLog) -> Self {
+        Self {
+            inner,
+            iface: iface.to_string(),
+            t0: Instant::now(),
+            lines,
+        }
+    }
+    fn record(&self, f: &rig_io::Frame) {
+        let t = self.t0.elapsed().as_secs_f64();
+        if let Ok(mut l) = self.lines.lock() {
+            l.push(candump::format_line(t, &self.iface, f));
+        }
+    }
+}
+
+impl Bus for Capturing {
+    fn send(&mut self, f: &rig_io::Frame) -> Result<(), rig_io::bus::BusError> {
+        self.record(f);
+        self.inner.send(f)
+    }
+    fn recv(&mut self) -> Result<Option<rig_io::bus::BusEvent>, rig_io::bus::BusError> {
+        let ev = self.inner.recv()?;
+        if let Some(rig_io::bus::BusEvent::Frame(f)) = &ev {
+            self.record(f);
+        }
+        Ok(ev)
+    }
+    fn wait(
+        &mut self,
+        t: Duration,
+    ) -> Result<Option<rig_io::bus::BusEvent>, rig_io::bus::BusError> {
+        let ev = self.inner.wait(t)?;
+        if let Some(rig_io::bus::BusEvent::Frame(f)) = &ev {
+            self.record(f);
+        }
+        Ok(ev)
+    }
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+}
