@@ -6,9 +6,8 @@
 //! T). This keeps K positive semi-definite and adds no Lagrange multipliers.
 
 use super::mesh::{Mesh, MeshError};
-use super::sparse::{Csc, from_triplets};
+use super::sparse::Csc;
 use super::{beam, hex8};
-use faer::sparse::Triplet;
 use rayon::prelude::*;
 
 /// Maps each node component (ux..rz) to independent (reduced) DOFs.
@@ -141,78 +140,142 @@ pub struct Assembled {
     pub m: Csc,
 }
 
+/// Independent DOFs an element touches (sorted, unique) and, per local DOF, its expansion.
+fn element_dofs(dofs: &DofMap, nodes: &[usize], per_node: usize) -> Vec<usize> {
+    let mut d: Vec<usize> = Vec::with_capacity(nodes.len() * per_node);
+    for l in 0..nodes.len() * per_node {
+        d.extend(
+            dofs.expansion(nodes[l / per_node], l % per_node)
+                .iter()
+                .map(|e| e.0),
+        );
+    }
+    d.sort_unstable();
+    d.dedup();
+    d
+}
+
+/// The sparsity pattern (CSC, rows sorted) of a set of element DOF lists.
+fn pattern(n: usize, elems: &[Vec<usize>]) -> (Vec<usize>, Vec<usize>) {
+    // DOF → elements incidence.
+    let mut cnt = vec![0usize; n + 1];
+    for e in elems {
+        for &d in e {
+            cnt[d + 1] += 1;
+        }
+    }
+    for d in 0..n {
+        cnt[d + 1] += cnt[d];
+    }
+    let mut inc = vec![0usize; cnt[n]];
+    let mut fill = cnt.clone();
+    for (ei, e) in elems.iter().enumerate() {
+        for &d in e {
+            inc[fill[d]] = ei;
+            fill[d] += 1;
+        }
+    }
+    let cols: Vec<Vec<usize>> = (0..n)
+        .into_par_iter()
+        .map(|c| {
+            let mut rows: Vec<usize> = inc[cnt[c]..cnt[c + 1]]
+                .iter()
+                .flat_map(|&e| elems[e].iter().copied())
+                .collect();
+            rows.sort_unstable();
+            rows.dedup();
+            rows
+        })
+        .collect();
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0);
+    let mut row_idx = Vec::with_capacity(cols.iter().map(|c| c.len()).sum());
+    for c in cols {
+        row_idx.extend_from_slice(&c);
+        col_ptr.push(row_idx.len());
+    }
+    (col_ptr, row_idx)
+}
+
+/// Adds an element matrix (row-major `ke`, `me`) into the value arrays of the pattern.
 fn scatter(
     dofs: &DofMap,
     nodes: &[usize],
     per_node: usize,
     ke: &[f64],
     me: &[f64],
-    tk: &mut Vec<Triplet<usize, usize, f64>>,
-    tm: &mut Vec<Triplet<usize, usize, f64>>,
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    kv: &mut [f64],
+    mv: &mut [f64],
 ) {
     let n = nodes.len() * per_node;
     let loc: Vec<&[(usize, f64)]> = (0..n)
         .map(|l| dofs.expansion(nodes[l / per_node], l % per_node))
         .collect();
-    for i in 0..n {
-        for j in 0..n {
-            let (kv, mv) = (ke[i * n + j], me[i * n + j]);
-            if kv == 0.0 && mv == 0.0 {
-                continue;
-            }
-            for &(a, wa) in loc[i] {
-                for &(b, wb) in loc[j] {
+    for j in 0..n {
+        for &(b, wb) in loc[j] {
+            let rows = &row_idx[col_ptr[b]..col_ptr[b + 1]];
+            for i in 0..n {
+                let (k, m) = (ke[i * n + j], me[i * n + j]);
+                if k == 0.0 && m == 0.0 {
+                    continue;
+                }
+                for &(a, wa) in loc[i] {
+                    let p =
+                        col_ptr[b] + rows.binary_search(&a).expect("pattern covers the element");
                     let w = wa * wb;
-                    if kv != 0.0 {
-                        tk.push(Triplet::new(a, b, w * kv));
-                    }
-                    if mv != 0.0 {
-                        tm.push(Triplet::new(a, b, w * mv));
-                    }
+                    kv[p] += w * k;
+                    mv[p] += w * m;
                 }
             }
         }
     }
 }
 
-type Trip = Vec<Triplet<usize, usize, f64>>;
-
-/// Assembles K and M of the whole mesh (elements in parallel, deterministic order).
+/// Assembles K and M of the whole mesh: the sparsity pattern from the element
+/// connectivity, element matrices in parallel, values added in a fixed order.
 pub fn assemble(mesh: &Mesh) -> Result<Assembled, MeshError> {
     let dofs = DofMap::new(mesh)?;
     let n = dofs.n_dof();
-    const CHUNK: usize = 256;
-    let hex_parts: Vec<Result<(Trip, Trip), MeshError>> = mesh
+    let mut elems: Vec<Vec<usize>> = mesh
         .hexes
-        .par_chunks(CHUNK)
-        .enumerate()
-        .map(|(ci, chunk)| {
-            let (mut tk, mut tm) = (Vec::new(), Vec::new());
-            for (k, h) in chunk.iter().enumerate() {
-                let x: [[f64; 3]; 8] = std::array::from_fn(|a| mesh.nodes_m[h.nodes[a]]);
-                let em =
-                    hex8::matrices(&x, &h.material).map_err(|det_j| MeshError::BadJacobian {
-                        elem: ci * CHUNK + k,
-                        det_j,
-                    })?;
-                scatter(
-                    &dofs,
-                    &h.nodes,
-                    3,
-                    em.k.transpose().as_slice(),
-                    em.m.transpose().as_slice(),
-                    &mut tk,
-                    &mut tm,
-                );
-            }
-            Ok((tk, tm))
-        })
+        .par_iter()
+        .map(|h| element_dofs(&dofs, &h.nodes, 3))
         .collect();
-    let (mut tk, mut tm): (Trip, Trip) = (Vec::new(), Vec::new());
-    for p in hex_parts {
-        let (a, b) = p?;
-        tk.extend(a);
-        tm.extend(b);
+    elems.extend(mesh.beams.iter().map(|b| element_dofs(&dofs, &b.nodes, 6)));
+    let (col_ptr, row_idx) = pattern(n, &elems);
+    drop(elems);
+    let nnz = row_idx.len();
+    let (mut kv, mut mv) = (vec![0.0; nnz], vec![0.0; nnz]);
+    const CHUNK: usize = 1024;
+    for (ci, chunk) in mesh.hexes.chunks(CHUNK).enumerate() {
+        let mats: Vec<Result<hex8::HexMatrices, MeshError>> = chunk
+            .par_iter()
+            .enumerate()
+            .map(|(k, h)| {
+                let x: [[f64; 3]; 8] = std::array::from_fn(|a| mesh.nodes_m[h.nodes[a]]);
+                hex8::matrices(&x, &h.material).map_err(|det_j| MeshError::BadJacobian {
+                    elem: ci * CHUNK + k,
+                    det_j,
+                })
+            })
+            .collect();
+        for (h, em) in chunk.iter().zip(mats) {
+            let em = em?;
+            // nalgebra is column-major; the matrices are symmetric, so its slice is row-major too.
+            scatter(
+                &dofs,
+                &h.nodes,
+                3,
+                em.k.as_slice(),
+                em.m.as_slice(),
+                &col_ptr,
+                &row_idx,
+                &mut kv,
+                &mut mv,
+            );
+        }
     }
     for (e, b) in mesh.beams.iter().enumerate() {
         let (ke, me) = beam::matrices(
@@ -223,18 +286,21 @@ pub fn assemble(mesh: &Mesh) -> Result<Assembled, MeshError> {
             &b.material,
         )
         .map_err(|what| MeshError::BadBeam { elem: e, what })?;
+        let (ke, me) = (ke.transpose(), me.transpose());
         scatter(
             &dofs,
             &b.nodes,
             6,
-            ke.transpose().as_slice(),
-            me.transpose().as_slice(),
-            &mut tk,
-            &mut tm,
+            ke.as_slice(),
+            me.as_slice(),
+            &col_ptr,
+            &row_idx,
+            &mut kv,
+            &mut mv,
         );
     }
-    let k = from_triplets(n, n, &tk);
-    drop(tk);
-    let m = from_triplets(n, n, &tm);
+    let sym = faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+    let k = Csc::new(sym.clone(), kv);
+    let m = Csc::new(sym, mv);
     Ok(Assembled { dofs, k, m })
 }
