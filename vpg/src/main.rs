@@ -38,6 +38,9 @@ enum Command {
     /// Fatigue of plain signals: rainflow counting and Palmgren-Miner damage.
     #[command(subcommand)]
     Fatigue(cmd::fatigue::FatigueCommand),
+    /// Road surfaces: generate, ISO 8608 PSD check, 4-poster drive files.
+    #[command(subcommand)]
+    Road(cmd::road::RoadCommand),
 }
 
 fn main() {
@@ -54,6 +57,7 @@ fn main() {
         Command::Log(c) => cmd::log::run(c, &g),
         Command::Model(c) => cmd::model::run(c, &g),
         Command::Fatigue(c) => cmd::fatigue::run(c, &g),
+        Command::Road(c) => cmd::road::run(c, &g),
     };
     std::process::exit(cli::finish(result, &g));
 }

@@ -4,4 +4,5 @@ pub mod log;
 pub mod model;
 pub mod model_reduce;
 pub mod rig;
+pub mod road;
 pub mod rig_io;

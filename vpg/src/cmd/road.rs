@@ -1,0 +1,961 @@
+//! `vpg road`: make virtual copies of proving-ground roads (`generate`), check them against
+//! ISO 8608 (`psd`), and turn them into 4-poster rig drive files (`drive`).
+
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Subcommand, ValueEnum};
+use profiles::belgian::BelgianParams;
+use profiles::crg::Encoding;
+use profiles::moving_average::KernelShape;
+use profiles::multivariate::{self, Coherence};
+use profiles::obstacle::Obstacle;
+use profiles::rough::{self, Excitation, RoughRoad};
+use profiles::spectrum::{ISO_BAND_CYCLES_PER_M, IsoClass, Spectrum};
+use profiles::{Grid, Model, Surface, psd};
+use serde_json::json;
+
+use crate::cli::{CliError, GlobalArgs, print_json, write_atomic};
+
+#[derive(Subcommand)]
+pub enum RoadCommand {
+    /// Generate a road surface (stochastic, Belgian block or obstacle) as OpenCRG or CSV.
+    ///
+    /// Stochastic models follow chapter 4 of the seed thesis with its parameters as defaults
+    /// (Table 4.1 for the hybrid model, Table 4.4 for the Belgian road). The variance of a
+    /// generated profile equals the integral of its target spectrum over the band.
+    Generate(GenerateArgs),
+    /// Displacement PSD of a road's long section, ISO 8608 fit of waviness and level, class.
+    Psd(PsdArgs),
+    /// Four-poster drive file (FL FR RL RR wheel-pan displacement, m) from a road.
+    ///
+    /// The left wheels run at v = +track/2, the right at -track/2; the rear channels are the
+    /// front delayed by wheelbase/speed. The road is anti-aliased and resampled to the rig
+    /// rate, centred, optionally high-passed, and tapered in and out; peaks are checked
+    /// against the rig limits.
+    Drive(DriveArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RpcData {
+    /// IEEE float32 samples.
+    Float,
+    /// int16 samples with a per-channel scale (full scale 32752).
+    Int16,
+}
+
+#[derive(Args)]
+pub struct DriveArgs {
+    /// Road file (.crg or .csv; a CSV track drives both sides alike).
+    pub file: PathBuf,
+    /// Vehicle speed (km/h).
+    #[arg(long)]
+    pub speed_kmh: f64,
+    /// Wheelbase (m): the rear channels lag the front by wheelbase/speed.
+    #[arg(long)]
+    pub wheelbase: f64,
+    /// Track width (m): wheels at v = ±track/2.
+    #[arg(long)]
+    pub track: f64,
+    /// Rig sample rate (Hz).
+    #[arg(long)]
+    pub rate: f64,
+    /// Output: .rsp/.rpc (RPC III, TIME_TYPE DRIVE) or .csv (t_s,FL,FR,RL,RR).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Cosine taper in and out (s).
+    #[arg(long, default_value_t = 1.0)]
+    pub taper_s: f64,
+    /// High-pass corner (Hz) to remove long waves that exceed the stroke.
+    #[arg(long)]
+    pub highpass_hz: Option<f64>,
+    /// Tire free radius (m): filter the road through the tandem elliptical cam envelope.
+    #[arg(long)]
+    pub envelope_radius: Option<f64>,
+    /// Contact patch half-length (m) for the envelope's cam spacing.
+    #[arg(long, default_value_t = 0.08)]
+    pub contact_half_length: f64,
+    /// Actuator stroke (m, total: the drive must stay within ±stroke/2).
+    #[arg(long, default_value_t = 0.25)]
+    pub stroke: f64,
+    /// Actuator velocity limit (m/s).
+    #[arg(long, default_value_t = 2.5)]
+    pub max_velocity: f64,
+    /// Actuator acceleration limit (m/s²).
+    #[arg(long, default_value_t = 250.0)]
+    pub max_acceleration: f64,
+    /// Sample type of an RPC III file.
+    #[arg(long, value_enum, default_value = "float")]
+    pub rpc_data: RpcData,
+    /// Fail (exit 1, no file written) when a rig limit is violated.
+    #[arg(long)]
+    pub strict: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RoadModel {
+    /// Gaussian road with the ISO 8608 one-slope spectrum (eq. 4.4, w = 2).
+    Iso,
+    /// Gaussian moving average with the asymmetric Matérn kernel (two-slope BSI or Matérn).
+    Gaussian,
+    /// Laplace moving average (eqs. 4.17-4.20); --laplace-block > dx: non-homogeneous Laplace.
+    Lma,
+    /// Hybrid Gaussian + LMA road (eqs. 4.21-4.22, Table 4.1).
+    Hybrid,
+    /// Hybrid multi-variate road: long sections with a lateral coherence (section 4.6.1.2).
+    #[value(name = "hybrid-3d")]
+    Hybrid3d,
+    /// Belgian block road (section 4.6.2, Table 4.4).
+    Belgian,
+    /// Series of potholes (660 mm × 70 mm, three).
+    Pothole,
+    /// Curb: a 90 mm step.
+    Curb,
+    /// Trapezoid bump.
+    Bump,
+    /// Rectangular cleat.
+    Cleat,
+    /// Sinusoidal washboard, in phase or out of phase across the road.
+    Washboard,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SpectrumKind {
+    /// BSI two-slope, eq. 4.6 (C·Ω^-w1 below 2π·0.2 rad/m, C·Ω^-w2 above).
+    Bsi,
+    /// MIRA two-slope, eq. 4.5 (reference 2π·0.2 rad/m; level from --roughness-m3).
+    Mira,
+    /// Modified Matérn, eq. 4.9.
+    Matern,
+    /// ISO 8608 one-slope, eq. 4.2 (waviness from --waviness).
+    Iso,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CrgFormat {
+    Krbi,
+    Kdbi,
+    Lrfi,
+    Ldfi,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Phase {
+    /// Both sides of the road in phase.
+    In,
+    /// The left half shifted by --phase-shift-rad (default π/2).
+    Out,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CoherenceKind {
+    /// Kamash & Robson isotropic surface: ρ = 2(Ωb/2)^(w/2) K_(w/2)(Ωb)/Γ(w/2).
+    Isotropic,
+    /// The thesis's layers (Table 4.3): constant coherence C_m/C.
+    Layered,
+}
+
+#[derive(Args)]
+pub struct GenerateArgs {
+    /// Road model.
+    #[arg(value_enum)]
+    pub model: RoadModel,
+    /// Output file: .crg (OpenCRG) or .csv (centre long section, columns u_m,z_m).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// OpenCRG data encoding for .crg output.
+    #[arg(long, value_enum, default_value = "krbi")]
+    pub crg_format: CrgFormat,
+    /// ISO 8608 road class A..H (roughness C of Table 4.2 at Ω0 = 1 rad/m).
+    #[arg(long, default_value = "C")]
+    pub class: String,
+    /// Roughness C = Gd(Ω0 = 1 rad/m) in m³, overriding --class.
+    #[arg(long)]
+    pub roughness_m3: Option<f64>,
+    /// Road length (m). Default: 500 (stochastic), 200 (hybrid-3d), 50 (belgian), 30 (obstacles).
+    #[arg(long)]
+    pub length: Option<f64>,
+    /// Road width (m).
+    #[arg(long, default_value_t = 3.0)]
+    pub width: f64,
+    /// Sampling step along the road (m); Table 4.1: 0.01.
+    #[arg(long, default_value_t = 0.01)]
+    pub dx: f64,
+    /// Spacing of long sections across the road (m). Default: 0.1 (belgian: dx).
+    #[arg(long)]
+    pub dv: Option<f64>,
+    /// Seed of the random generator (same inputs and seed: same bytes).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Spectrum of the gaussian, lma and hybrid models.
+    #[arg(long, value_enum, default_value = "bsi")]
+    pub spectrum: SpectrumKind,
+    /// Waviness w1 (long waves). Default: 2.6 (Table 4.1), hybrid-3d 2.9, belgian 1.5.
+    #[arg(long)]
+    pub w1: Option<f64>,
+    /// Waviness w2 (short waves). Default: 2.1 (Table 4.1), hybrid-3d 2.3, belgian 3.
+    #[arg(long)]
+    pub w2: Option<f64>,
+    /// Waviness of the one-slope spectrum (iso model, --spectrum iso).
+    #[arg(long, default_value_t = 2.0)]
+    pub waviness: f64,
+    /// Corner c of the Matérn spectrum (eq. 4.9).
+    #[arg(long, default_value_t = 0.1)]
+    pub matern_c: f64,
+    /// Kernel symmetry q in [0.5, 1]: 0.5 symmetric, 1 one-sided (Table 4.1: 0.7).
+    #[arg(long, default_value_t = 0.7)]
+    pub q: f64,
+    /// Driving direction L_r of the kernel: 1 or -1 (Table 4.1: -1).
+    #[arg(long, default_value_t = -1.0, allow_negative_numbers = true)]
+    pub lr: f64,
+    /// Corner c~ of the kernel's phase factor (Table 4.1: 10).
+    #[arg(long, default_value_t = 10.0)]
+    pub c_tilde: f64,
+    /// Excess kurtosis k_e of the Laplace part (Table 4.1: 3.1).
+    #[arg(long, default_value_t = 3.1)]
+    pub kurtosis: f64,
+    /// Irregularity parameter p in [0, 1] (Table 4.1: 0.6; belgian 0.8): 1 Gaussian, 0 LMA.
+    #[arg(long)]
+    pub p: Option<f64>,
+    /// Block length L0 of the non-homogeneous Laplace model (m); default dx (the LMA).
+    #[arg(long)]
+    pub laplace_block: Option<f64>,
+    /// Lateral coherence of the hybrid-3d road.
+    #[arg(long, value_enum, default_value = "isotropic")]
+    pub coherence: CoherenceKind,
+    /// Obstacle height (m): curb 0.09, bump 0.075, cleat 0.02.
+    #[arg(long)]
+    pub height: Option<f64>,
+    /// Pothole depth (m), default 0.07; Belgian joint depth, default 0.04.
+    #[arg(long)]
+    pub depth: Option<f64>,
+    /// Obstacle length along the road (m): pothole 0.66, bump top 0.5, cleat 0.05, curb to end.
+    #[arg(long)]
+    pub obstacle_length: Option<f64>,
+    /// Start of the (first) obstacle along the road (m).
+    #[arg(long, default_value_t = 10.0)]
+    pub position: f64,
+    /// Number of potholes in the series.
+    #[arg(long, default_value_t = 3)]
+    pub count: usize,
+    /// Distance between pothole starts (m).
+    #[arg(long, default_value_t = 5.0)]
+    pub spacing: f64,
+    /// Length of each ramp of the bump (m).
+    #[arg(long, default_value_t = 0.3)]
+    pub ramp_length: f64,
+    /// Washboard amplitude (m).
+    #[arg(long, default_value_t = 0.02)]
+    pub amplitude: f64,
+    /// Washboard wavelength (m).
+    #[arg(long, default_value_t = 1.0)]
+    pub wavelength: f64,
+    /// Washboard phase across the road.
+    #[arg(long, value_enum, default_value = "in")]
+    pub phase: Phase,
+    /// Phase shift of the left half of an out-of-phase washboard (rad).
+    #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]
+    pub phase_shift_rad: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PsdMethod {
+    /// Welch: Hann-windowed, 50 % overlapping segments of --segment-m.
+    Welch,
+    /// Eq. 4.1: the raw periodogram of the whole section.
+    Periodogram,
+}
+
+#[derive(Args)]
+pub struct PsdArgs {
+    /// Road file (.crg or .csv).
+    pub file: PathBuf,
+    /// Lateral position of the long section to analyse (m, + left); nearest section.
+    #[arg(long = "v", default_value_t = 0.0, allow_negative_numbers = true)]
+    pub v: f64,
+    /// Draw the PSD over the ISO class bands as a PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// PSD estimate reported in psd_m3 (the ISO fit always uses the periodogram).
+    #[arg(long, value_enum, default_value = "welch")]
+    pub method: PsdMethod,
+    /// Welch segment length (m); clipped to the section length.
+    #[arg(long, default_value_t = 200.0)]
+    pub segment_m: f64,
+}
+
+pub fn run(cmd: RoadCommand, g: &GlobalArgs) -> Result<(), CliError> {
+    match cmd {
+        RoadCommand::Generate(a) => generate(a, g),
+        RoadCommand::Psd(a) => psd_cmd(a, g),
+        RoadCommand::Drive(a) => drive_cmd(a, g),
+    }
+}
+
+fn usage(msg: impl Into<String>) -> CliError {
+    CliError::Usage(msg.into())
+}
+
+fn model_of(a: &GenerateArgs) -> Result<(Model, Grid), CliError> {
+    let class = IsoClass::parse(&a.class)
+        .ok_or_else(|| usage(format!("--class: expected A..H, got {:?}", a.class)))?;
+    let c = a.roughness_m3.unwrap_or(class.gd_omega0_m3());
+    let shape = KernelShape {
+        q: a.q,
+        l_r: a.lr,
+        c_tilde: a.c_tilde,
+        omega0_rad_per_m: 1.0,
+    };
+    shape.validate().map_err(usage)?;
+    let (w1_default, w2_default) = match a.model {
+        RoadModel::Hybrid3d => (multivariate::THESIS_3D_W1, multivariate::THESIS_3D_W2),
+        RoadModel::Belgian => (1.5, 3.0),
+        _ => (rough::THESIS_W1, rough::THESIS_W2),
+    };
+    let (w1, w2) = (a.w1.unwrap_or(w1_default), a.w2.unwrap_or(w2_default));
+    let spectrum = match a.spectrum {
+        SpectrumKind::Bsi => Spectrum::bsi(c, w1, w2),
+        SpectrumKind::Mira => Spectrum::mira(c.log10(), w1, w2),
+        SpectrumKind::Matern => Spectrum::matern(c, a.matern_c, w1, w2),
+        SpectrumKind::Iso => Spectrum::one_slope(c, a.waviness),
+    };
+    let p = a.p.unwrap_or(if a.model == RoadModel::Belgian {
+        0.8
+    } else {
+        rough::THESIS_P
+    });
+    let hybrid = Excitation::Hybrid {
+        excess_kurtosis: a.kurtosis,
+        p,
+    };
+    let default_len = match a.model {
+        RoadModel::Iso | RoadModel::Gaussian | RoadModel::Lma | RoadModel::Hybrid => 500.0,
+        RoadModel::Hybrid3d => 200.0,
+        RoadModel::Belgian => 50.0,
+        _ => 30.0,
+    };
+    let grid = Grid {
+        length_m: a.length.unwrap_or(default_len),
+        width_m: a.width,
+        dx_m: a.dx,
+        dv_m: a.dv.unwrap_or(if a.model == RoadModel::Belgian {
+            a.dx
+        } else {
+            0.1
+        }),
+    };
+    let obstacle_len = |d: f64| a.obstacle_length.unwrap_or(d);
+    let model = match a.model {
+        RoadModel::Iso => Model::Rough(RoughRoad {
+            spectrum: Spectrum::one_slope(c, a.waviness),
+            shape: KernelShape::SYMMETRIC,
+            excitation: Excitation::Gaussian,
+        }),
+        RoadModel::Gaussian => Model::Rough(RoughRoad {
+            spectrum,
+            shape,
+            excitation: Excitation::Gaussian,
+        }),
+        RoadModel::Lma => Model::Rough(RoughRoad {
+            spectrum,
+            shape,
+            excitation: Excitation::Laplace {
+                excess_kurtosis: a.kurtosis,
+                block_length_m: a.laplace_block.unwrap_or(a.dx),
+            },
+        }),
+        RoadModel::Hybrid => Model::Rough(RoughRoad {
+            spectrum,
+            shape,
+            excitation: hybrid,
+        }),
+        RoadModel::Hybrid3d => Model::Rough3d {
+            road: RoughRoad {
+                spectrum,
+                shape,
+                excitation: hybrid,
+            },
+            coherence: match a.coherence {
+                CoherenceKind::Isotropic => Coherence::Isotropic,
+                CoherenceKind::Layered => Coherence::thesis_layered(class),
+            },
+        },
+        RoadModel::Belgian => {
+            let mut b = BelgianParams::default();
+            let lateral_c = b.lateral.spectrum;
+            b.longitudinal = RoughRoad {
+                spectrum: Spectrum::bsi(a.roughness_m3.unwrap_or(16e-6), w1, w2),
+                shape,
+                excitation: hybrid,
+            };
+            b.lateral = RoughRoad {
+                spectrum: match lateral_c {
+                    Spectrum::TwoSlope { c_m3, .. } => Spectrum::bsi(c_m3, w1, w2),
+                    other => other,
+                },
+                shape,
+                excitation: hybrid,
+            };
+            if let Some(d) = a.depth {
+                b.gap_depth_m = d;
+            }
+            Model::Belgian(b)
+        }
+        RoadModel::Pothole => Model::Obstacle(Obstacle::Pothole {
+            position_m: a.position,
+            length_m: obstacle_len(0.66),
+            depth_m: a.depth.unwrap_or(0.07),
+            count: a.count,
+            spacing_m: a.spacing,
+        }),
+        RoadModel::Curb => Model::Obstacle(Obstacle::Curb {
+            position_m: a.position,
+            height_m: a.height.unwrap_or(0.09),
+            length_m: a.obstacle_length,
+        }),
+        RoadModel::Bump => Model::Obstacle(Obstacle::Bump {
+            position_m: a.position,
+            height_m: a.height.unwrap_or(0.075),
+            top_length_m: obstacle_len(0.5),
+            ramp_length_m: a.ramp_length,
+        }),
+        RoadModel::Cleat => Model::Obstacle(Obstacle::Cleat {
+            position_m: a.position,
+            height_m: a.height.unwrap_or(0.02),
+            length_m: obstacle_len(0.05),
+        }),
+        RoadModel::Washboard => Model::Obstacle(Obstacle::Washboard {
+            amplitude_m: a.amplitude,
+            wavelength_m: a.wavelength,
+            out_of_phase: a.phase == Phase::Out,
+            phase_shift_rad: a.phase_shift_rad,
+        }),
+    };
+    Ok((model, grid))
+}
+
+fn encoding(f: CrgFormat) -> Encoding {
+    match f {
+        CrgFormat::Krbi => Encoding::Krbi,
+        CrgFormat::Kdbi => Encoding::Kdbi,
+        CrgFormat::Lrfi => Encoding::Lrfi,
+        CrgFormat::Ldfi => Encoding::Ldfi,
+    }
+}
+
+fn generate(a: GenerateArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    let fmt = profiles::road_file::format_of(&a.output).ok_or_else(|| {
+        usage(format!(
+            "{}: output must end in .crg or .csv",
+            a.output.display()
+        ))
+    })?;
+    let (model, grid) = model_of(&a)?;
+    let surface = profiles::generate(&model, &grid, a.seed).map_err(usage)?;
+    let model_name = a
+        .model
+        .to_possible_value()
+        .map(|v| v.get_name().to_string());
+    let comment = format!(
+        "vpg road generate {} seed {}\nlength {} m, width {} m, dx {} m",
+        model_name.as_deref().unwrap_or("?"),
+        a.seed,
+        grid.length_m,
+        grid.width_m,
+        grid.dx_m
+    );
+    let bytes =
+        profiles::road_file::encode_road(&surface, &a.output, encoding(a.crg_format), &comment)
+            .map_err(|e| usage(e.to_string()))?;
+    write_atomic(&a.output, &bytes)?;
+    let centre = surface.long_section(surface.nearest_section(0.0));
+    let rms = psd::variance(&centre).sqrt();
+    let (zmin, zmax) = surface
+        .z_m
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), z| {
+            (lo.min(*z), hi.max(*z))
+        });
+    if g.json {
+        print_json(&json!({
+            "file": a.output.display().to_string(),
+            "model": model_name,
+            "format": if fmt == profiles::road_file::RoadFormat::Crg { encoding(a.crg_format).name() } else { "CSV" },
+            "seed": a.seed,
+            "nu": surface.nu,
+            "nv": surface.nv(),
+            "du_m": surface.du_m,
+            "length_m": surface.u_end_m() - surface.u0_m,
+            "v_min_m": surface.v_m[0],
+            "v_max_m": surface.v_m[surface.nv() - 1],
+            "rms_m": rms,
+            "z_min_m": zmin,
+            "z_max_m": zmax,
+        }));
+    } else if !g.quiet {
+        println!(
+            "wrote {}: {} road, {} × {} nodes, {:.2} m long, v {:+.2}..{:+.2} m, centre rms {:.2} mm, z {:.1}..{:.1} mm",
+            a.output.display(),
+            model_name.as_deref().unwrap_or("?"),
+            surface.nu,
+            surface.nv(),
+            surface.u_end_m() - surface.u0_m,
+            surface.v_m[0],
+            surface.v_m[surface.nv() - 1],
+            rms * 1e3,
+            zmin * 1e3,
+            zmax * 1e3
+        );
+    }
+    Ok(())
+}
+
+/// Reads a road and returns the long section nearest `v` (missing values filled).
+pub fn section(path: &Path, v: f64) -> Result<(Surface, usize, Vec<f64>), CliError> {
+    let mut s = profiles::read_road(path).map_err(|e| CliError::Input(e.to_string()))?;
+    s.fill_missing();
+    let iv = s.nearest_section(v);
+    let z = s.long_section(iv);
+    Ok((s, iv, z))
+}
+
+fn psd_cmd(a: PsdArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    if !(a.segment_m.is_finite() && a.segment_m > 0.0) {
+        return Err(usage(format!(
+            "--segment-m must be > 0, got {}",
+            a.segment_m
+        )));
+    }
+    let (s, iv, z) = section(&a.file, a.v)?;
+    let name = a.file.display();
+    let dx = s.du_m;
+    let periodogram =
+        psd::periodogram(&z, dx).map_err(|e| CliError::Input(format!("{name}: {e}")))?;
+    let fit = psd::fit_iso(
+        &periodogram,
+        ISO_BAND_CYCLES_PER_M.0,
+        ISO_BAND_CYCLES_PER_M.1,
+    )
+    .map_err(|e| CliError::Input(format!("{name}: {e}")))?;
+    let est = match a.method {
+        PsdMethod::Periodogram => periodogram,
+        PsdMethod::Welch => {
+            let seg = ((a.segment_m / dx).round() as usize).max(8);
+            psd::welch(&z, dx, seg).map_err(|e| CliError::Input(format!("{name}: {e}")))?
+        }
+    };
+    if let Some(p) = &a.plot {
+        let title = format!(
+            "{} (v = {:+.2} m): ISO class {}, w = {:.2}",
+            a.file
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            s.v_m[iv],
+            fit.iso_class.letter(),
+            fit.waviness_w
+        );
+        offline::report::psd::plot_psd(
+            p,
+            &offline::report::psd::PsdPlot {
+                title: &title,
+                n_cycles_per_m: &est.n_cycles_per_m,
+                psd_m3: &est.gd_m3,
+                fit: Some((
+                    fit.gd_n0_m3,
+                    fit.waviness_w,
+                    ISO_BAND_CYCLES_PER_M.0,
+                    ISO_BAND_CYCLES_PER_M.1,
+                )),
+            },
+        )
+        .map_err(|e| CliError::Failed(format!("{}: {e}", p.display())))?;
+    }
+    let kurt = psd::kurtosis(&z);
+    let rms = psd::variance(&z).sqrt();
+    if g.json {
+        print_json(&json!({
+            "file": a.file.display().to_string(),
+            "v_m": s.v_m[iv],
+            "dx_m": dx,
+            "samples": z.len(),
+            "method": match a.method { PsdMethod::Welch => "welch", PsdMethod::Periodogram => "periodogram" },
+            "n_cycles_per_m": est.n_cycles_per_m,
+            "psd_m3": est.gd_m3,
+            "waviness_w": fit.waviness_w,
+            "gd_n0_m3": fit.gd_n0_m3,
+            "gd_omega0_m3": fit.gd_omega0_m3,
+            "iso_class": fit.iso_class.letter().to_string(),
+            "fit_bands": fit.bands,
+            "rms_m": rms,
+            "kurtosis": kurt,
+            "excess_kurtosis": kurt - 3.0,
+            "plot": a.plot.as_ref().map(|p| p.display().to_string()),
+        }));
+    } else if !g.quiet {
+        println!(
+            "{} at v = {:+.3} m ({} samples, dx {} m)",
+            a.file.display(),
+            s.v_m[iv],
+            z.len(),
+            dx
+        );
+        println!(
+            "  ISO 8608 fit over 0.011-2.83 cycles/m ({} third-octave bands): w = {:.3}, Gd(n0 = 0.1) = {:.4e} m³, Gd(Ω0 = 1) = {:.4e} m³ -> class {}",
+            fit.bands,
+            fit.waviness_w,
+            fit.gd_n0_m3,
+            fit.gd_omega0_m3,
+            fit.iso_class.letter()
+        );
+        println!(
+            "  rms {:.3} mm, kurtosis {:.3} (excess {:+.3})",
+            rms * 1e3,
+            kurt,
+            kurt - 3.0
+        );
+        if let Some(p) = &a.plot {
+            println!("  plot: {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn drive_cmd(a: DriveArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    use profiles::drive::{self, CHANNELS, DriveParams, Envelope, RigLimits};
+    use profiles::rpc3;
+    let ext = a
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .unwrap_or_default();
+    if !matches!(ext.as_str(), "rsp" | "rpc" | "csv") {
+        return Err(usage(format!(
+            "{}: output must end in .rsp, .rpc or .csv",
+            a.output.display()
+        )));
+    }
+    let surface = profiles::load_road(&a.file).map_err(|e| CliError::Input(e.to_string()))?;
+    let p = DriveParams {
+        speed_mps: a.speed_kmh / 3.6,
+        wheelbase_m: a.wheelbase,
+        track_m: a.track,
+        rate_hz: a.rate,
+        taper_s: a.taper_s,
+        highpass_hz: a.highpass_hz,
+        envelope: a.envelope_radius.map(|r| Envelope {
+            radius_m: r,
+            contact_half_length_m: a.contact_half_length,
+        }),
+        limits: RigLimits {
+            stroke_m: a.stroke,
+            velocity_mps: a.max_velocity,
+            acceleration_mps2: a.max_acceleration,
+        },
+    };
+    let d = drive::drive(&surface, &p).map_err(usage)?;
+    let samples = d.channels[0].len();
+    if a.strict && !d.violations.is_empty() {
+        let list: Vec<String> = d
+            .violations
+            .iter()
+            .map(|v| {
+                format!(
+                    "{} {} {:.4} > {:.4}",
+                    v.channel, v.quantity, v.peak, v.limit
+                )
+            })
+            .collect();
+        return Err(CliError::Failed(format!(
+            "rig limits violated ({}); no drive file written",
+            list.join(", ")
+        )));
+    }
+    let bytes = if ext == "csv" {
+        let mut s = String::with_capacity(samples * 64);
+        s.push_str("t_s,FL,FR,RL,RR\n");
+        for i in 0..samples {
+            s.push_str(&format!(
+                "{:.6},{:.9},{:.9},{:.9},{:.9}\n",
+                i as f64 * d.dt_s,
+                d.channels[0][i],
+                d.channels[1][i],
+                d.channels[2][i],
+                d.channels[3][i]
+            ));
+        }
+        s.into_bytes()
+    } else {
+        let th = rpc3::TimeHistory {
+            dt_s: d.dt_s,
+            time_type: "DRIVE".into(),
+            names: CHANNELS.iter().map(|c| c.to_string()).collect(),
+            units: vec!["m".into(); 4],
+            data: d.channels.to_vec(),
+        };
+        let dtype = match a.rpc_data {
+            RpcData::Float => rpc3::DataType::FloatingPoint,
+            RpcData::Int16 => rpc3::DataType::ShortInteger,
+        };
+        rpc3::write(&th, dtype).map_err(|e| usage(e.to_string()))?
+    };
+    write_atomic(&a.output, &bytes)?;
+    if g.json {
+        let peaks: serde_json::Map<String, serde_json::Value> = CHANNELS
+            .iter()
+            .zip(&d.peaks)
+            .map(|(c, p)| {
+                (
+                    c.to_string(),
+                    json!({
+                        "displacement_m": p.displacement_m,
+                        "velocity_mps": p.velocity_mps,
+                        "acceleration_mps2": p.acceleration_mps2,
+                    }),
+                )
+            })
+            .collect();
+        print_json(&json!({
+            "file": a.output.display().to_string(),
+            "channels": CHANNELS,
+            "samples": samples,
+            "dt_s": d.dt_s,
+            "duration_s": (samples - 1) as f64 * d.dt_s,
+            "peaks": peaks,
+            "violations": d.violations,
+            "limits": p.limits,
+        }));
+    } else {
+        if !g.quiet {
+            println!(
+                "wrote {}: 4 channels (FL FR RL RR), {samples} samples at {} Hz ({:.2} s)",
+                a.output.display(),
+                a.rate,
+                (samples - 1) as f64 * d.dt_s
+            );
+            for (c, p) in CHANNELS.iter().zip(&d.peaks) {
+                println!(
+                    "  {c}: peak {:.2} mm, {:.3} m/s, {:.1} m/s²",
+                    p.displacement_m * 1e3,
+                    p.velocity_mps,
+                    p.acceleration_mps2
+                );
+            }
+        }
+        for v in &d.violations {
+            eprintln!(
+                "vpg: warning: {} {} peak {:.4} exceeds the rig limit {:.4}",
+                v.channel, v.quantity, v.peak, v.limit
+            );
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Road {
+        #[command(subcommand)]
+        c: RoadCommand,
+    }
+
+    fn road(args: &[&str]) -> Result<(), CliError> {
+        let t = Road::try_parse_from(std::iter::once("road").chain(args.iter().copied()))
+            .unwrap_or_else(|e| panic!("{args:?}: {e}"));
+        run(
+            t.c,
+            &GlobalArgs {
+                json: false,
+                quiet: true,
+            },
+        )
+    }
+
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("vpg-road-cli-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d.join(name)
+    }
+
+    #[test]
+    fn every_model_generates_deterministically() {
+        let models = [
+            "iso",
+            "gaussian",
+            "lma",
+            "hybrid",
+            "hybrid-3d",
+            "belgian",
+            "pothole",
+            "curb",
+            "bump",
+            "cleat",
+            "washboard",
+        ];
+        for m in models {
+            let a = tmp(&format!("{m}-a.crg"));
+            let b = tmp(&format!("{m}-b.crg"));
+            let common = [
+                "--length", "12", "--width", "1", "--dx", "0.02", "--dv", "0.25",
+            ];
+            let mut args = vec!["generate", m, "-o", a.to_str().unwrap()];
+            args.extend(common);
+            road(&args).unwrap();
+            let mut args = vec!["generate", m, "-o", b.to_str().unwrap()];
+            args.extend(common);
+            road(&args).unwrap();
+            let (x, y) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+            assert_eq!(x, y, "{m}: same seed, same bytes");
+            let s = profiles::read_road(&a).unwrap();
+            assert_eq!(s.nu, 601, "{m}");
+            if !matches!(m, "pothole" | "curb" | "bump" | "cleat" | "washboard") {
+                let c = tmp(&format!("{m}-c.crg"));
+                let mut args = vec!["generate", m, "-o", c.to_str().unwrap(), "--seed", "2"];
+                args.extend(common);
+                road(&args).unwrap();
+                assert_ne!(std::fs::read(&c).unwrap(), x, "{m}: other seed");
+            }
+        }
+        // CSV output and every CRG encoding.
+        let csv = tmp("w.csv");
+        road(&[
+            "generate",
+            "washboard",
+            "-o",
+            csv.to_str().unwrap(),
+            "--length",
+            "5",
+        ])
+        .unwrap();
+        assert!(
+            std::fs::read_to_string(&csv)
+                .unwrap()
+                .starts_with("u_m,z_m\n")
+        );
+        for f in ["krbi", "kdbi", "lrfi", "ldfi"] {
+            let p = tmp(&format!("p-{f}.crg"));
+            road(&[
+                "generate",
+                "pothole",
+                "-o",
+                p.to_str().unwrap(),
+                "--crg-format",
+                f,
+            ])
+            .unwrap();
+            let s = profiles::read_road(&p).unwrap();
+            let deepest = s.z_m.iter().fold(0.0f32, |a, z| a.min(*z));
+            assert!((deepest + 0.07).abs() < 1e-6, "{f}: {deepest}");
+        }
+    }
+
+    #[test]
+    fn psd_and_drive_work_on_generated_roads() {
+        let r = tmp("iso-d.crg");
+        road(&[
+            "generate",
+            "iso",
+            "--class",
+            "D",
+            "--length",
+            "2000",
+            "--dx",
+            "0.05",
+            "-o",
+            r.to_str().unwrap(),
+        ])
+        .unwrap();
+        let png = tmp("iso-d.png");
+        road(&["psd", r.to_str().unwrap(), "--plot", png.to_str().unwrap()]).unwrap();
+        assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+        let (_, _, z) = section(&r, 0.0).unwrap();
+        let fit = psd::classify(&z, 0.05).unwrap();
+        assert_eq!(fit.iso_class, IsoClass::D);
+        let rsp = tmp("drive.rsp");
+        road(&[
+            "drive",
+            r.to_str().unwrap(),
+            "--speed-kmh",
+            "72",
+            "--wheelbase",
+            "2.7",
+            "--track",
+            "1.5",
+            "--rate",
+            "200",
+            "-o",
+            rsp.to_str().unwrap(),
+        ])
+        .unwrap();
+        let th = profiles::rpc3::read(&std::fs::read(&rsp).unwrap()).unwrap();
+        assert_eq!(th.names, ["FL", "FR", "RL", "RR"]);
+        assert_eq!(th.time_type, "DRIVE");
+        // (2000 − 2.7) m at 20 m/s, 200 Hz.
+        let expect = 1997.3 / 20.0 * 200.0 + 1.0;
+        assert!(
+            (th.data[0].len() as f64 - expect).abs() <= 1.0,
+            "{}",
+            th.data[0].len()
+        );
+    }
+
+    #[test]
+    fn bad_inputs_exit_2_and_leave_no_file() {
+        let r = tmp("good.crg");
+        road(&["generate", "curb", "-o", r.to_str().unwrap()]).unwrap();
+        let bytes = std::fs::read(&r).unwrap();
+        let cut = tmp("cut.crg");
+        std::fs::write(&cut, &bytes[..bytes.len() - 500]).unwrap();
+        let e = road(&["psd", cut.to_str().unwrap()]).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(
+            e.to_string().contains("cut.crg") && e.to_string().contains("truncated"),
+            "{e}"
+        );
+        let out = tmp("never.rsp");
+        let e = road(&[
+            "drive",
+            cut.to_str().unwrap(),
+            "--speed-kmh",
+            "50",
+            "--wheelbase",
+            "2.7",
+            "--track",
+            "1.5",
+            "--rate",
+            "500",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(!out.exists());
+        let e = road(&["generate", "iso", "-o", tmp("x.txt").to_str().unwrap()]).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        let e = road(&[
+            "generate",
+            "iso",
+            "--class",
+            "Z",
+            "-o",
+            tmp("x.crg").to_str().unwrap(),
+        ])
+        .unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        let e = road(&[
+            "generate",
+            "hybrid",
+            "--p",
+            "1.5",
+            "-o",
+            tmp("y.crg").to_str().unwrap(),
+        ])
+        .unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(!tmp("y.crg").exists());
+    }
+}
