@@ -27,6 +27,19 @@ fn peak_rss_mb() -> f64 {
         .unwrap_or(f64::NAN)
 }
 
+/// CPU time of this process, all threads (s): the fair figure on a shared, loaded machine.
+fn cpu_s() -> f64 {
+    // /proc/self/stat fields 14 and 15 (utime, stime) in clock ticks (USER_HZ = 100).
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            let rest = &s[s.rfind(')')? + 2..];
+            let f: Vec<&str> = rest.split_whitespace().collect();
+            Some((f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?) / 100.0)
+        })
+        .unwrap_or(f64::NAN)
+}
+
 fn export(path: &std::path::Path, m: &offline::fe::sparse::Csc) {
     let sym = m.symbolic();
     let (cp, ri, v) = (sym.col_ptr(), sym.row_idx(), m.val());
@@ -92,10 +105,12 @@ fn main() {
         );
     }
 
+    let c1 = cpu_s();
     let t1 = Instant::now();
     let red =
         cb::reduce(&asm.k, &asm.m, &bdofs, n_modes, &LanczosOptions::default()).expect("reduction");
     let t_reduce = t1.elapsed().as_secs_f64();
+    let cpu_reduce = cpu_s() - c1;
     let t2 = Instant::now();
     let orth = cb::orthogonalize(&red.m_cb, &red.k_cb, red.fixed_lambda.first().copied())
         .expect("orthogonalization");
@@ -107,7 +122,7 @@ fn main() {
         .collect();
     let peak = peak_rss_mb();
     println!(
-        "Craig-Bampton to {n_modes} modes: {t_reduce:.2} s; orthogonalization: {t_orth:.2} s; peak RSS {peak:.0} MB"
+        "Craig-Bampton to {n_modes} modes: {t_reduce:.2} s wall, {cpu_reduce:.2} s CPU; orthogonalization: {t_orth:.2} s; peak RSS {peak:.0} MB"
     );
     println!(
         "fixed-interface Hz: first {:.3}, last {:.3}; rigid modes {}",
@@ -116,7 +131,7 @@ fn main() {
         orth.rigid_modes
     );
     let json = format!(
-        "{{\"bench\":\"cb_lca\",\"dof\":{n},\"boundary_dof\":{},\"modes\":{n_modes},\"nnz_k\":{},\"assemble_s\":{t_assemble:.4},\"reduce_s\":{t_reduce:.4},\"orthogonalize_s\":{t_orth:.4},\"peak_rss_mb\":{peak:.1},\"first_fixed_hz\":{:.6},\"last_fixed_hz\":{:.6},\"threads\":1}}\n",
+        "{{\"bench\":\"cb_lca\",\"dof\":{n},\"boundary_dof\":{},\"modes\":{n_modes},\"nnz_k\":{},\"assemble_s\":{t_assemble:.4},\"reduce_s\":{t_reduce:.4},\"reduce_cpu_s\":{cpu_reduce:.4},\"orthogonalize_s\":{t_orth:.4},\"peak_rss_mb\":{peak:.1},\"first_fixed_hz\":{:.6},\"last_fixed_hz\":{:.6},\"threads\":1}}\n",
         bdofs.len(),
         asm.k.val().len(),
         fixed_hz[0],

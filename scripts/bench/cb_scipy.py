@@ -37,6 +37,7 @@ def main():
     i = np.nonzero(mask)[0]
 
     t0 = time.perf_counter()
+    c0 = time.process_time()
     kii = k[i][:, i].tocsc()
     mii = m[i][:, i].tocsc()
     kib = k[i][:, b].toarray()
@@ -60,6 +61,7 @@ def main():
     kcb = np.block([[kcb_bb, kbq], [kbq.T, kqq]])
     mcb = np.block([[mcb_bb, mbq], [mbq.T, mqq]])
     t_reduce = time.perf_counter() - t0
+    cpu_reduce = time.process_time() - c0
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     hz = np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi)
 
@@ -70,6 +72,7 @@ def main():
         "modes": n_modes,
         "read_s": round(t_read, 4),
         "reduce_s": round(t_reduce, 4),
+        "reduce_cpu_s": round(cpu_reduce, 4),
         "peak_rss_mb": round(peak_mb, 1),
         "first_fixed_hz": float(hz[0]),
         "last_fixed_hz": float(hz[-1]),
@@ -83,6 +86,9 @@ def main():
         out["rust_reduce_s"] = rust["reduce_s"]
         out["rust_peak_rss_mb"] = rust["peak_rss_mb"]
         out["speedup_rust_vs_scipy"] = round(t_reduce / rust["reduce_s"], 3)
+        if "reduce_cpu_s" in rust:
+            out["rust_reduce_cpu_s"] = rust["reduce_cpu_s"]
+            out["cpu_speedup_rust_vs_scipy"] = round(cpu_reduce / rust["reduce_cpu_s"], 3)
     fz = d / "cb_lca_fixed_hz.txt"
     if fz.exists():
         rust_hz = np.loadtxt(fz)

@@ -50,6 +50,7 @@ fn all_modes_kept_reproduces_full_model() {
     for i in 6..full.lambda.len() {
         worst = worst.max((orth.lambda[i] - full.lambda[i]).abs() / full.lambda[i]);
     }
+    eprintln!("CB with all {ni} interior modes: worst relative eigenvalue error {worst:.2e}");
     assert!(worst < 1e-8, "worst relative eigenvalue error {worst:e}");
 }
 

@@ -117,6 +117,11 @@ fn hex_cantilever_tip_deflection_and_frequency() {
     let exact = p_n * l.powi(3) / (3.0 * STEEL.youngs_pa * i)
         + p_n * l / (5.0 / 6.0 * STEEL.shear_pa() * area);
     let rel = (u[dm[2]] - exact) / exact;
+    eprintln!(
+        "hex cantilever tip deflection {:.4e} m vs Timoshenko {exact:.4e} m ({:+.2} %)",
+        u[dm[2]],
+        rel * 100.0
+    );
     assert!(
         rel.abs() < 0.02,
         "tip deflection {} vs {exact} ({:.2} %)",
@@ -141,6 +146,11 @@ fn hex_cantilever_tip_deflection_and_frequency() {
     let hz = modes.hz();
     for m in 0..2 {
         let rel = (hz[m] - f_eb) / f_eb;
+        eprintln!(
+            "hex cantilever bending mode {m}: {:.2} Hz vs Euler-Bernoulli {f_eb:.2} Hz ({:+.2} %)",
+            hz[m],
+            rel * 100.0
+        );
         assert!(
             rel.abs() < 0.02,
             "mode {m}: {} Hz vs {f_eb} Hz ({:.2} %)",
@@ -213,6 +223,11 @@ fn beam_cantilever_deflection_and_frequencies() {
     let f1z = 1.875_104_07_f64.powi(2) * base(s.iz_m4);
     let f1y = 1.875_104_07_f64.powi(2) * base(s.iy_m4);
     let f2z = 4.694_091_13_f64.powi(2) * base(s.iz_m4);
+    eprintln!(
+        "beam cantilever f1 {:.2} Hz vs {f1z:.2} Hz ({:+.3} %)",
+        hz[0],
+        (hz[0] / f1z - 1.0) * 100.0
+    );
     assert!((hz[0] - f1z).abs() < 0.02 * f1z, "{} vs {f1z}", hz[0]);
     let near = |f: f64| {
         hz.iter()
