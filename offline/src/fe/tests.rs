@@ -342,3 +342,32 @@ fn bad_meshes_are_typed_errors() {
         Err(MeshError::BadBeam { elem: 0, .. })
     ));
 }
+
+/// Beam stress recovery: tip load P along +z on a cantilever of length L gives
+/// σxx = −P (L − x) c_z / I_y at the top fibre (compression at the root), and an axial
+/// load gives N/A.
+#[test]
+fn beam_stress_recovery_matches_bending_theory() {
+    let (mesh, fixed) = beam_cantilever(10);
+    let asm = assemble(&mesh).unwrap();
+    let s = mesh.beams[0].section;
+    let tip = asm.dofs.node6(10).unwrap();
+    let p = 100.0;
+    let mut f = vec![0.0; asm.dofs.n_dof()];
+    f[tip[2]] = p;
+    let u_bend = solve_clamped(&asm.k, &f, &fixed).unwrap();
+    let mut f = vec![0.0; asm.dofs.n_dof()];
+    f[tip[0]] = 1000.0;
+    let u_axial = solve_clamped(&asm.k, &f, &fixed).unwrap();
+    let st = nodal_stress(&mesh, &asm.dofs, &[&u_bend, &u_axial]);
+    for node in [0usize, 3, 7] {
+        let x = mesh.nodes_m[node][0];
+        let exact = -p * (1.0 - x) * s.c_z_m / s.iy_m4;
+        assert!(
+            (st[0][node][0] - exact).abs() < 1e-6 * exact.abs(),
+            "node {node}: {} vs {exact}",
+            st[0][node][0]
+        );
+        assert!((st[1][node][0] - 1000.0 / s.area_m2).abs() < 1e-6 * 1000.0 / s.area_m2);
+    }
+}
