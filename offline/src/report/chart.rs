@@ -155,7 +155,7 @@ pub fn histogram(path: &Path, h: &Histogram) -> Result<(), PlotError> {
     }
     let x0 = h.edges[0];
     let x1 = h.edges[h.edges.len() - 1];
-    if !(x1 > x0) {
+    if x1.is_nan() || x0.is_nan() || x1 <= x0 {
         return Err(PlotError::new(what, "bin edges must increase"));
     }
     let c_max = h.counts.iter().copied().max().unwrap_or(0).max(1) as f64;
