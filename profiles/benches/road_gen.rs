@@ -37,7 +37,11 @@ fn main() {
         belgian::generate(&p, &mut rng).expect("belgian road")
     });
     let (t_fit, fit) = best_of(3, || profiles::psd::classify(&z, 0.01).expect("fit"));
-    println!("hybrid 10^6 points (10 km at 1 cm): {:.3} s (rms {:.2} mm)", t_hybrid, rms * 1e3);
+    println!(
+        "hybrid 10^6 points (10 km at 1 cm): {:.3} s (rms {:.2} mm)",
+        t_hybrid,
+        rms * 1e3
+    );
     println!(
         "belgian 3 m x 50 m ({} x {} nodes): {:.3} s",
         s.nu,

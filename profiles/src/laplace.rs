@@ -144,6 +144,29 @@ mod tests {
     }
 
     #[test]
+    fn non_homogeneous_blocks_share_one_variance_factor() {
+        // Blocks of 50 cells: R ~ Gamma(L0/ν, ν/L0), E e⁴ = 3(1 + ν/L0), and e²'s within a
+        // block are correlated (same R) while blocks are independent.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let (dx, nu, cells) = (0.01, 0.4, 50);
+        let e = laplace(500_000, dx, nu, cells, &mut rng).unwrap();
+        let (m2, k) = moments(&e);
+        assert!((m2 - 1.0).abs() < 0.05, "{m2}");
+        let l0 = cells as f64 * dx;
+        let expect = 3.0 * (1.0 + nu / l0);
+        assert!((k / expect - 1.0).abs() < 0.1, "{k} vs {expect}");
+        // Block energies vary like R: Var(mean e² over a block) ≈ ν/L0 (+ 2/cells of noise).
+        let means: Vec<f64> = e
+            .chunks(cells)
+            .map(|c| c.iter().map(|v| v * v).sum::<f64>() / cells as f64)
+            .collect();
+        let mm = means.iter().sum::<f64>() / means.len() as f64;
+        let var = means.iter().map(|v| (v - mm).powi(2)).sum::<f64>() / means.len() as f64;
+        let theory = (1.0 + nu / l0) * (1.0 + 2.0 / cells as f64) - 1.0;
+        assert!((var / theory - 1.0).abs() < 0.15, "{var} vs {theory}");
+    }
+
+    #[test]
     fn hybrid_excitation_splits_variance_p_squared() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let (dx, nu, p) = (0.01, 0.5, 0.6);

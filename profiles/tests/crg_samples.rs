@@ -75,3 +75,14 @@ fn measured_belgian_block_road_loads() {
         assert!(a.is_nan() && b.is_nan() || a == b);
     }
 }
+
+#[test]
+fn banking_channel_tilts_the_surface() {
+    let Some(dir) = samples() else { return };
+    // handmade_banked: row u = 2 m has banking 0.011 m/m: z += 0.011·v.
+    let s = crg::read(&std::fs::read(dir.join("handmade_banked.crg")).unwrap()).unwrap();
+    assert_eq!(s.v_m, vec![-1.5, -1.25, -1.0, 0.0, 1.0, 1.25, 1.5]);
+    assert!((s.at(2, 6) - 0.0165).abs() < 1e-6, "{}", s.at(2, 6));
+    assert!((s.at(2, 0) + 0.0165).abs() < 1e-6);
+    assert!((s.at(2, 3) - 0.0111111).abs() < 1e-6);
+}
