@@ -41,6 +41,8 @@ enum Command {
     /// Road surfaces: generate, ISO 8608 PSD check, 4-poster drive files.
     #[command(subcommand)]
     Road(cmd::road::RoadCommand),
+    /// Stress and fatigue damage of a flexible component from a run log.
+    Stress(cmd::stress::StressArgs),
 }
 
 fn main() {
@@ -58,6 +60,7 @@ fn main() {
         Command::Model(c) => cmd::model::run(c, &g),
         Command::Fatigue(c) => cmd::fatigue::run(c, &g),
         Command::Road(c) => cmd::road::run(c, &g),
+        Command::Stress(a) => cmd::stress::run(a, &g),
     };
     std::process::exit(cli::finish(result, &g));
 }

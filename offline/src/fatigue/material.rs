@@ -50,6 +50,13 @@ impl Material {
         }
     }
 
+    /// Parses a material from TOML (the keys of this struct) and validates it.
+    pub fn from_toml(text: &str) -> Result<Self, String> {
+        let m: Material = toml::from_str(text).map_err(|e| e.to_string())?;
+        m.validate().map_err(|e| e.to_string())?;
+        Ok(m)
+    }
+
     pub fn validate(&self) -> Result<(), FatigueError> {
         for (name, v) in [
             ("material.ultimate_pa", self.ultimate_pa),

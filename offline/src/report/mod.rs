@@ -44,6 +44,8 @@ impl PlotError {
 }
 
 pub mod chart;
+pub mod damage;
+pub mod vtu;
 
 /// Draws a PNG of `size` pixels with `draw` and puts it at `path` atomically: drawn to a
 /// temporary name in the same folder, then renamed, so a failed or killed plot never leaves a

@@ -6,3 +6,4 @@ pub mod model_reduce;
 pub mod rig;
 pub mod road;
 pub mod rig_io;
+pub mod stress;

@@ -1,0 +1,397 @@
+//! `vpg stress`: stresses and fatigue damage of one flexible component after a run, from the
+//! run log's modal coordinates and the model's stress shapes (what the seed does with FEMFAT
+//! after ADAMS). Writes `stress.vtu` for ParaView, `damage.png` and `summary.json`.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use offline::fatigue::{self, Material};
+use offline::stress::{self, ModalHistory, RecoveryConfig, ShapeMatrix};
+use serde_json::json;
+
+use crate::cli::{CliError, GlobalArgs, print_json, read_input, write_atomic, write_atomic_with};
+
+#[derive(Args)]
+pub struct StressArgs {
+    /// The model file the run used (`vpg model build`).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// The run log with modal coordinates (`vpg rig run --log`).
+    #[arg(long)]
+    pub log: PathBuf,
+    /// The flexible component to evaluate (e.g. `lca_fl`); see `vpg model info`.
+    #[arg(long)]
+    pub component: String,
+    /// Output folder (created if missing): stress.vtu, damage.png, summary.json.
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub output: PathBuf,
+    /// Fatigue material as TOML (keys of `offline::fatigue::Material`); default: the LCA
+    /// steel (S420MC class, FKM values; see the README).
+    #[arg(long, value_name = "TOML")]
+    pub material: Option<PathBuf>,
+    /// Largest angle between sampled critical planes (degrees, at most 10 recommended).
+    #[arg(long, default_value_t = 10.0)]
+    pub plane_step_deg: f64,
+    /// Number of hot spots to list.
+    #[arg(long, default_value_t = 10)]
+    pub hot_spots: usize,
+    /// Also run the quasi-static comparison (each mode without its inertia) and report the
+    /// vibration share of the damage.
+    #[arg(long)]
+    pub quasi_static: bool,
+    /// Nodes per parallel task (memory: 48·nodes·samples bytes per worker tile).
+    #[arg(long, default_value_t = 32)]
+    pub block_nodes: usize,
+    /// Time samples per stress tile.
+    #[arg(long, default_value_t = 1024)]
+    pub block_samples: usize,
+}
+
+fn input_err(path: &Path, e: impl std::fmt::Display) -> CliError {
+    CliError::Input(format!("{}: {e}", path.display()))
+}
+
+pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    if !(a.plane_step_deg > 0.0 && a.plane_step_deg <= 90.0) {
+        return Err(CliError::Usage(format!(
+            "--plane-step-deg {}: expected an angle in (0, 90]",
+            a.plane_step_deg
+        )));
+    }
+    if a.block_nodes == 0 || a.block_samples == 0 {
+        return Err(CliError::Usage(
+            "--block-nodes and --block-samples must be at least 1".into(),
+        ));
+    }
+    let material = match &a.material {
+        None => Material::lca_steel(),
+        Some(p) => {
+            let text =
+                String::from_utf8(read_input(p)?).map_err(|_| input_err(p, "not UTF-8 text"))?;
+            Material::from_toml(&text).map_err(|e| input_err(p, e))?
+        }
+    };
+    let model = rt_core::model::Model::decode(&read_input(&a.model)?)
+        .map_err(|e| input_err(&a.model, e))?;
+    let log = rt_core::log::parse(&read_input(&a.log)?).map_err(|e| input_err(&a.log, e))?;
+
+    // The log must come from this model.
+    let h = &log.header;
+    if h.model != model.name {
+        return Err(CliError::Input(format!(
+            "{}: the log was written with model {:?}, but {} is model {:?}",
+            a.log.display(),
+            h.model,
+            a.model.display(),
+            model.name
+        )));
+    }
+    if h.modes as usize != model.n_modes() {
+        return Err(CliError::Input(format!(
+            "{}: the log holds {} system modal coordinates per cycle, the model has {} modes{}",
+            a.log.display(),
+            h.modes,
+            model.n_modes(),
+            if h.modes == 0 {
+                " (run was logged with --no-modes)"
+            } else {
+                ""
+            }
+        )));
+    }
+    let names: Vec<&str> = model.components.iter().map(|c| c.name.as_str()).collect();
+    let comp = model
+        .components
+        .iter()
+        .find(|c| c.name == a.component)
+        .ok_or_else(|| {
+            CliError::Input(format!(
+                "{}: no flexible component {:?}; the model has {}",
+                a.model.display(),
+                a.component,
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            ))
+        })?;
+    match h.components.iter().find(|(n, _)| *n == comp.name) {
+        Some((_, m)) if *m as usize == comp.modes => {}
+        Some((_, m)) => {
+            return Err(CliError::Input(format!(
+                "{}: component {} has {m} modes in the log but {} in the model",
+                a.log.display(),
+                comp.name,
+                comp.modes
+            )));
+        }
+        None => {
+            return Err(CliError::Input(format!(
+                "{}: the log does not know component {} (it was written with another model)",
+                a.log.display(),
+                comp.name
+            )));
+        }
+    }
+    let n_sys = model.n_modes();
+    if comp.map.len() != comp.modes * n_sys {
+        return Err(input_err(
+            &a.model,
+            format!(
+                "component {}: map has {} values, expected {}",
+                comp.name,
+                comp.map.len(),
+                comp.modes * n_sys
+            ),
+        ));
+    }
+    let shapes = ShapeMatrix::from_flat(&comp.stress_shapes, comp.modes)
+        .map_err(|e| input_err(&a.model, format!("component {}: {e}", comp.name)))?;
+    if comp.nodes_m.len() != 3 * shapes.n_nodes {
+        return Err(input_err(
+            &a.model,
+            format!(
+                "component {}: {} node coordinates for {} stress-shape nodes",
+                comp.name,
+                comp.nodes_m.len() / 3,
+                shapes.n_nodes
+            ),
+        ));
+    }
+    let points: Vec<[f64; 3]> = comp.nodes_m.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+
+    // Component coordinates η = map · q for every logged cycle; cycles must be contiguous.
+    let rows = log.modal_rows();
+    if rows.len() < 2 {
+        return Err(CliError::Input(format!(
+            "{}: {} complete cycles of modal coordinates; stress recovery needs a history",
+            a.log.display(),
+            rows.len()
+        )));
+    }
+    let missing = (rows.last().map_or(0, |r| r.0) - rows[0].0 + 1) as usize - rows.len();
+    if missing > 0 {
+        return Err(CliError::Input(format!(
+            "{}: {missing} cycles of modal coordinates are missing (dropped); a gap would fake stress cycles",
+            a.log.display()
+        )));
+    }
+    let mut eta = Vec::with_capacity(rows.len() * comp.modes);
+    for (_, q) in &rows {
+        for i in 0..comp.modes {
+            let row = &comp.map[i * n_sys..(i + 1) * n_sys];
+            eta.push(row.iter().zip(q).map(|(m, &qv)| m * qv as f64).sum::<f64>());
+        }
+    }
+    let history = ModalHistory::new(comp.modes, h.dt_s, eta).map_err(|e| input_err(&a.log, e))?;
+
+    let cfg = RecoveryConfig {
+        block_nodes: a.block_nodes,
+        block_samples: a.block_samples,
+        plane_step_deg: a.plane_step_deg,
+        material: material.clone(),
+        fatigue_nodes: None,
+    };
+    let bar = progress_bar(g, shapes.n_nodes * if a.quasi_static { 2 } else { 1 });
+    let t0 = std::time::Instant::now();
+    let tick = |offset: usize| {
+        let bar = bar.clone();
+        move |d: usize| {
+            if let Some(b) = &bar {
+                b.set_position((offset + d) as u64);
+            }
+        }
+    };
+    let rec = stress::recover(&shapes, &history, &cfg, &tick(0))
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    let qs = if a.quasi_static {
+        let qh = history
+            .quasi_static(&comp.frequencies_hz, 0.5)
+            .map_err(|e| input_err(&a.model, e))?;
+        Some(
+            stress::recover(&shapes, &qh, &cfg, &tick(shapes.n_nodes))
+                .map_err(|e| CliError::Input(e.to_string()))?,
+        )
+    } else {
+        None
+    };
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let elapsed_s = t0.elapsed().as_secs_f64();
+
+    let damage: Vec<f64> = rec.nodes.iter().map(|n| n.damage).collect();
+    let vm: Vec<f64> = rec.nodes.iter().map(|n| n.max_von_mises_pa).collect();
+    let mut order: Vec<usize> = (0..damage.len()).collect();
+    // Most damaged first; ties by von Mises, then by node index (deterministic).
+    order.sort_by(|&x, &y| {
+        damage[y]
+            .total_cmp(&damage[x])
+            .then(vm[y].total_cmp(&vm[x]))
+            .then(x.cmp(&y))
+    });
+    let hot: Vec<usize> = order.iter().copied().take(a.hot_spots).collect();
+    let max_vm = vm.iter().copied().fold(0.0, f64::max);
+    let max_damage = damage.iter().copied().fold(0.0, f64::max);
+    let duration_s = history.n_samples() as f64 * history.dt_s;
+
+    std::fs::create_dir_all(&a.output)
+        .map_err(|e| input_err(&a.output, format!("cannot create: {e}")))?;
+    let normals: Vec<f64> = rec.nodes.iter().flat_map(|n| n.critical_normal).collect();
+    let maxp: Vec<f64> = rec.nodes.iter().map(|n| n.max_principal_pa).collect();
+    let svm: Vec<f64> = rec
+        .nodes
+        .iter()
+        .map(|n| n.peak_signed_von_mises_pa)
+        .collect();
+    let life: Vec<f64> = damage
+        .iter()
+        .map(|d| fatigue::life_repeats(*d).min(1e30))
+        .collect();
+    let qs_damage: Option<Vec<f64>> = qs
+        .as_ref()
+        .map(|r| r.nodes.iter().map(|n| n.damage).collect());
+    let mut fields = vec![
+        offline::report::vtu::PointField {
+            name: "max_von_mises_pa",
+            components: 1,
+            values: &vm,
+        },
+        offline::report::vtu::PointField {
+            name: "damage",
+            components: 1,
+            values: &damage,
+        },
+        offline::report::vtu::PointField {
+            name: "critical_plane_normal",
+            components: 3,
+            values: &normals,
+        },
+        offline::report::vtu::PointField {
+            name: "max_principal_pa",
+            components: 1,
+            values: &maxp,
+        },
+        offline::report::vtu::PointField {
+            name: "peak_signed_von_mises_pa",
+            components: 1,
+            values: &svm,
+        },
+        offline::report::vtu::PointField {
+            name: "life_repeats",
+            components: 1,
+            values: &life,
+        },
+    ];
+    if let Some(d) = &qs_damage {
+        fields.push(offline::report::vtu::PointField {
+            name: "damage_quasi_static",
+            components: 1,
+            values: d,
+        });
+    }
+    write_atomic_with(&a.output.join("stress.vtu"), |w| {
+        offline::report::vtu::write_vtu(w, &points, &fields)
+    })?;
+    let title = format!(
+        "{}: fatigue damage, {:.1} s event ({} nodes)",
+        comp.name,
+        duration_s,
+        points.len()
+    );
+    offline::report::damage::draw_damage_png(
+        &a.output.join("damage.png"),
+        &title,
+        &points,
+        &damage,
+        &hot,
+    )
+    .map_err(|e| CliError::Failed(e.to_string()))?;
+
+    let hot_json: Vec<serde_json::Value> = hot
+        .iter()
+        .map(|&k| {
+            json!({"node": k, "x_m": points[k][0], "y_m": points[k][1], "z_m": points[k][2],
+                   "damage": damage[k], "von_mises_pa": vm[k],
+                   "critical_plane_normal": rec.nodes[k].critical_normal})
+        })
+        .collect();
+    let life_max = fatigue::life_repeats(max_damage);
+    let qs_json = qs.as_ref().map(|r| {
+        let d = r.nodes.iter().map(|n| n.damage).fold(0.0, f64::max);
+        let v = r.nodes.iter().map(|n| n.max_von_mises_pa).fold(0.0, f64::max);
+        json!({"max_von_mises_pa": v, "max_damage": d,
+               "dynamic_over_quasi_static_damage": if d > 0.0 { json!(max_damage / d) } else { json!(null) }})
+    });
+    let summary = json!({
+        "component": comp.name,
+        "nodes": points.len(),
+        "modes": comp.modes,
+        "samples": history.n_samples(),
+        "duration_s": duration_s,
+        "max_von_mises_pa": max_vm,
+        "max_damage": max_damage,
+        "life_repeats": if life_max.is_finite() { json!(life_max) } else { json!(null) },
+        "hot_spots": hot_json,
+        "planes": rec.planes,
+        "material": material.name,
+        "quasi_static": qs_json,
+        "memory": {"workers": rec.memory.workers, "working_bytes": rec.memory.working_bytes(),
+                   "input_bytes": rec.memory.input_bytes},
+        "elapsed_s": elapsed_s,
+        "files": {"vtu": a.output.join("stress.vtu"), "png": a.output.join("damage.png")},
+    });
+    let text =
+        serde_json::to_string_pretty(&summary).map_err(|e| CliError::Failed(e.to_string()))?;
+    write_atomic(&a.output.join("summary.json"), text.as_bytes())?;
+    if g.json {
+        print_json(&summary);
+    } else {
+        println!(
+            "{}: {} nodes, {} modes, {:.2} s of log ({} samples) in {:.2} s",
+            comp.name,
+            points.len(),
+            comp.modes,
+            duration_s,
+            history.n_samples(),
+            elapsed_s
+        );
+        println!(
+            "max von Mises {:.1} MPa, max damage {:.3e} ({} repeats to failure)",
+            max_vm / 1e6,
+            max_damage,
+            if life_max.is_finite() {
+                format!("{life_max:.3e}")
+            } else {
+                "infinite".into()
+            }
+        );
+        for (rank, &k) in hot.iter().enumerate().take(5) {
+            println!(
+                "  hot spot {}: node {k} at ({:.4}, {:.4}, {:.4}) m, damage {:.3e}, von Mises {:.1} MPa",
+                rank + 1,
+                points[k][0],
+                points[k][1],
+                points[k][2],
+                damage[k],
+                vm[k] / 1e6
+            );
+        }
+        println!("wrote {}", a.output.display());
+    }
+    Ok(())
+}
+
+fn progress_bar(g: &GlobalArgs, total: usize) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if g.quiet || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let b = indicatif::ProgressBar::new(total as u64);
+    b.set_style(
+        indicatif::ProgressStyle::with_template("stress {bar:40} {pos}/{len} nodes {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    Some(b)
+}
