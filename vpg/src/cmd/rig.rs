@@ -3,11 +3,11 @@
 //! cycle; the other subcommands (rig configuration, bus budget, DBC, virtual actuators) come
 //! from rig-io.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::{Args, Subcommand, ValueEnum};
 use rt_core::exec::{self, ClockKind, ExecConfig, RunState};
-use rt_core::io::{ChannelRole, MAX_CHANNELS, OperatorCommand, RigBus, Supervisor};
+use rt_core::io::{OperatorCommand, Supervisor};
 use rt_core::log::{LogHeader, Logger};
 use rt_core::model::Model;
 use rt_core::plant::{DT_S, Plant, PlantConfig, SpeedProfile};
@@ -58,7 +58,7 @@ pub struct RunArgs {
     /// Model file (`vpg model build`).
     #[arg(long, value_name = "MODEL")]
     pub model: PathBuf,
-    /// Road: a `.csv` track (columns `u_m,z_m`, constant spacing).
+    /// Road: an OpenCRG file (`.crg`) or a CSV track (`.csv`, columns `u_m,z_m`).
     #[arg(long, value_name = "ROAD")]
     pub road: PathBuf,
     /// Vehicle speed (km/h).
@@ -107,84 +107,6 @@ pub fn run(cmd: RigCommand, g: &GlobalArgs) -> Result<(), CliError> {
     }
 }
 
-/// Reads a road file into (u0, du, heights).
-pub fn load_road(path: &Path) -> Result<(f64, f64, Vec<f32>), CliError> {
-    let name = path.display();
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    if ext != "csv" {
-        return Err(CliError::Input(format!(
-            "{name}: road files ending .{ext} are not read here; expected a .csv track (u_m,z_m)"
-        )));
-    }
-    let bytes = read_input(path)?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        CliError::Input(format!(
-            "{name}: not UTF-8 text at byte {}",
-            e.utf8_error().valid_up_to()
-        ))
-    })?;
-    let mut u = Vec::new();
-    let mut z = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        if u.is_empty()
-            && z.is_empty()
-            && line.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
-        {
-            // Header line.
-            continue;
-        }
-        let mut it = line.split(',').map(str::trim);
-        let parse = |s: Option<&str>, col: &str| -> Result<f64, CliError> {
-            let s = s.ok_or_else(|| {
-                CliError::Input(format!("{name}: line {}: missing column {col}", i + 1))
-            })?;
-            let v: f64 = s.parse().map_err(|_| {
-                CliError::Input(format!(
-                    "{name}: line {}: {col} = {s:?} is not a number",
-                    i + 1
-                ))
-            })?;
-            if !v.is_finite() {
-                return Err(CliError::Input(format!(
-                    "{name}: line {}: {col} is not finite",
-                    i + 1
-                )));
-            }
-            Ok(v)
-        };
-        u.push(parse(it.next(), "u_m")?);
-        z.push(parse(it.next(), "z_m")? as f32);
-    }
-    if u.len() < 2 {
-        return Err(CliError::Input(format!(
-            "{name}: at least two samples expected, got {}",
-            u.len()
-        )));
-    }
-    let du = (u[u.len() - 1] - u[0]) / (u.len() - 1) as f64;
-    if du.is_nan() || du <= 0.0 {
-        return Err(CliError::Input(format!("{name}: u_m must increase")));
-    }
-    for (i, w) in u.windows(2).enumerate() {
-        if ((w[1] - w[0]) - du).abs() > 1e-6 * du.max(1e-3) + 1e-9 {
-            return Err(CliError::Input(format!(
-                "{name}: sample {}: spacing {} m differs from the mean {du} m (a constant spacing is expected)",
-                i + 2,
-                w[1] - w[0]
-            )));
-        }
-    }
-    Ok((u[0], du, z))
-}
-
 fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if !(a.speed_kmh.is_finite() && (0.0..=400.0).contains(&a.speed_kmh)) {
         return Err(CliError::Usage(format!(
@@ -204,50 +126,19 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let model_bytes = read_input(&a.model)?;
     let model = Model::decode(&model_bytes)
         .map_err(|e| CliError::Input(format!("{}: {e}", a.model.display())))?;
-    let (u0, du, z) = load_road(&a.road)?;
-    let road = RoadGrid::track(u0, du, &z)
+    let surface =
+        profiles::road_file::load_road(&a.road).map_err(|e| CliError::Input(e.to_string()))?;
+    let road: RoadGrid = surface
+        .road_grid()
         .map_err(|e| CliError::Input(format!("{}: {e}", a.road.display())))?;
     let rig = rig_io::rig::RigConfig::load(a.rig.as_deref())
         .map_err(|e| CliError::Input(e.to_string()))?;
     // Channels: road rigs drive the wheel pans named like the wheels, hil rigs the named
-    // damper with its measured force in the loop.
-    let mut channels: heapless::Vec<ChannelRole, MAX_CHANNELS> = heapless::Vec::new();
-    let rig_name = a
-        .rig
-        .as_ref()
-        .map(|p| p.display().to_string())
-        .unwrap_or_else(|| "<default rig>".into());
-    for (i, act) in rig.actuators.iter().enumerate() {
-        let role = match rig.rig.mode {
-            rig_io::rig::RigMode::Road => model
-                .wheels
-                .iter()
-                .position(|w| w.name == act.channel)
-                .map(|wheel| ChannelRole::WheelPan { wheel }),
-            rig_io::rig::RigMode::Hil => model
-                .dampers
-                .iter()
-                .position(|d| d.name == act.channel)
-                .map(|damper| ChannelRole::DamperStroke {
-                    damper,
-                    force_feedback: true,
-                }),
-        };
-        let role = role.ok_or_else(|| {
-            CliError::Input(format!(
-                "{rig_name}: actuator[{i}] ({}): channel {:?} names no {} of the model",
-                act.name,
-                act.channel,
-                match rig.rig.mode {
-                    rig_io::rig::RigMode::Road => "wheel",
-                    rig_io::rig::RigMode::Hil => "damper",
-                }
-            ))
-        })?;
-        channels.push(role).map_err(|_| {
-            CliError::Input(format!("{rig_name}: more than {MAX_CHANNELS} actuators"))
-        })?;
-    }
+    // damper with its measured force in the loop (rig-io's runtime maps them).
+    let wheels: Vec<&str> = model.wheels.iter().map(|w| w.name.as_str()).collect();
+    let dampers: Vec<&str> = model.dampers.iter().map(|d| d.name.as_str()).collect();
+    let channels = rig_io::runtime::channel_roles(&rig, &wheels, &dampers)
+        .map_err(|e| CliError::Input(e.to_string()))?;
     let tire = match a.tire {
         TireArg::Point => TireKind::Point,
         TireArg::Ring => TireKind::Ring,
@@ -263,36 +154,14 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     };
     let mut plant = Plant::new(&model, &pcfg, &road)
         .map_err(|e| CliError::Input(format!("{}: {e}", a.model.display())))?;
-    let limits: Vec<rt_core::supervisor::ChannelLimits> = rig
-        .actuators
-        .iter()
-        .map(|x| rt_core::supervisor::ChannelLimits {
-            neutral_m: x.neutral_m,
-            stroke_m: x.stroke_m,
-            max_velocity_mps: x.max_velocity_mps,
-            max_acceleration_mps2: x.max_acceleration_mps2,
-            max_force_n: x.max_force_n,
-        })
-        .collect();
-    let s = &rig.supervisor;
-    let wd = rt_core::supervisor::WatchdogConfig {
-        stale_feedback_cycles: s.stale_feedback_cycles,
-        overrun_limit: s.overrun_limit,
-        overrun_window_cycles: s.overrun_window_cycles,
-        ramp_timeout_cycles: s.ramp_timeout_cycles,
-        neutral_tolerance_m: s.neutral_tolerance_m,
-        ..Default::default()
-    };
-    let start: Vec<f64> = rig.actuators.iter().map(|x| x.neutral_m).collect();
-    let mut supervisor = rt_core::supervisor::SafetySupervisor::new(&limits, &start, wd, DT_S)
-        .map_err(|e| CliError::Input(format!("{rig_name}: supervisor: {e:?}")))?;
+    let mut supervisor =
+        rig_io::runtime::supervisor_for(&rig).map_err(|e| CliError::Input(e.to_string()))?;
     let (mut conn, inject_stats) = crate::cmd::rig_io::open_connection(
         &rig,
         &a.bus,
         a.inject.as_deref(),
         matches!(a.clock, ClockArg::Stepped),
     )?;
-    let bus: &mut dyn RigBus = &mut conn;
     let clock = match a.clock {
         ClockArg::Realtime => ClockKind::Realtime,
         ClockArg::Stepped => ClockKind::Stepped,
@@ -337,7 +206,16 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         ..Default::default()
     };
     let sup: &mut dyn Supervisor = &mut supervisor;
-    let rep = exec::run(&mut plant, &road, bus, sup, &sink, &ops, names.len(), &ecfg);
+    let rep = exec::run(
+        &mut plant,
+        &road,
+        &mut conn,
+        sup,
+        &sink,
+        &ops,
+        names.len(),
+        &ecfg,
+    );
     // The supervisor has parked every actuator (or the run ended): stop the nodes.
     conn.stop_nodes();
     let bus_report = crate::cmd::rig_io::connection_report(&conn, &inject_stats);
