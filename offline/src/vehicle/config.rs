@@ -128,7 +128,7 @@ pub struct PartConfig {
     /// Fixed-interface normal modes kept when flexible (default from the FE library).
     #[serde(default)]
     pub modes: Option<usize>,
-    /// FE mesh density preset when flexible: "coarse", "medium", "fine" or "thesis".
+    /// FE mesh density preset when flexible: "coarse", "standard" (default) or "thesis".
     #[serde(default)]
     pub mesh: Option<String>,
 }
@@ -205,8 +205,16 @@ pub struct MacPhersonConfig {
     pub strut_guide: BushingConfig,
     /// Coil spring rate along the strut (N/m), between the body at the top mount and the seat.
     pub spring_rate_npm: f64,
-    /// Tie rod axial stiffness (N/m).
+    /// Tie rod axial stiffness (N/m) when it is a massless link (no `tie_rod` part).
     pub tie_rod_stiffness_npm: f64,
+    /// The tie rod as a part: only `model = "flexible"` makes it one (a flexible beam
+    /// between two ball joints); otherwise it is the axial link above.
+    #[serde(default)]
+    pub tie_rod: Option<PartConfig>,
+    /// Ball joints at both tie-rod ends of a flexible tie rod; default 5·10⁷ N/m and
+    /// 5 N·m/rad of friction torque.
+    #[serde(default)]
+    pub tie_rod_joint: Option<BushingConfig>,
     /// Anti-roll bar rate (N/m): the drop-link force per unit of left-minus-right vertical
     /// travel of the link points relative to the subframe.
     pub arb_rate_npm: f64,
@@ -401,6 +409,12 @@ impl VehicleConfig {
         v.part("front.knuckle", &f.knuckle);
         v.part("front.lca", &f.lca);
         v.part("front.strut_rod", &f.strut_rod);
+        if let Some(tr) = &f.tie_rod {
+            v.part("front.tie_rod", tr);
+        }
+        if let Some(j) = &f.tie_rod_joint {
+            v.bushing("front.tie_rod_joint", j);
+        }
         v.bushing("front.lca_front_bushing", &f.lca_front_bushing);
         v.bushing("front.lca_rear_bushing", &f.lca_rear_bushing);
         v.bushing("front.ball_joint", &f.ball_joint);

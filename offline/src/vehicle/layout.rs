@@ -43,6 +43,22 @@ pub struct ComponentRequest<'a> {
     pub mesh: Option<&'a str>,
 }
 
+/// The built-in FE components (`offline::components`): LCA, strut rod and tie rod meshed at
+/// the requested hard points, Craig-Bampton reduced and orthogonalized.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BuiltinComponents;
+
+impl ComponentLibrary for BuiltinComponents {
+    fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, String> {
+        crate::components::superelement_at(
+            request.kind,
+            &request.hard_points,
+            request.modes,
+            request.mesh,
+        )
+    }
+}
+
 /// A library that has no flexible components: every component must be rigid.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RigidOnly;
@@ -149,6 +165,9 @@ struct Builder<'a> {
     lib: &'a dyn ComponentLibrary,
     flexible: Vec<usize>,
     points: Vec<OutputPoint>,
+    /// Left-side superelements by config field, mirrored for the right side instead of
+    /// being reduced twice.
+    cache: std::collections::HashMap<String, Superelement>,
 }
 
 impl Builder<'_> {
@@ -171,23 +190,29 @@ impl Builder<'_> {
                 inertia_tensor(cfg, right),
             )),
             ComponentModel::Flexible => {
-                let req = ComponentRequest {
-                    kind,
-                    hard_points,
-                    modes: cfg.modes,
-                    mesh: cfg.mesh.as_deref(),
+                let left = match self.cache.get(field) {
+                    Some(se) => se.clone(),
+                    None => {
+                        let req = ComponentRequest {
+                            kind,
+                            hard_points,
+                            modes: cfg.modes,
+                            mesh: cfg.mesh.as_deref(),
+                        };
+                        let se = self.lib.superelement(&req).map_err(|message| {
+                            LayoutError::Component {
+                                field: format!("{field}.model"),
+                                message,
+                            }
+                        })?;
+                        self.cache.insert(field.to_string(), se.clone());
+                        se
+                    }
                 };
-                let se = self
-                    .lib
-                    .superelement(&req)
-                    .map_err(|message| LayoutError::Component {
-                        field: format!("{field}.model"),
-                        message,
-                    })?;
                 let se = if right {
-                    mirror_superelement(&se, name)
+                    mirror_superelement(&left, name)
                 } else {
-                    let mut se = se;
+                    let mut se = left;
                     se.name = name.to_string();
                     se
                 };
@@ -234,6 +259,17 @@ impl Builder<'_> {
     }
 }
 
+/// Tie-rod ends: stiff ball joints with a little friction torque, so that a flexible tie
+/// rod's spin about its own axis is held.
+fn default_tie_rod_joint() -> BushingConfig {
+    BushingConfig {
+        k_trans_npm: [5.0e7, 5.0e7, 5.0e7],
+        k_rot_nmprad: [5.0, 5.0, 5.0],
+        axis: None,
+        material: BushingMaterial::Steel,
+    }
+}
+
 /// Builds the structure of the car in `cfg`, with flexible components from `lib`.
 pub fn build_layout(
     cfg: &VehicleConfig,
@@ -244,6 +280,7 @@ pub fn build_layout(
         lib,
         flexible: Vec::new(),
         points: Vec::new(),
+        cache: Default::default(),
     };
     let f = &cfg.front;
     let r = &cfg.rear;
@@ -380,15 +417,53 @@ pub fn build_layout(
             f.spring_rate_npm,
             Material::Steel,
         )?;
-        b.s.add_axial(
-            &format!("tie_rod_{c}"),
-            subframe,
-            side(f.tie_rod_inner_m),
-            knuckle,
-            side(f.tie_rod_outer_m),
-            f.tie_rod_stiffness_npm,
-            Material::Steel,
-        )?;
+        match &f.tie_rod {
+            Some(tr) if tr.model == ComponentModel::Flexible => {
+                // A flexible tie rod between two ball joints.
+                let rod = b.part(
+                    "front.tie_rod",
+                    &format!("tie_rod_{c}"),
+                    "tie_rod",
+                    tr,
+                    right,
+                    vec![
+                        ("tie_rod_inner", f.tie_rod_inner_m),
+                        ("tie_rod_outer", f.tie_rod_outer_m),
+                    ],
+                )?;
+                let joint = f
+                    .tie_rod_joint
+                    .clone()
+                    .unwrap_or_else(default_tie_rod_joint);
+                b.bushing(
+                    &format!("tie_rod_inner_joint_{c}"),
+                    subframe,
+                    rod,
+                    f.tie_rod_inner_m,
+                    &joint,
+                    right,
+                )?;
+                b.bushing(
+                    &format!("tie_rod_outer_joint_{c}"),
+                    rod,
+                    knuckle,
+                    f.tie_rod_outer_m,
+                    &joint,
+                    right,
+                )?;
+            }
+            _ => {
+                b.s.add_axial(
+                    &format!("tie_rod_{c}"),
+                    subframe,
+                    side(f.tie_rod_inner_m),
+                    knuckle,
+                    side(f.tie_rod_outer_m),
+                    f.tie_rod_stiffness_npm,
+                    Material::Steel,
+                )?;
+            }
+        }
         // ARB: vertical travel of the drop-link point relative to the subframe.
         let lk = b.s.point_rows(knuckle, side(f.arb_link_m))?;
         let ls = b.s.point_rows(subframe, side(f.arb_link_m))?;

@@ -23,7 +23,10 @@ use nalgebra::{DMatrix, DVector};
 use rt_core::model as rtm;
 
 pub use config::{ConfigError, DEFAULT_TOML, VehicleConfig};
-pub use layout::{ComponentLibrary, ComponentRequest, Layout, LayoutError, PointKind, RigidOnly};
+pub use layout::{
+    BuiltinComponents, ComponentLibrary, ComponentRequest, Layout, LayoutError, PointKind,
+    RigidOnly,
+};
 pub use modes::{Modes, ModesError};
 
 use structure::{Material, PartBody};
@@ -116,6 +119,34 @@ impl Built {
         }
         out
     }
+}
+
+/// Ride frequencies (Hz, ascending) of a model file's car standing on its tires: the modal
+/// stiffness `diag(ω²)` plus each wheel's linear vertical tire stiffness on its wheel-centre
+/// Z row (vertical motion of the centre and the contact point agree). Surge, sway and yaw
+/// stay rigid (0 Hz): a vertical tire spring does not hold them. `None` above `max_modes`
+/// modes (a dense eigenproblem of that size is the build's job, not an info query's).
+pub fn on_tire_frequencies(model: &rtm::Model, max_modes: usize) -> Option<Vec<f64>> {
+    let n = model.n_modes();
+    if n > max_modes {
+        return None;
+    }
+    let mut k = DMatrix::<f64>::zeros(n, n);
+    for (j, m) in model.modes.iter().enumerate() {
+        let w = 2.0 * std::f64::consts::PI * m.frequency_hz;
+        k[(j, j)] = w * w;
+    }
+    for w in &model.wheels {
+        let row = model.attachments.get(w.centre)?.row(rtm::Direction::Z, n)?;
+        let kz = w.tire.vertical_stiffness_npm;
+        for i in 0..n {
+            for j in 0..n {
+                k[(i, j)] += kz * row[i] * row[j];
+            }
+        }
+    }
+    let modes = modes::solve_modes(&k, &DMatrix::identity(n, n), RIGID_OMEGA2).ok()?;
+    Some(modes.frequencies_hz())
 }
 
 /// Builds the model of the car in `cfg` (`source_name` names the config in errors).

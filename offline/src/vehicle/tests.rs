@@ -715,3 +715,80 @@ fn three_node_lca(hard: &[(&'static str, [f64; 3])]) -> Superelement {
         inertia_kgm2: [[0.03, 0.0, 0.0], [0.0, 0.05, 0.0], [0.0, 0.0, 0.07]],
     }
 }
+
+#[test]
+fn on_tire_frequencies_from_the_model_file() {
+    let b = default_built();
+    let f = on_tire_frequencies(&b.model, 1000).unwrap();
+    // Vertical tire springs leave surge, sway and yaw free.
+    assert_eq!(f.iter().filter(|&&x| x == 0.0).count(), 3, "{:?}", &f[..8]);
+    // The full assembly with the same vertical tire springs (no in-plane contact
+    // stiffness) has the same ride modes; mode truncation at 400 Hz costs < 1 %.
+    let mut k = b.stiffness_free.clone();
+    for e in b.layout.tire_springs.iter().filter(|e| e.name.ends_with(".kz")) {
+        for &(i, ci) in &e.row.0 {
+            for &(j, cj) in &e.row.0 {
+                k[(i, j)] += e.k * ci * cj;
+            }
+        }
+    }
+    let full = modes::solve_modes(&k, &b.mass, 1e-2).unwrap().frequencies_hz();
+    let mut checked = 0;
+    for (x, y) in f.iter().zip(&full) {
+        if *y > 30.0 {
+            break;
+        }
+        if *y == 0.0 {
+            assert_eq!(*x, 0.0);
+            continue;
+        }
+        assert!((x / y - 1.0).abs() < 0.01, "{x} vs {y}");
+        checked += 1;
+    }
+    assert!(checked >= 8);
+    assert!(on_tire_frequencies(&b.model, 10).is_none());
+}
+
+/// The built-in FE library's LCA (coarse solid mesh), reduced and assembled: the component's
+/// orthogonalized elastic modes (6·3 boundary DOFs + 12 fixed-interface modes − 6 rigid)
+/// appear with their stress shapes, and the car keeps its ride modes.
+#[test]
+fn builtin_flexible_lca_assembles() {
+    let flex = DEFAULT_TOML.replace(
+        "lca = { mass_kg",
+        "lca = { model = \"flexible\", mesh = \"coarse\", modes = 12, mass_kg",
+    );
+    let cfg = VehicleConfig::from_toml(&flex, "car.toml").unwrap();
+    let t0 = std::time::Instant::now();
+    let b = build(&cfg, &BuiltinComponents, "car.toml").unwrap();
+    eprintln!("built in {:.2} s", t0.elapsed().as_secs_f64());
+    let m = &b.model;
+    assert_eq!(m.components.len(), 2);
+    for c in &m.components {
+        assert_eq!(c.modes, 18 + 12 - 6, "{}", c.name);
+        assert_eq!(c.map.len(), c.modes * m.n_modes());
+        let nn = c.nodes_m.len() / 3;
+        assert!(nn > 100);
+        assert_eq!(c.stress_shapes.len(), c.modes * nn * 6);
+        // Elastic modes of a free steel arm: well above the suspension's ride range.
+        assert!(c.frequencies_hz[0] > 100.0, "{:?}", &c.frequencies_hz[..3]);
+    }
+    // Right-hand arm is the mirror image of the left one.
+    let (l, r) = (&m.components[0], &m.components[1]);
+    assert_eq!(l.frequencies_hz, r.frequencies_hz);
+    assert!((l.nodes_m[1] + r.nodes_m[1]).abs() < 1e-12);
+    let s = &b.layout.structure;
+    let lca = &s.parts[s.part_index("lca_FL").unwrap()];
+    assert!(
+        (1.0..10.0).contains(&lca.mass_kg()),
+        "LCA mass {}",
+        lca.mass_kg()
+    );
+    let sum: f64 = b.wheel_loads_n.iter().sum();
+    let mg = b.total_mass_kg * b.gravity_mps2;
+    assert!((sum / mg - 1.0).abs() < 1e-9);
+    let on = b.on_tire_modes().unwrap();
+    let (hop, _) = dominant(&b, &on, "knuckle_FL", 2, 40.0);
+    assert!((10.0..=15.0).contains(&hop), "{hop}");
+    assert_eq!(b.free_modes.omega2.iter().filter(|&&w| w == 0.0).count(), 6);
+}

@@ -1,0 +1,163 @@
+//! `vpg model build` / `vpg model info` end to end: the contract's JSON keys, the exit
+//! codes for bad input, and that a corrupted or other-version model file is refused.
+
+use std::process::Command;
+
+fn vpg(args: &[&str]) -> std::process::Output {
+    Command::new(tests::vpg_bin())
+        .args(args)
+        .output()
+        .expect("vpg runs")
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("vpg-model-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn build_default_then_info_json() {
+    let model = tmp("car.vpgm");
+    let out = vpg(&[
+        "model",
+        "build",
+        "--default",
+        "-o",
+        model.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let built: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(built["rigid_modes"], 6);
+    let out = vpg(&["model", "info", model.to_str().unwrap(), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let n = v["modes"].as_u64().unwrap() as usize;
+    let f = v["frequencies_hz"].as_array().unwrap();
+    assert_eq!(f.len(), n);
+    assert!(n > 20);
+    // Ascending, six rigid-body modes first, all below the 400 Hz cut-off.
+    let f: Vec<f64> = f.iter().map(|x| x.as_f64().unwrap()).collect();
+    assert!(f.windows(2).all(|w| w[1] >= w[0]));
+    assert_eq!(f.iter().filter(|&&x| x == 0.0).count(), 6);
+    assert!(*f.last().unwrap() <= 400.0);
+    assert!(v["components"].as_array().unwrap().is_empty());
+    // Static wheel loads sum to the weight.
+    let loads: f64 = v["wheels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["static_load_n"].as_f64().unwrap())
+        .sum();
+    let mg = v["mass_kg"].as_f64().unwrap() * 9.81;
+    assert!((loads / mg - 1.0).abs() < 1e-3);
+    // The same inputs give the same bytes.
+    let again = tmp("car2.vpgm");
+    assert!(
+        vpg(&[
+            "model",
+            "build",
+            "--default",
+            "-o",
+            again.to_str().unwrap(),
+            "--quiet"
+        ])
+        .status
+        .success()
+    );
+    assert_eq!(
+        std::fs::read(&model).unwrap(),
+        std::fs::read(&again).unwrap()
+    );
+}
+
+#[test]
+fn example_configs_build() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../vehicles");
+    let sedan = root.join("c_segment_sedan.toml");
+    let model = tmp("sedan.vpgm");
+    let out = vpg(&[
+        "model",
+        "build",
+        sedan.to_str().unwrap(),
+        "-o",
+        model.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The file and the embedded default are the same car.
+    let default = tmp("default.vpgm");
+    assert!(
+        vpg(&[
+            "model",
+            "build",
+            "--default",
+            "-o",
+            default.to_str().unwrap()
+        ])
+        .status
+        .success()
+    );
+    assert_eq!(
+        std::fs::read(&model).unwrap(),
+        std::fs::read(&default).unwrap()
+    );
+}
+
+#[test]
+fn bad_inputs_exit_2_and_leave_no_file() {
+    let cfg = tmp("bad.toml");
+    std::fs::write(&cfg, "name = \"x\"\n[body]\nmass_kg = 1\n").unwrap();
+    let out_path = tmp("bad.vpgm");
+    let out = vpg(&[
+        "model",
+        "build",
+        cfg.to_str().unwrap(),
+        "-o",
+        out_path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml"), "{err}");
+    assert!(!out_path.exists());
+    // A corrupted model file and one of another format version are refused.
+    let model = tmp("good.vpgm");
+    assert!(
+        vpg(&["model", "build", "--default", "-o", model.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let mut bytes = std::fs::read(&model).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 1;
+    let corrupt = tmp("corrupt.vpgm");
+    std::fs::write(&corrupt, &bytes).unwrap();
+    let out = vpg(&["model", "info", corrupt.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("corrupt.vpgm") && err.contains("checksum"),
+        "{err}"
+    );
+    bytes[mid] ^= 1;
+    bytes[8] = bytes[8].wrapping_add(1);
+    let other = tmp("other.vpgm");
+    std::fs::write(&other, &bytes).unwrap();
+    let out = vpg(&["model", "info", other.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("version"));
+    let out = vpg(&["model", "info", tmp("missing.vpgm").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+}
