@@ -543,7 +543,12 @@ pub fn write(surface: &Surface, encoding: Encoding, comment: &str) -> Result<Vec
             "OpenCRG needs at least 2 stations along u".into(),
         ));
     }
-    let mm = |x: f64| (x * 1000.0).round() / 1000.0;
+    // Snap to whole millimetres (as checkers expect) only what already is one up to
+    // round-off; anything else is written exactly so the geometry never changes.
+    let mm = |x: f64| {
+        let r = (x * 1000.0).round() / 1000.0;
+        if (x - r).abs() < 1e-7 { r } else { x }
+    };
     let mut h = String::new();
     h.push_str("$CT\n");
     for l in comment.lines() {
@@ -562,7 +567,14 @@ pub fn write(surface: &Surface, encoding: Encoding, comment: &str) -> Result<Vec
         )));
     }
     let u1 = u0 + du * (surface.nu - 1) as f64;
-    let kv = |h: &mut String, k: &str, v: f64| h.push_str(&format!("{k:<25}= {v:.6}\n"));
+    let kv = |h: &mut String, k: &str, v: f64| {
+        let text = if (v * 1e6 - (v * 1e6).round()).abs() < 1e-6 {
+            format!("{v:.6}")
+        } else {
+            format!("{v:.15e}")
+        };
+        h.push_str(&format!("{k:<25}= {text}\n"))
+    };
     kv(&mut h, "REFERENCE_LINE_START_U", u0);
     kv(&mut h, "REFERENCE_LINE_END_U", mm(u1));
     kv(&mut h, "REFERENCE_LINE_INCREMENT", du);
@@ -689,6 +701,15 @@ mod tests {
         irr.v_m = vec![-1.5, -1.25, 0.0, 1.25, 1.5];
         let back = read(&write(&irr, Encoding::Lrfi, "").unwrap()).unwrap();
         same(&irr, &back, 1e-7);
+    }
+
+    #[test]
+    fn spacings_off_the_millimetre_grid_are_kept_exactly() {
+        let mut s = sample();
+        s.du_m = 0.0125;
+        s.u0_m = 1.0 / 3.0;
+        let back = read(&write(&s, Encoding::Krbi, "").unwrap()).unwrap();
+        assert!((back.du_m - 0.0125).abs() < 1e-15 && (back.u0_m - 1.0 / 3.0).abs() < 1e-14);
     }
 
     #[test]
