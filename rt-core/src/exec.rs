@@ -436,10 +436,19 @@ mod tests {
     }
 
     fn run_once(clock: ClockKind) -> (RunReport, alloc::vec::Vec<u8>) {
+        run_with(clock, TireKind::Point, 0, 1500)
+    }
+
+    fn run_with(
+        clock: ClockKind,
+        tire: TireKind,
+        flex_modes: usize,
+        cycles: u64,
+    ) -> (RunReport, alloc::vec::Vec<u8>) {
         let model = synth::full_car(
             &synth::CarParams::default(),
             &TireParams::default(),
-            0,
+            flex_modes,
             false,
             1,
         );
@@ -450,7 +459,7 @@ mod tests {
             channels.push(ChannelRole::WheelPan { wheel: w }).unwrap();
         }
         let cfg = PlantConfig {
-            tire: TireKind::Point,
+            tire,
             speed: SpeedProfile::constant(10.0),
             start_u_m: 0.0,
             lateral_offset_m: 0.0,
@@ -474,7 +483,7 @@ mod tests {
         let ops = ArrayQueue::new(8);
         let ex = ExecConfig {
             clock,
-            cycles: 1500,
+            cycles,
             ..Default::default()
         };
         let rep = run(
@@ -522,6 +531,36 @@ mod tests {
         let fz_max = rows.iter().map(|r| r.1[fz]).fold(0.0, f64::max);
         assert!(fz_max > 5000.0, "bump load {fz_max}");
     }
+
+    /// The log bytes of fixed stepped runs (every tire model, 24 flexible modes) do not
+    /// depend on the build profile or the machine: all arithmetic is IEEE without fast-math
+    /// and the elementary functions are libm's. Run this test in debug and in release
+    /// (`cargo test --release -p rt-core golden`); both must give these checksums.
+    #[test]
+    fn golden_stepped_logs_are_the_same_in_every_profile() {
+        let golden = [
+            ("point", GOLDEN_POINT),
+            ("ring", GOLDEN_RING),
+            ("flex", GOLDEN_FLEX),
+        ];
+        let mut got = alloc::vec::Vec::new();
+        for ((name, want), tire) in
+            golden
+                .iter()
+                .zip([TireKind::Point, TireKind::Ring, TireKind::Flex])
+        {
+            let (_, log) = run_with(ClockKind::Stepped, tire, 24, 800);
+            let crc = crate::crc32::crc32(&log);
+            std::println!("{name}: {crc:#010x} ({} bytes)", log.len());
+            got.push((name, crc, *want));
+        }
+        for (name, crc, want) in got {
+            assert_eq!(crc, want, "{name} log checksum");
+        }
+    }
+    const GOLDEN_POINT: u32 = 0xb592_6775;
+    const GOLDEN_RING: u32 = 0xb423_6a38;
+    const GOLDEN_FLEX: u32 = 0x3964_6c61;
 
     #[test]
     fn realtime_clock_runs_and_reports_latency() {
