@@ -15,7 +15,8 @@
 //! 5. Centring: the common mean of the four channels is removed (the rig works around
 //!    mid-stroke; one mean for all four keeps the road's geometry between axles).
 //! 6. Optional high-pass (zero phase, FFT, raised-cosine edge from 0.5 to 1.0 of the corner)
-//!    to remove long waves that exceed the actuators' stroke.
+//!    to remove long waves that exceed the actuators' stroke; with `fit_stroke` the lowest
+//!    corner that keeps the stroke is searched (log bisection).
 //! 7. Cosine taper in and out (`0.5·(1 − cos(π·t/T))`), so the rig starts and ends at rest.
 //! 8. Limits: peak displacement (vs. half the stroke), velocity and acceleration (central
 //!    differences) of every channel are reported, with the limits they violate.
@@ -62,6 +63,8 @@ pub struct DriveParams {
     pub rate_hz: f64,
     pub taper_s: f64,
     pub highpass_hz: Option<f64>,
+    /// When the stroke is exceeded, raise the high-pass corner until it is not.
+    pub fit_stroke: bool,
     pub envelope: Option<Envelope>,
     pub limits: RigLimits,
 }
@@ -90,6 +93,8 @@ pub struct DriveFile {
     pub channels: [Vec<f64>; 4],
     pub peaks: [Peaks; 4],
     pub violations: Vec<Violation>,
+    /// The high-pass corner applied (given, or found by `fit_stroke`), Hz.
+    pub highpass_hz: Option<f64>,
 }
 
 fn positive(name: &str, v: f64) -> Result<(), String> {
@@ -183,25 +188,54 @@ pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
     for c in &mut ch {
         c.iter_mut().for_each(|x| *x -= mean);
     }
-    if let Some(fc) = p.highpass_hz {
+    let finish = |fc: Option<f64>| -> ([Vec<f64>; 4], [Peaks; 4]) {
+        let mut ch = ch.clone();
+        if let Some(fc) = fc {
+            for c in &mut ch {
+                fft_filter(c, dt, |f| highpass_gain(f, fc));
+            }
+        }
+        let n_taper = ((p.taper_s / dt).round() as usize).min(n_t / 2);
         for c in &mut ch {
-            fft_filter(c, dt, |f| highpass_gain(f, fc));
+            for i in 0..n_taper {
+                let w = 0.5 * (1.0 - (std::f64::consts::PI * i as f64 / n_taper as f64).cos());
+                c[i] *= w;
+                c[n_t - 1 - i] *= w;
+            }
+        }
+        let pk = [0, 1, 2, 3].map(|i| peaks(&ch[i], dt));
+        (ch, pk)
+    };
+    let half_stroke = 0.5 * p.limits.stroke_m;
+    let fits = |pk: &[Peaks; 4]| pk.iter().all(|k| k.displacement_m <= half_stroke);
+    let (mut ch, mut peaks) = finish(p.highpass_hz);
+    let mut highpass_hz = p.highpass_hz;
+    if p.fit_stroke && !fits(&peaks) {
+        // The lowest corner (log bisection, 1 % resolution) that keeps the stroke.
+        let (mut lo, mut hi) = (highpass_hz.unwrap_or(0.01), 0.25 * p.rate_hz);
+        let (hc, hp) = finish(Some(hi));
+        if fits(&hp) {
+            let mut best = (hi, hc, hp);
+            while hi / lo > 1.01 {
+                let mid = (lo * hi).sqrt();
+                let (mc, mp) = finish(Some(mid));
+                if fits(&mp) {
+                    hi = mid;
+                    best = (mid, mc, mp);
+                } else {
+                    lo = mid;
+                }
+            }
+            highpass_hz = Some(best.0);
+            ch = best.1;
+            peaks = best.2;
         }
     }
-    let n_taper = ((p.taper_s / dt).round() as usize).min(n_t / 2);
-    for c in &mut ch {
-        for i in 0..n_taper {
-            let w = 0.5 * (1.0 - (std::f64::consts::PI * i as f64 / n_taper as f64).cos());
-            c[i] *= w;
-            c[n_t - 1 - i] *= w;
-        }
-    }
-    let peaks = [0, 1, 2, 3].map(|i| peaks(&ch[i], dt));
     let mut violations = Vec::new();
     for (i, pk) in peaks.iter().enumerate() {
         let name = CHANNELS[i].to_string();
         for (q, peak, limit) in [
-            ("displacement", pk.displacement_m, 0.5 * p.limits.stroke_m),
+            ("displacement", pk.displacement_m, half_stroke),
             ("velocity", pk.velocity_mps, p.limits.velocity_mps),
             (
                 "acceleration",
@@ -224,6 +258,7 @@ pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
         channels: ch,
         peaks,
         violations,
+        highpass_hz,
     })
 }
 
@@ -317,6 +352,7 @@ mod tests {
             rate_hz: 500.0,
             taper_s: 0.0,
             highpass_hz: None,
+            fit_stroke: false,
             envelope: None,
             limits: RigLimits::default(),
         }
