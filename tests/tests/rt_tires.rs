@@ -152,3 +152,52 @@ fn class_c_rough_road_flex_carries_more_fz_energy_above_80_hz() {
     );
     assert!(ef > er, "flex {ef} vs ring {er}");
 }
+
+#[test]
+fn flex_tire_resolves_200_hz_rim_excitation() {
+    // Rim shaken ±0.5 mm at 200 Hz on a flat road while rolling at 50 km/h. Far above the
+    // belt's 75 Hz mode the belt stands still and the rim feels the foundation (sidewall)
+    // stiffness (k_r + k_t)·π·R_b: the 200 Hz force must be that, neither filtered away by
+    // the sub-stepped ring nor blown up.
+    use rt_core::tire::{RimMotion, Tire};
+    let tp = TireParams::default();
+    let mut t = Tire::new(TireKind::Flex, &tp, 4000.0);
+    let z = [0.0f32; 2];
+    let road = RoadGrid::track(-10.0, 1000.0, &z).unwrap();
+    let (a, f_hz) = (0.5e-3, 200.0);
+    let w = 2.0 * std::f64::consts::PI * f_hz;
+    let rim = |k: usize| {
+        let tm = (k as f64 + 0.5) * 1e-3;
+        RimMotion {
+            u_m: V_MPS * tm,
+            speed_mps: V_MPS,
+            z_m: -a * (w * tm).sin(),
+            vz_mps: -a * w * (w * tm).cos(),
+            ..Default::default()
+        }
+    };
+    t.settle(&road, &rim(0));
+    let n = 1000;
+    let fz: Vec<f64> = (0..n).map(|k| t.step(&road, &rim(k), 1e-3).fz_n).collect();
+    // DFT at 200 Hz over the last 500 samples (100 periods).
+    let (mut re, mut im) = (0.0, 0.0);
+    let m = fz[500..].iter().sum::<f64>() / 500.0;
+    for (i, f) in fz[500..].iter().enumerate() {
+        let ph = w * (i + 500) as f64 * 1e-3;
+        re += (f - m) * ph.cos();
+        im += (f - m) * ph.sin();
+    }
+    let amp = 2.0 * (re * re + im * im).sqrt() / 500.0;
+    // Far above the belt's 75 Hz mode the belt stands still and the rim feels the
+    // foundation (sidewall) stiffness (k_r + k_t)·π·R_b.
+    let rb = tp.free_radius_m - tp.flex.tread_depth_m;
+    let k_found = (tp.flex.radial_stiffness_npm2 + tp.flex.tangential_stiffness_npm2)
+        * std::f64::consts::PI
+        * rb;
+    println!(
+        "flex at 200 Hz: |F| = {amp:.0} N vs foundation k·a = {:.0} N",
+        k_found * a
+    );
+    assert!((amp - k_found * a).abs() < 0.3 * k_found * a, "{amp}");
+    assert!((m - 4000.0).abs() < 0.1 * 4000.0, "mean {m}");
+}
