@@ -140,13 +140,28 @@ impl Bus for Reporting {
         self.inner.send(f)
     }
     fn recv(&mut self) -> Result<Option<crate::bus::BusEvent>, BusError> {
-        self.inner.recv()
+        let ev = self.inner.recv()?;
+        if ev.is_none() {
+            // Once per drained cycle; never blocks the loop (a busy lock skips an update).
+            self.publish();
+        }
+        Ok(ev)
     }
     fn wait(&mut self, t: Duration) -> Result<Option<crate::bus::BusEvent>, BusError> {
         self.inner.wait(t)
     }
     fn name(&self) -> &str {
         self.inner.name()
+    }
+}
+
+impl Reporting {
+    fn publish(&self) {
+        if let Ok(mut v) = self.shared.try_lock()
+            && self.slot < v.len()
+        {
+            v[self.slot] = self.inner.stats();
+        }
     }
 }
 

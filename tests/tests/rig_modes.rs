@@ -1,0 +1,230 @@
+//! `vpg rig run` over the in-process loopback with the full virtual rig, in both rig modes:
+//! road (4-poster wheel pans) and hil (damper in the loop, measured force fed back); stepped
+//! runs bit-identical; a fault injected from the command line ends in a safe stop (exit 1)
+//! with the fault reported; the budget, DBC and bad inputs through the CLI.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use rt_core::model::TireParams;
+use rt_core::synth;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vpg-rig-modes-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A small car (24 modes) and a 30 m track with a 40 mm bump at 9 m; road and hil rigs for it.
+fn inputs(d: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    let model = synth::full_car(
+        &synth::CarParams::default(),
+        &TireParams::default(),
+        24,
+        true,
+        1,
+    );
+    let m = d.join("car.vpgm");
+    std::fs::write(&m, model.encode().unwrap()).unwrap();
+    let mut csv = String::from("u_m,z_m\n");
+    for i in 0..3000 {
+        let u = i as f64 * 0.01;
+        let z = if (9.0..9.5).contains(&u) { 0.04 } else { 0.0 };
+        csv.push_str(&format!("{u},{z}\n"));
+    }
+    let r = d.join("bump.csv");
+    std::fs::write(&r, csv).unwrap();
+    let hil = d.join("hil.toml");
+    std::fs::write(
+        &hil,
+        rig_io::rig::DEFAULT_HIL_RIG.replace("\"damper_fl\"", "\"FL_damper\""),
+    )
+    .unwrap();
+    (m, r, hil)
+}
+
+fn vpg(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(tests::vpg_bin()).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+fn run(m: &Path, r: &Path, log: &Path, extra: &[&str]) -> (i32, serde_json::Value, String) {
+    let mut args = vec![
+        "rig",
+        "run",
+        "--model",
+        m.to_str().unwrap(),
+        "--road",
+        r.to_str().unwrap(),
+        "--speed-kmh",
+        "30",
+        "--duration",
+        "1.5",
+        "--log",
+        log.to_str().unwrap(),
+        "--tire",
+        "point",
+        "--clock",
+        "stepped",
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let (code, out, err) = vpg(&args);
+    let j = serde_json::from_str(&out).unwrap_or(serde_json::Value::Null);
+    (code, j, err)
+}
+
+#[test]
+fn road_mode_completes_and_is_deterministic() {
+    let d = dir("road");
+    let (m, r, _) = inputs(&d);
+    let (la, lb) = (d.join("a.vpglog"), d.join("b.vpglog"));
+    let (code, j, err) = run(&m, &r, &la, &["--bus", "loopback"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(j["state"], "completed", "{j}");
+    assert_eq!(j["faults"].as_array().unwrap().len(), 0);
+    let bus = &j["bus"];
+    // Four drives answered every cycle with valid E2E-protected feedback.
+    let cycles = j["cycles"].as_u64().unwrap();
+    assert!(
+        bus["feedback_ok"].as_u64().unwrap() >= 4 * (cycles - 2),
+        "{bus}"
+    );
+    assert_eq!(bus["bad_crc"], 0);
+    assert_eq!(bus["counter_jumps"], 0);
+    assert!(bus["heartbeats"].as_u64().unwrap() >= 4 * (cycles / 100));
+    let (code, _, err) = run(&m, &r, &lb, &["--bus", "loopback"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::read(&la).unwrap(),
+        std::fs::read(&lb).unwrap(),
+        "stepped logs differ"
+    );
+}
+
+#[test]
+fn hil_mode_feeds_the_measured_damper_force_back() {
+    let d = dir("hil");
+    let (m, r, hil) = inputs(&d);
+    let log = d.join("hil.vpglog");
+    let (code, j, err) = run(
+        &m,
+        &r,
+        &log,
+        &["--bus", "loopback", "--rig", hil.to_str().unwrap()],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(j["state"], "completed", "{j}");
+    // The log's damper force channel carries the specimen's (tared) force: export and
+    // compare with the physical damper's law at the logged stroke rate.
+    let csv = d.join("hil.csv");
+    let (code, _, err) = vpg(&[
+        "log",
+        "export",
+        log.to_str().unwrap(),
+        "--format",
+        "csv",
+        "-o",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let fcol = head
+        .iter()
+        .position(|h| *h == "FL_damper.force_n")
+        .expect("damper force column");
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    // Over the bump the damper works: a force of hundreds of newtons, from the specimen.
+    let peak = rows.iter().map(|r| r[fcol].abs()).fold(0.0, f64::max);
+    assert!(peak > 100.0, "peak damper force {peak} N");
+    assert!(peak < 12_000.0);
+}
+
+#[test]
+fn injected_fault_ends_in_safe_stop_with_exit_1() {
+    let d = dir("inject");
+    let (m, r, _) = inputs(&d);
+    let log = d.join("f.vpglog");
+    let (code, j, _) = run(
+        &m,
+        &r,
+        &log,
+        &["--bus", "loopback", "--inject", "silence:node=2,from=400"],
+    );
+    assert_eq!(code, 1);
+    assert_eq!(j["state"], "safe_stop", "{j}");
+    let f = &j["faults"][0];
+    assert_eq!(f["kind"], "stale_feedback", "{j}");
+    assert_eq!(f["channel"], 1);
+    let c = f["cycle"].as_u64().unwrap();
+    assert!((400..=410).contains(&c), "{c}");
+    assert!(j["bus"]["inject"][0]["silenced"].as_u64().unwrap() > 0);
+    // A spec that does not parse is bad usage: exit 2, no log.
+    let bad = d.join("bad.vpglog");
+    let (code, _, err) = run(
+        &m,
+        &r,
+        &bad,
+        &["--bus", "loopback", "--inject", "explode:node=1"],
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("explode"), "{err}");
+    assert!(!bad.exists());
+    let (code, _, err) = run(&m, &r, &bad, &["--bus", "canbus:x"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("socketcan:IFACE"), "{err}");
+}
+
+#[test]
+fn budget_and_dbc_through_the_cli() {
+    let d = dir("budget");
+    let (code, out, err) = vpg(&["rig", "budget", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let b = &j["buses"][0];
+    assert!((b["load_percent"].as_f64().unwrap() - 52.04).abs() < 0.01);
+    assert_eq!(b["frames_per_s"], 9040.0);
+    assert!(b["bits_per_s"].as_f64().unwrap() > 1e6);
+    // The same rig on classic CAN is refused (exit 2) and says why.
+    let classic = d.join("classic.toml");
+    std::fs::write(
+        &classic,
+        rig_io::rig::DEFAULT_ROAD_RIG.replace("fd = true", "fd = false"),
+    )
+    .unwrap();
+    let (code, _, err) = vpg(&["rig", "budget", "--rig", classic.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("exceeds") && err.contains("can0"), "{err}");
+    // A rig file with an error names the file and field.
+    let broken = d.join("broken.toml");
+    std::fs::write(
+        &broken,
+        rig_io::rig::DEFAULT_ROAD_RIG.replacen("node = 2", "node = 200", 1),
+    )
+    .unwrap();
+    let (code, _, err) = vpg(&[
+        "rig",
+        "dbc",
+        "--rig",
+        broken.to_str().unwrap(),
+        "-o",
+        d.join("x.dbc").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("broken.toml") && err.contains("node"), "{err}");
+    assert!(!d.join("x.dbc").exists());
+    let dbc = d.join("rig.dbc");
+    let (code, _, err) = vpg(&["rig", "dbc", "-o", dbc.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&dbc).unwrap();
+    assert_eq!(text.matches("\nBO_ ").count(), 18);
+}

@@ -1,0 +1,251 @@
+//! Two processes over a real kernel CAN interface: `vpg rig actuators` (the virtual rig)
+//! and `vpg rig run --bus socketcan:$VPG_CAN_IFACE` (the controller), stepped, in both rig
+//! modes. Each run completes; two stepped runs give identical logs; the actuators' capture
+//! in candump format decodes with our DBC (parsed by can-dbc), every PDO with a valid CRC
+//! and counter sequence.
+//!
+//! Needs `VPG_CAN_IFACE` (run through `scripts/with-vcan`); skipped loudly otherwise.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use can_dbc::{Dbc, MessageId, ValueType};
+use rig_io::canopen::{Message, PdoReceiver};
+use rt_core::model::TireParams;
+use rt_core::synth;
+
+/// The tests share one interface and the rig's COB-IDs: one at a time.
+static BUS: Mutex<()> = Mutex::new(());
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vpg-vcan-rig-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn inputs(d: &Path) -> (PathBuf, PathBuf) {
+    let model = synth::full_car(
+        &synth::CarParams::default(),
+        &TireParams::default(),
+        24,
+        true,
+        1,
+    );
+    let m = d.join("car.vpgm");
+    std::fs::write(&m, model.encode().unwrap()).unwrap();
+    let mut csv = String::from("u_m,z_m\n");
+    for i in 0..2000 {
+        let u = i as f64 * 0.01;
+        let z = if (5.0..5.5).contains(&u) { 0.03 } else { 0.0 };
+        csv.push_str(&format!("{u},{z}\n"));
+    }
+    let r = d.join("bump.csv");
+    std::fs::write(&r, csv).unwrap();
+    (m, r)
+}
+
+struct Pair {
+    run: serde_json::Value,
+    actuators: serde_json::Value,
+    log: Vec<u8>,
+    capture: String,
+}
+
+fn pair(iface: &str, d: &Path, rig: &Path, tag: &str) -> Pair {
+    let (m, r) = inputs(d);
+    let cap = d.join(format!("{tag}.candump"));
+    let log = d.join(format!("{tag}.vpglog"));
+    let bus = format!("socketcan:{iface}");
+    let act = Command::new(tests::vpg_bin())
+        .args([
+            "rig",
+            "actuators",
+            "--bus",
+            &bus,
+            "--rig",
+            rig.to_str().unwrap(),
+        ])
+        .args([
+            "--capture",
+            cap.to_str().unwrap(),
+            "--idle-timeout-s",
+            "120",
+            "--json",
+            "--quiet",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start vpg rig actuators");
+    // Let it open its sockets and boot before the controller's NMT start.
+    std::thread::sleep(Duration::from_millis(500));
+    let out = Command::new(tests::vpg_bin())
+        .args([
+            "rig",
+            "run",
+            "--model",
+            m.to_str().unwrap(),
+            "--road",
+            r.to_str().unwrap(),
+        ])
+        .args([
+            "--speed-kmh",
+            "30",
+            "--duration",
+            "0.8",
+            "--log",
+            log.to_str().unwrap(),
+        ])
+        .args(["--tire", "point", "--clock", "stepped", "--bus", &bus])
+        .args(["--rig", rig.to_str().unwrap(), "--json", "--quiet"])
+        .output()
+        .expect("run vpg rig run");
+    let run_err = String::from_utf8_lossy(&out.stderr).to_string();
+    let run: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|_| panic!("rig run printed no JSON; stderr: {run_err}"));
+    // The controller's NMT stop ends the actuator process.
+    let t0 = Instant::now();
+    let mut act = act;
+    loop {
+        if act.try_wait().unwrap().is_some() {
+            break;
+        }
+        if t0.elapsed() > Duration::from_secs(30) {
+            let _ = act.kill();
+            panic!("vpg rig actuators did not stop on NMT stop");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let a_out = act.wait_with_output().unwrap();
+    assert!(
+        a_out.status.success(),
+        "actuators: {}",
+        String::from_utf8_lossy(&a_out.stderr)
+    );
+    let actuators: serde_json::Value = serde_json::from_slice(&a_out.stdout).unwrap();
+    assert_eq!(out.status.code(), Some(0), "rig run: {run_err}\n{run}");
+    Pair {
+        run,
+        actuators,
+        log: std::fs::read(&log).unwrap(),
+        capture: std::fs::read_to_string(&cap).unwrap(),
+    }
+}
+
+fn signal(data: &[u8], s: &can_dbc::Signal) -> f64 {
+    let mut w = [0u8; 8];
+    w[..data.len().min(8)].copy_from_slice(&data[..data.len().min(8)]);
+    let raw = (u64::from_le_bytes(w) >> s.start_bit) & ((1u64 << s.size) - 1);
+    let v = if s.value_type == ValueType::Signed && raw >> (s.size - 1) & 1 == 1 {
+        raw as i64 - (1i64 << s.size)
+    } else {
+        raw as i64
+    };
+    v as f64 * s.factor + s.offset
+}
+
+/// Every captured frame is a message of the DBC; PDO CRCs and counters are valid; the DBC's
+/// signals give the values our decoder gives.
+fn check_capture(capture: &str, dbc_text: &str) -> usize {
+    let dbc = Dbc::try_from(dbc_text).expect("our DBC parses");
+    let lines = rig_io::candump::parse(capture).expect("candump format");
+    assert!(lines.len() > 100, "{} frames captured", lines.len());
+    let mut rx: std::collections::HashMap<u16, PdoReceiver> = Default::default();
+    let mut pdos = 0;
+    for l in &lines {
+        let f = &l.frame;
+        let msg = dbc
+            .messages
+            .iter()
+            .find(|m| m.id == MessageId::Standard(f.id()))
+            .unwrap_or_else(|| panic!("frame {:?} has no DBC message", f));
+        assert_eq!(msg.size as usize, f.len(), "{}", msg.name);
+        let decoded = Message::decode(f).unwrap_or_else(|e| panic!("{e}: {f:?}"));
+        match decoded {
+            Message::Setpoint { setpoint, .. } => {
+                rx.entry(f.id())
+                    .or_insert_with(|| PdoReceiver::new(1))
+                    .check(f)
+                    .expect("E2E");
+                let s = msg
+                    .signals
+                    .iter()
+                    .find(|s| s.name.ends_with("_PositionSetpoint"))
+                    .unwrap();
+                assert!((signal(f.data(), s) - setpoint.position_m).abs() < 1e-9);
+                pdos += 1;
+            }
+            Message::Feedback { feedback, .. } => {
+                rx.entry(f.id())
+                    .or_insert_with(|| PdoReceiver::new(1))
+                    .check(f)
+                    .expect("E2E");
+                let s = msg
+                    .signals
+                    .iter()
+                    .find(|s| s.name.ends_with("_Force"))
+                    .unwrap();
+                assert_eq!(signal(f.data(), s), feedback.force_n);
+                pdos += 1;
+            }
+            _ => {}
+        }
+    }
+    pdos
+}
+
+fn check_mode(tag: &str, rig_text: &str, nodes: usize) {
+    let Some(iface) = tests::can_iface(&format!("vcan_rig {tag}")) else {
+        return;
+    };
+    let _one = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let d = dir(tag);
+    let rig = d.join("rig.toml");
+    std::fs::write(&rig, rig_text).unwrap();
+    let a = pair(&iface, &d, &rig, "a");
+    assert_eq!(a.run["state"], "completed", "{}", a.run);
+    assert_eq!(a.actuators["reason"], "nmt_stop", "{}", a.actuators);
+    assert_eq!(a.actuators["nodes"].as_array().unwrap().len(), nodes);
+    let cycles = a.run["cycles"].as_u64().unwrap();
+    assert!(cycles >= 800);
+    assert_eq!(a.run["bus"]["bad_crc"], 0);
+    assert_eq!(a.run["bus"]["feedback_timeouts"], 0, "{}", a.run);
+    // Every drive answered every SYNC.
+    for n in a.actuators["nodes"].as_array().unwrap() {
+        assert_eq!(n["syncs"].as_u64().unwrap(), cycles, "{n}");
+        assert_eq!(n["bad_frames"], 0);
+    }
+    let dbc_path = d.join("rig.dbc");
+    let st = Command::new(tests::vpg_bin())
+        .args([
+            "rig",
+            "dbc",
+            "--rig",
+            rig.to_str().unwrap(),
+            "-o",
+            dbc_path.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let pdos = check_capture(&a.capture, &std::fs::read_to_string(&dbc_path).unwrap());
+    assert_eq!(pdos as u64, 2 * nodes as u64 * cycles);
+    // Stepped: a second pair of processes writes the same log, byte for byte.
+    let b = pair(&iface, &d, &rig, "b");
+    assert_eq!(b.run["cycles"], a.run["cycles"]);
+    assert!(a.log == b.log, "stepped two-process logs differ");
+}
+
+#[test]
+fn road_mode_two_processes() {
+    check_mode("road", rig_io::rig::DEFAULT_ROAD_RIG, 4);
+}
+
+#[test]
+fn hil_mode_two_processes() {
+    let rig = rig_io::rig::DEFAULT_HIL_RIG.replace("\"damper_fl\"", "\"FL_damper\"");
+    check_mode("hil", &rig, 1);
+}
