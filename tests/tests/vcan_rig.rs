@@ -228,9 +228,9 @@ fn check_mode(tag: &str, rig_text: &str, nodes: usize) {
             "-o",
             dbc_path.to_str().unwrap(),
         ])
-        .status()
+        .output()
         .unwrap();
-    assert!(st.success());
+    assert!(st.status.success());
     let pdos = check_capture(&a.capture, &std::fs::read_to_string(&dbc_path).unwrap());
     assert_eq!(pdos as u64, 2 * nodes as u64 * cycles);
     // Stepped: a second pair of processes writes the same log, byte for byte.
