@@ -144,6 +144,31 @@ fn rig_run_loopback_logs_every_cycle_and_stepped_runs_are_bit_identical() {
     assert!((pan_run - 0.09).abs() < 1e-6, "{pan_run}");
     let pan_end = rows.last().unwrap()[pan];
     assert!(pan_end.abs() <= 0.0005 + 1e-12, "{pan_end}");
+
+    // RPC III export: read back with the profiles reader, same samples as the CSV (f32).
+    let rsp = d.join("a.rsp");
+    let (code, _, err) = vpg(&[
+        "log",
+        "export",
+        la.to_str().unwrap(),
+        "--format",
+        "rpc3",
+        "-o",
+        rsp.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let th = profiles::rpc3::read(&std::fs::read(&rsp).unwrap()).unwrap();
+    assert_eq!(th.time_type, "RESPONSE");
+    assert!((th.dt_s - 1e-3).abs() < 1e-12);
+    let c = th.names.iter().position(|n| n == "FL.fz_n").unwrap();
+    assert_eq!(th.units[c], "N");
+    assert_eq!(th.data[c].len() as u64, cycles);
+    for (k, r) in rows.iter().enumerate().step_by(97) {
+        assert!(
+            (th.data[c][k] - r[fz]).abs() <= 1e-6 * r[fz].abs().max(1.0),
+            "sample {k}"
+        );
+    }
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! `vpg log`: reading run logs. `info` says what a log holds and whether it is complete
 //! (a run killed mid-write leaves a torn tail, reported with its offset); `export` writes
-//! the per-cycle channels of every complete cycle as CSV.
+//! the per-cycle channels of every complete cycle as CSV or as an RPC III time history.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -28,6 +28,9 @@ pub struct InfoArgs {
 pub enum Format {
     /// Comma-separated, one row per cycle, a header of channel names (SI units in names).
     Csv,
+    /// RPC III time history (TIME_TYPE RESPONSE, f32 samples), one channel per log
+    /// channel, with units from the channel names.
+    Rpc3,
 }
 
 #[derive(Args)]
@@ -124,7 +127,9 @@ fn export(a: ExportArgs, g: &GlobalArgs) -> Result<(), CliError> {
             a.log.display()
         )));
     }
-    let Format::Csv = a.format;
+    if let Format::Rpc3 = a.format {
+        return export_rpc3(&a, &p, &rows, g);
+    }
     let n_modes = p.header.modes as usize;
     let mut written = 0usize;
     write_atomic_with(&a.output, |w| {
@@ -169,6 +174,75 @@ fn export(a: ExportArgs, g: &GlobalArgs) -> Result<(), CliError> {
         );
     } else {
         println!("{}: {written} rows written", a.output.display());
+    }
+    Ok(())
+}
+
+/// SI unit of a channel from its name's suffix (`FL.fz_n` → N).
+fn unit_of(name: &str) -> &'static str {
+    if name.ends_with("_mps") {
+        "m/s"
+    } else if name.ends_with("_n") {
+        "N"
+    } else if name.ends_with("_m") {
+        "m"
+    } else if name.ends_with("_s") {
+        "s"
+    } else {
+        "-"
+    }
+}
+
+fn export_rpc3(
+    a: &ExportArgs,
+    p: &rt_core::log::ParsedLog,
+    rows: &[(u64, Vec<f64>)],
+    g: &GlobalArgs,
+) -> Result<(), CliError> {
+    if a.modes {
+        return Err(CliError::Usage(
+            "--modes is for CSV; an RPC III export carries the log channels".into(),
+        ));
+    }
+    // RPC III is equally sampled: a log with lost cycles cannot be written without gaps.
+    if let Some(w) = rows.windows(2).find(|w| w[1].0 != w[0].0 + 1) {
+        return Err(CliError::Input(format!(
+            "{}: cycles {}..{} are missing (dropped or torn); RPC III needs equal sampling, export CSV instead",
+            a.log.display(),
+            w[0].0 + 1,
+            w[1].0 - 1
+        )));
+    }
+    if rows.is_empty() {
+        return Err(CliError::Input(format!(
+            "{}: no complete cycle to export",
+            a.log.display()
+        )));
+    }
+    let names = &p.header.channels;
+    let th = profiles::rpc3::TimeHistory {
+        dt_s: p.header.dt_s,
+        time_type: "RESPONSE".into(),
+        names: names.clone(),
+        units: names.iter().map(|n| unit_of(n).to_string()).collect(),
+        data: (0..names.len())
+            .map(|c| rows.iter().map(|r| r.1[c]).collect())
+            .collect(),
+    };
+    let bytes = profiles::rpc3::write(&th, profiles::rpc3::DataType::FloatingPoint)
+        .map_err(|e| CliError::Input(format!("{}: RPC III: {e}", a.output.display())))?;
+    crate::cli::write_atomic(&a.output, &bytes)?;
+    if g.json {
+        print_json(
+            &json!({"output": a.output.display().to_string(), "rows": rows.len(), "channels": names.len(), "format": "rpc3", "complete": p.summary().complete}),
+        );
+    } else {
+        println!(
+            "{}: {} samples of {} channels written (RPC III)",
+            a.output.display(),
+            rows.len(),
+            names.len()
+        );
     }
     Ok(())
 }
