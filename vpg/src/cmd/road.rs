@@ -68,6 +68,9 @@ pub struct DriveArgs {
     /// High-pass corner (Hz) to remove long waves that exceed the stroke.
     #[arg(long)]
     pub highpass_hz: Option<f64>,
+    /// When the stroke is exceeded, raise the high-pass corner until it is not.
+    #[arg(long)]
+    pub fit_stroke: bool,
     /// Tire free radius (m): filter the road through the tandem elliptical cam envelope.
     #[arg(long)]
     pub envelope_radius: Option<f64>,
@@ -643,6 +646,7 @@ fn drive_cmd(a: DriveArgs, g: &GlobalArgs) -> Result<(), CliError> {
         rate_hz: a.rate,
         taper_s: a.taper_s,
         highpass_hz: a.highpass_hz,
+        fit_stroke: a.fit_stroke,
         envelope: a.envelope_radius.map(|r| Envelope {
             radius_m: r,
             contact_half_length_m: a.contact_half_length,
@@ -723,6 +727,7 @@ fn drive_cmd(a: DriveArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "duration_s": (samples - 1) as f64 * d.dt_s,
             "peaks": peaks,
             "violations": d.violations,
+            "highpass_hz": d.highpass_hz,
             "limits": p.limits,
         }));
     } else {
@@ -733,6 +738,9 @@ fn drive_cmd(a: DriveArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 a.rate,
                 (samples - 1) as f64 * d.dt_s
             );
+            if let Some(fc) = d.highpass_hz {
+                println!("  high-pass at {fc:.3} Hz");
+            }
             for (c, p) in CHANNELS.iter().zip(&d.peaks) {
                 println!(
                     "  {c}: peak {:.2} mm, {:.3} m/s, {:.1} m/s²",
