@@ -193,7 +193,7 @@ pub fn build(
         .collect();
     let element_static_force_n: Vec<f64> = s.elements.iter().map(|e| e.k * e.row.dot(u)).collect();
 
-    let free_modes = modes::solve_modes(&stiffness_free, &mass, RIGID_OMEGA2).map_err(modes_err)?;
+    let free_modes = free_structure_modes(s, &stiffness_free, &mass).map_err(modes_err)?;
     let rigid = free_modes.omega2.iter().filter(|&&w| w == 0.0).count();
     if rigid != 6 {
         return Err(BuildError::Mechanism {
@@ -257,6 +257,39 @@ pub fn build(
         error,
     })?;
     Ok(built)
+}
+
+/// Modes of the free structure with its six rigid-body modes made exact: the stiffness is
+/// shifted on the rigid-body subspace, `K' = K + σ M R (Rᵀ M R)⁻¹ Rᵀ M` with σ < 0, which
+/// leaves every elastic mode (M-orthogonal to R) unchanged and moves the rigid-body modes to
+/// ω² = σ, far from the round-off of a large model's near-zero eigenvalues. Any further
+/// eigenvalue near zero is a mechanism and stays in the count the caller checks.
+fn free_structure_modes(
+    s: &structure::Structure,
+    k: &DMatrix<f64>,
+    m: &DMatrix<f64>,
+) -> Result<Modes, ModesError> {
+    const SIGMA: f64 = -1.0;
+    let r = s.rigid_body_modes();
+    let mr = m * &r;
+    let rmr = r.transpose() * &mr;
+    let inv = rmr.try_inverse().ok_or(ModesError::MassNotPositive)?;
+    let shifted = k + (&mr * inv * mr.transpose()) * SIGMA;
+    let mut modes = modes::solve_modes(&shifted, m, 0.0)?;
+    let lmax = modes.omega2.iter().cloned().fold(0.0, f64::max);
+    let zero_tol = RIGID_OMEGA2.max(1e-12 * lmax);
+    let mut rigid = 0;
+    for w in modes.omega2.iter_mut() {
+        if *w < 0.5 * SIGMA {
+            *w = 0.0;
+            rigid += 1;
+        } else if w.abs() < zero_tol {
+            // A mechanism: report it as an extra rigid-body mode.
+            *w = 0.0;
+        }
+    }
+    debug_assert!(rigid <= 6);
+    Ok(modes)
 }
 
 /// Modal strain-energy damping: ζ_i = Σ_e ζ_e U_e,i / U_i over the elements and the

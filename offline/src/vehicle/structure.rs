@@ -433,6 +433,39 @@ impl Structure {
         f
     }
 
+    /// The six rigid-body motions of the whole assembly (columns: translations x, y, z and
+    /// rotations about the vehicle axes through the origin), exact: rigid parts move their
+    /// CG, superelements their boundary nodes, fixed-interface coordinates stay zero.
+    pub fn rigid_body_modes(&self) -> DMatrix<f64> {
+        let mut r = DMatrix::zeros(self.n_dof, 6);
+        let mut put = |base: usize, p: [f64; 3]| {
+            for k in 0..3 {
+                r[(base + k, k)] = 1.0;
+                r[(base + 3 + k, 3 + k)] = 1.0;
+            }
+            // u = θ × p for a unit rotation θ = e_k.
+            for k in 0..3 {
+                let mut e = [0.0; 3];
+                e[k] = 1.0;
+                let u = cross(e, p);
+                for i in 0..3 {
+                    r[(base + i, 3 + k)] = u[i];
+                }
+            }
+        };
+        for part in &self.parts {
+            match &part.body {
+                PartBody::Rigid { cg_m, .. } => put(part.offset, *cg_m),
+                PartBody::Flexible(se) => {
+                    for (b, node) in se.boundary.iter().enumerate() {
+                        put(part.offset + 6 * b, node.position_m);
+                    }
+                }
+            }
+        }
+        r
+    }
+
     /// Total mass (kg).
     pub fn total_mass_kg(&self) -> f64 {
         self.parts.iter().map(|p| p.mass_kg()).sum()

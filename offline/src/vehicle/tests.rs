@@ -144,6 +144,12 @@ fn free_modes_are_mass_normalized_and_six_are_rigid() {
             assert!((kk[(i, j)] - ke).abs() < 1e-9 * kmax, "K[{i},{j}]");
         }
     }
+    // The rigid-body modes span exactly the six rigid motions of the assembly.
+    let r = b.layout.structure.rigid_body_modes();
+    let rig = fm.phi.columns(0, 6);
+    let proj = rig * (rig.transpose() * &b.mass * &r);
+    assert!((proj - &r).amax() < 1e-9 * r.amax());
+    assert!((&b.stiffness_free * &r).amax() < 1e-6, "rigid motion strains the structure");
     // Strain energy by elements equals ω² for each elastic mode (assembly consistency).
     for i in 6..n {
         let phi = fm.phi.column(i);
@@ -725,14 +731,21 @@ fn on_tire_frequencies_from_the_model_file() {
     // The full assembly with the same vertical tire springs (no in-plane contact
     // stiffness) has the same ride modes; mode truncation at 400 Hz costs < 1 %.
     let mut k = b.stiffness_free.clone();
-    for e in b.layout.tire_springs.iter().filter(|e| e.name.ends_with(".kz")) {
+    for e in b
+        .layout
+        .tire_springs
+        .iter()
+        .filter(|e| e.name.ends_with(".kz"))
+    {
         for &(i, ci) in &e.row.0 {
             for &(j, cj) in &e.row.0 {
                 k[(i, j)] += e.k * ci * cj;
             }
         }
     }
-    let full = modes::solve_modes(&k, &b.mass, 1e-2).unwrap().frequencies_hz();
+    let full = modes::solve_modes(&k, &b.mass, 1e-2)
+        .unwrap()
+        .frequencies_hz();
     let mut checked = 0;
     for (x, y) in f.iter().zip(&full) {
         if *y > 30.0 {
@@ -791,4 +804,28 @@ fn builtin_flexible_lca_assembles() {
     let (hop, _) = dominant(&b, &on, "knuckle_FL", 2, 40.0);
     assert!((10.0..=15.0).contains(&hop), "{hop}");
     assert_eq!(b.free_modes.omega2.iter().filter(|&&w| w == 0.0).count(), 6);
+}
+
+/// The thesis-scale example parses; its flexible parts are those the FE library meshes at
+/// hard points, with the seed's Table 2.1 mode counts. (Building it is a minutes-long job
+/// for `vpg model build`, not a unit test.)
+#[test]
+fn thesis_scale_config_parses() {
+    let text = include_str!("../../../vehicles/thesis_scale.toml");
+    let cfg = VehicleConfig::from_toml(text, "thesis_scale.toml").unwrap();
+    let f = &cfg.front;
+    let tie = f.tie_rod.as_ref().unwrap();
+    for (p, n) in [(&f.lca, 318), (&f.strut_rod, 330), (tie, 318)] {
+        assert_eq!(p.model, config::ComponentModel::Flexible);
+        assert_eq!(p.modes, Some(n));
+        assert_eq!(p.mesh.as_deref(), Some("thesis"));
+    }
+    // Everything else equals the default car.
+    let d = VehicleConfig::default_car();
+    assert_eq!(cfg.body.mass_kg, d.body.mass_kg);
+    assert_eq!(cfg.front.spring_rate_npm, d.front.spring_rate_npm);
+    let e = build(&cfg, &RigidOnly, "thesis_scale.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("front.lca.model"), "{e}");
 }
