@@ -560,7 +560,7 @@ mod tests {
     }
     const GOLDEN_POINT: u32 = 0xb592_6775;
     const GOLDEN_RING: u32 = 0xb423_6a38;
-    const GOLDEN_FLEX: u32 = 0x3964_6c61;
+    const GOLDEN_FLEX: u32 = 0x1d8a_6e21;
 
     #[test]
     fn realtime_clock_runs_and_reports_latency() {

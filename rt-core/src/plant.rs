@@ -213,16 +213,30 @@ impl Plant {
         }
         let mut keys: Vec<(usize, Direction)> = Vec::new();
         let mut rows: Vec<f64> = Vec::new();
+        // Row index per (attachment, direction); points that share a mode-shape row (the
+        // same physical point listed twice, e.g. wheel centre and damper end) share one
+        // row, so each distinct row costs its dot products once per step.
+        let mut idx_of: Vec<usize> = Vec::new();
         let mut row_of = |att: usize, dir: Direction, rows: &mut Vec<f64>| -> usize {
             if let Some(i) = keys.iter().position(|&k| k == (att, dir)) {
-                return i;
+                return idx_of[i];
             }
             // Validation guarantees the row exists.
             let r = model.attachments[att].row(dir, n).unwrap_or(&[]);
-            rows.extend_from_slice(r);
-            rows.resize(rows.len() + (n - r.len()), 0.0);
+            let mut full = r.to_vec();
+            full.resize(n, 0.0);
+            let existing =
+                (0..rows.len() / n.max(1)).find(|&k| rows[k * n..(k + 1) * n] == full[..]);
+            let idx = match existing {
+                Some(k) => k,
+                None => {
+                    rows.extend_from_slice(&full);
+                    rows.len() / n - 1
+                }
+            };
             keys.push((att, dir));
-            keys.len() - 1
+            idx_of.push(idx);
+            idx
         };
         let mut wheels = Vec::new();
         for w in &model.wheels {
