@@ -379,3 +379,227 @@ impl VirtualDrive {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::canopen::Setpoint;
+    use crate::rig::{RigConfig, RigMode};
+
+    fn drive() -> VirtualDrive {
+        let rig = RigConfig::default_for(RigMode::Road);
+        VirtualDrive::for_actuator(&rig.actuators[0], 1e-3, false)
+    }
+
+    fn feed(d: &mut VirtualDrive, m: Message) -> Vec<Message> {
+        let mut out = Vec::new();
+        d.on_frame(&m.encode(false).unwrap(), &mut |f| {
+            out.push(Message::decode(&f).unwrap())
+        });
+        out
+    }
+
+    fn sync(d: &mut VirtualDrive) -> Vec<Message> {
+        feed(d, Message::Sync { counter: 1 })
+    }
+
+    fn setpoint(d: &mut VirtualDrive, tx: &mut PdoSender, cw: u16, x: f64) -> Vec<Message> {
+        let counter = tx.next_counter();
+        feed(
+            d,
+            Message::Setpoint {
+                node: 1,
+                counter,
+                setpoint: Setpoint {
+                    controlword: cw,
+                    position_m: x,
+                },
+            },
+        )
+    }
+
+    fn statusword(out: &[Message]) -> Option<u16> {
+        out.iter().find_map(|m| match m {
+            Message::Feedback { feedback, .. } => Some(feedback.statusword),
+            _ => None,
+        })
+    }
+
+    #[test]
+    fn boot_nmt_and_heartbeat_sequences() {
+        let mut d = drive();
+        // Nothing happens before power-up.
+        assert!(sync(&mut d).is_empty());
+        let mut out = Vec::new();
+        d.boot(&mut |f| out.push(Message::decode(&f).unwrap()));
+        assert_eq!(
+            out,
+            [Message::Heartbeat {
+                node: 1,
+                state: NmtState::BootUp
+            }]
+        );
+        assert_eq!(d.nmt_state(), NmtState::PreOperational);
+        // Pre-operational: SYNC gives no PDO.
+        assert!(statusword(&sync(&mut d)).is_none());
+        // An NMT command for another node is ignored; broadcast start is not.
+        feed(
+            &mut d,
+            Message::Nmt {
+                command: NmtCommand::Start,
+                node: 2,
+            },
+        );
+        assert_eq!(d.nmt_state(), NmtState::PreOperational);
+        feed(
+            &mut d,
+            Message::Nmt {
+                command: NmtCommand::Start,
+                node: 0,
+            },
+        );
+        assert_eq!(d.nmt_state(), NmtState::Operational);
+        let sw = statusword(&sync(&mut d)).unwrap();
+        assert_eq!(
+            DriveState::from_statusword(sw),
+            Some(DriveState::SwitchOnDisabled)
+        );
+        // Heartbeat every 100 SYNCs with the NMT state.
+        let mut beats = 0;
+        for _ in 0..300 {
+            for m in sync(&mut d) {
+                if let Message::Heartbeat { state, .. } = m {
+                    assert_eq!(state, NmtState::Operational);
+                    beats += 1;
+                }
+            }
+        }
+        assert_eq!(beats, 3);
+        // Stop: heartbeats go on (state Stopped), PDOs do not.
+        feed(
+            &mut d,
+            Message::Nmt {
+                command: NmtCommand::Stop,
+                node: 1,
+            },
+        );
+        let mut saw_stopped = false;
+        for _ in 0..100 {
+            let out = sync(&mut d);
+            assert!(statusword(&out).is_none());
+            saw_stopped |= out.contains(&Message::Heartbeat {
+                node: 1,
+                state: NmtState::Stopped,
+            });
+        }
+        assert!(saw_stopped);
+        // Reset node: boot-up again.
+        let out = feed(
+            &mut d,
+            Message::Nmt {
+                command: NmtCommand::ResetNode,
+                node: 1,
+            },
+        );
+        assert_eq!(
+            out,
+            [Message::Heartbeat {
+                node: 1,
+                state: NmtState::BootUp
+            }]
+        );
+        assert_eq!(d.nmt_state(), NmtState::PreOperational);
+    }
+
+    #[test]
+    fn cia402_enable_follow_fault_and_reset() {
+        let mut d = drive();
+        d.boot(&mut |_| {});
+        feed(
+            &mut d,
+            Message::Nmt {
+                command: NmtCommand::Start,
+                node: 0,
+            },
+        );
+        let mut tx = PdoSender::new();
+        let mut state = None;
+        for cw in [0x06, 0x07, 0x0F] {
+            setpoint(&mut d, &mut tx, cw, 0.0);
+            state = DriveState::from_statusword(statusword(&sync(&mut d)).unwrap());
+        }
+        assert_eq!(state, Some(DriveState::OperationEnabled));
+        // It follows a 5 mm setpoint with the 50 Hz loop: settled within 30 ms.
+        for _ in 0..30 {
+            setpoint(&mut d, &mut tx, 0x0F, 0.005);
+            sync(&mut d);
+        }
+        assert!((d.position_m() - 0.005).abs() < 1e-4, "{}", d.position_m());
+        // A setpoint far beyond what the rod can follow in one cycle: following error.
+        setpoint(&mut d, &mut tx, 0x0F, 0.1);
+        let out = sync(&mut d);
+        let emcy = out.iter().find_map(|m| match m {
+            Message::Emcy { code, .. } => Some(*code),
+            _ => None,
+        });
+        assert_eq!(emcy, Some(emcy::FOLLOWING_ERROR));
+        assert_eq!(d.drive_state(), DriveState::FaultReactionActive);
+        // Its own ramp brings it to neutral, then Fault.
+        for _ in 0..400 {
+            setpoint(&mut d, &mut tx, 0x0F, 0.1);
+            sync(&mut d);
+        }
+        assert_eq!(d.drive_state(), DriveState::Fault);
+        assert!(d.position_m().abs() < 1e-3);
+        // Fault reset on a rising edge of bit 7: EMCY "no error".
+        let out = setpoint(&mut d, &mut tx, 0x80, 0.0);
+        assert!(out.contains(&Message::Emcy {
+            node: 1,
+            code: emcy::NO_ERROR,
+            register: 0,
+            info: [0; 5]
+        }));
+        assert_eq!(d.drive_state(), DriveState::SwitchOnDisabled);
+        assert_eq!(d.fault_code(), 0);
+    }
+
+    #[test]
+    fn bad_setpoints_are_counted_then_fault() {
+        let mut d = drive();
+        d.boot(&mut |_| {});
+        feed(
+            &mut d,
+            Message::Nmt {
+                command: NmtCommand::Start,
+                node: 0,
+            },
+        );
+        let mut tx = PdoSender::new();
+        for cw in [0x06, 0x07, 0x0F] {
+            setpoint(&mut d, &mut tx, cw, 0.0);
+            sync(&mut d);
+        }
+        let mut emcy = None;
+        for k in 0..12 {
+            let mut f = Message::Setpoint {
+                node: 1,
+                counter: tx.next_counter(),
+                setpoint: Setpoint {
+                    controlword: 0x0F,
+                    position_m: 0.0,
+                },
+            }
+            .encode(false)
+            .unwrap();
+            f.data_mut()[0] ^= 0xFF;
+            d.on_frame(&f, &mut |f| {
+                if let Ok(Message::Emcy { code, .. }) = Message::decode(&f) {
+                    emcy = Some((k, code));
+                }
+            });
+        }
+        assert_eq!(d.stats.bad_frames, 12);
+        // The 10th bad frame in a row faults the drive.
+        assert_eq!(emcy, Some((9, emcy::E2E_PROTOCOL)));
+    }
+}
