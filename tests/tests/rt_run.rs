@@ -236,3 +236,75 @@ fn bad_inputs_exit_2_naming_the_file_and_leave_no_log() {
     assert_eq!(code, 2);
     assert!(err.contains("curb.csv"), "{err}");
 }
+
+#[test]
+fn a_speed_profile_drives_the_car_and_a_bad_one_is_refused() {
+    let d = dir("speed");
+    let (m, r) = write_inputs(&d);
+    let prof = d.join("speed.csv");
+    std::fs::write(&prof, "t_s,v_mps\n0,0\n1.0,20\n").unwrap();
+    let log = d.join("s.vpglog");
+    let (code, _, err) = vpg(&[
+        "rig",
+        "run",
+        "--model",
+        m.to_str().unwrap(),
+        "--road",
+        r.to_str().unwrap(),
+        "--speed-kmh",
+        "0",
+        "--speed-profile",
+        prof.to_str().unwrap(),
+        "--duration",
+        "1.2",
+        "--log",
+        log.to_str().unwrap(),
+        "--tire",
+        "point",
+        "--clock",
+        "stepped",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let p = rt_core::log::parse(&std::fs::read(&log).unwrap()).unwrap();
+    let rows = p.rows();
+    let (is, iv) = (
+        p.header.channels.iter().position(|c| c == "s_m").unwrap(),
+        p.header
+            .channels
+            .iter()
+            .position(|c| c == "speed_mps")
+            .unwrap(),
+    );
+    // Speed at the mid-step of cycle 499 is 20·0.4995 m/s; distance after 1 s is ½·20·1² m
+    // (midpoint rule on a linear ramp is exact), then 20 m/s.
+    assert!(
+        (rows[499].1[iv] - 20.0 * 0.4995).abs() < 1e-9,
+        "{}",
+        rows[499].1[iv]
+    );
+    assert!((rows[999].1[is] - 10.0).abs() < 1e-9, "{}", rows[999].1[is]);
+    assert!((rows[1100].1[iv] - 20.0).abs() < 1e-12);
+    std::fs::write(&prof, "t_s,v_mps\n0,0\n0,20\n").unwrap();
+    let (code, _, err) = vpg(&[
+        "rig",
+        "run",
+        "--model",
+        m.to_str().unwrap(),
+        "--road",
+        r.to_str().unwrap(),
+        "--speed-kmh",
+        "0",
+        "--speed-profile",
+        prof.to_str().unwrap(),
+        "--duration",
+        "1",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("speed.csv") && err.contains("ascending"),
+        "{err}"
+    );
+}

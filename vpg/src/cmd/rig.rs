@@ -64,6 +64,11 @@ pub struct RunArgs {
     /// Vehicle speed (km/h).
     #[arg(long, value_name = "V")]
     pub speed_kmh: f64,
+    /// Speed profile instead of a constant speed: a CSV file with columns `t_s,v_mps`
+    /// (ascending times, at most 64 points; linear in between, constant beyond the ends).
+    /// `--speed-kmh` is then the speed recorded in the log header only.
+    #[arg(long, value_name = "FILE.csv")]
+    pub speed_profile: Option<PathBuf>,
     /// Duration of the run (s); the run proper is duration × 1000 cycles.
     #[arg(long, value_name = "S")]
     pub duration: f64,
@@ -145,9 +150,13 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         TireArg::Flex => TireKind::Flex,
     };
     let speed_mps = a.speed_kmh / 3.6;
+    let speed = match &a.speed_profile {
+        None => SpeedProfile::constant(speed_mps),
+        Some(p) => read_speed_profile(p)?,
+    };
     let pcfg = PlantConfig {
         tire,
-        speed: SpeedProfile::constant(speed_mps),
+        speed,
         start_u_m: a.start_m,
         lateral_offset_m: 0.0,
         channels: channels.clone(),
@@ -297,4 +306,49 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         )));
     }
     Ok(())
+}
+
+/// Reads a `t_s,v_mps` CSV (optional header, `#` comments) into a speed profile.
+fn read_speed_profile(path: &std::path::Path) -> Result<SpeedProfile, CliError> {
+    let name = path.display();
+    let text = String::from_utf8(read_input(path)?)
+        .map_err(|_| CliError::Input(format!("{name}: not UTF-8 text")))?;
+    let mut pts = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        if pts.is_empty() && line.starts_with(|c: char| c.is_ascii_alphabetic()) {
+            continue;
+        }
+        let mut it = line.split(',').map(str::trim);
+        let mut num = |col: &str| -> Result<f64, CliError> {
+            let s = it.next().unwrap_or("");
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    CliError::Input(format!(
+                        "{name}: line {}: {col} = {s:?}: a finite number expected",
+                        i + 1
+                    ))
+                })
+        };
+        let t = num("t_s")?;
+        let v = num("v_mps")?;
+        if !(0.0..=120.0).contains(&v) {
+            return Err(CliError::Input(format!(
+                "{name}: line {}: v_mps = {v}: 0..120 m/s expected",
+                i + 1
+            )));
+        }
+        pts.push((t, v));
+    }
+    SpeedProfile::from_points(&pts).ok_or_else(|| {
+        CliError::Input(format!(
+            "{name}: 1..=64 points with strictly ascending t_s expected, got {}",
+            pts.len()
+        ))
+    })
 }
