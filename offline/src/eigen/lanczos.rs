@@ -189,7 +189,10 @@ pub fn lowest_modes(
                 break;
             };
             let r = ch.l().transpose();
-            if r.diagonal().iter().any(|d| d.is_nan() || *d <= 1e-7 * scale.sqrt()) {
+            if r.diagonal()
+                .iter()
+                .any(|d| d.is_nan() || *d <= 1e-7 * scale.sqrt())
+            {
                 ok = false;
                 break;
             }
