@@ -277,7 +277,10 @@ fn free_structure_modes(
     let shifted = k + (&mr * inv * mr.transpose()) * SIGMA;
     let mut modes = modes::solve_modes(&shifted, m, 0.0)?;
     let lmax = modes.omega2.iter().cloned().fold(0.0, f64::max);
-    let zero_tol = RIGID_OMEGA2.max(1e-12 * lmax);
+    // The backward error of the symmetric eigensolver is ~ε·λmax: thesis-scale meshes reach
+    // λmax ~ 1e15 rad²/s², so the threshold must scale with it but stay well below the
+    // free suspension modes (a few Hz).
+    let zero_tol = RIGID_OMEGA2.max(1e-14 * lmax);
     let mut rigid = 0;
     for w in modes.omega2.iter_mut() {
         if *w < 0.5 * SIGMA {
