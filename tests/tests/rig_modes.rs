@@ -168,6 +168,17 @@ fn injected_fault_ends_in_safe_stop_with_exit_1() {
     let c = f["cycle"].as_u64().unwrap();
     assert!((400..=410).contains(&c), "{c}");
     assert!(j["bus"]["inject"][0]["silenced"].as_u64().unwrap() > 0);
+    // The supervisor's event log: the fault in its cycle, the ramp, the end.
+    let ev = j["supervisor_events"]["events"].as_array().unwrap();
+    let fault = ev.iter().find(|e| e["event"] == "fault").unwrap();
+    assert_eq!(fault["fault"], "stale_feedback");
+    assert_eq!(fault["cycle"], c);
+    assert!(
+        ev.iter()
+            .any(|e| e["event"] == "ramp_started" && e["cycle"] == c)
+    );
+    assert_eq!(ev.last().unwrap()["event"], "finished");
+    assert_eq!(j["supervisor_events"]["lost"], 0);
     // A spec that does not parse is bad usage: exit 2, no log.
     let bad = d.join("bad.vpglog");
     let (code, _, err) = run(

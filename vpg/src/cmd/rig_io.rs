@@ -395,3 +395,23 @@ impl Bus for Capturing {
         self.inner.name()
     }
 }
+
+/// The supervisor's event log of a run (each event with its cycle), for the JSON report.
+pub fn drain_events(sup: &mut rt_core::supervisor::SafetySupervisor) -> serde_json::Value {
+    use rt_core::supervisor::EventKind;
+    let mut events = Vec::new();
+    while let Some(e) = sup.pop_event() {
+        let (event, fault) = match e.kind {
+            EventKind::Fault(f) => ("fault", Some(f.kind.as_str())),
+            EventKind::LimitEngaged => ("limit_engaged", None),
+            EventKind::LimitReleased => ("limit_released", None),
+            EventKind::RampStarted => ("ramp_started", None),
+            EventKind::NeutralReached => ("neutral_reached", None),
+            EventKind::RampTimeout => ("ramp_timeout", None),
+            EventKind::Finished => ("finished", None),
+        };
+        events
+            .push(json!({"cycle": e.cycle, "channel": e.channel, "event": event, "fault": fault}));
+    }
+    json!({"events": events, "lost": sup.events_lost()})
+}
