@@ -26,6 +26,9 @@ struct Cli {
 // One variant per command group; the group's module owns its arguments and its work.
 #[derive(Subcommand)]
 enum Command {
+    /// The main job end to end on embedded defaults: roads, the default car, rig runs over
+    /// the loopback bus, LCA stress and damage, and an HTML report.
+    Demo(cmd::demo::DemoArgs),
     /// The rig controller: run a model on a road at 1 kHz against the rig's actuators.
     #[command(subcommand)]
     Rig(cmd::rig::RigCommand),
@@ -55,6 +58,7 @@ fn main() {
     };
     let g = cli.global;
     let result: Result<(), cli::CliError> = match cli.command {
+        Command::Demo(a) => cmd::demo::run(a, &g),
         Command::Rig(c) => cmd::rig::run(c, &g),
         Command::Log(c) => cmd::log::run(c, &g),
         Command::Model(c) => cmd::model::run(c, &g),

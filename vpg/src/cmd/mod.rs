@@ -1,4 +1,5 @@
 //! Command groups of the `vpg` tool, one module each.
+pub mod demo;
 pub mod fatigue;
 pub mod log;
 pub mod model;

@@ -1,0 +1,660 @@
+//! `vpg demo`: the main job end to end on embedded defaults, with no CAN and no user files.
+//!
+//! It drives the product the way a user would, through its own commands (each step is this
+//! executable run as a child process with `--json`), so the demo exercises exactly the
+//! commands, files and exit codes of the contract: roads are generated and classified, the
+//! default car is built, the rig runs the car over each road on the loopback bus, the left
+//! LCA's stress and damage are recovered from the logged modal coordinates, and a report
+//! folder with an HTML index ties the pictures and figures together.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::{Value, json};
+
+use crate::cli::{CliError, GlobalArgs, print_json, write_atomic};
+
+#[derive(clap::Args, Debug)]
+pub struct DemoArgs {
+    /// Report folder (created; existing files in it are replaced).
+    #[arg(short = 'o', long = "out", default_value = "demo-out")]
+    pub out: PathBuf,
+    /// Seed of the stochastic road.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Vehicle speed on every road.
+    #[arg(long = "speed-kmh", default_value_t = 50.0)]
+    pub speed_kmh: f64,
+    /// Loop clock: `auto` takes the real-time clock where the machine permits real-time
+    /// scheduling (root), else the stepped virtual clock; the report says which.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub clock: DemoClock,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq)]
+pub enum DemoClock {
+    Auto,
+    Realtime,
+    Stepped,
+}
+
+/// One road of the demo: how it is generated and how long the car drives on it.
+struct RoadCase {
+    key: &'static str,
+    title: &'static str,
+    generate: &'static [&'static str],
+    length_m: f64,
+}
+
+const ROADS: [RoadCase; 3] = [
+    RoadCase {
+        key: "rough_c",
+        title: "Class C hybrid rough road",
+        generate: &["hybrid", "--class", "C"],
+        length_m: 150.0,
+    },
+    RoadCase {
+        key: "pothole",
+        title: "Pothole",
+        generate: &["pothole"],
+        length_m: 60.0,
+    },
+    RoadCase {
+        key: "curb",
+        title: "Curb 90 mm",
+        generate: &["curb"],
+        length_m: 60.0,
+    },
+];
+
+/// Progress on stderr: a bar on a terminal, plain lines otherwise; nothing with `--quiet`.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    quiet: bool,
+}
+
+impl Progress {
+    fn new(total: u64, quiet: bool) -> Self {
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let b = indicatif::ProgressBar::new(total);
+            if let Ok(style) =
+                indicatif::ProgressStyle::with_template("{elapsed:>4} [{bar:30}] {pos}/{len} {msg}")
+            {
+                b.set_style(style.progress_chars("=> "));
+            }
+            b
+        });
+        Progress { bar, quiet }
+    }
+    fn step(&self, msg: &str) {
+        match &self.bar {
+            Some(b) => {
+                b.set_message(msg.to_string());
+                b.inc(1);
+            }
+            None if !self.quiet => eprintln!("vpg demo: {msg}"),
+            None => {}
+        }
+    }
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// Runs `vpg ARGS --json --quiet` and returns its JSON object. A failed step is an error that
+/// names the step and carries the command's own message.
+fn vpg(args: &[&str], allow_failed_run: bool) -> Result<(Value, i32), CliError> {
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::Failed(format!("cannot find the vpg executable: {e}")))?;
+    let out = Command::new(&exe)
+        .args(args)
+        .args(["--json", "--quiet"])
+        .output()
+        .map_err(|e| CliError::Failed(format!("cannot run `vpg {}`: {e}", args.join(" "))))?;
+    let code = out.status.code().unwrap_or(-1);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let ok = code == 0 || (allow_failed_run && code == 1);
+    if !ok {
+        return Err(CliError::Failed(format!(
+            "step `vpg {}` failed (exit {code}): {}",
+            args.join(" "),
+            stderr.trim()
+        )));
+    }
+    let v: Value = serde_json::from_slice(&out.stdout).map_err(|e| {
+        CliError::Failed(format!(
+            "step `vpg {}` printed no JSON object: {e}",
+            args.join(" ")
+        ))
+    })?;
+    Ok((v, code))
+}
+
+fn path_str(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// Whether this process may use real-time scheduling (what the realtime clock needs to keep
+/// its deadlines); probed by asking for it in a throw-away thread.
+fn realtime_permitted() -> bool {
+    std::thread::spawn(|| rt_core::rtos::set_fifo(1).is_ok())
+        .join()
+        .unwrap_or(false)
+}
+
+pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    if !(a.speed_kmh.is_finite() && a.speed_kmh >= 5.0 && a.speed_kmh <= 200.0) {
+        return Err(CliError::Usage(format!(
+            "--speed-kmh {}: expected 5..200",
+            a.speed_kmh
+        )));
+    }
+    let t0 = std::time::Instant::now();
+    let out = &a.out;
+    for sub in ["roads", "logs", "pictures", "stress"] {
+        std::fs::create_dir_all(out.join(sub)).map_err(|e| {
+            CliError::Input(format!("{}: cannot create: {e}", out.join(sub).display()))
+        })?;
+    }
+    let clock = match a.clock {
+        DemoClock::Realtime => "realtime",
+        DemoClock::Stepped => "stepped",
+        DemoClock::Auto if realtime_permitted() => "realtime",
+        DemoClock::Auto => "stepped",
+    };
+    let clock_note = match (a.clock, clock) {
+        (DemoClock::Auto, "realtime") => "realtime (real-time scheduling is permitted here)",
+        (DemoClock::Auto, _) => {
+            "stepped (real-time scheduling is not permitted here: run as root for the realtime clock)"
+        }
+        (_, "realtime") => "realtime (as asked)",
+        _ => "stepped (as asked)",
+    };
+    let speed_mps = a.speed_kmh / 3.6;
+    let seed = a.seed.to_string();
+    let speed = format!("{}", a.speed_kmh);
+    let steps = 2 + 3 * ROADS.len() as u64 + 1 + 1;
+    let progress = Progress::new(steps, g.quiet);
+
+    // 1. Roads, and the rough road's spectrum against the ISO classes.
+    let mut roads = Vec::new();
+    for r in &ROADS {
+        progress.step(&format!("road: {}", r.title));
+        let csv = out.join("roads").join(format!("{}.csv", r.key));
+        let crg = out.join("roads").join(format!("{}.crg", r.key));
+        let length = format!("{}", r.length_m);
+        for file in [&csv, &crg] {
+            let mut args: Vec<&str> = vec!["road", "generate"];
+            args.extend_from_slice(r.generate);
+            let f = path_str(file);
+            args.extend_from_slice(&["--length", &length, "--seed", &seed, "-o", &f]);
+            vpg(&args, false)?;
+        }
+        roads.push((r, csv, crg));
+    }
+    let psd_png = out.join("pictures").join("psd_rough_c.png");
+    let (psd, _) = vpg(
+        &[
+            "road",
+            "psd",
+            &path_str(&roads[0].1),
+            "--plot",
+            &path_str(&psd_png),
+        ],
+        false,
+    )?;
+
+    // 2. The default car.
+    progress.step("model: building the default car");
+    let model = out.join("car.vpgm");
+    vpg(
+        &["model", "build", "--default", "-o", &path_str(&model)],
+        false,
+    )?;
+    let (info, _) = vpg(&["model", "info", &path_str(&model)], false)?;
+    // The component whose stress is recovered: the left front lower control arm.
+    let lca: Option<String> = info["components"].as_array().and_then(|cs| {
+        let names: Vec<&str> = cs.iter().filter_map(|c| c["name"].as_str()).collect();
+        let is_lca = |n: &str| n.to_ascii_lowercase().contains("lca");
+        let left = |n: &str| {
+            let l = n.to_ascii_lowercase();
+            l.contains("fl") || l.contains("left")
+        };
+        names
+            .iter()
+            .find(|n| is_lca(n) && left(n))
+            .or_else(|| names.iter().find(|n| is_lca(n)))
+            .map(|s| s.to_string())
+    });
+
+    // 3. Rig runs, 4. stress and damage of the left LCA, per road.
+    let mut runs = Vec::new();
+    let mut any_safe_stop = false;
+    for &(r, ref csv, _) in &roads {
+        progress.step(&format!("rig run ({clock} clock): {}", r.title));
+        let log = out.join("logs").join(format!("{}.vpglog", r.key));
+        // Leave a car length of road after the end of the run.
+        let duration_s = ((r.length_m - 10.0) / speed_mps).max(1.0);
+        let dur = format!("{duration_s:.3}");
+        let (run, code) = vpg(
+            &[
+                "rig",
+                "run",
+                "--model",
+                &path_str(&model),
+                "--road",
+                &path_str(csv),
+                "--speed-kmh",
+                &speed,
+                "--duration",
+                &dur,
+                "--log",
+                &path_str(&log),
+                "--bus",
+                "loopback",
+                "--clock",
+                clock,
+                "--seed",
+                &seed,
+            ],
+            true,
+        )?;
+        any_safe_stop |= code == 1;
+
+        progress.step(&format!("stress and damage of the left LCA: {}", r.title));
+        let sdir = out.join("stress").join(r.key);
+        let stress = if let (0, Some(lca)) = (code, &lca) {
+            Some(
+                vpg(
+                    &[
+                        "stress",
+                        "--model",
+                        &path_str(&model),
+                        "--log",
+                        &path_str(&log),
+                        "--component",
+                        lca,
+                        "-o",
+                        &path_str(&sdir),
+                    ],
+                    false,
+                )?
+                .0,
+            )
+        } else {
+            None
+        };
+
+        progress.step(&format!("tire force pictures: {}", r.title));
+        let pics = tire_pictures(out, r.key, r.title, &log)?;
+        runs.push((r, run, stress, pics, log));
+    }
+
+    // 5. The loop's timing.
+    progress.step("latency picture");
+    let latency_png = out.join("pictures").join("loop_timing.png");
+    timing_picture(
+        &latency_png,
+        &runs.iter().map(|r| (r.0.title, &r.1)).collect::<Vec<_>>(),
+    )?;
+
+    progress.step("report");
+    let index = out.join("index.html");
+    let html = report_html(&ReportData {
+        clock_note,
+        speed_kmh: a.speed_kmh,
+        seed: a.seed,
+        psd: &psd,
+        info: &info,
+        lca: lca.as_deref(),
+        runs: &runs,
+        elapsed_s: t0.elapsed().as_secs_f64(),
+    });
+    write_atomic(&index, html.as_bytes())?;
+    progress.finish();
+
+    let summary = json!({
+        "report": path_str(&index),
+        "clock": clock,
+        "iso_class": psd["iso_class"],
+        "component": lca,
+        "runs": runs.iter().map(|(r, run, stress, _, log)| json!({
+            "road": r.key,
+            "state": run["state"],
+            "cycles": run["cycles"],
+            "overruns": run["overruns"],
+            "log": path_str(log),
+            "max_damage": stress.as_ref().map(|s| s["max_damage"].clone()),
+            "max_von_mises_pa": stress.as_ref().map(|s| s["max_von_mises_pa"].clone()),
+        })).collect::<Vec<_>>(),
+        "elapsed_s": t0.elapsed().as_secs_f64(),
+    });
+    if g.json {
+        print_json(&summary);
+    } else {
+        println!("vpg demo: report written to {}", index.display());
+        println!("  clock: {clock_note}");
+        println!(
+            "  rough road: ISO class {} (w = {:.2})",
+            psd["iso_class"].as_str().unwrap_or("?"),
+            psd["waviness_w"].as_f64().unwrap_or(f64::NAN)
+        );
+        for (r, run, stress, _, _) in &runs {
+            println!(
+                "  {:<28} {} cycles, state {}, LCA max damage {}",
+                r.title,
+                run["cycles"],
+                run["state"].as_str().unwrap_or("?"),
+                stress
+                    .as_ref()
+                    .and_then(|s| s["max_damage"].as_f64())
+                    .map(|d| format!("{d:.3e}"))
+                    .unwrap_or_else(|| "-".into())
+            );
+        }
+        println!("  done in {:.1} s", t0.elapsed().as_secs_f64());
+    }
+    if lca.is_none() {
+        return Err(CliError::Failed(format!(
+            "the model has no flexible LCA component: no stress or damage recovered (report at {})",
+            index.display()
+        )));
+    }
+    if any_safe_stop {
+        return Err(CliError::Failed(
+            "a rig run ended in a safe stop; see the report for its faults".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Pictures of one run's vertical tire forces: time histories and their spectra.
+struct TirePictures {
+    time_png: String,
+    spectrum_png: String,
+}
+
+fn tire_pictures(out: &Path, key: &str, title: &str, log: &Path) -> Result<TirePictures, CliError> {
+    let bytes = crate::cli::read_input(log)?;
+    let parsed = rt_core::log::parse(&bytes)
+        .map_err(|e| CliError::Failed(format!("{}: {e}", log.display())))?;
+    let names = &parsed.header.channels;
+    let rows = parsed.rows();
+    let col = |name: &str| names.iter().position(|n| n == name);
+    let t_col =
+        col("t_s").ok_or_else(|| CliError::Failed(format!("{}: no t_s channel", log.display())))?;
+    let t: Vec<f64> = rows.iter().map(|(_, v)| v[t_col]).collect();
+    let wheels: Vec<(String, Vec<f64>)> = names
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| n.ends_with(".fz_n"))
+        .map(|(i, n)| {
+            (
+                n.trim_end_matches(".fz_n").to_string(),
+                rows.iter().map(|(_, v)| v[i]).collect(),
+            )
+        })
+        .collect();
+    if wheels.is_empty() || t.len() < 64 {
+        return Err(CliError::Failed(format!(
+            "{}: no tire force history to draw",
+            log.display()
+        )));
+    }
+    let time_png = out.join("pictures").join(format!("fz_{key}.png"));
+    let chart_err = |e: offline::report::PlotError| CliError::Failed(e.to_string());
+    let ttl = format!("{title}: vertical tire forces");
+    let series = wheels
+        .iter()
+        .map(|(n, y)| offline::report::chart::Series { name: n, x: &t, y })
+        .collect();
+    offline::report::chart::line_chart(
+        &time_png,
+        &offline::report::chart::LineChart {
+            title: &ttl,
+            x_label: "t (s)",
+            y_label: "Fz (N)",
+            log_x: false,
+            log_y: false,
+            series,
+        },
+    )
+    .map_err(chart_err)?;
+
+    // Spectra by Welch's method on the front wheels (the same estimator as the road PSDs).
+    let dt = parsed.header.dt_s;
+    let seg = (t.len() / 4)
+        .next_power_of_two()
+        .clamp(64, 4096)
+        .min(t.len());
+    let mut spectra = Vec::new();
+    for (n, y) in wheels.iter().take(2) {
+        let mean = y.iter().sum::<f64>() / y.len() as f64;
+        let z: Vec<f64> = y.iter().map(|v| v - mean).collect();
+        let p = profiles::psd::welch(&z, dt, seg)
+            .map_err(|e| CliError::Failed(format!("spectrum of {n}: {e}")))?;
+        spectra.push((n.clone(), p));
+    }
+    let spectrum_png = out.join("pictures").join(format!("fz_spectrum_{key}.png"));
+    let ttl = format!("{title}: spectra of Fz");
+    let series = spectra
+        .iter()
+        .map(|(n, p)| offline::report::chart::Series {
+            name: n,
+            x: &p.n_cycles_per_m,
+            y: &p.gd_m3,
+        })
+        .collect();
+    offline::report::chart::line_chart(
+        &spectrum_png,
+        &offline::report::chart::LineChart {
+            title: &ttl,
+            x_label: "f (Hz)",
+            y_label: "PSD of Fz (N²/Hz)",
+            log_x: true,
+            log_y: true,
+            series,
+        },
+    )
+    .map_err(chart_err)?;
+    Ok(TirePictures {
+        time_png: format!("pictures/fz_{key}.png"),
+        spectrum_png: format!("pictures/fz_spectrum_{key}.png"),
+    })
+}
+
+/// The loop's timing: wake-up latency and step time percentiles of every run.
+fn timing_picture(path: &Path, runs: &[(&str, &Value)]) -> Result<(), CliError> {
+    // Percentile curves (p50, p99, p99.9, max) per run: what a rig engineer reads a latency
+    // histogram for, comparable across runs in one picture.
+    let xs = [50.0, 99.0, 99.9, 100.0];
+    let mut curves: Vec<(String, Vec<f64>)> = Vec::new();
+    for (title, run) in runs {
+        for (key, label) in [("latency_us", "wake-up latency"), ("step_us", "step time")] {
+            let p = &run[key];
+            let ys: Vec<f64> = ["p50", "p99", "p999", "max"]
+                .iter()
+                .map(|k| p[*k].as_f64().unwrap_or(f64::NAN).max(1e-3))
+                .collect();
+            if ys.iter().all(|y| y.is_finite())
+                && !(key == "latency_us" && ys.iter().all(|y| *y <= 1e-3))
+            {
+                curves.push((format!("{title}: {label}"), ys));
+            }
+        }
+    }
+    let series = curves
+        .iter()
+        .map(|(n, y)| offline::report::chart::Series { name: n, x: &xs, y })
+        .collect();
+    offline::report::chart::line_chart(
+        path,
+        &offline::report::chart::LineChart {
+            title: "1 kHz loop: timing percentiles (p50, p99, p99.9, max)",
+            x_label: "percentile",
+            y_label: "µs",
+            log_x: false,
+            log_y: true,
+            series,
+        },
+    )
+    .map_err(|e| CliError::Failed(e.to_string()))
+}
+
+struct ReportData<'a> {
+    clock_note: &'a str,
+    speed_kmh: f64,
+    seed: u64,
+    psd: &'a Value,
+    info: &'a Value,
+    lca: Option<&'a str>,
+    runs: &'a [(&'a RoadCase, Value, Option<Value>, TirePictures, PathBuf)],
+    elapsed_s: f64,
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn num(v: &Value, digits: usize) -> String {
+    match v.as_f64() {
+        Some(x) if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e6) => format!("{x:.digits$e}"),
+        Some(x) => format!("{x:.digits$}"),
+        None => v.as_str().map(esc).unwrap_or_else(|| "-".into()),
+    }
+}
+
+fn report_html(d: &ReportData) -> String {
+    let mut h = String::new();
+    h.push_str(
+        "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>vpg demo report</title>\
+         <style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}\
+         table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:right}\
+         th{background:#eee}td:first-child,th:first-child{text-align:left}img{max-width:100%;border:1px solid #ddd;margin:6px 0}\
+         .pair{display:grid;grid-template-columns:1fr 1fr;gap:8px}</style></head><body>",
+    );
+    h.push_str("<h1>vpg demo: virtual proving ground, end to end</h1>");
+    h.push_str(&format!(
+        "<p>Default C-segment car at {:.0} km/h, road seed {}, loop clock: {}. Generated in {:.1} s.</p>",
+        d.speed_kmh,
+        d.seed,
+        esc(d.clock_note),
+        d.elapsed_s
+    ));
+    h.push_str("<h2>1. Roads</h2><p>Class C hybrid rough road (Gaussian + Laplace moving average, seed thesis \
+                section 4.6.1.1), pothole and 90 mm curb (section 4.7), written as OpenCRG and CSV tracks in \
+                <code>roads/</code>.</p>");
+    h.push_str(&format!(
+        "<table><tr><th>rough road fit over the ISO band</th><th>value</th></tr>\
+         <tr><td>ISO 8608 class</td><td>{}</td></tr><tr><td>waviness w</td><td>{}</td></tr>\
+         <tr><td>Gd(n0 = 0.1 cycles/m) (m³)</td><td>{}</td></tr><tr><td>Gd(Ω0 = 1 rad/m) (m³)</td><td>{}</td></tr></table>",
+        num(&d.psd["iso_class"], 0),
+        num(&d.psd["waviness_w"], 3),
+        num(&d.psd["gd_n0_m3"], 3),
+        num(&d.psd["gd_omega0_m3"], 3)
+    ));
+    h.push_str(
+        "<img src=\"pictures/psd_rough_c.png\" alt=\"PSD of the rough road over the ISO classes\">",
+    );
+
+    h.push_str("<h2>2. The modal car</h2>");
+    h.push_str(&format!(
+        "<p>{} system modes. Components:</p><table><tr><th>component</th><th>modes</th><th>DOF</th><th>first frequencies (Hz)</th></tr>",
+        num(&d.info["modes"], 0)
+    ));
+    if let Some(cs) = d.info["components"].as_array() {
+        for c in cs {
+            let f: Vec<String> = c["frequencies_hz"]
+                .as_array()
+                .map(|a| a.iter().take(6).map(|v| num(v, 1)).collect())
+                .unwrap_or_default();
+            h.push_str(&format!(
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                esc(c["name"].as_str().unwrap_or("?")),
+                num(&c["modes"], 0),
+                num(&c["dof"], 0),
+                f.join(", ")
+            ));
+        }
+    }
+    h.push_str("</table>");
+
+    h.push_str("<h2>3. Rig runs (loopback bus)</h2><table><tr><th>road</th><th>state</th><th>cycles</th>\
+                <th>overruns</th><th>step p99.9 (µs)</th><th>latency p99.9 (µs)</th><th>faults</th><th>log</th></tr>");
+    for (r, run, _, _, log) in d.runs {
+        let faults = run["faults"].as_array().map(|f| f.len()).unwrap_or(0);
+        let logname = log
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        h.push_str(&format!(
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>logs/{}</td></tr>",
+            esc(r.title),
+            num(&run["state"], 0),
+            num(&run["cycles"], 0),
+            num(&run["overruns"], 0),
+            num(&run["step_us"]["p999"], 1),
+            num(&run["latency_us"]["p999"], 1),
+            faults,
+            esc(&logname)
+        ));
+    }
+    h.push_str("</table><img src=\"pictures/loop_timing.png\" alt=\"loop timing\">");
+    for (r, _, _, pics, _) in d.runs {
+        h.push_str(&format!(
+            "<h3>{}: tire forces</h3><div class=\"pair\"><img src=\"{}\" alt=\"Fz\"><img src=\"{}\" alt=\"Fz spectrum\"></div>",
+            esc(r.title),
+            pics.time_png,
+            pics.spectrum_png
+        ));
+    }
+
+    let Some(lca) = d.lca else {
+        h.push_str(
+            "<h2>4. Stress and damage</h2><p>This model has no flexible LCA component, so there \
+             are no modal coordinates to recover its stress from.</p></body></html>\n",
+        );
+        return h;
+    };
+    h.push_str(&format!("<h2>4. Stress and damage: {}</h2>", esc(lca)));
+    h.push_str("<table><tr><th>road</th><th>nodes</th><th>max von Mises (MPa)</th><th>max damage</th><th>hot spot (node, x y z m)</th></tr>");
+    for (r, _, stress, _, _) in d.runs {
+        if let Some(s) = stress {
+            let hs = &s["hot_spots"][0];
+            let vm = s["max_von_mises_pa"]
+                .as_f64()
+                .map(|p| json!(p / 1e6))
+                .unwrap_or(Value::Null);
+            h.push_str(&format!(
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{} ({}, {}, {})</td></tr>",
+                esc(r.title),
+                num(&s["nodes"], 0),
+                num(&vm, 1),
+                num(&s["max_damage"], 3),
+                num(&hs["node"], 0),
+                num(&hs["x_m"], 3),
+                num(&hs["y_m"], 3),
+                num(&hs["z_m"], 3)
+            ));
+        }
+    }
+    h.push_str("</table>");
+    for (r, _, stress, _, _) in d.runs {
+        if stress.is_some() {
+            h.push_str(&format!(
+                "<h3>{}</h3><img src=\"stress/{}/damage.png\" alt=\"damage\"><p>ParaView: <code>stress/{}/stress.vtu</code></p>",
+                esc(r.title),
+                r.key,
+                r.key
+            ));
+        }
+    }
+    h.push_str("</body></html>\n");
+    h
+}
