@@ -5,6 +5,6 @@ pub mod log;
 pub mod model;
 pub mod model_reduce;
 pub mod rig;
-pub mod road;
 pub mod rig_io;
+pub mod road;
 pub mod stress;
