@@ -93,8 +93,30 @@ pub struct Built {
 
 impl Built {
     /// Modes of the car standing on its linearized tires (ride modes), all of them.
+    ///
+    /// Solved in the basis of the free modes up to 100 kHz (all of them for a rigid car):
+    /// `Λ + Φᵀ K_tire Φ` with unit mass. A direct solve of a thesis-scale pencil, whose
+    /// highest modes reach MHz, would bury the 1 Hz ride modes in the eigensolver's ε·λmax.
     pub fn on_tire_modes(&self) -> Result<Modes, ModesError> {
-        modes::solve_modes(&self.stiffness_on_tires, &self.mass, RIGID_OMEGA2)
+        let limit = (2.0 * std::f64::consts::PI * 1e5).powi(2);
+        let n = self
+            .free_modes
+            .omega2
+            .iter()
+            .take_while(|&&w| w <= limit)
+            .count();
+        let phi = self.free_modes.phi.columns(0, n);
+        let dk = &self.stiffness_on_tires - &self.stiffness_free;
+        let mut k = phi.transpose() * dk * phi;
+        for j in 0..n {
+            k[(j, j)] += self.free_modes.omega2[j];
+        }
+        let k = (&k + k.transpose()) * 0.5;
+        let reduced = modes::solve_modes(&k, &DMatrix::identity(n, n), RIGID_OMEGA2)?;
+        Ok(Modes {
+            omega2: reduced.omega2,
+            phi: phi * reduced.phi,
+        })
     }
 
     /// Kinetic-energy fraction of mode shape `phi` in each part and in each of a rigid part's

@@ -149,7 +149,10 @@ fn free_modes_are_mass_normalized_and_six_are_rigid() {
     let rig = fm.phi.columns(0, 6);
     let proj = rig * (rig.transpose() * &b.mass * &r);
     assert!((proj - &r).amax() < 1e-9 * r.amax());
-    assert!((&b.stiffness_free * &r).amax() < 1e-6, "rigid motion strains the structure");
+    assert!(
+        (&b.stiffness_free * &r).amax() < 1e-6,
+        "rigid motion strains the structure"
+    );
     // Strain energy by elements equals ω² for each elastic mode (assembly consistency).
     for i in 6..n {
         let phi = fm.phi.column(i);
