@@ -29,6 +29,9 @@ enum Command {
     /// The main job end to end on embedded defaults: roads, the default car, rig runs over
     /// the loopback bus, LCA stress and damage, and an HTML report.
     Demo(cmd::demo::DemoArgs),
+    /// Tire model study (seed section 5.2): point, ring and flex tires on one road.
+    #[command(subcommand)]
+    Tires(cmd::tires::TiresCommand),
     /// The rig controller: run a model on a road at 1 kHz against the rig's actuators.
     #[command(subcommand)]
     Rig(cmd::rig::RigCommand),
@@ -59,6 +62,7 @@ fn main() {
     let g = cli.global;
     let result: Result<(), cli::CliError> = match cli.command {
         Command::Demo(a) => cmd::demo::run(a, &g),
+        Command::Tires(c) => cmd::tires::run(c, &g),
         Command::Rig(c) => cmd::rig::run(c, &g),
         Command::Log(c) => cmd::log::run(c, &g),
         Command::Model(c) => cmd::model::run(c, &g),

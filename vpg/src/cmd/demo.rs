@@ -106,7 +106,7 @@ impl Progress {
 
 /// Runs `vpg ARGS --json --quiet` and returns its JSON object. A failed step is an error that
 /// names the step and carries the command's own message.
-fn vpg(args: &[&str], allow_failed_run: bool) -> Result<(Value, i32), CliError> {
+pub(crate) fn vpg(args: &[&str], allow_failed_run: bool) -> Result<(Value, i32), CliError> {
     let exe = std::env::current_exe()
         .map_err(|e| CliError::Failed(format!("cannot find the vpg executable: {e}")))?;
     let out = Command::new(&exe)
@@ -133,7 +133,7 @@ fn vpg(args: &[&str], allow_failed_run: bool) -> Result<(Value, i32), CliError> 
     Ok((v, code))
 }
 
-fn path_str(p: &Path) -> String {
+pub(crate) fn path_str(p: &Path) -> String {
     p.display().to_string()
 }
 
@@ -378,32 +378,7 @@ struct TirePictures {
 }
 
 fn tire_pictures(out: &Path, key: &str, title: &str, log: &Path) -> Result<TirePictures, CliError> {
-    let bytes = crate::cli::read_input(log)?;
-    let parsed = rt_core::log::parse(&bytes)
-        .map_err(|e| CliError::Failed(format!("{}: {e}", log.display())))?;
-    let names = &parsed.header.channels;
-    let rows = parsed.rows();
-    let col = |name: &str| names.iter().position(|n| n == name);
-    let t_col =
-        col("t_s").ok_or_else(|| CliError::Failed(format!("{}: no t_s channel", log.display())))?;
-    let t: Vec<f64> = rows.iter().map(|(_, v)| v[t_col]).collect();
-    let wheels: Vec<(String, Vec<f64>)> = names
-        .iter()
-        .enumerate()
-        .filter(|(_, n)| n.ends_with(".fz_n"))
-        .map(|(i, n)| {
-            (
-                n.trim_end_matches(".fz_n").to_string(),
-                rows.iter().map(|(_, v)| v[i]).collect(),
-            )
-        })
-        .collect();
-    if wheels.is_empty() || t.len() < 64 {
-        return Err(CliError::Failed(format!(
-            "{}: no tire force history to draw",
-            log.display()
-        )));
-    }
+    let (dt, t, wheels) = tire_forces(log)?;
     let time_png = out.join("pictures").join(format!("fz_{key}.png"));
     let chart_err = |e: offline::report::PlotError| CliError::Failed(e.to_string());
     let ttl = format!("{title}: vertical tire forces");
@@ -424,19 +399,10 @@ fn tire_pictures(out: &Path, key: &str, title: &str, log: &Path) -> Result<TireP
     )
     .map_err(chart_err)?;
 
-    // Spectra by Welch's method on the front wheels (the same estimator as the road PSDs).
-    let dt = parsed.header.dt_s;
-    let seg = (t.len() / 4)
-        .next_power_of_two()
-        .clamp(64, 4096)
-        .min(t.len());
+    // Spectra of the front wheels.
     let mut spectra = Vec::new();
     for (n, y) in wheels.iter().take(2) {
-        let mean = y.iter().sum::<f64>() / y.len() as f64;
-        let z: Vec<f64> = y.iter().map(|v| v - mean).collect();
-        let p = profiles::psd::welch(&z, dt, seg)
-            .map_err(|e| CliError::Failed(format!("spectrum of {n}: {e}")))?;
-        spectra.push((n.clone(), p));
+        spectra.push((n.clone(), force_spectrum(n, y, dt)?));
     }
     let spectrum_png = out.join("pictures").join(format!("fz_spectrum_{key}.png"));
     let ttl = format!("{title}: spectra of Fz");
@@ -464,6 +430,58 @@ fn tire_pictures(out: &Path, key: &str, title: &str, log: &Path) -> Result<TireP
         time_png: format!("pictures/fz_{key}.png"),
         spectrum_png: format!("pictures/fz_spectrum_{key}.png"),
     })
+}
+
+/// Vertical tire forces of a run: (dt_s, t_s, [(wheel, Fz in N)]).
+pub(crate) type TireForces = (f64, Vec<f64>, Vec<(String, Vec<f64>)>);
+
+/// The vertical tire force histories of a run log.
+pub(crate) fn tire_forces(log: &Path) -> Result<TireForces, CliError> {
+    let bytes = crate::cli::read_input(log)?;
+    let parsed = rt_core::log::parse(&bytes)
+        .map_err(|e| CliError::Failed(format!("{}: {e}", log.display())))?;
+    let names = &parsed.header.channels;
+    let rows = parsed.rows();
+    let t_col = names
+        .iter()
+        .position(|n| n == "t_s")
+        .ok_or_else(|| CliError::Failed(format!("{}: no t_s channel", log.display())))?;
+    let t: Vec<f64> = rows.iter().map(|(_, v)| v[t_col]).collect();
+    let wheels: Vec<(String, Vec<f64>)> = names
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| n.ends_with(".fz_n"))
+        .map(|(i, n)| {
+            (
+                n.trim_end_matches(".fz_n").to_string(),
+                rows.iter().map(|(_, v)| v[i]).collect(),
+            )
+        })
+        .collect();
+    if wheels.is_empty() || t.len() < 64 {
+        return Err(CliError::Failed(format!(
+            "{}: no tire force history",
+            log.display()
+        )));
+    }
+    Ok((parsed.header.dt_s, t, wheels))
+}
+
+/// One-sided PSD of a force history (N²/Hz) by Welch's method, the same estimator as the
+/// road PSDs (`profiles::psd::welch`, here over time instead of distance).
+pub(crate) fn force_spectrum(
+    name: &str,
+    y: &[f64],
+    dt_s: f64,
+) -> Result<profiles::psd::Psd, CliError> {
+    let seg = (y.len() / 4)
+        .next_power_of_two()
+        .clamp(64, 4096)
+        .min(y.len());
+    let mean = y.iter().sum::<f64>() / y.len() as f64;
+    let z: Vec<f64> = y.iter().map(|v| v - mean).collect();
+    profiles::psd::welch(&z, dt_s, seg)
+        .map_err(|e| CliError::Failed(format!("spectrum of {name}: {e}")))
 }
 
 /// The loop's timing: wake-up latency and step time percentiles of every run.

@@ -8,3 +8,4 @@ pub mod rig;
 pub mod rig_io;
 pub mod road;
 pub mod stress;
+pub mod tires;
