@@ -291,7 +291,9 @@ fn free_structure_modes(
     k: &DMatrix<f64>,
     m: &DMatrix<f64>,
 ) -> Result<Modes, ModesError> {
-    const SIGMA: f64 = -1.0;
+    // Far below zero compared with the solver's ε·λmax round-off (a few rad²/s² for
+    // thesis-scale meshes), so rigid-body and elastic modes cannot mix.
+    const SIGMA: f64 = -1.0e4;
     let r = s.rigid_body_modes();
     let mr = m * &r;
     let rmr = r.transpose() * &mr;
