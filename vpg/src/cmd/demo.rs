@@ -15,6 +15,10 @@ use serde_json::{Value, json};
 
 use crate::cli::{CliError, GlobalArgs, print_json, write_atomic};
 
+/// The demo's car: the default car with its front LCAs flexible (Craig-Bampton reduced), so the
+/// run logs the LCA modal coordinates that stress recovery needs.
+const DEMO_CAR_TOML: &str = include_str!("../../../vehicles/c_segment_sedan_flexible_lca.toml");
+
 #[derive(clap::Args, Debug)]
 pub struct DemoArgs {
     /// Report folder (created; existing files in it are replaced).
@@ -208,10 +212,18 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
     )?;
 
     // 2. The default car.
-    progress.step("model: building the default car");
+    progress.step("model: building the default car with flexible LCAs");
     let model = out.join("car.vpgm");
+    let config = out.join("car.toml");
+    write_atomic(&config, DEMO_CAR_TOML.as_bytes())?;
     vpg(
-        &["model", "build", "--default", "-o", &path_str(&model)],
+        &[
+            "model",
+            "build",
+            &path_str(&config),
+            "-o",
+            &path_str(&model),
+        ],
         false,
     )?;
     let (info, _) = vpg(&["model", "info", &path_str(&model)], false)?;
@@ -232,6 +244,7 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
 
     // 3. Rig runs, 4. stress and damage of the left LCA, per road.
     let mut runs = Vec::new();
+    let mut notes: Vec<String> = Vec::new();
     let mut any_safe_stop = false;
     for &(r, ref csv, _) in &roads {
         progress.step(&format!("rig run ({clock} clock): {}", r.title));
@@ -239,29 +252,47 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
         // Leave a car length of road after the end of the run.
         let duration_s = ((r.length_m - 10.0) / speed_mps).max(1.0);
         let dur = format!("{duration_s:.3}");
-        let (run, code) = vpg(
-            &[
-                "rig",
-                "run",
-                "--model",
-                &path_str(&model),
-                "--road",
-                &path_str(csv),
-                "--speed-kmh",
-                &speed,
-                "--duration",
-                &dur,
-                "--log",
-                &path_str(&log),
-                "--bus",
-                "loopback",
-                "--clock",
-                clock,
-                "--seed",
-                &seed,
-            ],
-            true,
-        )?;
+        let rig_run = |clock: &str| {
+            vpg(
+                &[
+                    "rig",
+                    "run",
+                    "--model",
+                    &path_str(&model),
+                    "--road",
+                    &path_str(csv),
+                    "--speed-kmh",
+                    &speed,
+                    "--duration",
+                    &dur,
+                    "--log",
+                    &path_str(&log),
+                    "--bus",
+                    "loopback",
+                    "--clock",
+                    clock,
+                    "--seed",
+                    &seed,
+                ],
+                true,
+            )
+        };
+        let (mut run, mut code) = rig_run(clock)?;
+        // A shared machine that cannot keep the 1 ms deadlines trips the overrun watchdog, as
+        // it must on a rig. In auto mode the demo then runs that road on the stepped clock and
+        // says so, rather than reporting a rig fault that is the machine's.
+        let only_overruns = run["faults"]
+            .as_array()
+            .is_some_and(|f| !f.is_empty() && f.iter().all(|x| x["kind"] == "overrun_burst"));
+        if code == 1 && only_overruns && a.clock == DemoClock::Auto && clock == "realtime" {
+            let note = format!(
+                "{}: the realtime run overran ({} overruns, latency p99.9 {} µs) and tripped the \
+                 overrun watchdog; rerun on the stepped clock",
+                r.title, run["overruns"], run["latency_us"]["p999"]
+            );
+            notes.push(note);
+            (run, code) = rig_run("stepped")?;
+        }
         any_safe_stop |= code == 1;
 
         progress.step(&format!("stress and damage of the left LCA: {}", r.title));
@@ -310,6 +341,7 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
         psd: &psd,
         info: &info,
         lca: lca.as_deref(),
+        notes: &notes,
         runs: &runs,
         elapsed_s: t0.elapsed().as_secs_f64(),
     });
@@ -319,6 +351,7 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let summary = json!({
         "report": path_str(&index),
         "clock": clock,
+        "notes": notes,
         "iso_class": psd["iso_class"],
         "component": lca,
         "runs": runs.iter().map(|(r, run, stress, _, log)| json!({
@@ -337,6 +370,9 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
     } else {
         println!("vpg demo: report written to {}", index.display());
         println!("  clock: {clock_note}");
+        for n in &notes {
+            println!("  note: {n}");
+        }
         println!(
             "  rough road: ISO class {} (w = {:.2})",
             psd["iso_class"].as_str().unwrap_or("?"),
@@ -529,6 +565,7 @@ struct ReportData<'a> {
     psd: &'a Value,
     info: &'a Value,
     lca: Option<&'a str>,
+    notes: &'a [String],
     runs: &'a [(&'a RoadCase, Value, Option<Value>, TirePictures, PathBuf)],
     elapsed_s: f64,
 }
@@ -565,6 +602,9 @@ fn report_html(d: &ReportData) -> String {
         esc(d.clock_note),
         d.elapsed_s
     ));
+    for n in d.notes {
+        h.push_str(&format!("<p><b>Note:</b> {}</p>", esc(n)));
+    }
     h.push_str("<h2>1. Roads</h2><p>Class C hybrid rough road (Gaussian + Laplace moving average, seed thesis \
                 section 4.6.1.1), pothole and 90 mm curb (section 4.7), written as OpenCRG and CSV tracks in \
                 <code>roads/</code>.</p>");
@@ -581,7 +621,9 @@ fn report_html(d: &ReportData) -> String {
         "<img src=\"pictures/psd_rough_c.png\" alt=\"PSD of the rough road over the ISO classes\">",
     );
 
-    h.push_str("<h2>2. The modal car</h2>");
+    h.push_str("<h2>2. The modal car</h2><p>The default C-segment sedan (MacPherson front, twist-beam \
+                rear) with its front LCAs flexible: FE solids reduced by Craig-Bampton and orthogonalized \
+                (seed chapter 2); config in <code>car.toml</code>, model in <code>car.vpgm</code>.</p>");
     h.push_str(&format!(
         "<p>{} system modes. Components:</p><table><tr><th>component</th><th>modes</th><th>DOF</th><th>first frequencies (Hz)</th></tr>",
         num(&d.info["modes"], 0)
