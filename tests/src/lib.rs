@@ -41,3 +41,58 @@ pub fn vpg_bin() -> std::path::PathBuf {
     );
     bin
 }
+
+/// Runs the `vpg` binary: (exit code, stdout, stderr).
+pub fn run_vpg(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(vpg_bin())
+        .args(args)
+        .output()
+        .expect("run vpg");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A fresh, empty scratch folder for one test (`vpg-<group>-<name>-<pid>` in the temp dir).
+pub fn scratch_dir(group: &str, name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("vpg-{group}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Writes the small reference car the rig tests share (the 7-DOF car with 24 synthetic
+/// flexible modes) as `car.vpgm` in `d`.
+pub fn write_small_car(d: &std::path::Path) -> std::path::PathBuf {
+    use rt_core::{model::TireParams, synth};
+    let model = synth::full_car(
+        &synth::CarParams::default(),
+        &TireParams::default(),
+        24,
+        true,
+        1,
+    );
+    let m = d.join("car.vpgm");
+    std::fs::write(&m, model.encode().unwrap()).unwrap();
+    m
+}
+
+/// Writes a CSV road track (`u_m,z_m`, 10 mm spacing, `n` samples from u = 0) with heights
+/// `z(u)` as `file` in `d`.
+pub fn write_track(
+    d: &std::path::Path,
+    file: &str,
+    n: usize,
+    z: impl Fn(f64) -> f64,
+) -> std::path::PathBuf {
+    let mut csv = String::from("u_m,z_m\n");
+    for i in 0..n {
+        let u = i as f64 * 0.01;
+        csv.push_str(&format!("{u},{}\n", z(u)));
+    }
+    let r = d.join(file);
+    std::fs::write(&r, csv).unwrap();
+    r
+}

@@ -4,37 +4,17 @@
 //! with the fault reported; the budget, DBC and bad inputs through the CLI.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-use rt_core::model::TireParams;
-use rt_core::synth;
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vpg-rig-modes-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    tests::scratch_dir("rig-modes", name)
 }
 
 /// A small car (24 modes) and a 30 m track with a 40 mm bump at 9 m; road and hil rigs for it.
 fn inputs(d: &Path) -> (PathBuf, PathBuf, PathBuf) {
-    let model = synth::full_car(
-        &synth::CarParams::default(),
-        &TireParams::default(),
-        24,
-        true,
-        1,
-    );
-    let m = d.join("car.vpgm");
-    std::fs::write(&m, model.encode().unwrap()).unwrap();
-    let mut csv = String::from("u_m,z_m\n");
-    for i in 0..3000 {
-        let u = i as f64 * 0.01;
-        let z = if (9.0..9.5).contains(&u) { 0.04 } else { 0.0 };
-        csv.push_str(&format!("{u},{z}\n"));
-    }
-    let r = d.join("bump.csv");
-    std::fs::write(&r, csv).unwrap();
+    let m = tests::write_small_car(d);
+    let r = tests::write_track(d, "bump.csv", 3000, |u| {
+        if (9.0..9.5).contains(&u) { 0.04 } else { 0.0 }
+    });
     let hil = d.join("hil.toml");
     std::fs::write(
         &hil,
@@ -44,14 +24,7 @@ fn inputs(d: &Path) -> (PathBuf, PathBuf, PathBuf) {
     (m, r, hil)
 }
 
-fn vpg(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(tests::vpg_bin()).args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
+use tests::run_vpg as vpg;
 
 fn run(m: &Path, r: &Path, log: &Path, extra: &[&str]) -> (i32, serde_json::Value, String) {
     let mut args = vec![

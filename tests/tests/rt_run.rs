@@ -3,47 +3,19 @@
 //! file named, no log left behind).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-use rt_core::model::TireParams;
-use rt_core::synth;
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vpg-rt-run-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    tests::scratch_dir("rt-run", name)
 }
 
 fn write_inputs(d: &Path) -> (PathBuf, PathBuf) {
-    let model = synth::full_car(
-        &synth::CarParams::default(),
-        &TireParams::default(),
-        24,
-        true,
-        1,
-    );
-    let m = d.join("car.vpgm");
-    std::fs::write(&m, model.encode().unwrap()).unwrap();
+    let m = tests::write_small_car(d);
     // A 90 mm curb at u = 9 m on a 30 m track, 10 mm spacing.
-    let mut csv = String::from("u_m,z_m\n");
-    for i in 0..3000 {
-        let u = i as f64 * 0.01;
-        csv.push_str(&format!("{u},{}\n", if u >= 9.0 { 0.09 } else { 0.0 }));
-    }
-    let r = d.join("curb.csv");
-    std::fs::write(&r, csv).unwrap();
+    let r = tests::write_track(d, "curb.csv", 3000, |u| if u >= 9.0 { 0.09 } else { 0.0 });
     (m, r)
 }
 
-fn vpg(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(tests::vpg_bin()).args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
+use tests::run_vpg as vpg;
 
 fn rig_run(m: &Path, r: &Path, log: &Path, tire: &str) -> (i32, String, String) {
     vpg(&[

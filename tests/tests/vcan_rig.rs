@@ -13,37 +13,19 @@ use std::time::{Duration, Instant};
 
 use can_dbc::{Dbc, MessageId, ValueType};
 use rig_io::canopen::{Message, PdoReceiver};
-use rt_core::model::TireParams;
-use rt_core::synth;
 
 /// The tests share one interface and the rig's COB-IDs: one at a time.
 static BUS: Mutex<()> = Mutex::new(());
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vpg-vcan-rig-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    tests::scratch_dir("vcan-rig", name)
 }
 
 fn inputs(d: &Path) -> (PathBuf, PathBuf) {
-    let model = synth::full_car(
-        &synth::CarParams::default(),
-        &TireParams::default(),
-        24,
-        true,
-        1,
-    );
-    let m = d.join("car.vpgm");
-    std::fs::write(&m, model.encode().unwrap()).unwrap();
-    let mut csv = String::from("u_m,z_m\n");
-    for i in 0..2000 {
-        let u = i as f64 * 0.01;
-        let z = if (5.0..5.5).contains(&u) { 0.03 } else { 0.0 };
-        csv.push_str(&format!("{u},{z}\n"));
-    }
-    let r = d.join("bump.csv");
-    std::fs::write(&r, csv).unwrap();
+    let m = tests::write_small_car(d);
+    let r = tests::write_track(d, "bump.csv", 2000, |u| {
+        if (5.0..5.5).contains(&u) { 0.03 } else { 0.0 }
+    });
     (m, r)
 }
 
