@@ -139,6 +139,8 @@ fn exec_run(
     let names = exec::channel_names(model, 4);
     let header = LogHeader {
         model: model.name.clone(),
+        model_crc32: 0,
+        model_format_version: rt_core::model::FORMAT_VERSION,
         tire: tire.as_str().into(),
         clock: clock.as_str().into(),
         seed: 1,

@@ -469,6 +469,8 @@ mod tests {
         let names = channel_names(&model, 4);
         let header = LogHeader {
             model: model.name.clone(),
+            model_crc32: 0,
+            model_format_version: crate::model::FORMAT_VERSION,
             tire: "point".into(),
             clock: clock.as_str().into(),
             seed: 1,
@@ -558,9 +560,9 @@ mod tests {
             assert_eq!(crc, want, "{name} log checksum");
         }
     }
-    const GOLDEN_POINT: u32 = 0xb592_6775;
-    const GOLDEN_RING: u32 = 0xb423_6a38;
-    const GOLDEN_FLEX: u32 = 0x1d8a_6e21;
+    const GOLDEN_POINT: u32 = 0xe88e_ee87;
+    const GOLDEN_RING: u32 = 0xe93f_e3ca;
+    const GOLDEN_FLEX: u32 = 0x4096_e7d3;
 
     #[test]
     fn realtime_clock_runs_and_reports_latency() {

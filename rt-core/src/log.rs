@@ -17,8 +17,12 @@ use alloc::string::String;
 use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
 
+use crate::model::Model;
+
 pub const MAGIC: [u8; 8] = *b"VPGLOG\0\0";
-pub const FORMAT_VERSION: u32 = 1;
+/// Version 2: the header carries the model's identity (file checksum, format version, per
+/// component name, mode count and data checksum).
+pub const FORMAT_VERSION: u32 = 2;
 /// Channel values per message.
 pub const CHANNEL_CHUNK: usize = 32;
 /// Modal coordinates per message.
@@ -52,10 +56,72 @@ pub enum LogMsg {
     },
 }
 
+/// A flexible component of the model the log was written with.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ComponentIdentity {
+    pub name: String,
+    /// Its number of orthogonalized modes (rows of `η = map · q`).
+    pub modes: u32,
+    /// [`Component::data_crc32`](crate::model::Component::data_crc32).
+    pub data_crc32: u32,
+}
+
+impl ComponentIdentity {
+    /// The identities of every component of `model`, in model order.
+    pub fn of_model(model: &Model) -> Vec<Self> {
+        model
+            .components
+            .iter()
+            .map(|c| Self {
+                name: c.name.clone(),
+                modes: c.modes as u32,
+                data_crc32: c.data_crc32(),
+            })
+            .collect()
+    }
+}
+
+/// Why a model is not the one a log was written with.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ModelMismatch {
+    #[error(
+        "the log was written with model {log_name:?} of checksum {log_crc32:#010x}, the model given is {model_name:?} of checksum {model_crc32:#010x}"
+    )]
+    Checksum {
+        log_name: String,
+        log_crc32: u32,
+        model_name: String,
+        model_crc32: u32,
+    },
+    #[error(
+        "the log was written with a model file of format version {log}, the model given has version {model}"
+    )]
+    FormatVersion { log: u32, model: u32 },
+    #[error("the log knows no component {name:?} (its components: {known})")]
+    UnknownComponent { name: String, known: String },
+    #[error(
+        "component {name:?}: the log says {log_modes} modes and data checksum {log_crc32:#010x}, the model has {model_modes} modes and {model_crc32:#010x}"
+    )]
+    Component {
+        name: String,
+        log_modes: u32,
+        log_crc32: u32,
+        model_modes: u32,
+        model_crc32: u32,
+    },
+    #[error("the log holds {log} system modal coordinates per cycle, the model has {model} modes")]
+    Modes { log: u32, model: u32 },
+}
+
 /// What the log is about: written first.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LogHeader {
     pub model: String,
+    /// The model checksum ([`crate::model::file_crc32`]: the CRC-32 the model file stores for
+    /// its payload); 0 for a model that never was a file (tests, benchmarks).
+    pub model_crc32: u32,
+    /// Format version of that model file ([`crate::model::FORMAT_VERSION`] when written).
+    pub model_format_version: u32,
     pub tire: String,
     pub clock: String,
     pub seed: u64,
@@ -65,8 +131,70 @@ pub struct LogHeader {
     pub channels: Vec<String>,
     /// Number of system modal coordinates logged per cycle (0: not logged).
     pub modes: u32,
-    /// Components of the model: name and its number of modes (`η = map · q` offline).
-    pub components: Vec<(String, u32)>,
+    /// Components of the model (`η = map · q` offline).
+    pub components: Vec<ComponentIdentity>,
+}
+
+impl LogHeader {
+    /// Checks that `model`, loaded from a file whose checksum is `model_file_crc32`
+    /// ([`crate::model::file_crc32`]), is the model this log was written with: the same file
+    /// checksum and format version and, if `component` is given, that component with the same
+    /// mode count and data. A log written with `--no-modes` (0 modal coordinates) passes the
+    /// identity check; whoever needs the coordinates checks [`LogHeader::modes`] too.
+    pub fn check_model(
+        &self,
+        model: &Model,
+        model_file_crc32: u32,
+        component: Option<&str>,
+    ) -> Result<(), ModelMismatch> {
+        if self.model_crc32 != model_file_crc32 {
+            return Err(ModelMismatch::Checksum {
+                log_name: self.model.clone(),
+                log_crc32: self.model_crc32,
+                model_name: model.name.clone(),
+                model_crc32: model_file_crc32,
+            });
+        }
+        if self.model_format_version != crate::model::FORMAT_VERSION {
+            return Err(ModelMismatch::FormatVersion {
+                log: self.model_format_version,
+                model: crate::model::FORMAT_VERSION,
+            });
+        }
+        if self.modes != 0 && self.modes as usize != model.n_modes() {
+            return Err(ModelMismatch::Modes {
+                log: self.modes,
+                model: model.n_modes() as u32,
+            });
+        }
+        if let Some(name) = component {
+            let Some(l) = self.components.iter().find(|c| c.name == name) else {
+                let known: Vec<&str> = self.components.iter().map(|c| c.name.as_str()).collect();
+                return Err(ModelMismatch::UnknownComponent {
+                    name: name.into(),
+                    known: if known.is_empty() {
+                        "none".into()
+                    } else {
+                        known.join(", ")
+                    },
+                });
+            };
+            // A component the model lacks is the caller's error to word; compare if present.
+            if let Some(c) = model.components.iter().find(|c| c.name == name) {
+                let crc = c.data_crc32();
+                if l.modes as usize != c.modes || l.data_crc32 != crc {
+                    return Err(ModelMismatch::Component {
+                        name: name.into(),
+                        log_modes: l.modes,
+                        log_crc32: l.data_crc32,
+                        model_modes: c.modes as u32,
+                        model_crc32: crc,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// One frame's content.
@@ -161,7 +289,10 @@ pub fn encode_frame(rec: &Record, out: &mut Vec<u8>) {
 pub enum LogError {
     #[error("log: not a vpg log (bad magic at offset 0)")]
     BadMagic,
-    #[error("log: format version {found}, this build reads {expected}")]
+    #[error(
+        "log: format version {found} at offset 8, this build reads version {expected}{}",
+        if *found < *expected { " (an older vpg wrote it: record the run again)" } else { " (a newer vpg wrote it)" }
+    )]
     Version { found: u32, expected: u32 },
     #[error("log: no header frame at offset 12 ({0})")]
     NoHeader(String),
@@ -564,6 +695,8 @@ mod tests {
     fn header() -> LogHeader {
         LogHeader {
             model: "m".into(),
+            model_crc32: 0,
+            model_format_version: crate::model::FORMAT_VERSION,
             tire: "point".into(),
             clock: "stepped".into(),
             seed: 1,
@@ -626,6 +759,80 @@ mod tests {
         let p = parse(&bad).unwrap();
         assert!(p.torn_at.is_some());
         assert_eq!(parse(b"not a log at all").unwrap_err(), LogError::BadMagic);
+    }
+
+    #[test]
+    fn the_header_ties_a_log_to_its_model_file() {
+        use crate::model::{FORMAT_VERSION as MODEL_VERSION, TireParams, file_crc32};
+        let model = crate::synth::full_car(
+            &crate::synth::CarParams::default(),
+            &TireParams::default(),
+            24,
+            true,
+            1,
+        );
+        assert!(!model.components.is_empty());
+        let bytes = model.encode().unwrap();
+        let crc = file_crc32(&bytes).unwrap();
+        // The stored checksum is the CRC-32 of the payload after the 24-byte header.
+        assert_eq!(crc, crate::crc32::crc32(&bytes[24..]));
+        assert_eq!(file_crc32(&bytes[..23]), None);
+        let mut h = header();
+        h.model = model.name.clone();
+        h.model_crc32 = crc;
+        h.modes = model.n_modes() as u32;
+        h.components = ComponentIdentity::of_model(&model);
+        let name = model.components[0].name.clone();
+        assert_eq!(h.check_model(&model, crc, Some(&name)), Ok(()));
+        // The identity survives the file round trip.
+        let (logger, _sink) = Logger::start(Vec::new(), h.clone(), 16).unwrap();
+        let (log, _) = logger.finish(0, 0, "completed").unwrap();
+        assert_eq!(parse(&log).unwrap().header, h);
+        // Another model file (one changed mode frequency): refused by checksum, naming both.
+        let mut other = model.clone();
+        other.modes[3].frequency_hz *= 1.01;
+        let other_crc = file_crc32(&other.encode().unwrap()).unwrap();
+        assert_ne!(other_crc, crc);
+        let e = h.check_model(&other, other_crc, None).unwrap_err();
+        assert!(
+            matches!(e, ModelMismatch::Checksum { log_crc32, model_crc32, .. }
+            if log_crc32 == crc && model_crc32 == other_crc)
+        );
+        assert!(alloc::format!("{e}").contains(&alloc::format!("{crc:#010x}")));
+        // A component whose stress data differ, with the file checksum matching (a log
+        // header edited by hand or a forged file): caught by the component checksum.
+        let mut changed = model.clone();
+        changed.components[0].map[0] += 1e-6;
+        assert_ne!(
+            changed.components[0].data_crc32(),
+            model.components[0].data_crc32()
+        );
+        assert!(matches!(
+            h.check_model(&changed, crc, Some(&name)),
+            Err(ModelMismatch::Component { .. })
+        ));
+        assert!(matches!(
+            h.check_model(&model, crc, Some("no_such_part")),
+            Err(ModelMismatch::UnknownComponent { .. })
+        ));
+        let mut old = h.clone();
+        old.model_format_version = MODEL_VERSION + 1;
+        assert!(matches!(
+            old.check_model(&model, crc, None),
+            Err(ModelMismatch::FormatVersion { .. })
+        ));
+        // A log of the previous format version is refused with a clear error.
+        let mut v1 = log.clone();
+        v1[8..12].copy_from_slice(&1u32.to_le_bytes());
+        let e = parse(&v1).unwrap_err();
+        assert_eq!(
+            e,
+            LogError::Version {
+                found: 1,
+                expected: FORMAT_VERSION
+            }
+        );
+        assert!(alloc::format!("{e}").contains("older vpg"), "{e}");
     }
 
     #[test]

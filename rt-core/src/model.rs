@@ -355,6 +355,40 @@ pub enum ModelError {
     Invalid { field: String, reason: String },
 }
 
+/// The model checksum: the CRC-32 (IEEE) of the model file's payload, as the file stores it
+/// at bytes 20..24. [`Model::decode`] verifies it, so for a file that decodes this is the
+/// checksum of every byte of the model; run logs record it to tie a log to its model file.
+/// `None` when `bytes` is too short to hold a header or is not a model file.
+pub fn file_crc32(bytes: &[u8]) -> Option<u32> {
+    if bytes.len() < HEADER_LEN || bytes[..8] != MAGIC {
+        return None;
+    }
+    Some(u32::from_le_bytes([
+        bytes[20], bytes[21], bytes[22], bytes[23],
+    ]))
+}
+
+impl Component {
+    /// CRC-32 of the component's data as little-endian bytes, in this order: mode
+    /// frequencies (f64), the map `η = map · q` (f64), node coordinates (f64) and stress
+    /// shapes (f32). Identifies a component independently of the rest of the model.
+    pub fn data_crc32(&self) -> u32 {
+        let mut c = crate::crc32::Crc32::new();
+        for v in self
+            .frequencies_hz
+            .iter()
+            .chain(&self.map)
+            .chain(&self.nodes_m)
+        {
+            c.update(&v.to_le_bytes());
+        }
+        for v in &self.stress_shapes {
+            c.update(&v.to_le_bytes());
+        }
+        c.finish()
+    }
+}
+
 impl Model {
     pub fn n_modes(&self) -> usize {
         self.modes.len()

@@ -91,6 +91,8 @@ fn run(model: &Model, tire: TireKind, cycles: u64, sup: &mut dyn Supervisor) -> 
     let names = exec::channel_names(model, 4);
     let header = LogHeader {
         model: model.name.clone(),
+        model_crc32: 0,
+        model_format_version: rt_core::model::FORMAT_VERSION,
         tire: tire.as_str().into(),
         clock: "stepped".into(),
         seed: 1,

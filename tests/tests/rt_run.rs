@@ -83,6 +83,35 @@ fn rig_run_loopback_logs_every_cycle_and_stepped_runs_are_bit_identical() {
     );
     assert_eq!(i["components"].as_array().unwrap().len(), 6);
     assert_eq!(i["modes"], 31);
+    // The log names its model file by the checksum the file stores for its payload (the
+    // CRC-32 of the bytes after the 24-byte header), and each component by its data.
+    let model_bytes = std::fs::read(&m).unwrap();
+    assert_eq!(
+        i["model_crc32"].as_u64().unwrap(),
+        rt_core::crc32::crc32(&model_bytes[24..]) as u64
+    );
+    assert_eq!(i["model_format_version"], rt_core::model::FORMAT_VERSION);
+    assert_eq!(i["log_format_version"], rt_core::log::FORMAT_VERSION);
+    let model = rt_core::model::Model::decode(&model_bytes).unwrap();
+    for (c, mc) in i["components"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(&model.components)
+    {
+        assert_eq!(c["name"], mc.name.as_str());
+        assert_eq!(c["modes"].as_u64().unwrap(), mc.modes as u64);
+        assert_eq!(c["data_crc32"].as_u64().unwrap(), mc.data_crc32() as u64);
+    }
+    let (code, human, _) = vpg(&["log", "info", la.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(
+        human.contains(&format!(
+            "checksum {:#010x}",
+            rt_core::crc32::crc32(&model_bytes[24..])
+        )),
+        "{human}"
+    );
 
     let csv = d.join("a.csv");
     let (code, _, err) = vpg(&[

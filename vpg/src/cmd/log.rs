@@ -1,5 +1,6 @@
-//! `vpg log`: reading run logs. `info` says what a log holds and whether it is complete
-//! (a run killed mid-write leaves a torn tail, reported with its offset); `export` writes
+//! `vpg log`: reading run logs. `info` says what a log holds (which model file wrote it, by
+//! checksum) and whether it is complete (a run killed mid-write leaves a torn tail, reported
+//! with its offset); `export` writes
 //! the per-cycle channels of every complete cycle as CSV or as an RPC III time history.
 
 use std::io::Write;
@@ -67,7 +68,7 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .header
         .components
         .iter()
-        .map(|(n, m)| json!({"name": n, "modes": m}))
+        .map(|c| json!({"name": c.name, "modes": c.modes, "data_crc32": c.data_crc32}))
         .collect();
     let torn = p
         .torn_at
@@ -84,6 +85,9 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "events": s.events,
             "torn_tail": torn,
             "model": p.header.model,
+            "model_crc32": p.header.model_crc32,
+            "model_format_version": p.header.model_format_version,
+            "log_format_version": rt_core::log::FORMAT_VERSION,
             "tire": p.header.tire,
             "clock": p.header.clock,
             "seed": p.header.seed,
@@ -100,8 +104,15 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
             p.header.modes
         );
         println!(
-            "  model {:?}, tire {}, clock {}, seed {}",
-            p.header.model, p.header.tire, p.header.clock, p.header.seed
+            "  model {:?} (checksum {:#010x}, model format {}), log format {}",
+            p.header.model,
+            p.header.model_crc32,
+            p.header.model_format_version,
+            rt_core::log::FORMAT_VERSION
+        );
+        println!(
+            "  tire {}, clock {}, seed {}",
+            p.header.tire, p.header.clock, p.header.seed
         );
         println!(
             "  complete: {}, dropped messages: {}, events: {}",
@@ -110,8 +121,11 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
         if let Some((off, why)) = &p.torn_at {
             println!("  torn tail at byte {off}: {why} (everything before it is intact)");
         }
-        for (n, m) in &p.header.components {
-            println!("  component {n}: {m} modes");
+        for c in &p.header.components {
+            println!(
+                "  component {}: {} modes, data checksum {:#010x}",
+                c.name, c.modes, c.data_crc32
+            );
         }
     }
     Ok(())

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand, ValueEnum};
 use rt_core::exec::{self, ClockKind, ExecConfig, RunState};
 use rt_core::io::{OperatorCommand, Supervisor};
-use rt_core::log::{LogHeader, Logger};
+use rt_core::log::{ComponentIdentity, LogHeader, Logger};
 use rt_core::model::Model;
 use rt_core::plant::{DT_S, Plant, PlantConfig, SpeedProfile};
 use rt_core::road::RoadGrid;
@@ -179,6 +179,9 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let log_modes = !a.no_modes;
     let header = LogHeader {
         model: model.name.clone(),
+        // Decode verified it: the checksum of every byte of the model.
+        model_crc32: rt_core::model::file_crc32(&model_bytes).unwrap_or(0),
+        model_format_version: rt_core::model::FORMAT_VERSION,
         tire: tire.as_str().into(),
         clock: clock.as_str().into(),
         seed: a.seed,
@@ -186,11 +189,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         speed_mps,
         channels: names.clone(),
         modes: if log_modes { model.n_modes() as u32 } else { 0 },
-        components: model
-            .components
-            .iter()
-            .map(|c| (c.name.clone(), c.modes as u32))
-            .collect(),
+        components: ComponentIdentity::of_model(&model),
     };
     // The log is written in place: it is crash-safe by construction (framed, checksummed,
     // footer last), so a killed run leaves a log that `vpg log info` reports as incomplete.

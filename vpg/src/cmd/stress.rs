@@ -116,9 +116,14 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 }
             ))
         })?;
-    match h.components.iter().find(|(n, _)| *n == comp.name) {
-        Some((_, m)) if *m as usize == comp.modes => {}
-        Some((_, m)) => {
+    match h
+        .components
+        .iter()
+        .find(|c| c.name == comp.name)
+        .map(|c| c.modes)
+    {
+        Some(m) if m as usize == comp.modes => {}
+        Some(m) => {
             return Err(CliError::Input(format!(
                 "{}: component {} has {m} modes in the log but {} in the model",
                 a.log.display(),
