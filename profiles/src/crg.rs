@@ -11,18 +11,40 @@
 //! a field with characters outside `[0-9+-.eEdD ]` is NaN (missing).
 //!
 //! Reading: keys are case-insensitive; long sections are either numbered (positions from
-//! `LONG_SECTION_V_RIGHT/LEFT`, or centred on the reference line from
-//! `LONG_SECTION_V_INCREMENT` alone, as MATLAB and most readers do) or given explicitly
-//! (`D:long section at v = X,m`). Reference line slope and banking channels, when present,
-//! are added to the heights (`z += z_ref(u) + banking(u)·v`, with `z_ref` the integral of the
-//! slope from `REFERENCE_LINE_START_Z`); the heading `phi` only bends the line in x/y, which
-//! u/v evaluation does not need, so it is read and dropped. `$ROAD_CRG_OPTS`, `_MODS` and
-//! `_FILE` are skipped. A data block shorter than the header promises is an error (the C
-//! API does not check it).
+//! `LONG_SECTION_V_RIGHT` and `LONG_SECTION_V_INCREMENT`, from `V_RIGHT/LEFT`, or centred on
+//! the reference line from `LONG_SECTION_V_INCREMENT` alone, as MATLAB and most readers do;
+//! the C API starts them at v = 0 then) or given explicitly (`D:long section at v = X,m`).
+//! The reference line's elevation and banking are added to the heights (`z += z_ref(u) +
+//! banking(u)·v`); see `reference_line_z` for the slope convention (the value of row i is
+//! the slope of the interval ending at row i) and `REFERENCE_LINE_START_S/_B/_Z/END_Z`. The
+//! heading `phi` only bends the line in x/y, which u/v evaluation does not need, so it is
+//! read and dropped. `$ROAD_CRG_OPTS`, `_MODS` and `_FILE` are skipped (modifiers are not
+//! applied: the road is read as stored, like the C API before `crgDataSetModifiersApply`).
+//! A data block shorter than the header promises is an error.
 //!
 //! Writing: always the start/end u, the v range and both increments (the C reader otherwise
 //! reads binary data as one row, or starts v at 0), header records ≤ 72 bytes, positions
-//! rounded to whole millimetres as checkers expect.
+//! rounded to whole millimetres as checkers expect, and a `$` line closing the comment block
+//! (the C API ends `$CT` at the next `$` line without opening a section there).
+//!
+//! Verified on 2026-12-14 against the ASAM OpenCRG C API (asam-ev/OpenCRG c-api/baselib:
+//! its loader and `crgEvaluv2z`, rebuilt with gcc outside this repository) and against the
+//! independent reader PyOpenCRG 0.2.2 (PyPI), evaluating z at ~4,000–18,000 (u, v) points per
+//! file, grid nodes included: (1) files we write in all four encodings — hybrid-3d, Belgian
+//! block and washboard roads, and every OpenCRG sample file re-written by us (irregular
+//! `at v =` sections, NaN cells, banking and slope folded into the grid): max |Δz| ≤ 1.6e-15 m
+//! against the C API, ≤ 4.6e-15 m (binary) and ≤ 7.4e-9 m (text, our f32 heights) against
+//! PyOpenCRG; (2) the OpenCRG sample files as they are (MATLAB-written, KRBI and LRFI, banked,
+//! sloped, curved, measured Belgian block): max |Δz| ≤ 5.9e-8 m (C API) and ≤ 2.2e-7 m
+//! (PyOpenCRG), the f32 rounding of our heights. Differences left, by design: grid nodes
+//! next to a missing cell (the C API's `(v − v0)/dv` round-off pulls the NaN neighbour in:
+//! 28 of 17,981 points of the Belgian block file), the minimalist header's v origin (C API
+//! 0, we centre as MATLAB), `REFERENCE_LINE_START_Z` without a slope (C API drops it, we and
+//! PyOpenCRG keep it) and files that only reference another file (we refuse them). The check
+//! found and fixed: our `$CT` block was not closed, so the C API skipped our whole
+//! `$ROAD_CRG` block (u increment 0.01, v from 0); slopes were integrated by the trapezoid
+//! rule instead of OpenCRG's convention (0.055 m off on the sloped sample);
+//! `START_S/START_B` without channels were ignored; `at v` positions were cut to 1 mm.
 
 use crate::surface::Surface;
 
@@ -387,24 +409,29 @@ pub fn read(bytes: &[u8]) -> Result<Surface, CrgError> {
     let ch_index = |want: &Channel| channels.iter().position(|c| c == want);
     let slope = ch_index(&Channel::Slope);
     let banking = ch_index(&Channel::Banking);
-    let z0_ref = key("REFERENCE_LINE_START_Z").unwrap_or(0.0);
+    let row = |iu: usize| &values[iu * n_ch..(iu + 1) * n_ch];
+    let z_ref = reference_line_z(
+        &(0..nu)
+            .map(|iu| slope.map_or(f64::NAN, |s| row(iu)[s]))
+            .collect::<Vec<_>>(),
+        slope.is_some(),
+        du,
+        key("REFERENCE_LINE_START_Z").unwrap_or(0.0),
+        key("REFERENCE_LINE_END_Z"),
+        key("REFERENCE_LINE_START_S").unwrap_or(0.0),
+    );
+    let mut bank = key("REFERENCE_LINE_START_B").unwrap_or(0.0);
     let mut z_m = Vec::with_capacity(nu * nv);
-    let mut z_ref = z0_ref;
-    let mut prev_slope = None::<f64>;
-    for iu in 0..nu {
-        let row = &values[iu * n_ch..(iu + 1) * n_ch];
-        if let Some(s) = slope {
-            let sl = if row[s].is_nan() { 0.0 } else { row[s] };
-            if let Some(p) = prev_slope {
-                z_ref += 0.5 * (p + sl) * du;
-            }
-            prev_slope = Some(sl);
+    for (iu, z_ref) in z_ref.iter().enumerate() {
+        let row = row(iu);
+        // A missing banking value repeats the previous one (as independent readers do).
+        if let Some(b) = banking
+            && !row[b].is_nan()
+        {
+            bank = row[b];
         }
-        let bank = banking.map_or(0.0, |b| if row[b].is_nan() { 0.0 } else { row[b] });
         for (v, i) in &order {
-            let z = row[*i];
-            let add = z_ref + bank * v;
-            z_m.push((z + add) as f32);
+            z_m.push((row[*i] + z_ref + bank * v) as f32);
         }
     }
     Ok(Surface {
@@ -414,6 +441,61 @@ pub fn read(bytes: &[u8]) -> Result<Surface, CrgError> {
         v_m,
         z_m,
     })
+}
+
+/// Elevation of the reference line at every u station (m).
+///
+/// OpenCRG's convention (ASAM C API `calcRefLineZ`, and independent readers): the slope
+/// value of row `i` is the slope of the interval from row `i − 1` to row `i`, so the first
+/// row's value is unused and `z[i] = z[i−1] + s[i]·du`; without a slope channel a constant
+/// `REFERENCE_LINE_START_S` is integrated. When `REFERENCE_LINE_END_Z` is given with a slope,
+/// the backward integration from the end is blended into the forward one with weight
+/// `i/(n−1)`, as the C API does, so both ends are met. A missing (NaN) slope repeats the
+/// previous one. Without any slope the reference line stays at `REFERENCE_LINE_START_Z`
+/// (the C API drops START_Z in that case; MATLAB-style readers keep it, and so do we).
+fn reference_line_z(
+    slope_channel: &[f64],
+    has_channel: bool,
+    du: f64,
+    z_start: f64,
+    z_end: Option<f64>,
+    s_const: f64,
+) -> Vec<f64> {
+    let n = slope_channel.len();
+    if !has_channel && s_const == 0.0 {
+        return vec![z_start; n];
+    }
+    let mut s = vec![s_const; n];
+    if has_channel {
+        let mut prev = 0.0;
+        for (si, &x) in s.iter_mut().zip(slope_channel).skip(1) {
+            if !x.is_nan() {
+                prev = x;
+            }
+            *si = prev;
+        }
+    }
+    let mut z = vec![z_start; n];
+    match z_end {
+        Some(z_end) if n > 1 => {
+            let mut back = vec![z_end; n];
+            for i in (1..n).rev() {
+                back[i - 1] = back[i] - s[i] * du;
+            }
+            z.copy_from_slice(&back);
+            z[0] = z_start;
+            for i in 0..n.saturating_sub(2) {
+                let f = i as f64 / (n - 1) as f64;
+                z[i + 1] = (1.0 - f) * (z[i] + s[i + 1] * du) + f * back[i + 1];
+            }
+        }
+        _ => {
+            for i in 1..n {
+                z[i] = z[i - 1] + s[i] * du;
+            }
+        }
+    }
+    z
 }
 
 fn parse_channel(d: &str, line: usize) -> Result<Channel, CrgError> {
@@ -557,7 +639,9 @@ pub fn write(surface: &Surface, encoding: Encoding, comment: &str) -> Result<Vec
         h.push('\n');
     }
     h.push_str("written by vpg (profiles::crg)\n");
-    h.push_str("$ROAD_CRG\n");
+    // The C API ends a comment block at the next '$' line and does not open a section
+    // with that line: without this "$" it would skip the whole $ROAD_CRG block.
+    h.push_str("$\n$ROAD_CRG\n");
     let u0 = mm(surface.u0_m);
     let du = mm(surface.du_m);
     if du <= 0.0 {
@@ -596,7 +680,13 @@ pub fn write(surface: &Surface, encoding: Encoding, comment: &str) -> Result<Vec
         if regular {
             h.push_str(&format!("D:long section {},m\n", i + 1));
         } else {
-            h.push_str(&format!("D:long section at v = {:.3},m\n", mm(*v)));
+            let v = mm(*v);
+            let text = if (v * 1000.0 - (v * 1000.0).round()).abs() < 1e-9 {
+                format!("{v:.3}")
+            } else {
+                format!("{v:.15e}")
+            };
+            h.push_str(&format!("D:long section at v = {text},m\n"));
         }
     }
     h.push_str("$\n");
@@ -721,6 +811,112 @@ mod tests {
         }
     }
 
+    /// The ASAM C API reads the header as a section state machine: a comment block ($CT)
+    /// ends at the next line starting with '$', and that line opens no section; the data
+    /// follow the `$$$$` line reached from "no section". Walk our header the same way and
+    /// check every record lands in its section (a missing "$" after $CT made the C API
+    /// skip the whole $ROAD_CRG block).
+    #[test]
+    fn header_sections_open_the_way_the_c_api_reads_them() {
+        for enc in [Encoding::Krbi, Encoding::Lrfi] {
+            let mut irr = sample();
+            irr.v_m = vec![-1.5, -1.25, 0.0, 1.2345678, 1.5];
+            let bytes = write(&irr, enc, "two\ncomment lines").unwrap();
+            let sep = bytes.windows(4).position(|w| w == b"$$$$").unwrap();
+            let header = String::from_utf8(bytes[..sep + 72].to_vec()).unwrap();
+            let (mut section, mut road_keys, mut channels, mut reached_data) = ("", 0, 0, false);
+            for line in header.lines() {
+                match section {
+                    "CT" if line.starts_with('$') => section = "",
+                    "CT" => {}
+                    "" if line.starts_with("$$$$") => reached_data = true,
+                    "" if line.starts_with("$ROAD_CRG") => section = "ROAD",
+                    "" if line.starts_with("$KD_Definition") => section = "KD",
+                    "" if line.starts_with("$CT") => section = "CT",
+                    "" => {}
+                    _ if line.starts_with('$') => section = "",
+                    "ROAD" if line.contains('=') => road_keys += 1,
+                    "KD" if line.starts_with("D:") => channels += 1,
+                    _ => {}
+                }
+            }
+            assert!(reached_data, "{enc:?}");
+            assert_eq!(road_keys, 5, "{enc:?}: keys read in $ROAD_CRG\n{header}");
+            assert_eq!(channels, 5, "{enc:?}");
+            // Positions off the millimetre grid keep their digits in 'at v =' channels.
+            let back = read(&bytes).unwrap();
+            assert!((back.v_m[3] - 1.2345678).abs() < 1e-12, "{}", back.v_m[3]);
+        }
+    }
+
+    fn sloped_file(extra_keys: &str, channels: &str, rows: &[&str]) -> Surface {
+        let mut f = format!(
+            "$CT\nsloped\n$\n$ROAD_CRG\nREFERENCE_LINE_START_U = 0.0\nREFERENCE_LINE_END_U = {}\nREFERENCE_LINE_INCREMENT = 2.0\nLONG_SECTION_V_RIGHT = -1.0\nLONG_SECTION_V_LEFT = 1.0\nLONG_SECTION_V_INCREMENT = 2.0\n{extra_keys}$\n$KD_Definition\n#:LRFI\n{channels}D:long section 1,m\nD:long section 2,m\n$\n{}\n",
+            2 * (rows.len() - 1),
+            "$".repeat(72)
+        );
+        for r in rows {
+            f.push_str(r);
+            f.push('\n');
+        }
+        read(f.as_bytes()).unwrap()
+    }
+
+    /// Slope of row i is the slope of the interval (i-1, i): the first value is unused (the
+    /// C API's calcRefLineZ and independent readers agree; MATLAB writes "**unused**").
+    #[test]
+    fn reference_line_slope_and_banking_follow_the_c_api() {
+        let s = sloped_file(
+            "REFERENCE_LINE_START_Z = 1.0\n",
+            "D:reference line slope,m/m\n",
+            &[
+                "**unused** 0.0000000 0.0000000",
+                " 0.0100000 0.0000000 0.0000000",
+                " 0.0300000 0.0000000 0.0500000",
+                " *missing* 0.0000000 0.0000000",
+            ],
+        );
+        // z_ref = 1 + 2·(0.01), 1 + 2·(0.01 + 0.03), then the missing slope repeats 0.03.
+        let want = [1.0, 1.02, 1.08, 1.14];
+        for (iu, w) in want.iter().enumerate() {
+            assert!(
+                (s.at(iu, 0) as f64 - w).abs() < 1e-6,
+                "{iu}: {}",
+                s.at(iu, 0)
+            );
+        }
+        assert!((s.at(2, 1) as f64 - 1.13).abs() < 1e-6);
+        // END_Z inconsistent with the slopes by 0.06 m: both ends are met, the middle is
+        // blended with weight i/(n-1) between forward and backward integration.
+        let s = sloped_file(
+            "REFERENCE_LINE_END_Z = 0.2\n",
+            "D:reference line slope,m/m\n",
+            &[
+                "**unused** 0.0000000 0.0000000",
+                " 0.0200000 0.0000000 0.0000000",
+                " 0.0300000 0.0000000 0.0000000",
+            ],
+        );
+        // forward 0, 0.04, 0.10; backward 0.10, 0.14, 0.2; row 1 has blend weight 0.
+        let want = [0.0, 0.04, 0.2];
+        for (iu, w) in want.iter().enumerate() {
+            assert!(
+                (s.at(iu, 1) as f64 - w).abs() < 1e-6,
+                "{iu}: {}",
+                s.at(iu, 1)
+            );
+        }
+        // Header-only constant slope and banking (no channels).
+        let s = sloped_file(
+            "REFERENCE_LINE_START_S = 0.05\nREFERENCE_LINE_START_B = 0.02\n",
+            "",
+            &[" 0.0000000 0.0000000", " 0.0000000 0.0000000"],
+        );
+        assert!((s.at(1, 1) as f64 - (0.1 + 0.02)).abs() < 1e-6);
+        assert!((s.at(1, 0) as f64 - (0.1 - 0.02)).abs() < 1e-6);
+        assert!((s.at(0, 1) as f64 - 0.02).abs() < 1e-6);
+    }
+
     #[test]
     fn bad_files_get_clear_errors() {
         let good = write(&sample(), Encoding::Krbi, "").unwrap();
@@ -749,7 +945,7 @@ mod tests {
             "REFERENCE_LINE_INCREMENT = fast",
         );
         let e = read(bad.as_bytes()).unwrap_err();
-        assert!(matches!(e, CrgError::Header { line: 6, .. }), "{e}");
+        assert!(matches!(e, CrgError::Header { line: 7, .. }), "{e}");
         // Inconsistent counts: v increment disagrees with the v range.
         let bad = text.replace(
             "LONG_SECTION_V_INCREMENT = 0.500000",

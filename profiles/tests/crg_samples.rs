@@ -86,3 +86,23 @@ fn banking_channel_tilts_the_surface() {
     assert!((s.at(2, 0) + 0.0165).abs() < 1e-6);
     assert!((s.at(2, 3) - 0.0111111).abs() < 1e-6);
 }
+
+#[test]
+fn sloped_samples_match_the_asam_c_api() {
+    let Some(dir) = samples() else { return };
+    // Heights the ASAM OpenCRG C API (crgEvaluv2z after crgLoaderReadFile) returns for these
+    // files; the slope of row i belongs to the interval ending at row i.
+    for (file, u, v, z_capi) in [
+        ("handmade_sloped.crg", 11.0, -1.0, 0.627_222_200_4),
+        ("handmade_sloped.crg", 17.0, -1.5, 1.111_111_100_2),
+        ("handmade_curved_banked_sloped.crg", 16.0, 1.0, 1.111),
+        ("handmade_platform.crg", 1.3, 0.2, 1.349_999_964_2),
+    ] {
+        let s = crg::read(&std::fs::read(dir.join(file)).unwrap()).unwrap();
+        let z = s.height_m(u, v);
+        assert!(
+            (z - z_capi).abs() < 1e-6,
+            "{file} ({u}, {v}): {z} vs {z_capi}"
+        );
+    }
+}
