@@ -24,11 +24,12 @@ use crate::io::{
     CycleStatus, Fault, FaultKind, Feedback, OperatorCommand, RigBus, Setpoints, Supervisor,
     Verdict,
 };
-use crate::log::{LogMsg, LogSink};
+use crate::log::{LogEvent, LogSink, event_code};
 use crate::model::Model;
 use crate::plant::{DT_S, Plant};
 use crate::road::RoadGrid;
 use crate::rtos;
+use crate::supervisor::EventKind;
 
 /// Which clock paces the loop.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -111,6 +112,44 @@ pub struct RunReport {
     pub warnings: Vec<String>,
     pub log_dropped: u64,
     pub thread_name: String,
+    /// Every event of the run (faults and supervisor actions) as logged, up to
+    /// [`REPORT_EVENTS`]; the log has them all.
+    pub events: Vec<LogEvent>,
+    /// Events missing from `events` (beyond [`REPORT_EVENTS`], or lost by the supervisor).
+    pub events_lost: u64,
+}
+
+/// Most events a [`RunReport`] lists (the log keeps every one).
+pub const REPORT_EVENTS: usize = 4096;
+
+/// The loop's event path: every fault and supervisor action goes into the log queue with
+/// its cycle (a full queue counts it as dropped) and into the report's preallocated list.
+struct Events<'a> {
+    sink: &'a LogSink,
+    kept: Vec<LogEvent>,
+    not_kept: u64,
+    /// Faults logged so far: the executive and the supervisor both see a bus fault, the
+    /// log gets it once. When full, a later fault may be logged twice: better than lost.
+    faults: heapless::Vec<Fault, 32>,
+}
+
+impl Events<'_> {
+    fn fault(&mut self, f: &Fault) {
+        if self.faults.contains(f) {
+            return;
+        }
+        let _ = self.faults.push(*f);
+        self.event(LogEvent::from_fault(f));
+    }
+    fn event(&mut self, e: LogEvent) {
+        self.sink.push(e.msg());
+        // Within the capacity reserved at start-up: never reallocates.
+        if self.kept.len() < self.kept.capacity() {
+            self.kept.push(e);
+        } else {
+            self.not_kept += 1;
+        }
+    }
 }
 
 /// Names of the per-cycle log channels for a plant built from `model`, in the order
@@ -174,10 +213,6 @@ pub fn fill_channels(p: &Plant, sp: &Setpoints, fb: &Feedback, out: &mut [f64]) 
     }
 }
 
-fn fault_code(k: FaultKind) -> u16 {
-    k as u16
-}
-
 /// Runs the loop on a new thread `vpg-rt` and waits for it. `n_log_channels` is the
 /// length of [`channel_names`].
 pub fn run(
@@ -231,6 +266,8 @@ fn failed_report(why: &str) -> RunReport {
         warnings: vec![why.into()],
         log_dropped: 0,
         thread_name: String::new(),
+        events: Vec::new(),
+        events_lost: 0,
     }
 }
 
@@ -273,6 +310,12 @@ fn rt_thread(
     let mut fb = Feedback::new(n_ch);
     let mut sp = Setpoints::new(n_ch);
     let mut faults: heapless::Vec<Fault, 16> = heapless::Vec::new();
+    let mut ev = Events {
+        sink,
+        kept: Vec::with_capacity(REPORT_EVENTS),
+        not_kept: 0,
+        faults: heapless::Vec::new(),
+    };
     let period_ns = (DT_S * 1e9) as u64;
     let mut overruns = 0u64;
     let mut consecutive = 0u32;
@@ -331,14 +374,15 @@ fn rt_thread(
         };
         if let Some(f) = bus_fault {
             let _ = faults.push(f);
-            sink.push(LogMsg::Event {
-                cycle,
-                code: fault_code(f.kind),
-                channel: f.channel.map(|c| c as i16).unwrap_or(-1),
-                detail: f.detail,
-            });
+            ev.fault(&f);
         }
         let verdict = supervisor.supervise(&status, &fb, &mut sp, bus_fault);
+        while let Some(e) = supervisor.next_event() {
+            match e.kind {
+                EventKind::Fault(f) => ev.fault(&f),
+                _ => ev.event(LogEvent::from_supervisor(&e)),
+            }
+        }
         bus.write(cycle, &sp);
         fill_channels(plant, &sp, &fb, &mut chan);
         sink.channels(cycle, &chan);
@@ -368,13 +412,8 @@ fn rt_thread(
                 if let Some(f) = fault {
                     if !faults.iter().any(|x| x == &f) {
                         let _ = faults.push(f);
-                        sink.push(LogMsg::Event {
-                            cycle: f.cycle,
-                            code: fault_code(f.kind),
-                            channel: f.channel.map(|c| c as i16).unwrap_or(-1),
-                            detail: f.detail,
-                        });
                     }
+                    ev.fault(&f);
                     end_fault = Some(f);
                 }
                 break;
@@ -389,10 +428,20 @@ fn rt_thread(
                 detail: 0,
             };
             let _ = faults.push(f);
+            ev.fault(&f);
             end_fault = Some(f);
             warnings.push("the supervisor did not finish its ramp-down in time".into());
             break;
         }
+    }
+    let lost = supervisor.events_lost();
+    if lost > 0 {
+        ev.event(LogEvent {
+            cycle,
+            code: event_code::EVENTS_LOST,
+            channel: -1,
+            detail: lost.min(u32::MAX as u64) as u32,
+        });
     }
     if let Some((_, leave)) = cfg.loop_hooks {
         leave();
@@ -411,6 +460,8 @@ fn rt_thread(
         warnings,
         log_dropped: sink.dropped(),
         thread_name,
+        events_lost: ev.not_kept + lost,
+        events: ev.kept,
     }
 }
 
@@ -563,6 +614,105 @@ mod tests {
     const GOLDEN_POINT: u32 = 0xe88e_ee87;
     const GOLDEN_RING: u32 = 0xe93f_e3ca;
     const GOLDEN_FLEX: u32 = 0x4096_e7d3;
+
+    /// The safety supervisor's events reach the log as Event records with their cycles,
+    /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the
+    /// limiter on the front pans, then the end of the run ramps to neutral.
+    #[test]
+    fn supervisor_events_are_logged_with_their_cycles() {
+        use crate::log::event_code::*;
+        use crate::supervisor::{ChannelLimits, SafetySupervisor, WatchdogConfig};
+        let model = synth::full_car(
+            &synth::CarParams::default(),
+            &TireParams::default(),
+            0,
+            false,
+            1,
+        );
+        let z = bump_road();
+        let road = RoadGrid::track(0.0, 0.01, &z).unwrap();
+        let mut channels = heapless::Vec::new();
+        for w in 0..4 {
+            channels.push(ChannelRole::WheelPan { wheel: w }).unwrap();
+        }
+        let cfg = PlantConfig {
+            tire: TireKind::Point,
+            speed: SpeedProfile::constant(10.0),
+            start_u_m: 0.0,
+            lateral_offset_m: 0.0,
+            channels,
+        };
+        let mut plant = Plant::new(&model, &cfg, &road).unwrap();
+        let names = channel_names(&model, 4);
+        let header = LogHeader {
+            model: model.name.clone(),
+            model_crc32: 0,
+            model_format_version: crate::model::FORMAT_VERSION,
+            tire: "point".into(),
+            clock: "stepped".into(),
+            seed: 1,
+            dt_s: DT_S,
+            speed_mps: 10.0,
+            channels: names.clone(),
+            modes: 0,
+            components: alloc::vec![],
+        };
+        let (logger, sink) = Logger::start(alloc::vec::Vec::new(), header, 1 << 16).unwrap();
+        let lim = ChannelLimits {
+            neutral_m: 0.0,
+            stroke_m: 0.01,
+            max_velocity_mps: 1.0,
+            max_acceleration_mps2: 100.0,
+            max_force_n: 1e6,
+        };
+        let mut sup =
+            SafetySupervisor::new(&[lim; 4], &[0.0; 4], WatchdogConfig::default(), DT_S).unwrap();
+        let mut bus = FollowerActuator::new(4, 50.0, DT_S);
+        let ops = ArrayQueue::new(8);
+        let ex = ExecConfig {
+            clock: ClockKind::Stepped,
+            cycles: 1500,
+            log_modes: false,
+            ..Default::default()
+        };
+        let rep = run(
+            &mut plant,
+            &road,
+            &mut bus,
+            &mut sup,
+            &sink,
+            &ops,
+            names.len(),
+            &ex,
+        );
+        let (bytes, stats) = logger
+            .finish(rep.cycles, rep.overruns, rep.state.as_str())
+            .unwrap();
+        assert_eq!(rep.state, RunState::Completed);
+        assert_eq!((stats.dropped, rep.events_lost), (0, 0));
+        let logged = parse(&bytes).unwrap().events();
+        assert_eq!(logged, rep.events);
+        let codes: alloc::vec::Vec<u16> = logged.iter().map(|e| e.code).collect();
+        // The bump reaches the front wheel centres at 0.89 s; the enveloped road rises a
+        // contact half-length earlier and the limiter brakes ahead of the stroke end.
+        let front = logged
+            .iter()
+            .find(|e| e.code == LIMIT_ENGAGED)
+            .expect("limiter engaged");
+        assert!(front.channel == 0 || front.channel == 1, "{front:?}");
+        assert!((860..890).contains(&front.cycle), "{front:?}");
+        assert!(codes.contains(&LIMIT_RELEASED));
+        assert!(logged.windows(2).all(|w| w[0].cycle <= w[1].cycle));
+        let n = codes.len();
+        assert_eq!(&codes[n - 3..], &[RAMP_STARTED, NEUTRAL_REACHED, FINISHED]);
+        assert_eq!(
+            logged[n - 3].cycle,
+            1500,
+            "the stop is requested after 1500 cycles"
+        );
+        assert_eq!(logged[n - 1].cycle, rep.cycles - 1);
+        assert!(logged.iter().all(|e| !e.is_fault()));
+    }
 
     #[test]
     fn realtime_clock_runs_and_reports_latency() {

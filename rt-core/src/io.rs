@@ -218,6 +218,15 @@ pub trait Supervisor: Send {
         setpoints: &mut Setpoints,
         bus_fault: Option<Fault>,
     ) -> Verdict;
+    /// The oldest event not yet taken; the executive takes them all after every
+    /// [`Supervisor::supervise`] and logs them with their cycle.
+    fn next_event(&mut self) -> Option<crate::supervisor::Event> {
+        None
+    }
+    /// Events that did not fit the supervisor's own queue (never hidden: logged at the end).
+    fn events_lost(&self) -> u64 {
+        0
+    }
 }
 
 /// No rig to protect: latch the first bus fault or E-stop, otherwise run; a stop request

@@ -17,7 +17,9 @@ use alloc::string::String;
 use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
 
+use crate::io::{Fault, FaultKind};
 use crate::model::Model;
+use crate::supervisor::{Event as SupervisorEvent, EventKind};
 
 pub const MAGIC: [u8; 8] = *b"VPGLOG\0\0";
 /// Version 2: the header carries the model's identity (file checksum, format version, per
@@ -111,6 +113,114 @@ pub enum ModelMismatch {
     },
     #[error("the log holds {log} system modal coordinates per cycle, the model has {model} modes")]
     Modes { log: u32, model: u32 },
+}
+
+/// Codes of [`Record::Event`]s: below 0x100 a fault ([`fault_code`], in [`FaultKind`] order);
+/// from 0x100 what the safety supervisor did. Codes are part of the file format: never
+/// renumber, only add.
+pub mod event_code {
+    pub const LIMIT_ENGAGED: u16 = 0x100;
+    pub const LIMIT_RELEASED: u16 = 0x101;
+    pub const RAMP_STARTED: u16 = 0x102;
+    pub const NEUTRAL_REACHED: u16 = 0x103;
+    pub const RAMP_TIMEOUT: u16 = 0x104;
+    pub const FINISHED: u16 = 0x105;
+    /// Events the supervisor could not queue (detail: how many), written once at the end.
+    pub const EVENTS_LOST: u16 = 0x1FF;
+}
+
+const FAULT_KINDS: [FaultKind; 10] = [
+    FaultKind::OperatorEStop,
+    FaultKind::OverrunBurst,
+    FaultKind::StaleFeedback,
+    FaultKind::E2eErrors,
+    FaultKind::HeartbeatTimeout,
+    FaultKind::DriveEmcy,
+    FaultKind::BusOff,
+    FaultKind::LimitViolation,
+    FaultKind::PlantDiverged,
+    FaultKind::Other,
+];
+
+/// The event code of a fault kind (its index in [`FaultKind`]'s declaration order).
+pub fn fault_code(k: FaultKind) -> u16 {
+    FAULT_KINDS.iter().position(|&x| x == k).unwrap_or(9) as u16
+}
+
+/// The name of an event code, as `vpg log info` prints it (`stale_feedback`,
+/// `ramp_started`, …; `unknown` for a code this build does not know).
+pub fn event_name(code: u16) -> &'static str {
+    use event_code::*;
+    match code {
+        c if (c as usize) < FAULT_KINDS.len() => FAULT_KINDS[c as usize].as_str(),
+        LIMIT_ENGAGED => "limit_engaged",
+        LIMIT_RELEASED => "limit_released",
+        RAMP_STARTED => "ramp_started",
+        NEUTRAL_REACHED => "neutral_reached",
+        RAMP_TIMEOUT => "ramp_timeout",
+        FINISHED => "finished",
+        EVENTS_LOST => "events_lost",
+        _ => "unknown",
+    }
+}
+
+/// One event of a run: a fault or a supervisor action, with its cycle. The same four
+/// fields travel as [`LogMsg::Event`], are stored as [`Record::Event`] and are listed in
+/// the run report.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LogEvent {
+    pub cycle: u64,
+    pub code: u16,
+    /// Actuator channel, −1 for none.
+    pub channel: i16,
+    /// Kind-specific detail (EMCY code, error count, cycles stale, …).
+    pub detail: u32,
+}
+
+impl LogEvent {
+    pub fn from_fault(f: &Fault) -> Self {
+        Self {
+            cycle: f.cycle,
+            code: fault_code(f.kind),
+            channel: f.channel.map(|c| c as i16).unwrap_or(-1),
+            detail: f.detail,
+        }
+    }
+    pub fn from_supervisor(e: &SupervisorEvent) -> Self {
+        use event_code::*;
+        if let EventKind::Fault(f) = e.kind {
+            return Self::from_fault(&f);
+        }
+        let code = match e.kind {
+            EventKind::LimitEngaged => LIMIT_ENGAGED,
+            EventKind::LimitReleased => LIMIT_RELEASED,
+            EventKind::RampStarted => RAMP_STARTED,
+            EventKind::NeutralReached => NEUTRAL_REACHED,
+            EventKind::RampTimeout => RAMP_TIMEOUT,
+            EventKind::Finished | EventKind::Fault(_) => FINISHED,
+        };
+        Self {
+            cycle: e.cycle,
+            code,
+            channel: e.channel.map(|c| c as i16).unwrap_or(-1),
+            detail: 0,
+        }
+    }
+    pub fn name(&self) -> &'static str {
+        event_name(self.code)
+    }
+    /// A fault (as opposed to a supervisor action).
+    pub fn is_fault(&self) -> bool {
+        (self.code as usize) < FAULT_KINDS.len()
+    }
+    pub fn msg(&self) -> LogMsg {
+        LogMsg::Event {
+            cycle: self.cycle,
+            code: self.code,
+            channel: self.channel,
+            detail: self.detail,
+        }
+    }
 }
 
 /// What the log is about: written first.
@@ -437,6 +547,27 @@ impl ParsedLog {
             events,
             footer,
         }
+    }
+
+    /// Every event record, in log order.
+    pub fn events(&self) -> Vec<LogEvent> {
+        self.records
+            .iter()
+            .filter_map(|r| match *r {
+                Record::Event {
+                    cycle,
+                    code,
+                    channel,
+                    detail,
+                } => Some(LogEvent {
+                    cycle,
+                    code,
+                    channel,
+                    detail,
+                }),
+                _ => None,
+            })
+            .collect()
     }
 
     /// System modal coordinates of every cycle logged completely: `(cycle, q)`; cycles

@@ -517,6 +517,12 @@ impl Supervisor for SafetySupervisor {
             },
         }
     }
+    fn next_event(&mut self) -> Option<Event> {
+        self.pop_event()
+    }
+    fn events_lost(&self) -> u64 {
+        self.events_lost
+    }
 }
 
 #[cfg(test)]

@@ -309,3 +309,79 @@ fn a_speed_profile_drives_the_car_and_a_bad_one_is_refused() {
         "{err}"
     );
 }
+
+#[test]
+fn supervisor_events_are_in_the_log_with_their_cycles() {
+    let d = dir("events");
+    let (m, r) = write_inputs(&d);
+    let log = d.join("e.vpglog");
+    // Node 2 (channel 1) falls silent at cycle 400: the supervisor trips on stale feedback,
+    // ramps every pan to neutral and finishes; the run ends in a safe stop (exit 1).
+    let (code, out, err) = vpg(&[
+        "rig",
+        "run",
+        "--model",
+        m.to_str().unwrap(),
+        "--road",
+        r.to_str().unwrap(),
+        "--speed-kmh",
+        "50",
+        "--duration",
+        "1.5",
+        "--log",
+        log.to_str().unwrap(),
+        "--tire",
+        "point",
+        "--clock",
+        "stepped",
+        "--inject",
+        "silence:node=2,from=400",
+        "--json",
+    ]);
+    assert_eq!(code, 1, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let fault_cycle = j["faults"][0]["cycle"].as_u64().unwrap();
+    assert!((400..=410).contains(&fault_cycle), "{fault_cycle}");
+    let (code, out, err) = vpg(&["log", "info", log.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let i: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let ev = i["event_log"].as_array().unwrap();
+    assert_eq!(i["events"].as_u64().unwrap() as usize, ev.len());
+    let fault = ev
+        .iter()
+        .position(|e| e["event"] == "stale_feedback")
+        .expect("the fault is in the log");
+    assert_eq!(ev[fault]["cycle"], fault_cycle);
+    assert_eq!(ev[fault]["channel"], 1);
+    assert_eq!(ev[fault]["code"], 2, "FaultKind::StaleFeedback");
+    assert!(ev[fault]["detail"].as_u64().unwrap() > 5, "cycles stale");
+    assert_eq!(ev[fault + 1]["event"], "ramp_started");
+    assert_eq!(ev[fault + 1]["cycle"], fault_cycle);
+    let last = ev.last().unwrap();
+    assert_eq!(last["event"], "finished");
+    assert_eq!(
+        last["cycle"].as_u64().unwrap() + 1,
+        j["cycles"].as_u64().unwrap()
+    );
+    // The JSON report lists the same events in the same order.
+    let rep = j["supervisor_events"]["events"].as_array().unwrap();
+    assert_eq!(rep.len(), ev.len());
+    for (a, b) in rep.iter().zip(ev) {
+        assert_eq!(a["cycle"], b["cycle"]);
+        let name = if a["event"] == "fault" {
+            &a["fault"]
+        } else {
+            &a["event"]
+        };
+        assert_eq!(name, &b["event"]);
+    }
+    assert_eq!(j["supervisor_events"]["lost"], 0);
+    let (code, human, _) = vpg(&["log", "info", log.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(
+        human.contains(&format!(
+            "event at cycle {fault_cycle}: stale_feedback, channel 1"
+        )),
+        "{human}"
+    );
+}

@@ -70,6 +70,14 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .iter()
         .map(|c| json!({"name": c.name, "modes": c.modes, "data_crc32": c.data_crc32}))
         .collect();
+    let events = p.events();
+    let event_log: Vec<serde_json::Value> = events
+        .iter()
+        .map(|e| {
+            json!({"cycle": e.cycle, "event": e.name(), "code": e.code,
+                   "channel": u8::try_from(e.channel).ok(), "detail": e.detail})
+        })
+        .collect();
     let torn = p
         .torn_at
         .as_ref()
@@ -83,6 +91,7 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "dropped": s.dropped,
             "modes": p.header.modes,
             "events": s.events,
+            "event_log": event_log,
             "torn_tail": torn,
             "model": p.header.model,
             "model_crc32": p.header.model_crc32,
@@ -120,6 +129,25 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
         );
         if let Some((off, why)) = &p.torn_at {
             println!("  torn tail at byte {off}: {why} (everything before it is intact)");
+        }
+        // Limiter events can come by the thousand: the first ones say what happened.
+        const SHOWN: usize = 40;
+        for e in events.iter().take(SHOWN) {
+            let ch = u8::try_from(e.channel)
+                .map(|c| format!(", channel {c}"))
+                .unwrap_or_default();
+            let detail = if e.detail != 0 {
+                format!(", detail {}", e.detail)
+            } else {
+                String::new()
+            };
+            println!("  event at cycle {}: {}{ch}{detail}", e.cycle, e.name());
+        }
+        if events.len() > SHOWN {
+            println!(
+                "  … {} more events (--json lists them all)",
+                events.len() - SHOWN
+            );
         }
         for c in &p.header.components {
             println!(

@@ -227,7 +227,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     // The supervisor has parked every actuator (or the run ended): stop the nodes.
     conn.stop_nodes();
     let bus_report = crate::cmd::rig_io::connection_report(&conn, &inject_stats);
-    let supervisor_events = crate::cmd::rig_io::drain_events(&mut supervisor);
+    let supervisor_events = crate::cmd::rig_io::events_json(&rep.events, rep.events_lost);
     for w in &rep.warnings {
         if !g.quiet {
             eprintln!("vpg: warning: {w}");

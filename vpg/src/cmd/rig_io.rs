@@ -396,22 +396,20 @@ impl Bus for Capturing {
     }
 }
 
-/// The supervisor's event log of a run (each event with its cycle), for the JSON report.
-pub fn drain_events(sup: &mut rt_core::supervisor::SafetySupervisor) -> serde_json::Value {
-    use rt_core::supervisor::EventKind;
-    let mut events = Vec::new();
-    while let Some(e) = sup.pop_event() {
-        let (event, fault) = match e.kind {
-            EventKind::Fault(f) => ("fault", Some(f.kind.as_str())),
-            EventKind::LimitEngaged => ("limit_engaged", None),
-            EventKind::LimitReleased => ("limit_released", None),
-            EventKind::RampStarted => ("ramp_started", None),
-            EventKind::NeutralReached => ("neutral_reached", None),
-            EventKind::RampTimeout => ("ramp_timeout", None),
-            EventKind::Finished => ("finished", None),
-        };
-        events
-            .push(json!({"cycle": e.cycle, "channel": e.channel, "event": event, "fault": fault}));
-    }
-    json!({"events": events, "lost": sup.events_lost()})
+/// The event log of a run (each fault and supervisor action with its cycle, as the
+/// executive logged them), for the JSON report.
+pub fn events_json(events: &[rt_core::log::LogEvent], lost: u64) -> serde_json::Value {
+    let events: Vec<serde_json::Value> = events
+        .iter()
+        .map(|e| {
+            let (event, fault) = if e.is_fault() {
+                ("fault", Some(e.name()))
+            } else {
+                (e.name(), None)
+            };
+            let channel = u8::try_from(e.channel).ok();
+            json!({"cycle": e.cycle, "channel": channel, "event": event, "fault": fault, "detail": e.detail})
+        })
+        .collect();
+    json!({"events": events, "lost": lost})
 }
