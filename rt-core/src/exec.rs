@@ -109,6 +109,9 @@ pub struct RunReport {
     pub faults: Vec<Fault>,
     pub latency_us: Percentiles,
     pub step_us: Percentiles,
+    /// The wake-up latency and step time histograms of the run (1 µs bins, up to 20 ms).
+    pub latency_hist: Histogram,
+    pub step_hist: Histogram,
     pub warnings: Vec<String>,
     pub log_dropped: u64,
     pub thread_name: String,
@@ -263,6 +266,8 @@ fn failed_report(why: &str) -> RunReport {
         }],
         latency_us: Percentiles::default(),
         step_us: Percentiles::default(),
+        latency_hist: Histogram::new(),
+        step_hist: Histogram::new(),
         warnings: vec![why.into()],
         log_dropped: 0,
         thread_name: String::new(),
@@ -457,6 +462,8 @@ fn rt_thread(
         faults: faults.iter().copied().collect(),
         latency_us: lat.percentiles(),
         step_us: step.percentiles(),
+        latency_hist: lat,
+        step_hist: step,
         warnings,
         log_dropped: sink.dropped(),
         thread_name,
@@ -719,6 +726,13 @@ mod tests {
         let (r, _) = run_once(ClockKind::Realtime);
         assert_eq!(r.state, RunState::Completed);
         assert!(r.latency_us.max > 0.0);
+        // The histogram holds every cycle; its bins agree with the percentiles.
+        let h = &r.latency_hist;
+        assert_eq!(h.counts().iter().sum::<u64>() + h.overflow(), r.cycles);
+        assert_eq!(r.step_hist.count(), r.cycles);
+        if h.overflow() == 0 {
+            assert_eq!(h.counts().len() as f64, r.latency_us.max.floor() + 1.0);
+        }
         // On a shared machine overruns can happen, but not in most cycles.
         assert!(r.overruns < r.cycles / 2, "{} overruns", r.overruns);
     }

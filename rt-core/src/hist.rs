@@ -57,6 +57,25 @@ impl Histogram {
         self.n
     }
 
+    /// Width of a bin (µs).
+    pub const BIN_US: f64 = 1.0;
+
+    /// Counts per bin (bin `i` holds `[i, i+1)` µs), up to the last non-empty bin.
+    pub fn counts(&self) -> &[u64] {
+        let end = self
+            .counts
+            .iter()
+            .rposition(|&c| c > 0)
+            .map(|i| i + 1)
+            .unwrap_or(0);
+        &self.counts[..end]
+    }
+
+    /// Samples beyond the last bin (≥ 20 ms).
+    pub fn overflow(&self) -> u64 {
+        self.overflow
+    }
+
     /// Upper edge (µs) of the bin holding quantile `p` (0..1); overflow reports the max.
     pub fn quantile_us(&self, p: f64) -> f64 {
         if self.n == 0 {
@@ -95,5 +114,15 @@ mod tests {
         assert_eq!(p.p50, 500.0);
         assert_eq!(p.p99, 990.0);
         assert_eq!(p.max, 999.5);
+        let c = h.counts();
+        assert_eq!(c.len(), 1000);
+        assert!(c.iter().all(|&k| k == 1));
+        h.record_ns(2_500);
+        h.record_ns(25_000_000);
+        assert_eq!(
+            (h.counts()[2], h.counts().len(), h.overflow()),
+            (2, 1000, 1)
+        );
+        assert_eq!(super::Histogram::new().counts(), &[] as &[u64]);
     }
 }

@@ -60,6 +60,29 @@ fn rig_run_loopback_logs_every_cycle_and_stepped_runs_are_bit_identical() {
         assert!(j["latency_us"][k].is_number());
     }
     assert_eq!(j["faults"].as_array().unwrap().len(), 0);
+    // The histograms of the run: 1 µs bins holding every cycle. The stepped clock never
+    // waits, so every latency is in bin 0; the step-time bins end at the maximum.
+    let lat = &j["latency_hist_us"];
+    assert_eq!(lat["bin_us"], 1.0);
+    assert_eq!(lat["counts"], serde_json::json!([cycles]));
+    let steps: Vec<u64> = j["step_hist_us"]["counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        steps.iter().sum::<u64>() + j["step_hist_us"]["overflow"].as_u64().unwrap(),
+        cycles
+    );
+    assert!(*steps.last().unwrap() > 0);
+    // (A step beyond the last bin, 20 ms, goes to overflow: a descheduled test process.)
+    if j["step_hist_us"]["overflow"] == 0 {
+        assert_eq!(
+            steps.len() as f64,
+            j["step_us"]["max"].as_f64().unwrap().floor() + 1.0
+        );
+    }
     let (code, _, err) = rig_run(&m, &r, &lb, "ring");
     assert_eq!(code, 0, "{err}");
     assert_eq!(

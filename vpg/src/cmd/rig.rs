@@ -247,6 +247,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .map(|f| json!({"kind": f.kind.as_str(), "channel": f.channel, "cycle": f.cycle, "detail": f.detail}))
         .collect();
     let pct = |p: &rt_core::hist::Percentiles| json!({"p50": p.p50, "p99": p.p99, "p999": p.p999, "max": p.max});
+    let hist = |h: &rt_core::hist::Histogram| json!({"bin_us": rt_core::hist::Histogram::BIN_US, "counts": h.counts(), "overflow": h.overflow()});
     if g.json {
         print_json(&json!({
             "cycles": rep.cycles,
@@ -255,6 +256,8 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "faults": faults,
             "latency_us": pct(&rep.latency_us),
             "step_us": pct(&rep.step_us),
+            "latency_hist_us": hist(&rep.latency_hist),
+            "step_hist_us": hist(&rep.step_hist),
             "log": a.log.display().to_string(),
             "log_dropped": stats.dropped,
             "log_bytes": stats.bytes,
