@@ -38,6 +38,9 @@ pub struct Superelement {
     pub rigid_modes: usize,
     /// FE node coordinates (m), for stress output; may be empty for imported matrices.
     pub nodes_m: Vec<[f64; 3]>,
+    /// Independent DOFs of the full FE model it was reduced from (3 per solid node, 6 per
+    /// beam node or spider master, spider slaves eliminated); 0 when unknown.
+    pub fe_dof: usize,
     /// Nodal stress shape of each orthogonalized mode: `stress_shapes[mode][node]` is the
     /// stress tensor (σxx, σyy, σzz, τxy, τyz, τzx) in Pa per unit modal coordinate.
     /// Empty when the component has no stress data.

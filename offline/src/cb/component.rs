@@ -33,6 +33,13 @@ pub struct Component {
     pub boundary: Vec<(String, usize)>,
 }
 
+impl Component {
+    /// The mesh node of a named boundary node.
+    pub fn node_of_boundary(&self, name: &str) -> Option<usize> {
+        self.boundary.iter().find(|b| b.0 == name).map(|b| b.1)
+    }
+}
+
 /// Options of [`reduce_component`].
 #[derive(Clone, Copy, Debug)]
 pub struct ReduceOptions {
@@ -128,6 +135,7 @@ pub fn reduce_component(
         k_cb: cb.k_cb,
         t_orth: orth.t,
         nodes_m: c.mesh.nodes_m.clone(),
+        fe_dof: asm.dofs.n_dof(),
         stress_shapes,
         surface_nodes: surface_nodes(&c.mesh),
         mass_kg: mp.mass_kg,

@@ -9,10 +9,30 @@
 //!
 //! [`Fidelity::ThesisScale`] refines each component so that it has at least as many
 //! interior DOFs as the mode count of Table 2.1, and [`table_2_1_modes`] gives those counts.
+//!
+//! ## Fitted to a car's hard points
+//! Every component can be built where a vehicle config puts it, with its interface nodes
+//! exactly on the hard points: [`lca::build_at`], [`subframe_at`] ([`SubframeGeometry`]),
+//! [`twist_beam_at`] ([`TwistBeamGeometry`]) and [`biw_at`] ([`BiwGeometry`]) return a
+//! [`Component`]; [`reduce_built`] turns it into a [`Superelement`] (Table 2.1 mode count by
+//! default). [`superelement_at_with`] does both from a list of named hard points, as the
+//! vehicle layout asks for them. Symmetric parts (subframe, BiW, rear axle) take left-side
+//! points and carry both sides' interface nodes (`…_L`, `…_R`). Bodies that carry more
+//! than steel (the BiW's trim, powertrain and occupants; a rear axle's wheel ends) take a
+//! [`MassTarget`] or [`LumpedMass`]: the component's mass, CG and inertia then equal the
+//! config's exactly. `Superelement::fe_dof` is the full model's DOF count (6 per beam node).
 
 pub mod beams;
 pub mod biw;
+pub mod carried_mass;
 pub mod lca;
+pub mod subframe;
+pub mod twist_beam;
+
+pub use biw::{BiwGeometry, biw_at};
+pub use carried_mass::MassTarget;
+pub use subframe::{SubframeGeometry, subframe_at};
+pub use twist_beam::{LumpedMass, TwistBeamGeometry, twist_beam_at};
 
 use crate::cb::component::{Component, ComponentError, ReduceOptions, reduce_component};
 use crate::fe::{Beam, BeamSection, Material, Mesh};
@@ -89,33 +109,100 @@ pub fn superelement(
     reduce_component(&c, &opts)
 }
 
-/// A built-in flexible component whose interface nodes sit at the given hard points
-/// (vehicle frame, m), reduced with `n_modes` (None = Table 2.1). Supported: `lca`
-/// (hard points `lca_front`, `lca_rear`, `ball_joint`), and the two-point members
-/// `tie_rod` and `strut_rod` (a 16 mm solid bar and a 22 mm piston rod). `mesh` is
-/// `coarse`, `standard` (default) or `thesis`.
+/// Mesh preset names of vehicle configs: `coarse`, `standard` (default) or `thesis`.
+pub fn fidelity(mesh: Option<&str>) -> Result<Fidelity, String> {
+    match mesh.unwrap_or("standard") {
+        "coarse" => Ok(Fidelity::Coarse),
+        "standard" => Ok(Fidelity::Standard),
+        "thesis" | "thesis-scale" => Ok(Fidelity::ThesisScale),
+        other => Err(format!(
+            "mesh {other:?}: expected coarse, standard or thesis"
+        )),
+    }
+}
+
+/// Reduces a built component with `n_modes` fixed-interface modes (None = the seed's
+/// Table 2.1 count for `kind`), never more than the interior has DOFs.
+pub fn reduce_built(
+    c: &Component,
+    kind: Kind,
+    n_modes: Option<usize>,
+) -> Result<Superelement, String> {
+    let dofs = crate::fe::DofMap::new(&c.mesh).map_err(|e| e.to_string())?;
+    let interior = dofs.n_dof().saturating_sub(6 * c.boundary.len());
+    let opts = ReduceOptions {
+        n_modes: n_modes
+            .unwrap_or_else(|| table_2_1_modes(kind))
+            .min(interior),
+        ..Default::default()
+    };
+    reduce_component(c, &opts).map_err(|e| e.to_string())
+}
+
+/// Masses a built-in component carries besides its steel (see [`superelement_at_with`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Carried {
+    /// The whole component's mass properties (subframe, BiW, rear axle): the difference
+    /// to the structure is lumped on its nodes ([`carried_mass::carry`]).
+    pub mass: Option<MassTarget>,
+    /// Rear axle: hub, brake, wheel and tire at each wheel centre.
+    pub wheel_end: Option<LumpedMass>,
+}
+
+/// [`superelement_at_with`] with steel only.
 pub fn superelement_at(
     kind: &str,
     hard_points: &[(&str, [f64; 3])],
     n_modes: Option<usize>,
     mesh: Option<&str>,
 ) -> Result<Superelement, String> {
-    let f = match mesh.unwrap_or("standard") {
-        "coarse" => Fidelity::Coarse,
-        "standard" => Fidelity::Standard,
-        "thesis" | "thesis-scale" => Fidelity::ThesisScale,
-        other => {
-            return Err(format!(
-                "mesh {other:?}: expected coarse, standard or thesis"
-            ));
-        }
-    };
+    superelement_at_with(kind, hard_points, n_modes, mesh, &Carried::default())
+}
+
+/// A built-in flexible component whose interface nodes sit exactly at the given hard points
+/// (vehicle frame, m; left side for the symmetric parts, whose right-side nodes are the
+/// mirror images), reduced with `n_modes` (None = Table 2.1), orthogonalized, with stress
+/// shapes. `mesh` is `coarse`, `standard` (default) or `thesis`. Kinds and hard-point names:
+/// - `lca`: `lca_front`, `lca_rear`, `ball_joint` (a hexahedral solid, see [`lca`]).
+/// - `tie_rod`, `strut_rod`: exactly two points (16 mm bar, 22 mm piston rod).
+/// - `subframe`: `mount` (one or more), `lca_front`, `lca_rear`; any other name is an extra
+///   point on a bracket (e.g. `tie_rod_inner`, `arb_bearing`). See [`subframe::subframe_at`].
+/// - `biw`: `subframe_mount` (one or more), `strut_top`, `rear_pivot`, `rear_spring_upper`,
+///   `rear_damper_upper`; others are extra points. See [`biw::biw_at`].
+/// - `rear_axle` (or `twist_beam`): `pivot`, `wheel_centre`, `beam_centre`, `spring_lower`
+///   (or `spring_seat`), `damper_lower` (or `damper_mount`); others are extra points.
+///   See [`twist_beam::twist_beam_at`].
+///
+/// Boundary nodes are named `{point}_L` / `{point}_R` (repeated names get an index) for the
+/// symmetric parts, and keep the caller's names for the others.
+pub fn superelement_at_with(
+    kind: &str,
+    hard_points: &[(&str, [f64; 3])],
+    n_modes: Option<usize>,
+    mesh: Option<&str>,
+    carried: &Carried,
+) -> Result<Superelement, String> {
+    let f = fidelity(mesh)?;
     let point = |name: &str| {
         hard_points
             .iter()
             .find(|(n, _)| *n == name)
             .map(|p| p.1)
             .ok_or_else(|| format!("component `{kind}` needs hard point `{name}`"))
+    };
+    let all = |name: &str| -> Vec<[f64; 3]> {
+        hard_points
+            .iter()
+            .filter(|(n, _)| *n == name)
+            .map(|p| p.1)
+            .collect()
+    };
+    let extras = |known: &[&str]| -> Vec<(String, [f64; 3])> {
+        hard_points
+            .iter()
+            .filter(|(n, _)| !known.contains(n))
+            .map(|(n, p)| (n.to_string(), *p))
+            .collect()
     };
     let (comp, table) = match kind {
         "lca" => {
@@ -127,7 +214,7 @@ pub fn superelement_at(
                 point(names[2])?,
                 names,
             )?;
-            (c, table_2_1_modes(Kind::Lca))
+            (c, Kind::Lca)
         }
         "tie_rod" | "strut_rod" => {
             if hard_points.len() != 2 {
@@ -153,22 +240,72 @@ pub fn superelement_at(
             );
             (
                 fr.into_component(kind, &[hard_points[0].0, hard_points[1].0]),
-                table_2_1_modes(Kind::TieRod),
+                Kind::TieRod,
+            )
+        }
+        "subframe" => {
+            let g = subframe::SubframeGeometry {
+                body_mounts_m: all("mount"),
+                lca_front_m: point("lca_front")?,
+                lca_rear_m: point("lca_rear")?,
+                extra_points_m: extras(&["mount", "lca_front", "lca_rear"]),
+                carried_mass: carried.mass,
+            };
+            (
+                subframe::subframe_at(&g, f).map_err(|e| e.to_string())?,
+                Kind::Subframe,
+            )
+        }
+        "biw" => {
+            let g = biw::BiwGeometry {
+                subframe_mounts_m: all("subframe_mount"),
+                strut_top_m: point("strut_top")?,
+                rear_pivot_m: point("rear_pivot")?,
+                rear_spring_upper_m: point("rear_spring_upper")?,
+                rear_damper_upper_m: point("rear_damper_upper")?,
+                extra_points_m: extras(&[
+                    "subframe_mount",
+                    "strut_top",
+                    "rear_pivot",
+                    "rear_spring_upper",
+                    "rear_damper_upper",
+                ]),
+                carried_mass: carried.mass,
+            };
+            (biw::biw_at(&g, f).map_err(|e| e.to_string())?, Kind::Biw)
+        }
+        "rear_axle" | "twist_beam" => {
+            let either = |a: &str, b: &str| point(a).or_else(|_| point(b));
+            let g = twist_beam::TwistBeamGeometry {
+                pivot_m: point("pivot")?,
+                wheel_centre_m: point("wheel_centre")?,
+                beam_centre_m: point("beam_centre")?,
+                spring_seat_m: either("spring_lower", "spring_seat")?,
+                damper_mount_m: either("damper_lower", "damper_mount")?,
+                extra_points_m: extras(&[
+                    "pivot",
+                    "wheel_centre",
+                    "beam_centre",
+                    "spring_lower",
+                    "spring_seat",
+                    "damper_lower",
+                    "damper_mount",
+                ]),
+                wheel_end: carried.wheel_end,
+                carried_mass: carried.mass,
+            };
+            (
+                twist_beam::twist_beam_at(&g, f).map_err(|e| e.to_string())?,
+                Kind::RearAxle,
             )
         }
         other => {
             return Err(format!(
-                "no built-in flexible `{other}` at arbitrary hard points (available: lca, tie_rod, strut_rod); set model = \"rigid\""
+                "no built-in flexible `{other}` at arbitrary hard points (available: lca, tie_rod, strut_rod, subframe, biw, rear_axle); set model = \"rigid\""
             ));
         }
     };
-    let asm_dof = comp.mesh.nodes_m.len() * 6;
-    let wanted = n_modes.unwrap_or(table).min(asm_dof);
-    let opts = ReduceOptions {
-        n_modes: wanted,
-        ..Default::default()
-    };
-    reduce_component(&comp, &opts).map_err(|e| e.to_string())
+    reduce_built(&comp, table, n_modes)
 }
 
 /// Number of modes of each flexible body in the seed's vehicle model (Table 2.1).
@@ -254,6 +391,154 @@ impl Frame {
             boundary: b,
         }
     }
+}
+
+impl Frame {
+    /// A member between two joints split into elements no longer than `le_m`.
+    pub fn member_le(&mut self, a: &str, b: &str, le_m: f64, section: BeamSection, up: [f64; 3]) {
+        let (pa, pb) = (
+            self.mesh.nodes_m[self.node_of(a)],
+            self.mesh.nodes_m[self.node_of(b)],
+        );
+        let n_el = (dist3(pa, pb) / le_m).ceil().max(1.0) as usize;
+        self.member(a, b, n_el, section, up);
+    }
+
+    /// Ties a hard point that lies off the frame to it: a joint exactly at `p` and bracket
+    /// members (a welded or bolted bracket, `section`) to the nearest frame node and to the
+    /// next nearest one that does not lie on the same line through `p`, so the bracket is a
+    /// triangle with the frame, not a cantilever. A point on a node reuses it. Returns the node.
+    pub fn attach(&mut self, name: &str, p: [f64; 3], le_m: f64, section: BeamSection) -> usize {
+        let candidates: Vec<usize> = (0..self.mesh.nodes_m.len()).collect();
+        let by_dist = |fr: &Frame| {
+            let mut c: Vec<(f64, usize)> = candidates
+                .iter()
+                .map(|&i| (dist3(p, fr.mesh.nodes_m[i]), i))
+                .collect();
+            c.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            c
+        };
+        let near = by_dist(self);
+        if let Some(&(d, i)) = near.first()
+            && d < 1e-9
+        {
+            self.joints.push((name.to_string(), i));
+            return i;
+        }
+        let n = self.joint(name, p);
+        let Some(&(_, first)) = near.first() else {
+            return n;
+        };
+        let anchor_name = format!("{name}~bracket0");
+        self.joints.push((anchor_name.clone(), first));
+        self.member_le(&anchor_name, name, le_m, section, [0.0, 0.0, 1.0]);
+        let d1 = sub3(self.mesh.nodes_m[first], p);
+        let second = near.iter().skip(1).find(|&&(d, i)| {
+            let d2 = sub3(self.mesh.nodes_m[i], p);
+            let c = dot3(d1, d2) / (norm3(d1) * d);
+            // Not on the line through p and the first anchor, and not much farther than
+            // needed (a long bracket would be a soft spring, not a bracket).
+            c.abs() < 0.94 && d < 4.0 * norm3(d1) + 0.1
+        });
+        if let Some(&(_, second)) = second {
+            let anchor_name = format!("{name}~bracket1");
+            self.joints.push((anchor_name.clone(), second));
+            self.member_le(&anchor_name, name, le_m, section, [0.0, 0.0, 1.0]);
+        }
+        n
+    }
+
+    /// Structural nodes (every node that carries a beam).
+    pub fn beam_nodes(&self) -> Vec<usize> {
+        let mut on = vec![false; self.mesh.nodes_m.len()];
+        for b in &self.mesh.beams {
+            b.nodes.iter().for_each(|&a| on[a] = true);
+        }
+        (0..on.len()).filter(|&a| on[a]).collect()
+    }
+}
+
+pub(crate) fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+pub(crate) fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+pub(crate) fn norm3(a: [f64; 3]) -> f64 {
+    dot3(a, a).sqrt()
+}
+pub(crate) fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    norm3(sub3(a, b))
+}
+pub(crate) fn mirror_y(p: [f64; 3]) -> [f64; 3] {
+    [p[0], -p[1], p[2]]
+}
+
+/// A hard-point geometry a component cannot be built from.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{component} geometry: `{field}`: {message}")]
+pub struct GeometryError {
+    pub component: &'static str,
+    pub field: String,
+    pub message: String,
+}
+
+impl GeometryError {
+    pub(crate) fn new(
+        component: &'static str,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        GeometryError {
+            component,
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Checks a set of named hard points: finite, left-side ones at y > `min_y`, and no two
+/// closer than `min_gap_m` (two interface nodes at one place cannot be told apart).
+pub(crate) fn check_points(
+    component: &'static str,
+    pts: &[(String, [f64; 3])],
+    left_side: bool,
+    min_gap_m: f64,
+) -> Result<(), GeometryError> {
+    for (name, p) in pts {
+        if p.iter().any(|v| !v.is_finite()) {
+            return Err(GeometryError::new(
+                component,
+                name.clone(),
+                format!("{p:?}: coordinates must be finite"),
+            ));
+        }
+        if left_side && p[1] < 0.02 {
+            return Err(GeometryError::new(
+                component,
+                name.clone(),
+                format!(
+                    "y = {} m: left-side hard points need y >= 0.02 m (the right side is their mirror image)",
+                    p[1]
+                ),
+            ));
+        }
+    }
+    for (i, (na, pa)) in pts.iter().enumerate() {
+        for (nb, pb) in &pts[i + 1..] {
+            let d = dist3(*pa, *pb);
+            if d < min_gap_m {
+                return Err(GeometryError::new(
+                    component,
+                    nb.clone(),
+                    format!(
+                        "{d:.4} m from `{na}`: interface points must be at least {min_gap_m} m apart"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Elements per member for a fidelity (coarse, standard, thesis-scale).

@@ -1,7 +1,7 @@
 //! Built-in components: sizes, mass, rigid modes and the BiW's global modes.
 
 use super::*;
-use crate::cb::component::{ReduceOptions, reduce_component};
+use crate::cb::component::{Component, ReduceOptions, reduce_component};
 use crate::eigen::dense::generalized;
 use crate::fe::assembly::assemble;
 use crate::fe::sparse::to_dense;
@@ -79,32 +79,6 @@ fn thesis_scale_has_table_2_1_interior_dofs() {
 }
 
 #[test]
-fn biw_first_global_modes_in_table_5_1_range() {
-    let c = biw::build(Fidelity::Standard);
-    let asm = assemble(&c.mesh).unwrap();
-    let opts = crate::eigen::lanczos::LanczosOptions {
-        sigma: -10.0,
-        ..Default::default()
-    };
-    let modes = crate::eigen::lanczos::lowest_modes(&asm.k, &asm.m, 13, &opts).unwrap();
-    let hz = modes.hz();
-    assert!(hz[5] < 1.0 && hz[6] > 1.0, "{hz:?}");
-    let mp = crate::fe::mass_props::mass_properties(&asm, &c.mesh.nodes_m);
-    eprintln!("BiW mass {:.1} kg, free modes {:?}", mp.mass_kg, &hz[6..]);
-    // Table 5.1 (simulated): 30, 39, 44, 45, 51, 53, 66 Hz.
-    assert!(
-        (24.0..36.0).contains(&hz[6]),
-        "first global mode {} Hz",
-        hz[6]
-    );
-    assert!(
-        (50.0..80.0).contains(&hz[12]),
-        "seventh global mode {} Hz",
-        hz[12]
-    );
-}
-
-#[test]
 fn lca_at_hard_points_puts_interfaces_on_them() {
     let pts = [
         ("lca_front", [0.1, 0.35, 0.2]),
@@ -143,4 +117,343 @@ fn lca_at_hard_points_puts_interfaces_on_them() {
     .unwrap();
     assert_eq!(rod.rigid_modes, 6);
     assert!(superelement_at("knuckle", &pts, None, None).is_err());
+}
+
+/// The default car's sprung body (vehicles/c_segment_sedan.toml `[body]`).
+fn default_body() -> MassTarget {
+    MassTarget {
+        mass_kg: 1260.0,
+        cg_m: [-1.056, 0.0, 0.55],
+        inertia_kgm2: [[480.0, 0.0, 0.0], [0.0, 2100.0, 0.0], [0.0, 0.0, 2300.0]],
+    }
+}
+
+fn assert_mass_props(c: &Component, t: &MassTarget) {
+    let asm = assemble(&c.mesh).unwrap();
+    let mp = crate::fe::mass_props::mass_properties(&asm, &c.mesh.nodes_m);
+    assert!(
+        (mp.mass_kg - t.mass_kg).abs() < 1e-9 * t.mass_kg,
+        "mass {}",
+        mp.mass_kg
+    );
+    for a in 0..3 {
+        assert!((mp.cg_m[a] - t.cg_m[a]).abs() < 1e-9, "cg {:?}", mp.cg_m);
+        for b in 0..3 {
+            let d = (mp.inertia_kgm2[a][b] - t.inertia_kgm2[a][b]).abs();
+            assert!(
+                d < 1e-8 * t.inertia_kgm2[1][1],
+                "inertia {:?}",
+                mp.inertia_kgm2
+            );
+        }
+    }
+}
+
+/// Mirror partner of every node (the symmetric parts are built mirrored in y).
+fn mirror_partners(nodes: &[[f64; 3]]) -> Vec<usize> {
+    let key = |p: [f64; 3]| p.map(|v| (v * 1e6).round() as i64);
+    let map: std::collections::HashMap<[i64; 3], usize> = nodes
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (key(*p), i))
+        .collect();
+    nodes
+        .iter()
+        .map(|p| map[&key([p[0], -p[1], p[2]])])
+        .collect()
+}
+
+#[test]
+fn biw_carries_the_sprung_body_and_keeps_table_5_1_modes() {
+    let mut g = biw::BiwGeometry::reference();
+    g.carried_mass = Some(default_body());
+    let c = biw_at(&g, Fidelity::Standard).unwrap();
+    assert_mass_props(&c, &default_body());
+    let asm = assemble(&c.mesh).unwrap();
+    let opts = crate::eigen::lanczos::LanczosOptions {
+        sigma: -10.0,
+        ..Default::default()
+    };
+    let modes = crate::eigen::lanczos::lowest_modes(&asm.k, &asm.m, 13, &opts).unwrap();
+    let hz = modes.hz();
+    assert!(hz[5] < 1.0 && hz[6] > 1.0, "{hz:?}");
+    eprintln!("loaded BiW free modes {:?} Hz", &hz[6..]);
+    // Table 5.1 (simulated): 30, 39, 44, 45, 51, 53, 66 Hz.
+    assert!(
+        (27.0..36.0).contains(&hz[6]),
+        "first global mode {} Hz",
+        hz[6]
+    );
+    assert!(
+        (50.0..72.0).contains(&hz[12]),
+        "seventh global mode {} Hz",
+        hz[12]
+    );
+    // First torsion (antisymmetric in y, vertical motion) and first vertical bending
+    // (symmetric) both in the range.
+    let partner = mirror_partners(&c.mesh.nodes_m);
+    let kind = |m: usize| {
+        let (mut sym, mut anti) = (0.0, 0.0);
+        for (a, &b) in partner.iter().enumerate() {
+            let ua = asm
+                .dofs
+                .node_displacement(a, modes.vectors.column(m).as_slice());
+            let ub = asm
+                .dofs
+                .node_displacement(b, modes.vectors.column(m).as_slice());
+            sym += (ua[2] + ub[2]).powi(2);
+            anti += (ua[2] - ub[2]).powi(2);
+        }
+        (sym, anti)
+    };
+    let torsion = (6..13)
+        .find(|&m| kind(m).1 > 10.0 * kind(m).0)
+        .expect("a torsion mode");
+    let bending = (6..13)
+        .find(|&m| kind(m).0 > 10.0 * kind(m).1)
+        .expect("a bending mode");
+    for m in [torsion, bending] {
+        assert!((28.0..66.0).contains(&hz[m]), "mode {m}: {} Hz", hz[m]);
+    }
+    // The bare frame is lighter and so stiffer per kg.
+    let bare = biw::build(Fidelity::Standard);
+    let ab = assemble(&bare.mesh).unwrap();
+    let mb = crate::fe::mass_props::mass_properties(&ab, &bare.mesh.nodes_m);
+    assert!(
+        (300.0..800.0).contains(&mb.mass_kg),
+        "bare frame {} kg",
+        mb.mass_kg
+    );
+    let hb = crate::eigen::lanczos::lowest_modes(&ab.k, &ab.m, 7, &opts)
+        .unwrap()
+        .hz();
+    assert!(hb[6] > 1.3 * hz[6], "bare {} vs loaded {} Hz", hb[6], hz[6]);
+}
+
+#[test]
+fn biw_interfaces_sit_on_the_car_points() {
+    let mut g = biw::BiwGeometry::reference();
+    g.subframe_mounts_m.push([-0.10, 0.44, 0.28]);
+    g.extra_points_m.push(("jack".into(), [-1.2, 0.70, 0.20]));
+    let c = biw_at(&g, Fidelity::Coarse).unwrap();
+    let se = reduce_built(&c, Kind::Biw, Some(20)).unwrap();
+    let mut want: Vec<(String, [f64; 3])> = Vec::new();
+    for (i, p) in g.subframe_mounts_m.iter().enumerate() {
+        want.push((format!("subframe_mount{i}"), *p));
+    }
+    want.push(("strut_top".into(), g.strut_top_m));
+    want.push(("rear_pivot".into(), g.rear_pivot_m));
+    want.push(("rear_spring_upper".into(), g.rear_spring_upper_m));
+    want.push(("rear_damper_upper".into(), g.rear_damper_upper_m));
+    want.push(("jack".into(), [-1.2, 0.70, 0.20]));
+    assert_eq!(se.boundary.len(), 2 * want.len());
+    for (k, (n, p)) in want.iter().enumerate() {
+        for (s, q) in [("L", *p), ("R", [p[0], -p[1], p[2]])] {
+            let b = &se.boundary[2 * k + usize::from(s == "R")];
+            assert_eq!(b.name, format!("{n}_{s}"));
+            assert_eq!(b.position_m, q, "{}", b.name);
+        }
+    }
+    assert_eq!(se.rigid_modes, 6);
+    // A beam model has 6 DOF per node.
+    assert_eq!(se.fe_dof, 6 * c.mesh.nodes_m.len());
+    // The string API the vehicle layout uses builds the same body.
+    let named: Vec<(&str, [f64; 3])> = vec![
+        ("subframe_mount", g.subframe_mounts_m[0]),
+        ("subframe_mount", g.subframe_mounts_m[1]),
+        ("subframe_mount", g.subframe_mounts_m[2]),
+        ("strut_top", g.strut_top_m),
+        ("rear_pivot", g.rear_pivot_m),
+        ("rear_spring_upper", g.rear_spring_upper_m),
+        ("rear_damper_upper", g.rear_damper_upper_m),
+        ("jack", [-1.2, 0.70, 0.20]),
+    ];
+    let se2 = superelement_at("biw", &named, Some(20), Some("coarse")).unwrap();
+    assert_eq!(se2.boundary.len(), se.boundary.len());
+    for (a, b) in se.orth_hz.iter().zip(&se2.orth_hz) {
+        assert!((a - b).abs() <= 1e-9 * a.max(1.0));
+    }
+}
+
+#[test]
+fn subframe_at_the_default_car_points() {
+    let g = SubframeGeometry {
+        body_mounts_m: vec![[0.25, 0.42, 0.25], [-0.40, 0.45, 0.26]],
+        lca_front_m: [0.10, 0.370, 0.200],
+        lca_rear_m: [-0.26, 0.400, 0.215],
+        extra_points_m: vec![
+            ("tie_rod_inner".into(), [-0.14, 0.330, 0.280]),
+            ("arb_bearing".into(), [-0.010, 0.650, 0.500]),
+        ],
+        carried_mass: None,
+    };
+    let c = subframe_at(&g, Fidelity::Standard).unwrap();
+    let se = reduce_built(&c, Kind::Subframe, Some(30)).unwrap();
+    assert_eq!(se.boundary.len(), 12);
+    assert_eq!(se.boundary[0].name, "mount0_L");
+    assert_eq!(se.boundary[1].position_m, [0.25, -0.42, 0.25]);
+    assert_eq!(se.boundary[9].name, "tie_rod_inner_R");
+    assert_eq!(se.boundary[11].position_m, [-0.010, -0.650, 0.500]);
+    assert_eq!(se.rigid_modes, 6);
+    assert!(
+        (8.0..30.0).contains(&se.mass_kg),
+        "subframe {} kg",
+        se.mass_kg
+    );
+    assert!((se.cg_m[1]).abs() < 1e-9, "symmetric: cg {:?}", se.cg_m);
+    assert_eq!(se.fe_dof, 6 * c.mesh.nodes_m.len());
+    // Carried mass (rack, anti-roll bar): the target is what an uneven set of point masses
+    // on the nodes gives (so it is attainable); the fit must meet it exactly.
+    let mut loaded = c.clone();
+    for (i, a) in (0..c.mesh.nodes_m.len()).enumerate() {
+        loaded.mesh.point_masses.push(crate::fe::PointMass {
+            node: a,
+            mass_kg: 0.05 + 0.1 * ((i * 7919) % 13) as f64 / 13.0,
+            inertia_kgm2: [[0.0; 3]; 3],
+        });
+    }
+    let la = assemble(&loaded.mesh).unwrap();
+    let lp = crate::fe::mass_props::mass_properties(&la, &loaded.mesh.nodes_m);
+    let t = MassTarget {
+        mass_kg: lp.mass_kg,
+        cg_m: lp.cg_m,
+        inertia_kgm2: lp.inertia_kgm2,
+    };
+    let c = subframe_at(
+        &SubframeGeometry {
+            carried_mass: Some(t),
+            ..g.clone()
+        },
+        Fidelity::Standard,
+    )
+    .unwrap();
+    assert_mass_props(&c, &t);
+}
+
+#[test]
+fn twist_beam_at_the_default_car_points() {
+    let we = LumpedMass {
+        mass_kg: 27.0,
+        inertia_kgm2: [[0.6, 0.0, 0.0], [0.0, 0.3, 0.0], [0.0, 0.0, 0.6]],
+    };
+    let g = TwistBeamGeometry {
+        pivot_m: [-2.180, 0.650, 0.330],
+        wheel_centre_m: [-2.640, 0.765, 0.300],
+        beam_centre_m: [-2.360, 0.0, 0.280],
+        spring_seat_m: [-2.560, 0.560, 0.210],
+        damper_mount_m: [-2.740, 0.640, 0.230],
+        extra_points_m: vec![],
+        wheel_end: Some(we),
+        carried_mass: None,
+    };
+    let c = twist_beam_at(&g, Fidelity::Standard).unwrap();
+    let bare = twist_beam_at(
+        &TwistBeamGeometry {
+            wheel_end: None,
+            ..g.clone()
+        },
+        Fidelity::Standard,
+    )
+    .unwrap();
+    let se = reduce_built(&c, Kind::RearAxle, Some(20)).unwrap();
+    let sb = reduce_built(&bare, Kind::RearAxle, Some(20)).unwrap();
+    assert_eq!(se.boundary.len(), 8);
+    assert_eq!(se.boundary[2].name, "wheel_centre_L");
+    assert_eq!(se.boundary[2].position_m, g.wheel_centre_m);
+    assert_eq!(se.boundary[7].position_m, [-2.740, -0.640, 0.230]);
+    assert_eq!(se.rigid_modes, 6);
+    assert!(
+        (8.0..25.0).contains(&sb.mass_kg),
+        "axle steel {} kg",
+        sb.mass_kg
+    );
+    assert!((se.mass_kg - sb.mass_kg - 54.0).abs() < 1e-9 * se.mass_kg);
+    // Parallel-axis: each wheel end adds its own inertia plus m·d² about the CG.
+    let dy = g.wheel_centre_m[1];
+    let dz = g.wheel_centre_m[2] - se.cg_m[2];
+    let dx = g.wheel_centre_m[0] - se.cg_m[0];
+    let ixx_we = 2.0 * (0.6 + 27.0 * (dy * dy + dz * dz));
+    let sb_shift =
+        sb.mass_kg * ((sb.cg_m[1] - se.cg_m[1]).powi(2) + (sb.cg_m[2] - se.cg_m[2]).powi(2));
+    let ixx = sb.inertia_kgm2[0][0] + sb_shift + ixx_we;
+    assert!(
+        (se.inertia_kgm2[0][0] - ixx).abs() < 1e-9 * ixx,
+        "{} vs {ixx}",
+        se.inertia_kgm2[0][0]
+    );
+    let _ = dx;
+    // The beam is soft in torsion: the first free mode is antisymmetric (the wheels
+    // twisting against each other about the beam), well below the symmetric bending mode.
+    let asm = assemble(&bare.mesh).unwrap();
+    let modes = generalized(&to_dense(&asm.k), &to_dense(&asm.m)).unwrap();
+    let partner = mirror_partners(&bare.mesh.nodes_m);
+    let wl = bare.node_of_boundary("wheel_centre_L").unwrap();
+    let v = modes.vectors.column(6);
+    let ul = asm.dofs.node_displacement(wl, v.as_slice());
+    let ur = asm.dofs.node_displacement(partner[wl], v.as_slice());
+    assert!(
+        (ul[2] + ur[2]).abs() < 1e-6 * (ul[2] - ur[2]).abs(),
+        "{ul:?} {ur:?}"
+    );
+}
+
+#[test]
+fn bad_geometries_are_named_errors() {
+    let mut g = SubframeGeometry::reference();
+    g.lca_rear_m = g.lca_front_m;
+    let e = subframe_at(&g, Fidelity::Coarse).unwrap_err();
+    assert_eq!(e.field, "lca_rear", "{e}");
+    let mut g = SubframeGeometry::reference();
+    g.lca_front_m[1] = -0.3;
+    assert!(
+        subframe_at(&g, Fidelity::Coarse)
+            .unwrap_err()
+            .to_string()
+            .contains("y >= 0.02")
+    );
+    let mut g = SubframeGeometry::reference();
+    g.body_mounts_m[0][2] = f64::NAN;
+    assert_eq!(
+        subframe_at(&g, Fidelity::Coarse).unwrap_err().field,
+        "mount0"
+    );
+    let mut g = TwistBeamGeometry::reference();
+    g.beam_centre_m[0] = 1.0;
+    assert_eq!(
+        twist_beam_at(&g, Fidelity::Coarse).unwrap_err().field,
+        "beam_centre_m"
+    );
+    let mut g = biw::BiwGeometry::reference();
+    g.rear_pivot_m[0] = g.strut_top_m[0] - 0.5;
+    assert_eq!(
+        biw_at(&g, Fidelity::Coarse).unwrap_err().field,
+        "rear_pivot_m"
+    );
+    // A body lighter than its frame, and an inertia no distribution on the frame can have.
+    let mut g = biw::BiwGeometry::reference();
+    g.carried_mass = Some(MassTarget {
+        mass_kg: 100.0,
+        ..default_body()
+    });
+    assert!(
+        biw_at(&g, Fidelity::Coarse)
+            .unwrap_err()
+            .message
+            .contains("alone weighs")
+    );
+    g.carried_mass = Some(MassTarget {
+        inertia_kgm2: [[480.0, 0.0, 0.0], [0.0, 21000.0, 0.0], [0.0, 0.0, 23000.0]],
+        ..default_body()
+    });
+    assert!(
+        biw_at(&g, Fidelity::Coarse)
+            .unwrap_err()
+            .message
+            .contains("no non-negative")
+    );
+    assert!(
+        superelement_at("biw", &[("strut_top", [0.0, 0.5, 0.8])], None, None)
+            .unwrap_err()
+            .contains("rear_pivot")
+    );
 }

@@ -64,6 +64,23 @@ impl DofMap {
                 });
             }
         }
+        for (i, pm) in mesh.point_masses.iter().enumerate() {
+            let rotary = pm.inertia_kgm2.iter().flatten().any(|v| *v != 0.0);
+            let what = match ndof[pm.node] {
+                0 => Some("the node belongs to no element or spider"),
+                3 if rotary => {
+                    Some("rotary inertia needs a 6-DOF node (beam node or spider master)")
+                }
+                _ => None,
+            };
+            if let Some(what) = what {
+                return Err(MeshError::BadPointMass {
+                    index: i,
+                    node: pm.node,
+                    what: what.into(),
+                });
+            }
+        }
         let mut node_first = vec![None; nn];
         let mut n_dof = 0;
         for a in 0..nn {
@@ -244,6 +261,11 @@ pub fn assemble(mesh: &Mesh) -> Result<Assembled, MeshError> {
         .map(|h| element_dofs(&dofs, &h.nodes, 3))
         .collect();
     elems.extend(mesh.beams.iter().map(|b| element_dofs(&dofs, &b.nodes, 6)));
+    elems.extend(
+        mesh.point_masses
+            .iter()
+            .map(|pm| element_dofs(&dofs, &[pm.node], dofs.node_ndof[pm.node] as usize)),
+    );
     let (col_ptr, row_idx) = pattern(n, &elems);
     drop(elems);
     let nnz = row_idx.len();
@@ -293,6 +315,32 @@ pub fn assemble(mesh: &Mesh) -> Result<Assembled, MeshError> {
             6,
             ke.as_slice(),
             me.as_slice(),
+            &col_ptr,
+            &row_idx,
+            &mut kv,
+            &mut mv,
+        );
+    }
+    for pm in &mesh.point_masses {
+        let nd = dofs.node_ndof[pm.node] as usize;
+        let mut me = vec![0.0; nd * nd];
+        for i in 0..3 {
+            me[i * nd + i] = pm.mass_kg;
+        }
+        if nd == 6 {
+            for i in 0..3 {
+                for j in 0..3 {
+                    me[(3 + i) * nd + 3 + j] = pm.inertia_kgm2[i][j];
+                }
+            }
+        }
+        let ke = vec![0.0; nd * nd];
+        scatter(
+            &dofs,
+            &[pm.node],
+            nd,
+            &ke,
+            &me,
             &col_ptr,
             &row_idx,
             &mut kv,

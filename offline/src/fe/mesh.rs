@@ -26,6 +26,12 @@ pub enum MeshError {
     BadSpider { spider: usize, what: String },
     #[error("material: {0}")]
     BadMaterial(String),
+    #[error("point mass {index} on node {node}: {what}")]
+    BadPointMass {
+        index: usize,
+        node: usize,
+        what: String,
+    },
 }
 
 /// 8-node hexahedron; node order as in Nastran CHEXA / VTK: bottom face (ζ = −1)
@@ -54,6 +60,16 @@ pub struct Rbe2 {
     pub slaves: Vec<usize>,
 }
 
+/// Non-structural mass lumped at a node (Nastran CONM2): trim, powertrain, occupants,
+/// a wheel end. `inertia_kgm2` is its own rotary inertia about the node (needs a 6-DOF
+/// node unless zero). It adds mass, not stiffness, and carries no stress.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointMass {
+    pub node: usize,
+    pub mass_kg: f64,
+    pub inertia_kgm2: [[f64; 3]; 3],
+}
+
 /// A complete FE mesh.
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
@@ -61,6 +77,7 @@ pub struct Mesh {
     pub hexes: Vec<Hex8>,
     pub beams: Vec<Beam>,
     pub spiders: Vec<Rbe2>,
+    pub point_masses: Vec<PointMass>,
 }
 
 impl Mesh {
@@ -114,6 +131,24 @@ impl Mesh {
                 return Err(MeshError::BadSpider {
                     spider: s,
                     what: "no slave nodes".into(),
+                });
+            }
+        }
+        for (i, pm) in self.point_masses.iter().enumerate() {
+            check("point mass", i, pm.node)?;
+            let inertia_ok = pm.inertia_kgm2.iter().flatten().all(|v| v.is_finite())
+                && (0..3).all(|a| {
+                    pm.inertia_kgm2[a][a] >= 0.0
+                        && (0..3).all(|b| pm.inertia_kgm2[a][b] == pm.inertia_kgm2[b][a])
+                });
+            if !(pm.mass_kg.is_finite() && pm.mass_kg >= 0.0 && inertia_ok) {
+                return Err(MeshError::BadPointMass {
+                    index: i,
+                    node: pm.node,
+                    what: format!(
+                        "mass {} kg, inertia {:?} kg·m² (expected finite, mass >= 0, symmetric inertia with diagonal >= 0)",
+                        pm.mass_kg, pm.inertia_kgm2
+                    ),
                 });
             }
         }

@@ -497,11 +497,7 @@ fn to_model(cfg: &VehicleConfig, b: &Built, tire: &rtm::TireParams) -> rtm::Mode
             modes: nc,
             frequencies_hz: se.orth_hz[r0..].to_vec(),
             map,
-            dof: if se.nodes_m.is_empty() {
-                ncb
-            } else {
-                3 * se.nodes_m.len()
-            },
+            dof: if se.fe_dof > 0 { se.fe_dof } else { ncb },
             nodes_m: se.nodes_m.iter().flat_map(|p| p.iter().copied()).collect(),
             stress_shapes: stress,
         });
