@@ -50,7 +50,39 @@ fn build_default_then_info_json() {
     assert!(f.windows(2).all(|w| w[1] >= w[0]));
     assert_eq!(f.iter().filter(|&&x| x == 0.0).count(), 6);
     assert!(*f.last().unwrap() <= 400.0);
-    assert!(v["components"].as_array().unwrap().is_empty());
+    // The default car's flexible front LCAs: 3 boundary nodes × 6 + 24 fixed-interface
+    // modes − 6 rigid-body modes each, a solid mesh (3 DOF per node).
+    let comps = v["components"].as_array().unwrap();
+    let names: Vec<&str> = comps.iter().map(|c| c["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["lca_FL", "lca_FR"]);
+    for c in comps {
+        assert_eq!(c["modes"], 36);
+        assert_eq!(c["frequencies_hz"].as_array().unwrap().len(), 36);
+        assert!(c["frequencies_hz"][0].as_f64().unwrap() > 100.0);
+        assert!(c["dof"].as_u64().unwrap() > 300);
+    }
+    let on_tires: Vec<f64> = built["on_tires_hz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    // Bounce and pitch (1–1.6 Hz) and the four wheel hops (10–15.5 Hz) are among the
+    // build's ride modes (full assembly on its linearized tires).
+    assert!(
+        on_tires
+            .iter()
+            .filter(|&&f| (1.0..1.6).contains(&f))
+            .count()
+            >= 2
+    );
+    assert!(
+        on_tires
+            .iter()
+            .filter(|&&f| (10.0..15.5).contains(&f))
+            .count()
+            >= 4
+    );
     // Static wheel loads sum to the weight.
     let loads: f64 = v["wheels"]
         .as_array()

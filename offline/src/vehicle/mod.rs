@@ -92,31 +92,11 @@ pub struct Built {
 }
 
 impl Built {
-    /// Modes of the car standing on its linearized tires (ride modes), all of them.
-    ///
-    /// Solved in the basis of the free modes up to 100 kHz (all of them for a rigid car):
-    /// `Λ + Φᵀ K_tire Φ` with unit mass. A direct solve of a thesis-scale pencil, whose
-    /// highest modes reach MHz, would bury the 1 Hz ride modes in the eigensolver's ε·λmax.
+    /// Modes of the car standing on its linearized tires (ride modes), all of them: the
+    /// full assembly with the tire contact springs, solved like the free modes (shift-invert
+    /// on the scaled pencil, so the ride modes keep ε-relative accuracy next to MHz modes).
     pub fn on_tire_modes(&self) -> Result<Modes, ModesError> {
-        let limit = (2.0 * std::f64::consts::PI * 1e5).powi(2);
-        let n = self
-            .free_modes
-            .omega2
-            .iter()
-            .take_while(|&&w| w <= limit)
-            .count();
-        let phi = self.free_modes.phi.columns(0, n);
-        let dk = &self.stiffness_on_tires - &self.stiffness_free;
-        let mut k = phi.transpose() * dk * phi;
-        for j in 0..n {
-            k[(j, j)] += self.free_modes.omega2[j];
-        }
-        let k = (&k + k.transpose()) * 0.5;
-        let reduced = modes::solve_modes(&k, &DMatrix::identity(n, n), RIGID_OMEGA2)?;
-        Ok(Modes {
-            omega2: reduced.omega2,
-            phi: phi * reduced.phi,
-        })
+        modes::solve_modes(&self.stiffness_on_tires, &self.mass, RIGID_OMEGA2)
     }
 
     /// Kinetic-energy fraction of mode shape `phi` in each part and in each of a rigid part's
@@ -189,7 +169,13 @@ pub fn build(
     })?;
     let s = &layout.structure;
     let mass = s.mass();
-    let stiffness_free = s.stiffness();
+    let stiffness_free =
+        rigid_consistent(&s.stiffness(), &mass, &s.rigid_body_modes()).map_err(|error| {
+            BuildError::Modes {
+                source_name: source_name.to_string(),
+                error,
+            }
+        })?;
     let mut stiffness_on_tires = stiffness_free.clone();
     for e in &layout.tire_springs {
         for &(i, ci) in &e.row.0 {
@@ -215,7 +201,7 @@ pub fn build(
         .collect();
     let element_static_force_n: Vec<f64> = s.elements.iter().map(|e| e.k * e.row.dot(u)).collect();
 
-    let free_modes = free_structure_modes(s, &stiffness_free, &mass).map_err(modes_err)?;
+    let free_modes = free_structure_modes(&stiffness_free, &mass).map_err(modes_err)?;
     let rigid = free_modes.omega2.iter().filter(|&&w| w == 0.0).count();
     if rigid != 6 {
         return Err(BuildError::Mechanism {
@@ -281,42 +267,44 @@ pub fn build(
     Ok(built)
 }
 
-/// Modes of the free structure with its six rigid-body modes made exact: the stiffness is
-/// shifted on the rigid-body subspace, `K' = K + σ M R (Rᵀ M R)⁻¹ Rᵀ M` with σ < 0, which
-/// leaves every elastic mode (M-orthogonal to R) unchanged and moves the rigid-body modes to
-/// ω² = σ, far from the round-off of a large model's near-zero eigenvalues. Any further
-/// eigenvalue near zero is a mechanism and stays in the count the caller checks.
-fn free_structure_modes(
-    s: &structure::Structure,
+/// The stiffness with the round-off of its rigid-body null space removed: `Pᵀ K P` with
+/// the M-orthogonal projector `P = I − R (Rᵀ M R)⁻¹ Rᵀ M` onto the elastic motions. A
+/// superelement's condensed boundary stiffness (entries ~10⁹–10¹² N/m) strains under an
+/// exact rigid motion by round-off (~10⁻⁴ N), which would tilt the computed rigid-body modes
+/// off the exact rigid motions by ~10⁻⁸; elastic modes (M-orthogonal to R, `Pφ = φ`) are
+/// unchanged. Rank-6 updates: `K − KRC − (KRC)ᵀ + Cᵀ(RᵀKR)C`, `C = (RᵀMR)⁻¹RᵀM`.
+fn rigid_consistent(
     k: &DMatrix<f64>,
     m: &DMatrix<f64>,
-) -> Result<Modes, ModesError> {
-    // Far below zero compared with the solver's ε·λmax round-off (a few rad²/s² for
-    // thesis-scale meshes), so rigid-body and elastic modes cannot mix.
-    const SIGMA: f64 = -1.0e4;
-    let r = s.rigid_body_modes();
-    let mr = m * &r;
-    let rmr = r.transpose() * &mr;
-    let inv = rmr.try_inverse().ok_or(ModesError::MassNotPositive)?;
-    let shifted = k + (&mr * inv * mr.transpose()) * SIGMA;
-    let mut modes = modes::solve_modes(&shifted, m, 0.0)?;
-    let lmax = modes.omega2.iter().cloned().fold(0.0, f64::max);
-    // The backward error of the symmetric eigensolver is ~ε·λmax: thesis-scale meshes reach
-    // λmax ~ 1e15 rad²/s², so the threshold must scale with it but stay well below the
-    // free suspension modes (a few Hz).
-    let zero_tol = RIGID_OMEGA2.max(1e-14 * lmax);
-    let mut rigid = 0;
-    for w in modes.omega2.iter_mut() {
-        if *w < 0.5 * SIGMA {
-            *w = 0.0;
-            rigid += 1;
-        } else if w.abs() < zero_tol {
-            // A mechanism: report it as an extra rigid-body mode.
-            *w = 0.0;
+    r: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, ModesError> {
+    let mr = m * r;
+    let g = (r.transpose() * &mr)
+        .try_inverse()
+        .ok_or(ModesError::MassNotPositive)?;
+    let c = g * mr.transpose();
+    let kr = k * r;
+    let krc = &kr * &c;
+    let rkr = r.transpose() * &kr;
+    let mut out = k - &krc - krc.transpose() + c.transpose() * rkr * &c;
+    // Exactly symmetric.
+    let n = out.nrows();
+    for i in 0..n {
+        for j in 0..i {
+            let x = 0.5 * (out[(i, j)] + out[(j, i)]);
+            out[(i, j)] = x;
+            out[(j, i)] = x;
         }
     }
-    debug_assert!(rigid <= 6);
-    Ok(modes)
+    Ok(out)
+}
+
+/// Modes of the free structure. Its six rigid-body modes (and any mechanism) come out of
+/// the shift-invert solve at ω² ≈ 0 to round-off relative to the shift, well inside
+/// [`RIGID_OMEGA2`] and far from the lowest free suspension modes (a few Hz), however stiff
+/// the superelements' interface modes are.
+fn free_structure_modes(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Modes, ModesError> {
+    modes::solve_modes(k, m, RIGID_OMEGA2)
 }
 
 /// Modal strain-energy damping: ζ_i = Σ_e ζ_e U_e,i / U_i over the elements and the

@@ -6,7 +6,21 @@ use super::*;
 use crate::superelement::{BoundaryNode, Superelement};
 
 fn default_built() -> Built {
-    build(&VehicleConfig::default_car(), &RigidOnly, "default").expect("default car builds")
+    build(&VehicleConfig::default_car(), &BuiltinComponents, "default").expect("default car builds")
+}
+
+/// The default car's flexible LCA as written in the embedded config.
+const FLEX_LCA: &str = "lca = { model = \"flexible\", mesh = \"coarse\", modes = 24, mass_kg";
+
+/// The default car with every part rigid (the LCAs with the config's rigid mass properties).
+fn rigid_toml() -> String {
+    assert!(DEFAULT_TOML.contains(FLEX_LCA));
+    DEFAULT_TOML.replace(FLEX_LCA, "lca = { mass_kg")
+}
+
+fn rigid_built() -> Built {
+    let cfg = VehicleConfig::from_toml(&rigid_toml(), "rigid.toml").unwrap();
+    build(&cfg, &RigidOnly, "rigid.toml").expect("rigid car builds")
 }
 
 /// The on-tire mode where `dof` of `part` carries the largest kinetic-energy fraction,
@@ -46,8 +60,15 @@ fn default_car_is_a_c_segment_sedan() {
     assert_eq!(b.model.dampers.len(), 4);
     assert_eq!(b.model.stops.len(), 8);
     assert_eq!(cfg.tire().unwrap().vertical_stiffness_npm, 230e3);
-    // Rigid car: no flexible components.
-    assert!(b.model.components.is_empty());
+    // The front LCAs are flexible (the stress the demo and the tire study recover).
+    let names: Vec<&str> = b.model.components.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["lca_FL", "lca_FR"]);
+    // The total mass is that of the parts as built: the flexible LCA's FE mass, not the
+    // config's rigid mass_kg.
+    let s = &b.layout.structure;
+    let parts: f64 = s.parts.iter().map(|p| p.mass_kg()).sum();
+    assert_eq!(b.total_mass_kg, parts);
+    assert_eq!(b.model.vehicle.mass_kg, parts);
 }
 
 #[test]
@@ -59,13 +80,16 @@ fn static_wheel_loads_sum_to_weight_and_split_by_lever_rule() {
     // Tighter: the solve is exact to round-off.
     assert!(((sum - mg) / mg).abs() < 1e-9);
     // The axle split follows from the pitch moment balance alone (the car is symmetric):
-    // F_front = m g (x_cg − x_rear) / wheelbase, with the CG of all parts.
+    // F_front = m g (x_cg − x_rear) / wheelbase, with the CG of all parts as built (a
+    // flexible part's mass and CG are its FE model's).
     let s = &b.layout.structure;
     let mut mx = 0.0;
     for p in &s.parts {
-        if let PartBody::Rigid { mass_kg, cg_m, .. } = &p.body {
-            mx += mass_kg * cg_m[0];
-        }
+        let (mass_kg, cg_m) = match &p.body {
+            PartBody::Rigid { mass_kg, cg_m, .. } => (*mass_kg, *cg_m),
+            PartBody::Flexible(se) => (se.mass_kg, se.cg_m),
+        };
+        mx += mass_kg * cg_m[0];
     }
     let x_cg = mx / b.total_mass_kg;
     let x_rear = -b.layout.wheelbase_m;
@@ -141,22 +165,35 @@ fn free_modes_are_mass_normalized_and_six_are_rigid() {
             let e = if i == j { 1.0 } else { 0.0 };
             assert!((mm[(i, j)] - e).abs() < 1e-9, "M[{i},{j}] = {}", mm[(i, j)]);
             let ke = if i == j { fm.omega2[i] } else { 0.0 };
-            assert!((kk[(i, j)] - ke).abs() < 1e-9 * kmax, "K[{i},{j}]");
+            assert!(
+                (kk[(i, j)] - ke).abs() < 1e-9 * kmax,
+                "K[{i},{j}] = {} vs {ke}, kmax {kmax}, w_i {} w_j {}, M {}",
+                kk[(i, j)],
+                fm.omega2[i],
+                fm.omega2[j],
+                mm[(i, j)]
+            );
         }
     }
     // The rigid-body modes span exactly the six rigid motions of the assembly.
     let r = b.layout.structure.rigid_body_modes();
     let rig = fm.phi.columns(0, 6);
     let proj = rig * (rig.transpose() * &b.mass * &r);
-    assert!((proj - &r).amax() < 1e-9 * r.amax());
+    let perr = (proj - &r).amax();
+    assert!(
+        perr < 1e-9 * r.amax(),
+        "rigid span error {perr} of {}",
+        r.amax()
+    );
     assert!(
         (&b.stiffness_free * &r).amax() < 1e-6,
         "rigid motion strains the structure"
     );
-    // Strain energy by elements equals ω² for each elastic mode (assembly consistency).
+    // Strain energy of the elements and the superelements' own K_cb equals ω² for each
+    // elastic mode (assembly consistency).
     for i in 6..n {
         let phi = fm.phi.column(i);
-        let u: f64 = b
+        let mut u: f64 = b
             .layout
             .structure
             .elements
@@ -166,6 +203,12 @@ fn free_modes_are_mass_normalized_and_six_are_rigid() {
                 e.k * d * d
             })
             .sum();
+        for p in &b.layout.structure.parts {
+            if let PartBody::Flexible(se) = &p.body {
+                let x = phi.rows(p.offset, se.k_cb.nrows());
+                u += (x.transpose() * &se.k_cb * x)[(0, 0)];
+            }
+        }
         assert!(
             (u / fm.omega2[i] - 1.0).abs() < 1e-7,
             "mode {i}: {u} vs {}",
@@ -338,8 +381,7 @@ fn config_errors_name_the_field() {
         .to_string();
     assert!(msg.contains("front.ball_joint_m"), "{msg}");
     // A flexible part without a library is refused with the field named.
-    let flex = DEFAULT_TOML.replace("lca = { mass_kg", "lca = { model = \"flexible\", mass_kg");
-    let cfg = VehicleConfig::from_toml(&flex, "car.toml").unwrap();
+    let cfg = VehicleConfig::from_toml(DEFAULT_TOML, "car.toml").unwrap();
     let msg = build(&cfg, &RigidOnly, "car.toml").unwrap_err().to_string();
     assert!(msg.contains("front.lca.model"), "{msg}");
 }
@@ -347,8 +389,18 @@ fn config_errors_name_the_field() {
 #[test]
 fn a_mechanism_is_reported() {
     // Free the LCA rear bushing and the front bushing's rotations: the LCA can then spin
-    // about the line through its front bushing and ball joint.
-    let bad = DEFAULT_TOML
+    // about the line through its front bushing and ball joint, rigid or flexible: one
+    // mechanism per side, 6 + 2 zero modes.
+    for (toml, lib) in [
+        (rigid_toml(), &RigidOnly as &dyn ComponentLibrary),
+        (DEFAULT_TOML.to_string(), &BuiltinComponents),
+    ] {
+        mechanism_is_reported(&toml, lib);
+    }
+}
+
+fn mechanism_is_reported(toml: &str, lib: &dyn ComponentLibrary) {
+    let bad = toml
         .replace(
             "lca_rear_bushing = { k_trans_npm = [1.0e6, 2.5e6, 2.5e6], k_rot_nmprad = [300.0, 300.0, 300.0]",
             "lca_rear_bushing = { k_trans_npm = [0.0, 0.0, 0.0], k_rot_nmprad = [0.0, 0.0, 0.0]",
@@ -357,13 +409,10 @@ fn a_mechanism_is_reported() {
             "k_rot_nmprad = [300.0, 400.0, 400.0], axis = [1.0, 0.0, 0.0]",
             "k_rot_nmprad = [0.0, 0.0, 0.0], axis = [1.0, 0.0, 0.0]",
         );
+    assert_ne!(bad, toml);
     let cfg = VehicleConfig::from_toml(&bad, "car.toml").unwrap();
-    let e = build(&cfg, &RigidOnly, "car.toml").unwrap_err();
-    assert!(
-        matches!(e, BuildError::Mechanism { count, .. } if count > 6)
-            || matches!(e, BuildError::Modes { .. }),
-        "{e}"
-    );
+    let e = build(&cfg, lib, "car.toml").unwrap_err();
+    assert!(matches!(e, BuildError::Mechanism { count: 8, .. }), "{e}");
 }
 
 /// A rigid box on four vertical ground springs: heave √(4k/m), pitch √(k·Σx²/Iyy),
@@ -767,23 +816,19 @@ fn on_tire_frequencies_from_the_model_file() {
     assert!(on_tire_frequencies(&b.model, 10).is_none());
 }
 
-/// The built-in FE library's LCA (coarse solid mesh), reduced and assembled: the component's
-/// orthogonalized elastic modes (6·3 boundary DOFs + 12 fixed-interface modes − 6 rigid)
-/// appear with their stress shapes, and the car keeps its ride modes.
+/// The default car's flexible LCAs (the built-in FE solid, coarse mesh), reduced and
+/// assembled: each component's orthogonalized elastic modes (6·3 boundary DOFs + 24
+/// fixed-interface modes − 6 rigid) appear with their stress shapes, its mass properties are
+/// the FE model's, and the car's ride modes barely move against the all-rigid car.
 #[test]
-fn builtin_flexible_lca_assembles() {
-    let flex = DEFAULT_TOML.replace(
-        "lca = { mass_kg",
-        "lca = { model = \"flexible\", mesh = \"coarse\", modes = 12, mass_kg",
-    );
-    let cfg = VehicleConfig::from_toml(&flex, "car.toml").unwrap();
+fn default_car_flexible_lcas_assemble() {
     let t0 = std::time::Instant::now();
-    let b = build(&cfg, &BuiltinComponents, "car.toml").unwrap();
+    let b = default_built();
     eprintln!("built in {:.2} s", t0.elapsed().as_secs_f64());
     let m = &b.model;
     assert_eq!(m.components.len(), 2);
     for c in &m.components {
-        assert_eq!(c.modes, 18 + 12 - 6, "{}", c.name);
+        assert_eq!(c.modes, 18 + 24 - 6, "{}", c.name);
         assert_eq!(c.map.len(), c.modes * m.n_modes());
         let nn = c.nodes_m.len() / 3;
         assert!(nn > 100);
@@ -795,20 +840,53 @@ fn builtin_flexible_lca_assembles() {
     let (l, r) = (&m.components[0], &m.components[1]);
     assert_eq!(l.frequencies_hz, r.frequencies_hz);
     assert!((l.nodes_m[1] + r.nodes_m[1]).abs() < 1e-12);
+    // The config's rigid LCA mass properties are those of the FE arm (within 5 %), so the
+    // rigid and the flexible car are the same car.
     let s = &b.layout.structure;
-    let lca = &s.parts[s.part_index("lca_FL").unwrap()];
-    assert!(
-        (1.0..10.0).contains(&lca.mass_kg()),
-        "LCA mass {}",
-        lca.mass_kg()
+    let PartBody::Flexible(se) = &s.parts[s.part_index("lca_FL").unwrap()].body else {
+        panic!("lca_FL is flexible")
+    };
+    let cfg = VehicleConfig::default_car();
+    eprintln!(
+        "FE LCA: {} kg, CG {:?}, inertia {:?}",
+        se.mass_kg, se.cg_m, se.inertia_kgm2
     );
+    assert!((se.mass_kg / cfg.front.lca.mass_kg - 1.0).abs() < 0.05);
+    for k in 0..3 {
+        assert!(
+            (se.cg_m[k] - cfg.front.lca.cg_m[k]).abs() < 0.01,
+            "CG {:?}",
+            se.cg_m
+        );
+        let i_fe = se.inertia_kgm2[k][k];
+        assert!(
+            (i_fe / cfg.front.lca.inertia_kgm2[k] - 1.0).abs() < 0.05,
+            "I {i_fe}"
+        );
+    }
     let sum: f64 = b.wheel_loads_n.iter().sum();
     let mg = b.total_mass_kg * b.gravity_mps2;
     assert!((sum / mg - 1.0).abs() < 1e-9);
-    let on = b.on_tire_modes().unwrap();
-    let (hop, _) = dominant(&b, &on, "knuckle_FL", 2, 40.0);
-    assert!((10.0..=15.0).contains(&hop), "{hop}");
     assert_eq!(b.free_modes.omega2.iter().filter(|&&w| w == 0.0).count(), 6);
+    // Ride modes against the rigid car: bounce, pitch, roll within 0.5 %, wheel hop
+    // within 2 % (the arm's own compliance is in series with the tire and the spring).
+    let rb = rigid_built();
+    let (on, onr) = (b.on_tire_modes().unwrap(), rb.on_tire_modes().unwrap());
+    for (part, dof, max_hz, tol) in [
+        ("body", 2, 5.0, 0.005),
+        ("body", 4, 5.0, 0.005),
+        ("body", 3, 5.0, 0.005),
+        ("knuckle_FL", 2, 40.0, 0.02),
+        ("arm_RL", 2, 40.0, 0.02),
+    ] {
+        let (f, _) = dominant(&b, &on, part, dof, max_hz);
+        let (fr, _) = dominant(&rb, &onr, part, dof, max_hz);
+        eprintln!("{part}[{dof}]: flexible {f:.4} Hz, rigid {fr:.4} Hz");
+        assert!(
+            (f / fr - 1.0).abs() < tol,
+            "{part}[{dof}]: {f} vs rigid {fr}"
+        );
+    }
 }
 
 /// The thesis-scale example parses; its flexible parts are those the FE library meshes at

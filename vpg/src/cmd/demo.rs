@@ -15,9 +15,9 @@ use serde_json::{Value, json};
 
 use crate::cli::{CliError, GlobalArgs, print_json, write_atomic};
 
-/// The demo's car: the default car with its front LCAs flexible (Craig-Bampton reduced), so the
-/// run logs the LCA modal coordinates that stress recovery needs.
-const DEMO_CAR_TOML: &str = include_str!("../../../vehicles/c_segment_sedan_flexible_lca.toml");
+/// The demo's car: the embedded default car, whose front LCAs are flexible (Craig-Bampton
+/// reduced), so the run logs the LCA modal coordinates that stress recovery needs.
+const DEMO_CAR_TOML: &str = offline::vehicle::DEFAULT_TOML;
 
 #[derive(clap::Args, Debug)]
 pub struct DemoArgs {
