@@ -327,10 +327,9 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
     // 5. The loop's timing.
     progress.step("latency picture");
     let latency_png = out.join("pictures").join("loop_timing.png");
-    timing_picture(
-        &latency_png,
-        &runs.iter().map(|r| (r.0.title, &r.1)).collect::<Vec<_>>(),
-    )?;
+    let run_json: Vec<(&str, &Value)> = runs.iter().map(|r| (r.0.title, &r.1)).collect();
+    timing_picture(&latency_png, &run_json)?;
+    let timing_hists = timing_histograms(&out.join("pictures"), &run_json)?;
 
     progress.step("report");
     let index = out.join("index.html");
@@ -343,6 +342,7 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
         lca: lca.as_deref(),
         notes: &notes,
         runs: &runs,
+        timing_hists: &timing_hists,
         elapsed_s: t0.elapsed().as_secs_f64(),
     });
     write_atomic(&index, html.as_bytes())?;
@@ -558,6 +558,98 @@ fn timing_picture(path: &Path, runs: &[(&str, &Value)]) -> Result<(), CliError> 
     .map_err(|e| CliError::Failed(e.to_string()))
 }
 
+/// Bins of a `{bin_us, counts, overflow}` histogram from `vpg rig run --json`, merged over
+/// runs: `None` if no run carries one (an older vpg) or every count is zero.
+fn merged_hist(
+    runs: &[(&str, &Value)],
+    key: &str,
+    clock: Option<&str>,
+) -> Option<(f64, Vec<u64>, u64)> {
+    let mut bin_us = None;
+    let mut counts: Vec<u64> = Vec::new();
+    let mut overflow = 0u64;
+    for (_, run) in runs {
+        if clock.is_some_and(|c| run["clock"].as_str() != Some(c)) {
+            continue;
+        }
+        let h = &run[key];
+        let (Some(b), Some(cs)) = (h["bin_us"].as_f64(), h["counts"].as_array()) else {
+            continue;
+        };
+        if bin_us.is_some_and(|x: f64| x != b) {
+            continue; // histograms of different bin widths cannot be summed bin by bin
+        }
+        bin_us = Some(b);
+        if counts.len() < cs.len() {
+            counts.resize(cs.len(), 0);
+        }
+        for (c, v) in counts.iter_mut().zip(cs) {
+            *c += v.as_u64().unwrap_or(0);
+        }
+        overflow += h["overflow"].as_u64().unwrap_or(0);
+    }
+    let total: u64 = counts.iter().sum::<u64>() + overflow;
+    (total > 0).then_some((bin_us?, counts, overflow))
+}
+
+/// Regroups fine bins into at most `max_bins` wider ones, so a histogram with a long tail
+/// stays readable; returns edges (µs) and counts.
+fn rebin(bin_us: f64, counts: &[u64], max_bins: usize) -> (Vec<f64>, Vec<u64>) {
+    let group = counts.len().div_ceil(max_bins).max(1);
+    let grouped: Vec<u64> = counts.chunks(group).map(|c| c.iter().sum()).collect();
+    let width = bin_us * group as f64;
+    let edges = (0..=grouped.len()).map(|i| i as f64 * width).collect();
+    (edges, grouped)
+}
+
+/// The loop's latency histograms: wake-up latency over the realtime runs (the stepped clock
+/// never waits, so it has none) and step time over every run. Returns the pictures written,
+/// with a caption each.
+fn timing_histograms(
+    dir: &Path,
+    runs: &[(&str, &Value)],
+) -> Result<Vec<(String, String)>, CliError> {
+    let mut pics = Vec::new();
+    for (key, clock, file, what) in [
+        (
+            "latency_hist_us",
+            Some("realtime"),
+            "loop_latency_hist.png",
+            "wake-up latency, realtime runs",
+        ),
+        (
+            "step_hist_us",
+            None,
+            "loop_step_hist.png",
+            "step time (read, update, write), all runs",
+        ),
+    ] {
+        let Some((bin_us, counts, overflow)) = merged_hist(runs, key, clock) else {
+            continue;
+        };
+        let (edges, grouped) = rebin(bin_us, &counts, 200);
+        let total: u64 = grouped.iter().sum::<u64>() + overflow;
+        let title = if overflow > 0 {
+            format!("1 kHz loop: {what} ({total} cycles, {overflow} beyond the last bin)")
+        } else {
+            format!("1 kHz loop: {what} ({total} cycles)")
+        };
+        let path = dir.join(file);
+        offline::report::chart::histogram(
+            &path,
+            &offline::report::chart::Histogram {
+                title: &title,
+                x_label: "µs",
+                edges: &edges,
+                counts: &grouped,
+            },
+        )
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+        pics.push((format!("pictures/{file}"), title));
+    }
+    Ok(pics)
+}
+
 struct ReportData<'a> {
     clock_note: &'a str,
     speed_kmh: f64,
@@ -567,6 +659,8 @@ struct ReportData<'a> {
     lca: Option<&'a str>,
     notes: &'a [String],
     runs: &'a [(&'a RoadCase, Value, Option<Value>, TirePictures, PathBuf)],
+    /// Latency histogram pictures (path relative to the report, caption).
+    timing_hists: &'a [(String, String)],
     elapsed_s: f64,
 }
 
@@ -665,7 +759,22 @@ fn report_html(d: &ReportData) -> String {
             esc(&logname)
         ));
     }
-    h.push_str("</table><img src=\"pictures/loop_timing.png\" alt=\"loop timing\">");
+    h.push_str("</table>");
+    for (src, caption) in d.timing_hists {
+        h.push_str(&format!(
+            "<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>",
+            esc(src),
+            esc(caption),
+            esc(caption)
+        ));
+    }
+    if !d.timing_hists.iter().any(|(s, _)| s.contains("latency")) {
+        h.push_str(
+            "<p>No wake-up latency histogram: every run used the stepped clock, which never \
+             waits for a deadline.</p>",
+        );
+    }
+    h.push_str("<img src=\"pictures/loop_timing.png\" alt=\"loop timing percentiles\">");
     for (r, _, _, pics, _) in d.runs {
         h.push_str(&format!(
             "<h3>{}: tire forces</h3><div class=\"pair\"><img src=\"{}\" alt=\"Fz\"><img src=\"{}\" alt=\"Fz spectrum\"></div>",
@@ -717,4 +826,43 @@ fn report_html(d: &ReportData) -> String {
     }
     h.push_str("</body></html>\n");
     h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rebin_keeps_every_count_and_the_bin_width() {
+        let counts: Vec<u64> = (0..450).map(|i| (i % 7) as u64).collect();
+        let (edges, grouped) = rebin(1.0, &counts, 200);
+        // 450 bins of 1 µs → groups of 3 µs (ceil(450/200)), 150 of them.
+        assert_eq!(grouped.len(), 150);
+        assert_eq!(edges.len(), 151);
+        assert_eq!(edges[1], 3.0);
+        assert_eq!(edges[150], 450.0);
+        assert_eq!(grouped.iter().sum::<u64>(), counts.iter().sum::<u64>());
+        assert_eq!(grouped[0], counts[0] + counts[1] + counts[2]);
+        // Few bins stay as they are.
+        let (e, g) = rebin(1.0, &[4, 5], 200);
+        assert_eq!((e, g), (vec![0.0, 1.0, 2.0], vec![4, 5]));
+    }
+
+    #[test]
+    fn histograms_merge_over_runs_of_the_asked_clock_only() {
+        let a = json!({"clock": "realtime", "latency_hist_us": {"bin_us": 1, "counts": [0, 2, 3], "overflow": 1}});
+        let b = json!({"clock": "stepped", "latency_hist_us": {"bin_us": 1, "counts": [9], "overflow": 0}});
+        let c = json!({"clock": "realtime", "latency_hist_us": {"bin_us": 1, "counts": [1, 0, 0, 4], "overflow": 0}});
+        let runs = [("a", &a), ("b", &b), ("c", &c)];
+        let (bin, counts, overflow) =
+            merged_hist(&runs, "latency_hist_us", Some("realtime")).unwrap();
+        assert_eq!(bin, 1.0);
+        assert_eq!(counts, vec![1, 2, 3, 4]);
+        assert_eq!(overflow, 1);
+        let (_, all, _) = merged_hist(&runs, "latency_hist_us", None).unwrap();
+        assert_eq!(all, vec![10, 2, 3, 4]);
+        // No run of that clock, or no histogram at all: nothing to draw.
+        assert!(merged_hist(&runs[1..2], "latency_hist_us", Some("realtime")).is_none());
+        assert!(merged_hist(&runs, "step_hist_us", None).is_none());
+    }
 }
