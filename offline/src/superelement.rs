@@ -52,3 +52,25 @@ pub struct Superelement {
     pub cg_m: [f64; 3],
     pub inertia_kgm2: [[f64; 3]; 3],
 }
+
+impl Superelement {
+    /// How far the reduced matrices are from the Craig-Bampton identities: the largest
+    /// |M_qq − I| entry and the largest |K_bq| entry relative to the largest diagonal of
+    /// K_cb (both 0 in exact arithmetic).
+    pub fn cb_residuals(&self) -> (f64, f64) {
+        let nb = 6 * self.boundary.len();
+        let nq = self.n_interior_modes;
+        let kscale = self.k_cb.diagonal().max();
+        let (mut worst_m, mut worst_k) = (0.0_f64, 0.0_f64);
+        for i in 0..nq {
+            for j in 0..nq {
+                let e = if i == j { 1.0 } else { 0.0 };
+                worst_m = worst_m.max((self.m_cb[(nb + i, nb + j)] - e).abs());
+            }
+            for b in 0..nb {
+                worst_k = worst_k.max(self.k_cb[(b, nb + i)].abs() / kscale);
+            }
+        }
+        (worst_m, worst_k)
+    }
+}

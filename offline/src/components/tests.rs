@@ -457,3 +457,59 @@ fn bad_geometries_are_named_errors() {
             .contains("rear_pivot")
     );
 }
+
+/// A thesis-scale component reduced to its Table 2.1 count of fixed-interface modes:
+/// Craig-Bampton identities, and the reduced model's first 20 free modes as upper bounds
+/// of the full model's, and close to them. (The 558-mode BiW takes about a minute in the
+/// dev profile: the `cb_thesis` benchmark runs this same check on it.)
+fn check_thesis_reduction(kind: Kind, c: &Component) {
+    let t0 = std::time::Instant::now();
+    let se = reduce_built(c, kind, None).unwrap();
+    let nq = table_2_1_modes(kind);
+    assert_eq!(se.n_interior_modes, nq, "{}", kind.name());
+    let (worst_m, worst_k) = se.cb_residuals();
+    assert!(worst_m < 1e-8, "{}: M_qq - I = {worst_m:e}", kind.name());
+    assert!(
+        worst_k < 1e-9,
+        "{}: K_bq / max K = {worst_k:e}",
+        kind.name()
+    );
+    let asm = assemble(&c.mesh).unwrap();
+    let opts = crate::eigen::lanczos::LanczosOptions {
+        sigma: -10.0,
+        ..Default::default()
+    };
+    let full = crate::eigen::lanczos::lowest_modes(&asm.k, &asm.m, 26, &opts)
+        .unwrap()
+        .hz();
+    let mut worst_rel: f64 = 0.0;
+    for i in 6..26 {
+        let (cb, fe) = (se.orth_hz[i], full[i]);
+        assert!(
+            cb >= fe * (1.0 - 1e-8),
+            "{}: mode {i}: CB {cb} Hz below full {fe} Hz",
+            kind.name()
+        );
+        worst_rel = worst_rel.max(cb / fe - 1.0);
+    }
+    eprintln!(
+        "{}: {} FE DOF, {nq} modes, first free {:.1} Hz, worst CB/full - 1 over 20 modes {worst_rel:.1e}, {:.1} s",
+        kind.name(),
+        se.fe_dof,
+        se.orth_hz[6],
+        t0.elapsed().as_secs_f64()
+    );
+    assert!(worst_rel < 1e-3, "{}: CB error {worst_rel:e}", kind.name());
+}
+
+#[test]
+fn thesis_scale_subframe_reduces_to_426_modes() {
+    let c = subframe_at(&SubframeGeometry::reference(), Fidelity::ThesisScale).unwrap();
+    check_thesis_reduction(Kind::Subframe, &c);
+}
+
+#[test]
+fn thesis_scale_rear_axle_reduces_to_360_modes() {
+    let c = twist_beam_at(&TwistBeamGeometry::reference(), Fidelity::ThesisScale).unwrap();
+    check_thesis_reduction(Kind::RearAxle, &c);
+}
