@@ -41,6 +41,25 @@ pub struct ServoParams {
 }
 
 impl ServoParams {
+    /// The servo of a rig actuator: its configured loop bandwidth, a 250 Hz valve, and
+    /// hardware margins beyond the supervisor's limits (rod speed 1.25×, stall force 2.5×,
+    /// end stops 10 % past the stroke), so the supervisor, not the hardware, limits first.
+    pub fn for_actuator(a: &crate::rig::ActuatorConfig) -> Self {
+        Self {
+            bandwidth_hz: a.bandwidth_hz,
+            valve_bandwidth_hz: 250.0,
+            valve_rate_per_s: 400.0,
+            max_velocity_mps: 1.25 * a.max_velocity_mps,
+            stall_force_n: 2.5 * a.max_force_n,
+            end_stop_m: a.neutral_m.abs() + 1.1 * a.stroke_m,
+        }
+    }
+
+    /// Time constant of the valve spool lag (s).
+    pub fn valve_tau_s(&self) -> f64 {
+        1.0 / (2.0 * core::f64::consts::PI * self.valve_bandwidth_hz)
+    }
+
     /// Loop gain (1/s) giving the configured −3 dB bandwidth with the valve lag.
     pub fn loop_gain_per_s(&self) -> f64 {
         let w = 2.0 * core::f64::consts::PI * self.bandwidth_hz;
@@ -154,6 +173,23 @@ impl Default for QuarterCarParams {
             damper_nspm: 1_800.0,
             tire_npm: 200_000.0,
             tire_nspm: 50.0,
+        }
+    }
+}
+
+impl QuarterCarParams {
+    /// The corner of a modelled car: its static wheel load and tire, the default
+    /// unsprung mass and suspension rates (a quarter car cannot carry the full car's
+    /// pitch and roll; what it can match is the load and the tire).
+    pub fn for_corner(static_load_n: f64, tire_npm: f64, tire_nspm: f64) -> Self {
+        let d = Self::default();
+        let total_kg = static_load_n / G_MPS2;
+        Self {
+            sprung_kg: (total_kg - d.unsprung_kg).max(0.5 * total_kg),
+            unsprung_kg: d.unsprung_kg.min(0.5 * total_kg),
+            tire_npm,
+            tire_nspm,
+            ..d
         }
     }
 }

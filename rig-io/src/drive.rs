@@ -16,6 +16,10 @@ use crate::cia402::{Cia402, DriveState};
 use crate::frame::Frame;
 use crate::rig::ActuatorConfig;
 
+/// Cycles from a setpoint written (before SYNC k) to the feedback that answers it: the
+/// controller reads it in cycle k + this.
+pub const FEEDBACK_DELAY_CYCLES: usize = 1;
+
 /// EMCY error codes the virtual drive raises (CiA 301 / CiA 402 ranges).
 pub mod emcy {
     /// Error reset or no error.
@@ -125,19 +129,17 @@ impl VirtualDrive {
 
     /// A drive for a rig actuator with the default servo and its specimen.
     pub fn for_actuator(a: &ActuatorConfig, cycle_s: f64, fd: bool) -> Self {
-        let servo = ServoParams {
-            bandwidth_hz: a.bandwidth_hz,
-            valve_bandwidth_hz: 250.0,
-            valve_rate_per_s: 400.0,
-            max_velocity_mps: 1.25 * a.max_velocity_mps,
-            stall_force_n: 2.5 * a.max_force_n,
-            end_stop_m: a.neutral_m.abs() + 1.1 * a.stroke_m,
-        };
         Self::new(
             DriveConfig::from_actuator(a, cycle_s, fd),
-            servo,
+            ServoParams::for_actuator(a),
             Specimen::default_for(a.specimen),
         )
+    }
+
+    /// Replaces the specimen (before the run), at its static force.
+    pub fn set_specimen(&mut self, s: Specimen) {
+        self.force_n = s.static_force_n();
+        self.specimen = s;
     }
 
     pub fn nmt_state(&self) -> NmtState {

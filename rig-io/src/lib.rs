@@ -17,6 +17,7 @@ pub mod candump;
 pub mod dbc;
 pub mod drive;
 pub mod master;
+pub mod response;
 pub mod rig;
 pub mod runtime;
 pub mod signal;

@@ -18,6 +18,7 @@ use crate::canopen::{
     PdoSender, SYNC_COUNTER_MAX, Setpoint,
 };
 use crate::cia402::{DriveState, controlword, controlword_toward_enabled};
+use crate::response::ResponseMonitor;
 use crate::rig::RigConfig;
 use heapless::Deque;
 use rt_core::io::{Fault, FaultKind, Feedback, RigBus, Setpoints};
@@ -90,6 +91,7 @@ pub struct CanRig {
     wait_feedback: Option<Duration>,
     awaiting: usize,
     bus_off_reported: bool,
+    response: ResponseMonitor,
 }
 
 impl CanRig {
@@ -140,6 +142,7 @@ impl CanRig {
             wait_feedback: None,
             awaiting: 0,
             bus_off_reported: false,
+            response: ResponseMonitor::new(rig, crate::drive::FEEDBACK_DELAY_CYCLES),
         }
     }
 
@@ -164,6 +167,14 @@ impl CanRig {
                 ]
             })
             .collect()
+    }
+
+    /// The comparison of measured feedback with the model-predicted response.
+    pub fn response(&self) -> &ResponseMonitor {
+        &self.response
+    }
+    pub fn response_mut(&mut self) -> &mut ResponseMonitor {
+        &mut self.response
     }
 
     /// Faults that did not fit the queue.
@@ -464,9 +475,13 @@ impl RigBus for CanRig {
         }
         fb.cycle = cycle;
         fb.n = self.chans.len().min(rt_core::io::MAX_CHANNELS);
-        for (i, c) in self.chans.iter().take(fb.n).enumerate() {
+        for i in 0..fb.n {
+            let c = &self.chans[i];
             fb.ch[i] = c.fb;
             fb.ch[i].fresh = c.fresh;
+            if let Some(f) = self.response.on_feedback(i, cycle, &fb.ch[i]) {
+                self.push_fault(f);
+            }
         }
     }
 
@@ -488,6 +503,13 @@ impl RigBus for CanRig {
             } else {
                 c.fb.position_m
             };
+            if i < sp.n {
+                // The drive follows this setpoint only when enabled.
+                let enabled = c.drive.is_some_and(|d| d.is_enabled());
+                let measured_m = c.fb.position_m;
+                self.response.on_write(i, enabled, &sp.ch[i], measured_m);
+            }
+            let c = &mut self.chans[i];
             let counter = c.tx.next_counter();
             let (bus, node, cw) = (c.bus, c.node, c.cw);
             self.send(

@@ -119,6 +119,42 @@ fn default_bandwidth() -> f64 {
     50.0
 }
 
+/// What the controller does when a channel's measured response leaves the model's
+/// prediction by more than the tolerance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ResponseAction {
+    /// Log a warning event with its cycle; the run goes on.
+    Warn,
+    /// Latch a `tracking_error` fault: the supervisor's safe stop.
+    Fault,
+}
+
+/// `[response]`: the comparison of each rig point's measured feedback with the response the
+/// model predicts (see `rig_io::response`). Default: 100-cycle window, 1 mm, 2500 N, warn.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResponseConfig {
+    /// Time constant (cycles) of the moving RMS of the error that the tolerances apply to.
+    pub window_cycles: u32,
+    /// Moving-RMS position error (m) beyond which the action is taken.
+    pub position_tolerance_m: f64,
+    /// Moving-RMS force error (N, dynamic load) beyond which the action is taken; road mode.
+    pub force_tolerance_n: f64,
+    pub action: ResponseAction,
+}
+
+impl Default for ResponseConfig {
+    fn default() -> Self {
+        Self {
+            window_cycles: 100,
+            position_tolerance_m: 0.001,
+            force_tolerance_n: 2500.0,
+            action: ResponseAction::Warn,
+        }
+    }
+}
+
 /// A whole rig.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -128,6 +164,8 @@ pub struct RigConfig {
     pub buses: Vec<BusConfig>,
     #[serde(default)]
     pub supervisor: SupervisorConfig,
+    #[serde(default)]
+    pub response: ResponseConfig,
     #[serde(rename = "actuator")]
     pub actuators: Vec<ActuatorConfig>,
 }
@@ -306,6 +344,25 @@ impl RigConfig {
             return Err(bad(
                 "supervisor.neutral_tolerance_m".into(),
                 "expected a positive distance",
+            ));
+        }
+        let r = &self.response;
+        if r.window_cycles == 0 || r.window_cycles > 1_000_000 {
+            return Err(bad(
+                "response.window_cycles".into(),
+                "expected 1..=1000000 cycles",
+            ));
+        }
+        if !pos(r.position_tolerance_m) {
+            return Err(bad(
+                "response.position_tolerance_m".into(),
+                "expected a positive distance",
+            ));
+        }
+        if !pos(r.force_tolerance_n) {
+            return Err(bad(
+                "response.force_tolerance_n".into(),
+                "expected a positive force",
             ));
         }
         if self.rig.mode == RigMode::Hil && self.rig.element.is_none() {

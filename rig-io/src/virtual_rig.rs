@@ -124,6 +124,16 @@ impl VirtualRig {
         }
     }
 
+    /// Puts the corner `p` on drive `k`'s wheel pan (a specimen shaped like the modelled
+    /// car), at rest in its static equilibrium.
+    pub fn set_corner(&mut self, k: usize, p: crate::actuator::QuarterCarParams) {
+        if let Some((_, d)) = self.drives.get_mut(k) {
+            d.set_specimen(crate::actuator::Specimen::Corner(
+                crate::actuator::QuarterCar::new(p),
+            ));
+        }
+    }
+
     pub fn bus_count(&self) -> usize {
         self.buses.len()
     }

@@ -137,6 +137,10 @@ pub enum FaultKind {
     LimitViolation,
     PlantDiverged,
     Other,
+    /// A rig point's measured response left the model's prediction by more than its
+    /// tolerance (rig-io's response check, when configured to fault). Last, so that the
+    /// serialized codes of the others stay.
+    TrackingError,
 }
 
 impl FaultKind {
@@ -151,6 +155,7 @@ impl FaultKind {
             FaultKind::BusOff => "bus_off",
             FaultKind::LimitViolation => "limit_violation",
             FaultKind::PlantDiverged => "plant_diverged",
+            FaultKind::TrackingError => "tracking_error",
             FaultKind::Other => "other",
         }
     }

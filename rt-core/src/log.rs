@@ -129,7 +129,7 @@ pub mod event_code {
     pub const EVENTS_LOST: u16 = 0x1FF;
 }
 
-const FAULT_KINDS: [FaultKind; 10] = [
+const FAULT_KINDS: [FaultKind; 11] = [
     FaultKind::OperatorEStop,
     FaultKind::OverrunBurst,
     FaultKind::StaleFeedback,
@@ -140,6 +140,7 @@ const FAULT_KINDS: [FaultKind; 10] = [
     FaultKind::LimitViolation,
     FaultKind::PlantDiverged,
     FaultKind::Other,
+    FaultKind::TrackingError,
 ];
 
 /// The event code of a fault kind (its index in [`FaultKind`]'s declaration order).

@@ -171,6 +171,23 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         a.inject.as_deref(),
         matches!(a.clock, ClockArg::Stepped),
     )?;
+    if let rig_io::runtime::RigConnection::Loopback(l) = &mut conn {
+        // The in-process rig carries the modelled car: each wheel pan a corner with the
+        // model's static wheel load and tire.
+        for (k, role) in channels.iter().enumerate() {
+            if let rt_core::io::ChannelRole::WheelPan { wheel } = *role {
+                let w = &model.wheels[wheel];
+                l.rig.set_corner(
+                    k,
+                    rig_io::actuator::QuarterCarParams::for_corner(
+                        w.static_load_n,
+                        w.tire.vertical_stiffness_npm,
+                        w.tire.vertical_damping_nspm,
+                    ),
+                );
+            }
+        }
+    }
     let clock = match a.clock {
         ClockArg::Realtime => ClockKind::Realtime,
         ClockArg::Stepped => ClockKind::Stepped,
@@ -227,6 +244,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     // The supervisor has parked every actuator (or the run ended): stop the nodes.
     conn.stop_nodes();
     let bus_report = crate::cmd::rig_io::connection_report(&conn, &inject_stats);
+    let response = crate::cmd::rig_io::response_report(&mut conn);
     let supervisor_events = crate::cmd::rig_io::events_json(&rep.events, rep.events_lost);
     for w in &rep.warnings {
         if !g.quiet {
@@ -266,6 +284,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "thread": rep.thread_name,
             "warnings": rep.warnings,
             "bus": bus_report,
+            "response": response,
             "supervisor_events": supervisor_events,
         }));
     } else {
@@ -292,6 +311,9 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             stats.bytes,
             stats.dropped
         );
+        for line in crate::cmd::rig_io::response_lines(&response) {
+            println!("{line}");
+        }
         for f in &rep.faults {
             println!(
                 "  fault: {} at cycle {}{}",

@@ -413,3 +413,75 @@ pub fn events_json(events: &[rt_core::log::LogEvent], lost: u64) -> serde_json::
         .collect();
     json!({"events": events, "lost": lost})
 }
+
+/// The response check of a run (measured feedback against the model-predicted response,
+/// per channel), for the JSON report, and its tolerance events.
+pub fn response_report(conn: &mut RigConnection) -> serde_json::Value {
+    let q = |r: &rig_io::response::QuantityReport| {
+        json!({"samples": r.samples, "rms": r.rms, "peak": r.peak,
+        "correlation": r.correlation, "tolerance": r.tolerance, "moving_rms": r.moving_rms,
+        "crossings": r.crossings})
+    };
+    let m = conn.master_mut().response_mut();
+    let channels: Vec<serde_json::Value> = m
+        .report()
+        .iter()
+        .map(|c| json!({"channel": c.channel, "position_m": q(&c.position), "force_n": c.force.as_ref().map(q)}))
+        .collect();
+    let mut events = Vec::new();
+    while let Some(e) = m.pop_event() {
+        events.push(json!({"cycle": e.cycle, "channel": e.channel,
+            "quantity": e.quantity.as_str(), "rms": e.rms, "tolerance": e.tolerance,
+            "event": if e.fault { "fault" } else { "warning" }}));
+    }
+    let action = match m.action() {
+        rig_io::rig::ResponseAction::Warn => "warn",
+        rig_io::rig::ResponseAction::Fault => "fault",
+    };
+    json!({"action": action, "channels": channels, "events": events, "events_lost": m.events_lost()})
+}
+
+/// Human-readable lines of [`response_report`].
+pub fn response_lines(r: &serde_json::Value) -> Vec<String> {
+    let mut out = Vec::new();
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let corr = |v: &serde_json::Value| {
+        v.as_f64()
+            .map(|c| format!("{c:.3}"))
+            .unwrap_or_else(|| "-".into())
+    };
+    for c in r["channels"].as_array().into_iter().flatten() {
+        let p = &c["position_m"];
+        let mut line = format!(
+            "  response {}: position error rms/peak {:.3}/{:.3} mm (corr {}, tol {:.3} mm)",
+            c["channel"].as_str().unwrap_or("?"),
+            1e3 * f(&p["rms"]),
+            1e3 * f(&p["peak"]),
+            corr(&p["correlation"]),
+            1e3 * f(&p["tolerance"])
+        );
+        let fo = &c["force_n"];
+        if !fo.is_null() {
+            line.push_str(&format!(
+                ", force error rms/peak {:.0}/{:.0} N (corr {}, tol {:.0} N)",
+                f(&fo["rms"]),
+                f(&fo["peak"]),
+                corr(&fo["correlation"]),
+                f(&fo["tolerance"])
+            ));
+        }
+        out.push(line);
+    }
+    for e in r["events"].as_array().into_iter().flatten() {
+        out.push(format!(
+            "  {}: channel {} {} response error {:.4} beyond tolerance {:.4} at cycle {}",
+            e["event"].as_str().unwrap_or("?"),
+            e["channel"],
+            e["quantity"].as_str().unwrap_or("?"),
+            f(&e["rms"]),
+            f(&e["tolerance"]),
+            e["cycle"]
+        ));
+    }
+    out
+}
