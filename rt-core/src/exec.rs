@@ -24,7 +24,7 @@ use crate::io::{
     CycleStatus, Fault, FaultKind, Feedback, OperatorCommand, RigBus, Setpoints, Supervisor,
     Verdict,
 };
-use crate::log::{LogEvent, LogSink, event_code};
+use crate::log::{LogEvent, LogMsg, LogSink, event_code};
 use crate::model::Model;
 use crate::plant::{DT_S, Plant};
 use crate::road::RoadGrid;
@@ -333,6 +333,9 @@ fn rt_thread(
     if let Some((enter, _)) = cfg.loop_hooks {
         enter();
     }
+    if cfg.clock == ClockKind::Realtime {
+        anchor(sink, 0, deadline);
+    }
     loop {
         let latency_ns = match cfg.clock {
             ClockKind::Realtime => {
@@ -405,6 +408,7 @@ fn rt_thread(
                 // Far behind: resynchronize instead of firing a burst of late cycles.
                 if t1 > deadline + 10 * period_ns {
                     deadline = t1;
+                    anchor(sink, cycle + 1, deadline + period_ns);
                 }
             } else {
                 consecutive = 0;
@@ -470,6 +474,21 @@ fn rt_thread(
         events_lost: ev.not_kept + lost,
         events: ev.kept,
     }
+}
+
+/// Logs that cycle `cycle` has its deadline at `deadline_ns` (monotonic), with the UTC
+/// time of that moment.
+fn anchor(sink: &LogSink, cycle: u64, deadline_ns: u64) {
+    let now_ns = rtos::monotonic_ns();
+    let unix_now_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0);
+    sink.push(LogMsg::Clock {
+        cycle,
+        monotonic_ns: deadline_ns,
+        unix_ns: (unix_now_ns + deadline_ns).saturating_sub(now_ns),
+    });
 }
 
 fn bus_channels(p: &Plant) -> usize {
@@ -618,9 +637,9 @@ mod tests {
             assert_eq!(crc, want, "{name} log checksum");
         }
     }
-    const GOLDEN_POINT: u32 = 0xe88e_ee87;
-    const GOLDEN_RING: u32 = 0xe93f_e3ca;
-    const GOLDEN_FLEX: u32 = 0x4096_e7d3;
+    const GOLDEN_POINT: u32 = 0xcabe_d2a8;
+    const GOLDEN_RING: u32 = 0xcb0f_dfe5;
+    const GOLDEN_FLEX: u32 = 0x62a6_dbfc;
 
     /// The safety supervisor's events reach the log as Event records with their cycles,
     /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the
@@ -723,8 +742,20 @@ mod tests {
 
     #[test]
     fn realtime_clock_runs_and_reports_latency() {
-        let (r, _) = run_once(ClockKind::Realtime);
+        let t_before = rtos::monotonic_ns();
+        let (r, log) = run_once(ClockKind::Realtime);
         assert_eq!(r.state, RunState::Completed);
+        // The first clock anchor is cycle 0's deadline, one period after the loop began.
+        let anchors = parse(&log).unwrap().clock_anchors();
+        assert_eq!(anchors[0].0, 0);
+        assert!(anchors[0].1 > t_before && anchors[0].1 < rtos::monotonic_ns());
+        assert!(
+            anchors
+                .windows(2)
+                .all(|w| w[1].0 > w[0].0 && w[1].1 > w[0].1)
+        );
+        let (_, stepped) = run_once(ClockKind::Stepped);
+        assert!(parse(&stepped).unwrap().clock_anchors().is_empty());
         assert!(r.latency_us.max > 0.0);
         // The histogram holds every cycle; its bins agree with the percentiles.
         let h = &r.latency_hist;

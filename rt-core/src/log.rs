@@ -12,6 +12,15 @@
 //! The first frame is the [`LogHeader`], the last of a complete log the
 //! [`Record::Footer`]. A run killed mid-write leaves a torn last frame (short or failing
 //! its CRC): the reader reports where it starts and everything before it stays readable.
+//!
+//! ## What a crash loses
+//! The logger hands the header to the operating system before the loop starts, and then
+//! everything it has at least every [`FLUSH_INTERVAL_MS`] (a `write(2)`; what the kernel
+//! holds survives the death of the process, only a power cut needs the `fsync` done at the
+//! end). A run killed by SIGKILL or a crash therefore loses at most the records of its last
+//! [`FLUSH_INTERVAL_MS`] of wall time, plus the time the logger thread waited for a CPU: at
+//! the realtime clock's 1 kHz, 20 cycles on an idle machine. `tests/tests/crash_log.rs`
+//! kills runs at random moments and checks it.
 
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -23,12 +32,15 @@ use crate::supervisor::{Event as SupervisorEvent, EventKind};
 
 pub const MAGIC: [u8; 8] = *b"VPGLOG\0\0";
 /// Version 2: the header carries the model's identity (file checksum, format version, per
-/// component name, mode count and data checksum).
-pub const FORMAT_VERSION: u32 = 2;
+/// component name, mode count and data checksum). Version 3: clock anchors
+/// ([`Record::Clock`]) in realtime runs.
+pub const FORMAT_VERSION: u32 = 3;
 /// Channel values per message.
 pub const CHANNEL_CHUNK: usize = 32;
 /// Modal coordinates per message.
 pub const MODAL_CHUNK: usize = 64;
+/// The logger hands what it has to the operating system at least this often (ms).
+pub const FLUSH_INTERVAL_MS: u64 = 20;
 /// Frames larger than this are refused by the reader as corruption.
 const MAX_FRAME: u32 = 64 << 20;
 
@@ -55,6 +67,12 @@ pub enum LogMsg {
         code: u16,
         channel: i16,
         detail: u32,
+    },
+    /// A clock anchor of a realtime run (see [`Record::Clock`]).
+    Clock {
+        cycle: u64,
+        monotonic_ns: u64,
+        unix_ns: u64,
     },
 }
 
@@ -338,6 +356,15 @@ pub enum Record {
         overruns: u64,
         state: String,
     },
+    /// Realtime runs only: the deadline of `cycle` on the monotonic clock (CLOCK_MONOTONIC,
+    /// ns) and in UTC (ns since 1970), written before the first cycle and whenever the loop
+    /// resynchronizes after falling far behind. Cycle `k` ran at `monotonic_ns + (k − cycle)
+    /// · 1 ms` until the next anchor: a log lines up with other recordings of the rig.
+    Clock {
+        cycle: u64,
+        monotonic_ns: u64,
+        unix_ns: u64,
+    },
 }
 
 impl Record {
@@ -373,6 +400,15 @@ impl Record {
                 code,
                 channel,
                 detail,
+            },
+            LogMsg::Clock {
+                cycle,
+                monotonic_ns,
+                unix_ns,
+            } => Record::Clock {
+                cycle,
+                monotonic_ns,
+                unix_ns,
             },
         }
     }
@@ -416,6 +452,8 @@ pub struct ParsedLog {
     pub records: Vec<Record>,
     /// Byte offset of a torn or corrupt frame, and why; `None` when every byte was read.
     pub torn_at: Option<(usize, String)>,
+    /// Length of the log in bytes (the torn tail is `len_bytes - torn_at.0` bytes).
+    pub len_bytes: usize,
 }
 
 /// Parses a log, keeping every frame before the first bad one.
@@ -460,6 +498,7 @@ pub fn parse(bytes: &[u8]) -> Result<ParsedLog, LogError> {
         header,
         records,
         torn_at,
+        len_bytes: bytes.len(),
     })
 }
 
@@ -548,6 +587,22 @@ impl ParsedLog {
             events,
             footer,
         }
+    }
+
+    /// The clock anchors of a realtime run, `(cycle, monotonic_ns, unix_ns)` in log order
+    /// (none for a stepped run).
+    pub fn clock_anchors(&self) -> Vec<(u64, u64, u64)> {
+        self.records
+            .iter()
+            .filter_map(|r| match *r {
+                Record::Clock {
+                    cycle,
+                    monotonic_ns,
+                    unix_ns,
+                } => Some((cycle, monotonic_ns, unix_ns)),
+                _ => None,
+            })
+            .collect()
     }
 
     /// Every event record, in log order.
@@ -737,6 +792,9 @@ mod sink {
             buf.extend_from_slice(&file_header());
             encode_frame(&Record::Header(header), &mut buf);
             w.write_all(&buf)?;
+            // The header reaches the file before the first cycle: a run killed at once
+            // still leaves a log that says what it was.
+            w.flush()?;
             let (q2, d2, done2) = (q.clone(), dropped.clone(), done.clone());
             let thread = std::thread::Builder::new()
                 .name("vpg-log".into())
@@ -762,7 +820,7 @@ mod sink {
                             w.write_all(&buf)?;
                             bytes += buf.len() as u64;
                         }
-                        if since_flush.elapsed().as_millis() >= 100 {
+                        if since_flush.elapsed().as_millis() >= FLUSH_INTERVAL_MS as u128 {
                             w.flush()?;
                             since_flush = std::time::Instant::now();
                         }

@@ -71,6 +71,7 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .map(|c| json!({"name": c.name, "modes": c.modes, "data_crc32": c.data_crc32}))
         .collect();
     let events = p.events();
+    let anchors = p.clock_anchors();
     let event_log: Vec<serde_json::Value> = events
         .iter()
         .map(|e| {
@@ -78,10 +79,10 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
                    "channel": u8::try_from(e.channel).ok(), "detail": e.detail})
         })
         .collect();
-    let torn = p
-        .torn_at
-        .as_ref()
-        .map(|(off, why)| json!({"offset": off, "reason": why}));
+    // Bytes after the last intact frame: a torn last frame of a killed run.
+    let torn = p.torn_at.as_ref().map(|(off, why)| {
+        json!({"offset": off, "reason": why, "bytes": p.len_bytes.saturating_sub(*off)})
+    });
     if g.json {
         print_json(&json!({
             "records": s.records,
@@ -92,6 +93,8 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "modes": p.header.modes,
             "events": s.events,
             "event_log": event_log,
+            "clock_anchors": anchors.len(),
+            "start_unix_ns": anchors.first().map(|a| a.2),
             "torn_tail": torn,
             "model": p.header.model,
             "model_crc32": p.header.model_crc32,
@@ -127,8 +130,18 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "  complete: {}, dropped messages: {}, events: {}",
             s.complete, s.dropped, s.events
         );
+        if let Some(&(cycle, _, unix_ns)) = anchors.first() {
+            println!(
+                "  realtime: cycle {cycle} at {:.3} s UTC (Unix time), {} clock anchors",
+                unix_ns as f64 * 1e-9,
+                anchors.len()
+            );
+        }
         if let Some((off, why)) = &p.torn_at {
-            println!("  torn tail at byte {off}: {why} (everything before it is intact)");
+            println!(
+                "  torn tail at byte {off}: {why}; {} bytes discarded, everything before them is intact",
+                p.len_bytes.saturating_sub(*off)
+            );
         }
         // Limiter events can come by the thousand: the first ones say what happened.
         const SHOWN: usize = 40;
