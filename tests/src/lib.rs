@@ -1,6 +1,8 @@
 //! Shared helpers for the cross-crate integration tests in `tests/tests/`.
 #![forbid(unsafe_code)]
 
+pub mod soak;
+
 /// The SocketCAN interface given by `scripts/with-vcan` (or the user), if any.
 ///
 /// Tests that need CAN call this and, on `None`, print why they are skipped and return:
