@@ -47,6 +47,10 @@ pub struct Superelement {
     pub stress_shapes: Vec<Vec<[f64; 6]>>,
     /// Surface node indices (critical-plane fatigue is evaluated there); empty = all nodes.
     pub surface_nodes: Vec<usize>,
+    /// Element connectivity for pictures of the component (indices into `nodes_m`): 8-node
+    /// hexahedra in VTK/CHEXA order and 2-node beams; empty for imported matrices.
+    pub hex8: Vec<[usize; 8]>,
+    pub beam2: Vec<[usize; 2]>,
     /// Mass (kg), centre of gravity (m) and inertia about the CG (kg·m²) of the component.
     pub mass_kg: f64,
     pub cg_m: [f64; 3],

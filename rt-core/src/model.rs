@@ -26,7 +26,7 @@ use crate::contact::envelope::CamParams;
 /// First bytes of every model file.
 pub const MAGIC: [u8; 8] = *b"VPGMODEL";
 /// Version of the payload layout; bump on any change of the structs below.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER_LEN: usize = 8 + 4 + 8 + 4;
 
 /// Direction of a mode-shape row at an attachment (vehicle frame: x forward, y left, z up).
@@ -314,6 +314,22 @@ pub struct Component {
     /// Stress shapes, `n_comp × n_nodes × 6` (σxx σyy σzz τxy τyz τzx, Pa per unit η),
     /// possibly empty. Carried for offline stress recovery; the loop never reads them.
     pub stress_shapes: Vec<f32>,
+    /// The FE mesh's cells and surface, for offline output only (the loop never reads it).
+    pub mesh: ComponentMesh,
+}
+
+/// Element connectivity of a component's FE mesh: cells for the `stress.vtu` picture and
+/// the surface nodes where fatigue cracks start (the critical-plane candidates). Node
+/// indices refer to [`Component::nodes_m`]; all lists may be empty (imported matrices).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ComponentMesh {
+    /// 8-node hexahedra, `8·n_hex` node indices, VTK_HEXAHEDRON / Nastran CHEXA order.
+    pub hex8: Vec<u32>,
+    /// 2-node beams, `2·n_beam` node indices.
+    pub beam2: Vec<u32>,
+    /// Surface nodes, strictly ascending: nodes of hexahedron faces that belong to exactly
+    /// one element, and every beam node. Empty: unknown (every node is a candidate).
+    pub surface_nodes: Vec<u32>,
 }
 
 /// Everything in a model file.
@@ -638,6 +654,36 @@ impl Model {
                     "not finite".into(),
                 );
             }
+            let mesh = &c.mesh;
+            for (list, per, what) in [(&mesh.hex8, 8, "hex8"), (&mesh.beam2, 2, "beam2")] {
+                if list.len() % per != 0 {
+                    return inv(
+                        format!("components[{i}] ({}).mesh.{what}", c.name),
+                        format!(
+                            "a multiple of {per} node indices expected, got {}",
+                            list.len()
+                        ),
+                    );
+                }
+            }
+            for (list, what) in [
+                (&mesh.hex8, "hex8"),
+                (&mesh.beam2, "beam2"),
+                (&mesh.surface_nodes, "surface_nodes"),
+            ] {
+                if let Some(k) = list.iter().position(|&a| a as usize >= nn) {
+                    return inv(
+                        format!("components[{i}] ({}).mesh.{what}[{k}]", c.name),
+                        format!("node index {} out of range (0..{nn})", list[k]),
+                    );
+                }
+            }
+            if let Some(k) = mesh.surface_nodes.windows(2).position(|w| w[1] <= w[0]) {
+                return inv(
+                    format!("components[{i}] ({}).mesh.surface_nodes[{}]", c.name, k + 1),
+                    "strictly ascending node indices expected".into(),
+                );
+            }
         }
         Ok(())
     }
@@ -788,6 +834,11 @@ mod tests {
                 dof: 600,
                 nodes_m: vec![0.0; 6],
                 stress_shapes: vec![1.0; 12],
+                mesh: ComponentMesh {
+                    hex8: vec![],
+                    beam2: vec![0, 1],
+                    surface_nodes: vec![0, 1],
+                },
             }],
         }
     }
@@ -819,11 +870,11 @@ mod tests {
             Err(ModelError::TooShort { len: 10 })
         ));
         let mut v2 = bytes.clone();
-        v2[8] = 2;
+        v2[8..12].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
         assert_eq!(
             Model::decode(&v2).unwrap_err(),
             ModelError::Version {
-                found: 2,
+                found: FORMAT_VERSION + 1,
                 expected: FORMAT_VERSION
             }
         );
@@ -854,6 +905,19 @@ mod tests {
         );
         let mut m = tiny();
         m.components[0].map.push(0.0);
+        assert!(m.validate().is_err());
+        let mut m = tiny();
+        m.components[0].mesh.beam2[1] = 2;
+        assert!(
+            matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field == "components[0] (lca).mesh.beam2[1]")
+        );
+        let mut m = tiny();
+        m.components[0].mesh.surface_nodes = vec![1, 1];
+        assert!(
+            matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field == "components[0] (lca).mesh.surface_nodes[1]")
+        );
+        let mut m = tiny();
+        m.components[0].mesh.hex8 = vec![0; 7];
         assert!(m.validate().is_err());
         let mut m = tiny();
         m.wheels[0].tire.flex.segments = 20;

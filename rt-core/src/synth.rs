@@ -372,6 +372,7 @@ pub fn full_car(
                 dof: 0,
                 nodes_m: Vec::new(),
                 stress_shapes: Vec::new(),
+                mesh: Default::default(),
             });
             start += cnt;
         }

@@ -48,6 +48,12 @@ fn stress_from_a_rig_run_log() {
             .flat_map(|n| [0.1 * n as f64, 0.0, 0.0])
             .collect(),
         stress_shapes: shapes,
+        // A beam model: four 2-node beams along the line, every node on the surface.
+        mesh: rt_core::model::ComponentMesh {
+            hex8: vec![],
+            beam2: vec![0, 1, 1, 2, 2, 3, 3, 4],
+            surface_nodes: (0..n_nodes as u32).collect(),
+        },
     });
     let m = d.join("arm.vpgm");
     std::fs::write(&m, model.encode().unwrap()).unwrap();
@@ -166,5 +172,169 @@ fn stress_from_a_rig_run_log() {
         "{err}"
     );
     assert!(!out2.exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Numbers of the `DataArray` named `name` in a VTU file (our own ASCII layout).
+fn vtu_array(xml: &str, name: &str) -> Vec<f64> {
+    let tag = format!("Name=\"{name}\"");
+    let start = xml.find(&tag).unwrap_or_else(|| panic!("no {name}"));
+    let body = start + xml[start..].find('>').unwrap() + 1;
+    let end = body + xml[body..].find("</DataArray>").unwrap();
+    xml[body..end]
+        .split_whitespace()
+        .map(|s| s.parse().unwrap())
+        .collect()
+}
+
+/// Signed volume of a hexahedron's corner tetrahedron at node 0 (> 0: right way out).
+fn corner_volume(p: &[f64], h: &[u32]) -> f64 {
+    let x = |k: usize| {
+        let a = h[k] as usize;
+        [p[3 * a], p[3 * a + 1], p[3 * a + 2]]
+    };
+    let d = |k: usize| {
+        let (a, o) = (x(k), x(0));
+        [a[0] - o[0], a[1] - o[1], a[2] - o[2]]
+    };
+    let (a, b, c) = (d(1), d(3), d(4));
+    (a[1] * b[2] - a[2] * b[1]) * c[0]
+        + (a[2] * b[0] - a[0] * b[2]) * c[1]
+        + (a[0] * b[1] - a[1] * b[0]) * c[2]
+}
+
+#[test]
+fn flexible_lca_solid_cells_and_surface_fatigue() {
+    let d = tests::scratch_dir("stress", "lca");
+    let cfg =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../vehicles/c_segment_sedan_flexible_lca.toml");
+    let m = d.join("car.vpgm");
+    let (code, _, err) = tests::run_vpg(&["model", "build", s(&cfg), "-o", s(&m)]);
+    assert_eq!(code, 0, "{err}");
+    let model = rt_core::model::Model::decode(&std::fs::read(&m).unwrap()).unwrap();
+    // Both LCAs carry their hexahedra (the mirrored right one still right way out) and a
+    // surface that leaves the interior nodes out.
+    assert!(model.components.len() >= 2);
+    for c in &model.components {
+        let n_nodes = c.nodes_m.len() / 3;
+        let mesh = &c.mesh;
+        assert!(
+            mesh.hex8.len() >= 8 * 100,
+            "{}: {} hex",
+            c.name,
+            mesh.hex8.len() / 8
+        );
+        for h in mesh.hex8.chunks(8) {
+            assert!(
+                corner_volume(&c.nodes_m, h) > 0.0,
+                "{}: inside-out cell {h:?}",
+                c.name
+            );
+        }
+        let ns = mesh.surface_nodes.len();
+        assert!(
+            ns > n_nodes / 2 && ns < n_nodes,
+            "{}: {ns} of {n_nodes}",
+            c.name
+        );
+    }
+    let lca = &model.components[0];
+    let surface: Vec<usize> = lca.mesh.surface_nodes.iter().map(|&k| k as usize).collect();
+
+    let road = tests::write_track(&d, "road.csv", 4000, |u| 0.01 * (7.0 * u).sin());
+    let log = d.join("run.vpglog");
+    let (code, _, err) = tests::run_vpg(&[
+        "rig",
+        "run",
+        "--model",
+        s(&m),
+        "--road",
+        s(&road),
+        "--speed-kmh",
+        "50",
+        "--duration",
+        "0.4",
+        "--clock",
+        "stepped",
+        "--log",
+        s(&log),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let out = d.join("out");
+    let (code, stdout, err) = tests::run_vpg(&[
+        "stress",
+        "--model",
+        s(&m),
+        "--log",
+        s(&log),
+        "--component",
+        &lca.name,
+        "-o",
+        s(&out),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let n_hex = lca.mesh.hex8.len() / 8;
+    assert_eq!(v["surface_nodes"], surface.len());
+    assert_eq!(v["cells"]["hex8"], n_hex);
+    for h in v["hot_spots"].as_array().unwrap() {
+        let k = h["node"].as_u64().unwrap() as usize;
+        assert!(
+            surface.binary_search(&k).is_ok(),
+            "hot spot {k} not on the surface"
+        );
+    }
+
+    // The VTU: real hexahedra (type 12) with the model's connectivity, point data per node,
+    // damage only where fatigue was evaluated.
+    let xml = std::fs::read_to_string(out.join("stress.vtu")).unwrap();
+    let n_nodes = lca.nodes_m.len() / 3;
+    assert!(xml.contains(&format!(
+        r#"NumberOfPoints="{n_nodes}" NumberOfCells="{n_hex}""#
+    )));
+    assert_eq!(vtu_array(&xml, "types"), vec![12.0; n_hex]);
+    let offsets: Vec<f64> = (1..=n_hex).map(|c| 8.0 * c as f64).collect();
+    assert_eq!(vtu_array(&xml, "offsets"), offsets);
+    let conn: Vec<u32> = vtu_array(&xml, "connectivity")
+        .iter()
+        .map(|&x| x as u32)
+        .collect();
+    assert_eq!(conn, lca.mesh.hex8);
+    let flag = vtu_array(&xml, "surface");
+    let damage = vtu_array(&xml, "damage");
+    assert_eq!(flag.len(), n_nodes);
+    assert_eq!(damage.len(), n_nodes);
+    assert_eq!(vtu_array(&xml, "critical_plane_normal").len(), 3 * n_nodes);
+    for k in 0..n_nodes {
+        let on = surface.binary_search(&k).is_ok();
+        assert_eq!(flag[k], if on { 1.0 } else { 0.0 });
+        if !on {
+            assert_eq!(damage[k], 0.0, "interior node {k} evaluated");
+        }
+    }
+    assert!(damage.iter().any(|&x| x > 0.0));
+
+    // An independent reader (meshio), where installed.
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/check_vtu.py");
+    match std::process::Command::new("python3")
+        .arg(&script)
+        .arg(&out)
+        .output()
+    {
+        Ok(o) if o.status.code() == Some(3) => {
+            eprintln!(
+                "SKIPPED meshio cross-check: {}",
+                String::from_utf8_lossy(&o.stderr)
+            )
+        }
+        Ok(o) => assert!(
+            o.status.success(),
+            "check_vtu.py: {}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        ),
+        Err(e) => eprintln!("SKIPPED meshio cross-check: no python3 ({e})"),
+    }
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -59,9 +59,10 @@ impl Default for ReduceOptions {
     }
 }
 
-/// Nodes on the outer surface: nodes of hexahedron faces that belong to one element only,
-/// plus every beam node (a beam's reported fibre is on its surface).
-pub fn surface_nodes(mesh: &Mesh) -> Vec<usize> {
+/// Faces of 8-node hexahedra (VTK/CHEXA order) that belong to one element only: the
+/// outer surface, each face with its nodes counter-clockwise seen from outside (for a
+/// hexahedron with positive Jacobian), in element order.
+pub fn boundary_faces(hexes: &[[usize; 8]]) -> Vec<[usize; 4]> {
     const FACES: [[usize; 4]; 6] = [
         [0, 3, 2, 1],
         [4, 5, 6, 7],
@@ -71,18 +72,34 @@ pub fn surface_nodes(mesh: &Mesh) -> Vec<usize> {
         [3, 0, 4, 7],
     ];
     let mut count: HashMap<[usize; 4], u32> = HashMap::new();
-    for h in &mesh.hexes {
+    for h in hexes {
         for f in FACES {
-            let mut key = f.map(|i| h.nodes[i]);
+            let mut key = f.map(|i| h[i]);
             key.sort_unstable();
             *count.entry(key).or_insert(0) += 1;
         }
     }
-    let mut on = vec![false; mesh.nodes_m.len()];
-    for (key, c) in count {
-        if c == 1 {
-            key.iter().for_each(|&a| on[a] = true);
+    let mut out = Vec::new();
+    for h in hexes {
+        for f in FACES {
+            let face = f.map(|i| h[i]);
+            let mut key = face;
+            key.sort_unstable();
+            if count.get(&key) == Some(&1) {
+                out.push(face);
+            }
         }
+    }
+    out
+}
+
+/// Nodes on the outer surface: nodes of hexahedron faces that belong to one element only,
+/// plus every beam node (a beam's reported fibre is on its surface).
+pub fn surface_nodes(mesh: &Mesh) -> Vec<usize> {
+    let hexes: Vec<[usize; 8]> = mesh.hexes.iter().map(|h| h.nodes).collect();
+    let mut on = vec![false; mesh.nodes_m.len()];
+    for f in boundary_faces(&hexes) {
+        f.iter().for_each(|&a| on[a] = true);
     }
     for b in &mesh.beams {
         b.nodes.iter().for_each(|&a| on[a] = true);
@@ -138,8 +155,65 @@ pub fn reduce_component(
         fe_dof: asm.dofs.n_dof(),
         stress_shapes,
         surface_nodes: surface_nodes(&c.mesh),
+        hex8: c.mesh.hexes.iter().map(|h| h.nodes).collect(),
+        beam2: c.mesh.beams.iter().map(|b| b.nodes).collect(),
         mass_kg: mp.mass_kg,
         cg_m: mp.cg_m,
         inertia_kgm2: mp.inertia_kgm2,
     })
+}
+
+#[cfg(test)]
+mod surface_tests {
+    use super::*;
+    use crate::fe::Material;
+    use crate::fe::mesh::add_block;
+
+    /// Nodes of an `a×b×c` block of hexahedra that lie on its outside: all nodes minus the
+    /// interior `(a−1)(b−1)(c−1)`.
+    fn closed_form(n: [usize; 3]) -> usize {
+        let all = (n[0] + 1) * (n[1] + 1) * (n[2] + 1);
+        let inner = n.iter().map(|&k| k.saturating_sub(1)).product::<usize>();
+        all - inner
+    }
+
+    #[test]
+    fn surface_of_a_box_matches_the_closed_form() {
+        for n in [[1, 1, 1], [2, 3, 4], [5, 1, 3], [4, 4, 4], [7, 2, 5]] {
+            let mut mesh = Mesh::default();
+            add_block(&mut mesh, n, [0.0; 3], [1.0, 0.5, 0.25], Material::STEEL);
+            let s = surface_nodes(&mesh);
+            assert_eq!(s.len(), closed_form(n), "{n:?}");
+            // Faces: 2(ab + bc + ca), each on the box's outside.
+            let hexes: Vec<[usize; 8]> = mesh.hexes.iter().map(|h| h.nodes).collect();
+            let faces = boundary_faces(&hexes);
+            assert_eq!(faces.len(), 2 * (n[0] * n[1] + n[1] * n[2] + n[2] * n[0]));
+            let size = [1.0, 0.5, 0.25];
+            for f in &faces {
+                let p = f.map(|a| mesh.nodes_m[a]);
+                let on_side = (0..3).any(|ax| {
+                    p.iter().all(|q| q[ax].abs() < 1e-12)
+                        || p.iter().all(|q| (q[ax] - size[ax]).abs() < 1e-12)
+                });
+                assert!(on_side, "{p:?}");
+                // Counter-clockwise seen from outside: the normal points away from the centre.
+                let (a, b) = (
+                    [0, 1, 2].map(|i| p[1][i] - p[0][i]),
+                    [0, 1, 2].map(|i| p[3][i] - p[0][i]),
+                );
+                let nrm = [
+                    a[1] * b[2] - a[2] * b[1],
+                    a[2] * b[0] - a[0] * b[2],
+                    a[0] * b[1] - a[1] * b[0],
+                ];
+                let out: f64 = (0..3).map(|i| nrm[i] * (p[0][i] - 0.5 * size[i])).sum();
+                assert!(out > 0.0, "{p:?}");
+            }
+            // Every interior node (all indices strictly inside) is left out.
+            for &k in &s {
+                let q = mesh.nodes_m[k];
+                assert!((0..3).any(|ax| q[ax].abs() < 1e-12 || (q[ax] - size[ax]).abs() < 1e-12));
+            }
+        }
+    }
 }

@@ -1,11 +1,21 @@
-//! `damage.png`: the component's nodes coloured by fatigue damage on a logarithmic scale,
-//! blue (harmless) to red (critical), hot spots numbered, in the look of the seed's
-//! Fig. 5.14 (the LCA coloured by its FEMFAT result). The view is the plane of the
-//! component's two largest extents, so a flat part such as an LCA is seen face on.
+//! `damage.png`: the component's outer surface coloured by fatigue damage on a logarithmic
+//! scale, blue (harmless) to red (critical), hot spots numbered, in the look of the seed's
+//! Fig. 5.14 (the LCA coloured by its FEMFAT result).
+//!
+//! The picture is an orthographic view: face on to the plane of the component's two largest
+//! extents (a flat part such as an LCA is seen from above), tilted by [`TILT_DEG`] so its
+//! thickness shows. The boundary faces of the hexahedra are painted far to near (painter's
+//! algorithm) with light shading by their normal; beams are drawn as thick lines. A mesh
+//! without cells (imported matrices) is drawn as coloured points.
 
+use super::vtu::Cells;
 use super::{PlotError, write_png};
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
+
+/// Tilt of the view out of the component's main plane (degrees).
+pub const TILT_DEG: f64 = 30.0;
 
 /// Colour of `t` in [0, 1] on a blue–cyan–green–yellow–red scale.
 pub fn heat_colour(t: f64) -> RGBColor {
@@ -28,11 +38,283 @@ pub fn heat_colour(t: f64) -> RGBColor {
     RGBColor(220, 0, 0)
 }
 
-/// Draws the damage picture. `hot_spots` are node indices, most damaged first.
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// The orthographic camera: screen axes `u` (right), `v` (up), depth `d` toward the viewer,
+/// and the map to pixels with equal scale on both screen axes.
+#[derive(Clone, Copy, Debug)]
+pub struct View {
+    pub e_u: [f64; 3],
+    pub e_v: [f64; 3],
+    pub e_d: [f64; 3],
+    centre: [f64; 3],
+    px_per_m: f64,
+    px_centre: (f64, f64),
+    /// Names of the world axes along `e_u` and (mostly) `e_v`.
+    pub axes: (usize, usize),
+}
+
+impl View {
+    /// A view of `points` fitted into a `size` pixel area with `margin` pixels around.
+    pub fn fit(points: &[[f64; 3]], size: (u32, u32), margin: f64) -> View {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in points {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let ext: [f64; 3] = std::array::from_fn(|a| hi[a] - lo[a]);
+        let drop = (0..3)
+            .min_by(|&a, &b| ext[a].total_cmp(&ext[b]).then(b.cmp(&a)))
+            .unwrap_or(2);
+        let (ax, ay) = match drop {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
+        let unit = |a: usize| std::array::from_fn(|i| if i == a { 1.0 } else { 0.0 });
+        let e_u: [f64; 3] = unit(ax);
+        // The third axis, signed so that (e_u, e_ay, e_az) is right-handed.
+        let e_az = cross(e_u, unit(ay));
+        let th = TILT_DEG.to_radians();
+        let e_v: [f64; 3] = std::array::from_fn(|i| th.cos() * unit(ay)[i] + th.sin() * e_az[i]);
+        let e_d = cross(e_u, e_v);
+        let centre: [f64; 3] = std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]));
+        let (mut umax, mut vmax) = (0.0f64, 0.0f64);
+        for p in points {
+            let r = sub(*p, centre);
+            umax = umax.max(dot(r, e_u).abs());
+            vmax = vmax.max(dot(r, e_v).abs());
+        }
+        let w = (size.0 as f64 - 2.0 * margin).max(1.0);
+        let h = (size.1 as f64 - 2.0 * margin).max(1.0);
+        let px_per_m = (0.5 * w / umax.max(1e-9)).min(0.5 * h / vmax.max(1e-9));
+        View {
+            e_u,
+            e_v,
+            e_d,
+            centre,
+            px_per_m,
+            px_centre: (0.5 * size.0 as f64, 0.5 * size.1 as f64),
+            axes: (ax, ay),
+        }
+    }
+
+    /// Pixel position of a point (pixel rows grow downward).
+    pub fn px(&self, p: [f64; 3]) -> (i32, i32) {
+        let r = sub(p, self.centre);
+        (
+            (self.px_centre.0 + self.px_per_m * dot(r, self.e_u)).round() as i32,
+            (self.px_centre.1 - self.px_per_m * dot(r, self.e_v)).round() as i32,
+        )
+    }
+
+    /// Distance toward the viewer.
+    pub fn depth(&self, p: [f64; 3]) -> f64 {
+        dot(sub(p, self.centre), self.e_d)
+    }
+}
+
+/// Log-scale mapping of damage to [0, 1]: the largest damage down 6 decades (or to the
+/// smallest positive value, at least one decade).
+#[derive(Clone, Copy, Debug)]
+pub struct LogScale {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl LogScale {
+    pub fn of(damage: &[f64]) -> LogScale {
+        let dmax = damage.iter().copied().fold(0.0f64, f64::max);
+        let dmin_pos = damage
+            .iter()
+            .copied()
+            .filter(|d| *d > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        if dmax > 0.0 {
+            let hi = dmax.log10();
+            LogScale {
+                lo: dmin_pos.log10().max(hi - 6.0).min(hi - 1.0),
+                hi,
+            }
+        } else {
+            LogScale { lo: -1.0, hi: 0.0 }
+        }
+    }
+
+    /// Position of `d` on the scale; zero damage sits at the bottom.
+    pub fn t(&self, d: f64) -> f64 {
+        if d > 0.0 {
+            ((d.log10() - self.lo) / (self.hi - self.lo)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    }
+}
+
+fn shade(c: RGBColor, f: f64) -> RGBColor {
+    let m = |x: u8| (x as f64 * f).round().clamp(0.0, 255.0) as u8;
+    RGBColor(m(c.0), m(c.1), m(c.2))
+}
+
+/// Size of the component picture (pixels); the colour bar is to its right.
+const MAIN: (u32, u32) = (960, 760);
+const TITLE_PX: u32 = 40;
+
+/// Paints the component into `area` (the part left of the colour bar) and returns the view.
+fn render_component(
+    area: &DrawingArea<BitMapBackend, Shift>,
+    points: &[[f64; 3]],
+    cells: Cells,
+    damage: &[f64],
+    hot_spots: &[usize],
+    scale: LogScale,
+) -> Result<View, PlotError> {
+    let what = "damage.png";
+    let err = |e: &dyn std::fmt::Display| PlotError::new(what, e);
+    let (w, h) = area.dim_in_pixel();
+    let view = View::fit(points, (w, h), 40.0);
+    let hexes: Vec<[usize; 8]> = cells
+        .hex8
+        .chunks_exact(8)
+        .map(|c| std::array::from_fn(|i| c[i] as usize))
+        .collect();
+    let faces = crate::cb::component::boundary_faces(&hexes);
+    enum Prim {
+        Face([usize; 4]),
+        Line([usize; 2]),
+        Point(usize),
+    }
+    let mut prims: Vec<(f64, Prim)> = Vec::with_capacity(faces.len() + cells.line2.len() / 2);
+    for f in faces {
+        let d = f.iter().map(|&a| view.depth(points[a])).sum::<f64>() / 4.0;
+        prims.push((d, Prim::Face(f)));
+    }
+    for l in cells.line2.chunks_exact(2) {
+        let l = [l[0] as usize, l[1] as usize];
+        let d = 0.5 * (view.depth(points[l[0]]) + view.depth(points[l[1]]));
+        prims.push((d, Prim::Line(l)));
+    }
+    if prims.is_empty() {
+        for k in 0..points.len() {
+            prims.push((view.depth(points[k]), Prim::Point(k)));
+        }
+    }
+    // Far to near; ties in input order (deterministic).
+    prims.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let outline = prims.len() <= 6000;
+    let radius = if points.len() > 20000 {
+        2
+    } else if points.len() > 2000 {
+        3
+    } else {
+        4
+    };
+    // Light from the viewer's upper left.
+    let light = {
+        let l: [f64; 3] =
+            std::array::from_fn(|i| 0.8 * view.e_d[i] + 0.4 * view.e_v[i] - 0.3 * view.e_u[i]);
+        let n = dot(l, l).sqrt();
+        l.map(|x| x / n)
+    };
+    let mean_t = |nodes: &[usize]| {
+        nodes.iter().map(|&a| scale.t(damage[a])).sum::<f64>() / nodes.len() as f64
+    };
+    for (_, p) in &prims {
+        match p {
+            Prim::Face(f) => {
+                let q = f.map(|a| points[a]);
+                let n = cross(sub(q[2], q[0]), sub(q[3], q[1]));
+                let nn = dot(n, n).sqrt();
+                let lambert = if nn > 0.0 {
+                    dot(n, light).abs() / nn
+                } else {
+                    1.0
+                };
+                let c = shade(heat_colour(mean_t(f)), 0.55 + 0.45 * lambert);
+                let poly: Vec<(i32, i32)> = q.iter().map(|&x| view.px(x)).collect();
+                area.draw(&Polygon::new(poly.clone(), c.filled()))
+                    .map_err(|e| err(&e))?;
+                if outline {
+                    let mut ring = poly;
+                    ring.push(ring[0]);
+                    area.draw(&PathElement::new(ring, shade(c, 0.6).stroke_width(1)))
+                        .map_err(|e| err(&e))?;
+                }
+            }
+            Prim::Line(l) => {
+                let c = heat_colour(mean_t(l));
+                let seg = vec![view.px(points[l[0]]), view.px(points[l[1]])];
+                area.draw(&PathElement::new(seg, c.stroke_width(6)))
+                    .map_err(|e| err(&e))?;
+            }
+            Prim::Point(k) => {
+                let c = if damage[*k] > 0.0 {
+                    heat_colour(scale.t(damage[*k]))
+                } else {
+                    RGBColor(190, 190, 190)
+                };
+                area.draw(&Circle::new(view.px(points[*k]), radius, c.filled()))
+                    .map_err(|e| err(&e))?;
+            }
+        }
+    }
+    for (rank, &k) in hot_spots.iter().enumerate() {
+        let p = view.px(points[k]);
+        area.draw(&Circle::new(p, 9, BLACK.stroke_width(2)))
+            .map_err(|e| err(&e))?;
+        area.draw(&Text::new(
+            format!("{}", rank + 1),
+            (p.0 + 10, p.1 - 20),
+            ("sans-serif", 18).into_font().color(&BLACK),
+        ))
+        .map_err(|e| err(&e))?;
+    }
+    // Axis triad in the lower left corner.
+    let names = ["x", "y", "z"];
+    let o = (50, h as i32 - 50);
+    for (a, name) in names.iter().enumerate() {
+        let e: [f64; 3] = std::array::from_fn(|i| if i == a { 1.0 } else { 0.0 });
+        let tip = (
+            o.0 + (35.0 * dot(e, view.e_u)).round() as i32,
+            o.1 - (35.0 * dot(e, view.e_v)).round() as i32,
+        );
+        if tip == o {
+            continue;
+        }
+        area.draw(&PathElement::new(vec![o, tip], BLACK.stroke_width(2)))
+            .map_err(|e| err(&e))?;
+        area.draw(&Text::new(
+            name.to_string(),
+            (tip.0 + 3, tip.1 - 8),
+            ("sans-serif", 15).into_font().color(&BLACK),
+        ))
+        .map_err(|e| err(&e))?;
+    }
+    Ok(view)
+}
+
+/// Draws the damage picture. `cells` are the component's FE cells (may be empty);
+/// `hot_spots` are node indices, most damaged first.
 pub fn draw_damage_png(
     path: &Path,
     title: &str,
     points: &[[f64; 3]],
+    cells: Cells,
     damage: &[f64],
     hot_spots: &[usize],
 ) -> Result<(), PlotError> {
@@ -47,91 +329,33 @@ pub fn draw_damage_png(
             ),
         ));
     }
-    // The two axes of largest extent, in their natural order.
-    let mut ext = [0.0f64; 3];
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
+    let n = points.len();
+    if !cells.hex8.len().is_multiple_of(8)
+        || !cells.line2.len().is_multiple_of(2)
+        || cells
+            .hex8
+            .iter()
+            .chain(cells.line2)
+            .any(|&a| a as usize >= n)
+        || hot_spots.iter().any(|&k| k >= n)
+    {
+        return Err(PlotError::new(
+            what,
+            format!("cells or hot spots refer to nodes outside 0..{n}"),
+        ));
     }
-    for a in 0..3 {
-        ext[a] = hi[a] - lo[a];
-    }
-    let drop = (0..3)
-        .min_by(|&a, &b| ext[a].total_cmp(&ext[b]))
-        .unwrap_or(2);
-    let (ax, ay) = match drop {
-        0 => (1, 2),
-        1 => (0, 2),
-        _ => (0, 1),
-    };
-    let names = ["x (m)", "y (m)", "z (m)"];
-    // Log scale from the largest damage down 6 decades (or to the smallest positive).
-    let dmax = damage.iter().copied().fold(0.0f64, f64::max);
-    let dmin_pos = damage
-        .iter()
-        .copied()
-        .filter(|d| *d > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    let (l_hi, l_lo) = if dmax > 0.0 {
-        let hi = dmax.log10();
-        (hi, dmin_pos.log10().max(hi - 6.0).min(hi - 1.0))
-    } else {
-        (0.0, -1.0)
-    };
-    let pad = |a: usize| 0.05 * ext[a].max(1e-6);
-    let (x0, x1) = (lo[ax] - pad(ax), hi[ax] + pad(ax));
-    let (y0, y1) = (lo[ay] - pad(ay), hi[ay] + pad(ay));
-    // Draw low damage first so hot regions stay on top.
-    let mut order: Vec<usize> = (0..points.len()).collect();
-    order.sort_by(|&a, &b| damage[a].total_cmp(&damage[b]));
-    let radius = if points.len() > 20000 {
-        2
-    } else if points.len() > 2000 {
-        3
-    } else {
-        4
-    };
-    write_png(path, (1100, 760), what, |root| {
+    let scale = LogScale::of(damage);
+    write_png(path, (MAIN.0 + 140, MAIN.1), what, |root| {
         let err = |e: &dyn std::fmt::Display| PlotError::new(what, e);
-        let (main, bar) = root.split_horizontally(960);
-        let mut cc = ChartBuilder::on(&main)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| err(&e))?;
-        cc.configure_mesh()
-            .x_desc(names[ax])
-            .y_desc(names[ay])
-            .disable_mesh()
-            .draw()
-            .map_err(|e| err(&e))?;
-        cc.draw_series(order.iter().map(|&k| {
-            let d = damage[k];
-            let c = if d > 0.0 {
-                heat_colour((d.log10() - l_lo) / (l_hi - l_lo))
-            } else {
-                RGBColor(190, 190, 190)
-            };
-            Circle::new((points[k][ax], points[k][ay]), radius, c.filled())
-        }))
+        let (main, bar) = root.split_horizontally(MAIN.0);
+        let (head, body) = main.split_vertically(TITLE_PX);
+        head.draw(&Text::new(
+            title.to_string(),
+            (16, 10),
+            ("sans-serif", 22).into_font().color(&BLACK),
+        ))
         .map_err(|e| err(&e))?;
-        for (rank, &k) in hot_spots.iter().enumerate() {
-            let p = (points[k][ax], points[k][ay]);
-            cc.draw_series([Circle::new(p, radius + 5, BLACK.stroke_width(2))])
-                .map_err(|e| err(&e))?;
-            cc.draw_series([Text::new(
-                format!("{}", rank + 1),
-                p,
-                ("sans-serif", 18).into_font().color(&BLACK),
-            )])
-            .map_err(|e| err(&e))?;
-        }
+        render_component(&body, points, cells, damage, hot_spots, scale)?;
         // Colour bar: log10 damage.
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(50)
@@ -139,18 +363,20 @@ pub fn draw_damage_png(
             .margin_right(8)
             .y_label_area_size(70)
             .caption("log10 D", ("sans-serif", 16))
-            .build_cartesian_2d(0.0..1.0, l_lo..l_hi)
+            .build_cartesian_2d(0.0..1.0, scale.lo..scale.hi)
             .map_err(|e| err(&e))?;
         cb.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
             .y_labels(7)
+            .y_label_style(("sans-serif", 15))
             .draw()
             .map_err(|e| err(&e))?;
         let steps = 100;
+        let (lo, hi) = (scale.lo, scale.hi);
         cb.draw_series((0..steps).map(|i| {
-            let a = l_lo + (l_hi - l_lo) * i as f64 / steps as f64;
-            let b = l_lo + (l_hi - l_lo) * (i + 1) as f64 / steps as f64;
+            let a = lo + (hi - lo) * i as f64 / steps as f64;
+            let b = lo + (hi - lo) * (i + 1) as f64 / steps as f64;
             Rectangle::new(
                 [(0.0, a), (1.0, b)],
                 heat_colour((i as f64 + 0.5) / steps as f64).filled(),
@@ -165,32 +391,130 @@ pub fn draw_damage_png(
 mod tests {
     use super::*;
 
+    /// A structured block of `n` hexahedra on the box [0, size], flat `hex8` indices.
+    fn block(n: [usize; 3], size: [f64; 3]) -> (Vec<[f64; 3]>, Vec<u32>) {
+        let mut pts = Vec::new();
+        for k in 0..=n[2] {
+            for j in 0..=n[1] {
+                for i in 0..=n[0] {
+                    pts.push([
+                        size[0] * i as f64 / n[0] as f64,
+                        size[1] * j as f64 / n[1] as f64,
+                        size[2] * k as f64 / n[2] as f64,
+                    ]);
+                }
+            }
+        }
+        let id = |i: usize, j: usize, k: usize| (i + (n[0] + 1) * (j + (n[1] + 1) * k)) as u32;
+        let mut hex = Vec::new();
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    hex.extend([
+                        id(i, j, k),
+                        id(i + 1, j, k),
+                        id(i + 1, j + 1, k),
+                        id(i, j + 1, k),
+                        id(i, j, k + 1),
+                        id(i + 1, j, k + 1),
+                        id(i + 1, j + 1, k + 1),
+                        id(i, j + 1, k + 1),
+                    ]);
+                }
+            }
+        }
+        (pts, hex)
+    }
+
     #[test]
-    fn colour_scale_ends_and_png_is_written() {
+    fn colour_scale_ends_and_log_mapping() {
         assert_eq!(heat_colour(0.0), RGBColor(0, 0, 200));
         assert_eq!(heat_colour(1.0), RGBColor(220, 0, 0));
         assert_eq!(heat_colour(2.0), RGBColor(220, 0, 0));
+        let s = LogScale::of(&[0.0, 1e-9, 1e-3, 1e-2]);
+        assert!((s.hi + 2.0).abs() < 1e-12 && (s.lo + 8.0).abs() < 1e-12);
+        assert!((s.t(1e-5) - 0.5).abs() < 1e-12);
+        assert_eq!(s.t(0.0), 0.0);
+    }
+
+    #[test]
+    fn view_is_face_on_to_the_two_largest_extents_and_right_handed() {
+        // A plate 0.4 × 0.2 × 0.02 m: seen from +z (tilted), x to the right.
+        let (pts, _) = block([4, 2, 1], [0.4, 0.2, 0.02]);
+        let v = View::fit(&pts, (800, 600), 40.0);
+        assert_eq!(v.axes, (0, 1));
+        assert_eq!(v.e_u, [1.0, 0.0, 0.0]);
+        assert!((cross(v.e_u, v.e_v)[0] - v.e_d[0]).abs() < 1e-15);
+        assert!(v.e_d[2] > 0.8 && v.e_d[1] < -0.4, "{:?}", v.e_d);
+        // Equal scale: the plate's x extent spans 720 px (the binding direction).
+        let (a, b) = (v.px([0.0, 0.1, 0.01]), v.px([0.4, 0.1, 0.01]));
+        assert_eq!(b.0 - a.0, 720);
+        assert_eq!(a.1, b.1);
+        // The +y edge is higher in the picture than the −y edge.
+        assert!(v.px([0.2, 0.2, 0.0]).1 < v.px([0.2, 0.0, 0.0]).1);
+    }
+
+    #[test]
+    fn surface_is_painted_by_damage_where_the_view_puts_it() {
+        // Damage rises 6 decades from x = 0 to x = 0.4: blue at the left end, red at the right.
+        let (pts, hex) = block([8, 4, 1], [0.4, 0.2, 0.02]);
+        let dmg: Vec<f64> = pts.iter().map(|p| 1e-8 * 10f64.powf(15.0 * p[0])).collect();
+        let (w, h) = (MAIN.0, MAIN.1 - TITLE_PX);
+        let mut buf = vec![0u8; (w * h * 3) as usize];
+        let view = {
+            let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+            root.fill(&WHITE).unwrap();
+            super::super::ensure_font();
+            let cells = Cells {
+                hex8: &hex,
+                line2: &[],
+            };
+            let v = render_component(&root, &pts, cells, &dmg, &[], LogScale::of(&dmg)).unwrap();
+            root.present().unwrap();
+            v
+        };
+        let pixel = |p: [f64; 3]| {
+            let (x, y) = view.px(p);
+            let i = 3 * (y as usize * w as usize + x as usize);
+            (buf[i], buf[i + 1], buf[i + 2])
+        };
+        // Top face centre near each end (inside an element, away from outlines).
+        let cold = pixel([0.025, 0.125, 0.02]);
+        let hot = pixel([0.375, 0.125, 0.02]);
+        assert!(cold.2 > 120 && cold.0 < 60, "{cold:?}");
+        assert!(hot.0 > 120 && hot.2 < 60, "{hot:?}");
+        // Outside the part: background.
+        assert_eq!(pixel([0.2, 0.25, 0.01]), (255, 255, 255));
+    }
+
+    #[test]
+    fn png_is_written_and_bad_input_leaves_no_file() {
         let dir = std::env::temp_dir().join(format!("vpg-damage-png-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("damage.png");
-        let pts: Vec<[f64; 3]> = (0..200)
-            .map(|i| [i as f64 * 1e-3, (i % 20) as f64 * 2e-3, 0.0])
-            .collect();
-        let dmg: Vec<f64> = (0..200)
-            .map(|i| {
-                if i == 0 {
-                    0.0
-                } else {
-                    1e-6 * (i as f64).powi(3)
-                }
-            })
-            .collect();
-        draw_damage_png(&p, "LCA damage", &pts, &dmg, &[199, 198]).unwrap();
+        let (pts, hex) = block([6, 3, 2], [0.3, 0.1, 0.03]);
+        let dmg: Vec<f64> = (0..pts.len()).map(|i| 1e-9 * (i as f64).powi(3)).collect();
+        let line = [0u32, 5];
+        let cells = Cells {
+            hex8: &hex,
+            line2: &line,
+        };
+        draw_damage_png(&p, "LCA damage", &pts, cells, &dmg, &[pts.len() - 1, 3]).unwrap();
         let bytes = std::fs::read(&p).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
         assert!(bytes.len() > 5000);
-        assert!(draw_damage_png(&dir.join("x.png"), "t", &pts, &dmg[..10], &[]).is_err());
-        assert!(!dir.join("x.png").exists());
+        // Points only (no cells) also draw.
+        draw_damage_png(&p, "points", &pts, Cells::default(), &dmg, &[]).unwrap();
+        let x = dir.join("x.png");
+        assert!(draw_damage_png(&x, "t", &pts, cells, &dmg[..10], &[]).is_err());
+        assert!(draw_damage_png(&x, "t", &pts, cells, &dmg, &[pts.len()]).is_err());
+        let bad = [0u32, 9999];
+        let bad_cells = Cells {
+            hex8: &[],
+            line2: &bad,
+        };
+        assert!(draw_damage_png(&x, "t", &pts, bad_cells, &dmg, &[]).is_err());
+        assert!(!x.exists());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

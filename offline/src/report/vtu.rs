@@ -1,7 +1,8 @@
 //! ParaView/VTK XML UnstructuredGrid (`.vtu`) files of nodal results, so analysts open
-//! stress and damage in the viewer they already use. Nodes are written as points with one
-//! vertex cell each (the component's element connectivity is not carried to the stress
-//! stage); ParaView shows them with "Points" or "Point Gaussian" representation.
+//! stress and damage in the viewer they already use. The component's FE cells are written
+//! (8-node hexahedra as VTK_HEXAHEDRON, beams as VTK_LINE), so ParaView shows the solid
+//! coloured by point data; a mesh without cells (imported matrices) gets one VTK_VERTEX
+//! per node instead, shown with the "Points" representation.
 
 use std::io::Write;
 
@@ -13,29 +14,87 @@ pub struct PointField<'a> {
     pub values: &'a [f64],
 }
 
+/// VTK cell type numbers (vtkCellType.h).
+pub const VTK_VERTEX: u8 = 1;
+pub const VTK_LINE: u8 = 3;
+pub const VTK_HEXAHEDRON: u8 = 12;
+
+/// Cells of the grid, node indices into the points.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Cells<'a> {
+    /// `8·n` indices, VTK_HEXAHEDRON node order (bottom face counter-clockwise, then top).
+    pub hex8: &'a [u32],
+    /// `2·n` indices.
+    pub line2: &'a [u32],
+}
+
 /// Writes an ASCII VTU file of `points` with the given point data. Every field must have
 /// `components × points` values, and names must be non-empty XML-safe identifiers.
 pub fn write_vtu<W: Write>(
     w: &mut W,
     points: &[[f64; 3]],
+    cells: Cells,
     fields: &[PointField],
 ) -> std::io::Result<()> {
     let n = points.len();
+    let invalid = |m: String| std::io::Error::new(std::io::ErrorKind::InvalidInput, m);
+    if !cells.hex8.len().is_multiple_of(8) || !cells.line2.len().is_multiple_of(2) {
+        return Err(invalid(format!(
+            "VTU cells: {} hexahedron and {} line indices are not multiples of 8 and 2",
+            cells.hex8.len(),
+            cells.line2.len()
+        )));
+    }
+    if let Some(&a) = cells
+        .hex8
+        .iter()
+        .chain(cells.line2)
+        .find(|&&a| a as usize >= n)
+    {
+        return Err(invalid(format!(
+            "VTU cells: node index {a} out of range ({n} points)"
+        )));
+    }
+    // Connectivity, offsets (end of each cell) and types, hexahedra first.
+    let (n_hex, n_line) = (cells.hex8.len() / 8, cells.line2.len() / 2);
+    let (conn, offsets, types): (Vec<u64>, Vec<u64>, Vec<u8>) = if n_hex + n_line == 0 {
+        (
+            (0..n as u64).collect(),
+            (1..=n as u64).collect(),
+            vec![VTK_VERTEX; n],
+        )
+    } else {
+        (
+            cells
+                .hex8
+                .iter()
+                .chain(cells.line2)
+                .map(|&a| a as u64)
+                .collect(),
+            (1..=n_hex as u64)
+                .map(|c| 8 * c)
+                .chain((1..=n_line as u64).map(|c| 8 * n_hex as u64 + 2 * c))
+                .collect(),
+            [VTK_HEXAHEDRON]
+                .repeat(n_hex)
+                .into_iter()
+                .chain([VTK_LINE].repeat(n_line))
+                .collect(),
+        )
+    };
+    let n_cells = types.len();
     for f in fields {
         let ok_name = !f.name.is_empty()
             && f.name
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_');
         if !ok_name || f.components == 0 || f.values.len() != n * f.components {
-            return Err(std::io::Error::new(
-                std::io::ErrorKind::InvalidInput,
-                format!(
-                    "VTU field {:?}: {} values for {n} points × {} components",
-                    f.name,
-                    f.values.len(),
-                    f.components
-                ),
-            ));
+            return Err(invalid(format!(
+                "VTU field {:?}: {} values for {n} points × {} components",
+                f.name,
+                f.values.len(),
+                f.components
+            )));
         }
     }
     writeln!(w, r#"<?xml version="1.0"?>"#)?;
@@ -44,7 +103,10 @@ pub fn write_vtu<W: Write>(
         r#"<VTKFile type="UnstructuredGrid" version="0.1" byte_order="LittleEndian">"#
     )?;
     writeln!(w, "  <UnstructuredGrid>")?;
-    writeln!(w, r#"    <Piece NumberOfPoints="{n}" NumberOfCells="{n}">"#)?;
+    writeln!(
+        w,
+        r#"    <Piece NumberOfPoints="{n}" NumberOfCells="{n_cells}">"#
+    )?;
     let scalar = fields
         .iter()
         .find(|f| f.components == 1)
@@ -93,20 +155,19 @@ pub fn write_vtu<W: Write>(
         w,
         r#"        <DataArray type="Int64" Name="connectivity" format="ascii">"#
     )?;
-    write_ints(w, (0..n as u64).collect::<Vec<_>>().as_slice())?;
+    write_ints(w, &conn)?;
     writeln!(w, "        </DataArray>")?;
     writeln!(
         w,
         r#"        <DataArray type="Int64" Name="offsets" format="ascii">"#
     )?;
-    write_ints(w, (1..=n as u64).collect::<Vec<_>>().as_slice())?;
+    write_ints(w, &offsets)?;
     writeln!(w, "        </DataArray>")?;
     writeln!(
         w,
         r#"        <DataArray type="UInt8" Name="types" format="ascii">"#
     )?;
-    // VTK_VERTEX = 1
-    write_ints(w, vec![1u64; n].as_slice())?;
+    write_ints(w, &types.iter().map(|&t| t as u64).collect::<Vec<_>>())?;
     writeln!(w, "        </DataArray>")?;
     writeln!(w, "      </Cells>")?;
     writeln!(w, "    </Piece>")?;
@@ -152,6 +213,7 @@ mod tests {
         write_vtu(
             &mut buf,
             &pts,
+            Cells::default(),
             &[
                 PointField {
                     name: "max_von_mises_pa",
@@ -186,6 +248,7 @@ mod tests {
         let bad = write_vtu(
             &mut Vec::new(),
             &pts,
+            Cells::default(),
             &[PointField {
                 name: "x",
                 components: 1,
@@ -193,5 +256,66 @@ mod tests {
             }],
         );
         assert!(bad.is_err());
+    }
+
+    #[test]
+    fn writes_hexahedra_and_lines_with_offsets_and_types() {
+        // Two hexahedra sharing a face (12 nodes) and a beam sticking out of the last node.
+        let mut pts = Vec::new();
+        for k in 0..2 {
+            for j in 0..2 {
+                for i in 0..3 {
+                    pts.push([i as f64, j as f64, k as f64]);
+                }
+            }
+        }
+        pts.push([3.0, 0.0, 0.0]);
+        let id = |i: u32, j: u32, k: u32| i + 3 * (j + 2 * k);
+        let hex = |i: u32| {
+            [
+                id(i, 0, 0),
+                id(i + 1, 0, 0),
+                id(i + 1, 1, 0),
+                id(i, 1, 0),
+                id(i, 0, 1),
+                id(i + 1, 0, 1),
+                id(i + 1, 1, 1),
+                id(i, 1, 1),
+            ]
+        };
+        let hex8: Vec<u32> = hex(0).into_iter().chain(hex(1)).collect();
+        let line2 = [id(2, 0, 0), 12];
+        let flag: Vec<f64> = (0..13).map(|k| k as f64).collect();
+        let mut buf = Vec::new();
+        let cells = Cells {
+            hex8: &hex8,
+            line2: &line2,
+        };
+        write_vtu(
+            &mut buf,
+            &pts,
+            cells,
+            &[PointField {
+                name: "surface",
+                components: 1,
+                values: &flag,
+            }],
+        )
+        .unwrap();
+        let xml = String::from_utf8(buf).unwrap();
+        assert!(xml.contains(r#"NumberOfPoints="13" NumberOfCells="3""#));
+        let conn: Vec<u32> = array(&xml, "connectivity")
+            .iter()
+            .map(|&v| v as u32)
+            .collect();
+        assert_eq!(conn, [hex8.as_slice(), &line2].concat());
+        assert_eq!(array(&xml, "offsets"), [8.0, 16.0, 18.0]);
+        assert_eq!(array(&xml, "types"), [12.0, 12.0, 3.0]);
+        assert_eq!(array(&xml, "surface"), flag);
+        // Cells pointing past the points, or a torn cell, are refused.
+        for (h, l) in [(&hex8[..7], &line2[..]), (&hex8[..], &[12, 13][..])] {
+            let bad = write_vtu(&mut Vec::new(), &pts, Cells { hex8: h, line2: l }, &[]);
+            assert!(bad.is_err());
+        }
     }
 }

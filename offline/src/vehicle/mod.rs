@@ -488,6 +488,11 @@ fn to_model(cfg: &VehicleConfig, b: &Built, tire: &rtm::TireParams) -> rtm::Mode
             dof: if se.fe_dof > 0 { se.fe_dof } else { ncb },
             nodes_m: se.nodes_m.iter().flat_map(|p| p.iter().copied()).collect(),
             stress_shapes: stress,
+            mesh: rtm::ComponentMesh {
+                hex8: se.hex8.iter().flatten().map(|&a| a as u32).collect(),
+                beam2: se.beam2.iter().flatten().map(|&a| a as u32).collect(),
+                surface_nodes: se.surface_nodes.iter().map(|&a| a as u32).collect(),
+            },
         });
     }
     rtm::Model {

@@ -498,6 +498,11 @@ pub fn mirror_superelement(se: &Superelement, name: &str) -> Superelement {
     for p in &mut out.nodes_m {
         p[1] = -p[1];
     }
+    // A reflection turns every hexahedron inside out; swapping the order of both faces'
+    // nodes keeps its Jacobian positive (VTK draws it the right way out).
+    for h in &mut out.hex8 {
+        *h = [h[0], h[3], h[2], h[1], h[4], h[7], h[6], h[5]];
+    }
     for mode in &mut out.stress_shapes {
         for st in mode.iter_mut() {
             st[3] = -st[3];

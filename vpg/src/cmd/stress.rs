@@ -165,6 +165,19 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         ));
     }
     let points: Vec<[f64; 3]> = comp.nodes_m.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+    // Fatigue cracks start at the surface: the critical-plane search and the hot spots run on
+    // the surface nodes (all nodes when the model does not know its mesh).
+    let surface: Vec<usize> = comp
+        .mesh
+        .surface_nodes
+        .iter()
+        .map(|&k| k as usize)
+        .collect();
+    let candidates: Vec<usize> = if surface.is_empty() {
+        (0..points.len()).collect()
+    } else {
+        surface.clone()
+    };
 
     // Component coordinates η = map · q for every logged cycle; cycles must be contiguous.
     let rows = log.modal_rows();
@@ -196,7 +209,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         block_samples: a.block_samples,
         plane_step_deg: a.plane_step_deg,
         material: material.clone(),
-        fatigue_nodes: None,
+        fatigue_nodes: (!surface.is_empty()).then(|| surface.clone()),
     };
     let bar = progress_bar(g, shapes.n_nodes * if a.quasi_static { 2 } else { 1 });
     let t0 = std::time::Instant::now();
@@ -228,7 +241,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
 
     let damage: Vec<f64> = rec.nodes.iter().map(|n| n.damage).collect();
     let vm: Vec<f64> = rec.nodes.iter().map(|n| n.max_von_mises_pa).collect();
-    let mut order: Vec<usize> = (0..damage.len()).collect();
+    let mut order = candidates.clone();
     // Most damaged first; ties by von Mises, then by node index (deterministic).
     order.sort_by(|&x, &y| {
         damage[y]
@@ -250,6 +263,11 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .iter()
         .map(|n| n.peak_signed_von_mises_pa)
         .collect();
+    let on_surface: Vec<f64> = {
+        let mut f = vec![0.0; points.len()];
+        candidates.iter().for_each(|&k| f[k] = 1.0);
+        f
+    };
     let life: Vec<f64> = damage
         .iter()
         .map(|d| fatigue::life_repeats(*d).min(1e30))
@@ -288,6 +306,11 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
             components: 1,
             values: &life,
         },
+        offline::report::vtu::PointField {
+            name: "surface",
+            components: 1,
+            values: &on_surface,
+        },
     ];
     if let Some(d) = &qs_damage {
         fields.push(offline::report::vtu::PointField {
@@ -296,8 +319,12 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
             values: d,
         });
     }
+    let cells = offline::report::vtu::Cells {
+        hex8: &comp.mesh.hex8,
+        line2: &comp.mesh.beam2,
+    };
     write_atomic_with(&a.output.join("stress.vtu"), |w| {
-        offline::report::vtu::write_vtu(w, &points, &fields)
+        offline::report::vtu::write_vtu(w, &points, cells, &fields)
     })?;
     let title = format!(
         "{}: fatigue damage, {:.1} s event ({} nodes)",
@@ -309,6 +336,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         &a.output.join("damage.png"),
         &title,
         &points,
+        cells,
         &damage,
         &hot,
     )
@@ -332,6 +360,8 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let summary = json!({
         "component": comp.name,
         "nodes": points.len(),
+        "surface_nodes": candidates.len(),
+        "cells": {"hex8": comp.mesh.hex8.len() / 8, "beam2": comp.mesh.beam2.len() / 2},
         "modes": comp.modes,
         "samples": history.n_samples(),
         "duration_s": duration_s,
