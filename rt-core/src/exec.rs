@@ -637,9 +637,9 @@ mod tests {
             assert_eq!(crc, want, "{name} log checksum");
         }
     }
-    const GOLDEN_POINT: u32 = 0xcabe_d2a8;
-    const GOLDEN_RING: u32 = 0xcb0f_dfe5;
-    const GOLDEN_FLEX: u32 = 0x62a6_dbfc;
+    const GOLDEN_POINT: u32 = 0x0871_7797;
+    const GOLDEN_RING: u32 = 0x09c0_7ada;
+    const GOLDEN_FLEX: u32 = 0xa069_7ec3;
 
     /// The safety supervisor's events reach the log as Event records with their cycles,
     /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the

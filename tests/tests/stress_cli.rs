@@ -137,24 +137,44 @@ fn stress_from_a_rig_run_log() {
     assert!((vm / vm_direct - 1.0).abs() < 1e-6, "{vm} vs {vm_direct}");
     assert!((node4["x_m"].as_f64().unwrap() - 0.4).abs() < 1e-12);
 
-    // A log from another model, an unknown component: exit 2, nothing written.
-    model.name = "another car".into();
-    let other = d.join("other.vpgm");
-    std::fs::write(&other, model.encode().unwrap()).unwrap();
+    // A log from another model: exit 2, nothing written, both checksums named. Model B
+    // differs from A only in name; model C only in one stress-shape value (same name, same
+    // modes), which only the checksum can tell.
+    let crc_a = rt_core::model::file_crc32(&std::fs::read(&m).unwrap()).unwrap();
     let out2 = d.join("out2");
-    let (code, _, err) = vpg(&[
-        "stress",
-        "--model",
-        s(&other),
-        "--log",
-        s(&log),
-        "--component",
-        "arm",
-        "-o",
-        s(&out2),
-    ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("was written with model"), "{err}");
+    let mut variants = Vec::new();
+    let mut b = model.clone();
+    b.name = "another car".into();
+    variants.push(("b", b));
+    let mut c = model.clone();
+    c.components.last_mut().unwrap().stress_shapes[0] *= 1.01;
+    variants.push(("c", c));
+    for (tag, other) in variants {
+        let bytes = other.encode().unwrap();
+        let crc_b = rt_core::model::file_crc32(&bytes).unwrap();
+        assert_ne!(crc_a, crc_b);
+        let path = d.join(format!("{tag}.vpgm"));
+        std::fs::write(&path, bytes).unwrap();
+        let (code, _, err) = vpg(&[
+            "stress",
+            "--model",
+            s(&path),
+            "--log",
+            s(&log),
+            "--component",
+            "arm",
+            "-o",
+            s(&out2),
+        ]);
+        assert_eq!(code, 2, "{tag}: {err}");
+        assert!(
+            err.contains(&format!("{crc_a:#010x}"))
+                && err.contains(&format!("{crc_b:#010x}"))
+                && err.contains("does not belong to"),
+            "{tag}: {err}"
+        );
+        assert!(!out2.exists());
+    }
     let (code, _, err) = vpg(&[
         "stress",
         "--model",

@@ -71,34 +71,12 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
             Material::from_toml(&text).map_err(|e| input_err(p, e))?
         }
     };
-    let model = rt_core::model::Model::decode(&read_input(&a.model)?)
-        .map_err(|e| input_err(&a.model, e))?;
+    let model_bytes = read_input(&a.model)?;
+    let model = rt_core::model::Model::decode(&model_bytes).map_err(|e| input_err(&a.model, e))?;
+    let model_crc32 = rt_core::model::file_crc32(&model_bytes)
+        .ok_or_else(|| input_err(&a.model, "no model file header"))?;
     let log = rt_core::log::parse(&read_input(&a.log)?).map_err(|e| input_err(&a.log, e))?;
 
-    // The log must come from this model.
-    let h = &log.header;
-    if h.model != model.name {
-        return Err(CliError::Input(format!(
-            "{}: the log was written with model {:?}, but {} is model {:?}",
-            a.log.display(),
-            h.model,
-            a.model.display(),
-            model.name
-        )));
-    }
-    if h.modes as usize != model.n_modes() {
-        return Err(CliError::Input(format!(
-            "{}: the log holds {} system modal coordinates per cycle, the model has {} modes{}",
-            a.log.display(),
-            h.modes,
-            model.n_modes(),
-            if h.modes == 0 {
-                " (run was logged with --no-modes)"
-            } else {
-                ""
-            }
-        )));
-    }
     let names: Vec<&str> = model.components.iter().map(|c| c.name.as_str()).collect();
     let comp = model
         .components
@@ -116,28 +94,30 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 }
             ))
         })?;
-    match h
-        .components
-        .iter()
-        .find(|c| c.name == comp.name)
-        .map(|c| c.modes)
-    {
-        Some(m) if m as usize == comp.modes => {}
-        Some(m) => {
-            return Err(CliError::Input(format!(
-                "{}: component {} has {m} modes in the log but {} in the model",
+    // The log must come from this very model file (its checksum), and know this component
+    // with the same modes and data: modal coordinates of another model would give stresses
+    // that look plausible and mean nothing.
+    let h = &log.header;
+    h.check_model(&model, model_crc32, Some(&comp.name))
+        .map_err(|e| {
+            CliError::Input(format!(
+                "{}: does not belong to {}: {e}",
                 a.log.display(),
-                comp.name,
-                comp.modes
-            )));
-        }
-        None => {
-            return Err(CliError::Input(format!(
-                "{}: the log does not know component {} (it was written with another model)",
-                a.log.display(),
-                comp.name
-            )));
-        }
+                a.model.display()
+            ))
+        })?;
+    if h.modes as usize != model.n_modes() {
+        return Err(CliError::Input(format!(
+            "{}: the log holds {} system modal coordinates per cycle, the model has {} modes{}",
+            a.log.display(),
+            h.modes,
+            model.n_modes(),
+            if h.modes == 0 {
+                " (run was logged with --no-modes)"
+            } else {
+                ""
+            }
+        )));
     }
     let n_sys = model.n_modes();
     if comp.map.len() != comp.modes * n_sys {
