@@ -226,10 +226,9 @@ fn corner_volume(p: &[f64], h: &[u32]) -> f64 {
 #[test]
 fn flexible_lca_solid_cells_and_surface_fatigue() {
     let d = tests::scratch_dir("stress", "lca");
-    let cfg =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../vehicles/c_segment_sedan_flexible_lca.toml");
+    // The default car has flexible front LCAs (built-in FE solids, Craig-Bampton reduced).
     let m = d.join("car.vpgm");
-    let (code, _, err) = tests::run_vpg(&["model", "build", s(&cfg), "-o", s(&m)]);
+    let (code, _, err) = tests::run_vpg(&["model", "build", "--default", "-o", s(&m)]);
     assert_eq!(code, 0, "{err}");
     let model = rt_core::model::Model::decode(&std::fs::read(&m).unwrap()).unwrap();
     // Both LCAs carry their hexahedra (the mirrored right one still right way out) and a
