@@ -198,7 +198,7 @@ pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
         let n_taper = ((p.taper_s / dt).round() as usize).min(n_t / 2);
         for c in &mut ch {
             for i in 0..n_taper {
-                let w = 0.5 * (1.0 - (std::f64::consts::PI * i as f64 / n_taper as f64).cos());
+                let w = 0.5 * (1.0 - libm::cos(std::f64::consts::PI * i as f64 / n_taper as f64));
                 c[i] *= w;
                 c[n_t - 1 - i] *= w;
             }
@@ -290,7 +290,7 @@ fn lowpass_gain(f: f64, fc: f64) -> f64 {
     } else if f >= fc {
         0.0
     } else {
-        0.5 * (1.0 + (std::f64::consts::PI * (f - a) / (fc - a)).cos())
+        0.5 * (1.0 + libm::cos(std::f64::consts::PI * (f - a) / (fc - a)))
     }
 }
 
@@ -302,7 +302,7 @@ fn highpass_gain(f: f64, fc: f64) -> f64 {
     } else if f >= fc {
         1.0
     } else {
-        0.5 * (1.0 - (std::f64::consts::PI * (f - a) / (fc - a)).cos())
+        0.5 * (1.0 - libm::cos(std::f64::consts::PI * (f - a) / (fc - a)))
     }
 }
 

@@ -22,13 +22,77 @@
 //! `Z_i` (without it every irregularity would point up). Keeping the first `N` jumps keeps
 //! `1 − e^{−νN/L}` of the variance; eq. 4.20's `N = −2(L/ν)·ln p` leaves exactly `p²`,
 //! which the hybrid model's Gaussian part `p·Z0` supplies.
+//!
+//! Portability: `--seed` promises the same bytes on any machine, so the variates are drawn
+//! here from the ChaCha stream with `libm` (pure Rust, the same bits everywhere) rather than
+//! with `rand_distr`, whose samplers call the platform's `ln`/`exp`/`powf`: normals by
+//! Marsaglia's polar method, exponentials by inversion, gammas by Marsaglia & Tsang (2000)
+//! with the `U^{1/k}` boost for shape `k < 1`.
 
 use rand::{Rng, RngExt};
-use rand_distr::{Distribution, Exp1, Gamma, StandardNormal};
+
+/// Uniform in the open interval (0, 1): the top 53 bits of one draw, offset by half a step.
+fn uniform_open(rng: &mut impl Rng) -> f64 {
+    ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
+}
+
+/// A pair of independent standard normals (Marsaglia's polar method).
+fn normal_pair(rng: &mut impl Rng) -> (f64, f64) {
+    loop {
+        let x = 2.0 * uniform_open(rng) - 1.0;
+        let y = 2.0 * uniform_open(rng) - 1.0;
+        let s = x * x + y * y;
+        if s < 1.0 && s > 0.0 {
+            let f = (-2.0 * libm::log(s) / s).sqrt();
+            return (x * f, y * f);
+        }
+    }
+}
+
+/// One standard normal.
+pub fn standard_normal(rng: &mut impl Rng) -> f64 {
+    normal_pair(rng).0
+}
+
+/// One standard exponential (mean 1).
+pub fn standard_exponential(rng: &mut impl Rng) -> f64 {
+    -libm::log(uniform_open(rng))
+}
+
+/// One Gamma(shape, scale) variate; `shape`, `scale` finite and > 0.
+pub fn gamma(shape: f64, scale: f64, rng: &mut impl Rng) -> f64 {
+    if shape < 1.0 {
+        // Gamma(k) = Gamma(k + 1)·U^{1/k}.
+        let u = uniform_open(rng);
+        return gamma(shape + 1.0, scale, rng) * libm::pow(u, 1.0 / shape);
+    }
+    let d = shape - 1.0 / 3.0;
+    let c = 1.0 / (9.0 * d).sqrt();
+    loop {
+        let x = standard_normal(rng);
+        let t = 1.0 + c * x;
+        if t <= 0.0 {
+            continue;
+        }
+        let v = t * t * t;
+        let u = uniform_open(rng);
+        let x2 = x * x;
+        if u < 1.0 - 0.0331 * x2 * x2 || libm::log(u) < 0.5 * x2 + d * (1.0 - v + libm::log(v)) {
+            return d * v * scale;
+        }
+    }
+}
 
 /// Unit-variance Gaussian white noise.
 pub fn gaussian(m: usize, rng: &mut impl Rng) -> Vec<f64> {
-    (0..m).map(|_| StandardNormal.sample(rng)).collect()
+    let mut e = Vec::with_capacity(m + 1);
+    while e.len() < m {
+        let (a, b) = normal_pair(rng);
+        e.push(a);
+        e.push(b);
+    }
+    e.truncate(m);
+    e
 }
 
 /// Laplace-motion excitation with variance factors per block of `block_cells` samples
@@ -45,15 +109,17 @@ pub fn laplace(
     }
     let block_cells = block_cells.max(1);
     let l0 = block_cells as f64 * dx_m;
-    let gamma =
-        Gamma::new(l0 / nu_m, nu_m / l0).map_err(|e| format!("Laplace variance factor: {e}"))?;
+    let (shape, scale) = (l0 / nu_m, nu_m / l0);
+    if !(shape.is_finite() && shape > 0.0 && scale.is_finite()) {
+        return Err(format!(
+            "Laplace variance factor: shape L0/nu = {shape} must be finite and > 0"
+        ));
+    }
     let mut e = Vec::with_capacity(m);
     while e.len() < m {
-        let r: f64 = gamma.sample(rng);
-        let s = r.sqrt();
+        let s = gamma(shape, scale, rng).sqrt();
         for _ in 0..block_cells.min(m - e.len()) {
-            let z: f64 = StandardNormal.sample(rng);
-            e.push(s * z);
+            e.push(s * standard_normal(rng));
         }
     }
     Ok(e)
@@ -64,7 +130,7 @@ pub fn jump_count(p: f64, length_m: f64, nu_m: f64) -> f64 {
     if p >= 1.0 {
         0.0
     } else {
-        (-2.0 * (length_m / nu_m) * p.ln()).ceil()
+        (-2.0 * (length_m / nu_m) * libm::log(p)).ceil()
     }
 }
 
@@ -99,19 +165,16 @@ pub fn hybrid(
             "p = {p} needs {n:.3e} irregularities; use p = 0 (the pure LMA) instead"
         ));
     }
-    let mut e: Vec<f64> = (0..m)
-        .map(|_| {
-            let z: f64 = StandardNormal.sample(rng);
-            p * z
-        })
-        .collect();
+    let mut e = gaussian(m, rng);
+    for x in &mut e {
+        *x *= p;
+    }
     let mut gamma_t = 0.0;
     for _ in 0..n as u64 {
-        let g: f64 = Exp1.sample(rng);
-        gamma_t += g;
-        let w: f64 = Exp1.sample(rng);
-        let jump = nu_m * (-nu_m * gamma_t / length).exp() * w;
-        let z: f64 = StandardNormal.sample(rng);
+        gamma_t += standard_exponential(rng);
+        let w = standard_exponential(rng);
+        let jump = nu_m * libm::exp(-nu_m * gamma_t / length) * w;
+        let z = standard_normal(rng);
         // u64 range: the same draw on 32- and 64-bit machines.
         let at = rng.random_range(0..m as u64) as usize;
         e[at] += (jump / dx_m).sqrt() * z;
@@ -129,6 +192,41 @@ mod tests {
         let m2 = e.iter().map(|v| v * v).sum::<f64>() / n;
         let m4 = e.iter().map(|v| v.powi(4)).sum::<f64>() / n;
         (m2, m4 / (m2 * m2))
+    }
+
+    #[test]
+    fn portable_samplers_have_the_right_moments() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let n = 200_000;
+        let z = gaussian(n, &mut rng);
+        let mean = z.iter().sum::<f64>() / n as f64;
+        let (m2, k) = moments(&z);
+        assert!(
+            mean.abs() < 0.01 && (m2 - 1.0).abs() < 0.01 && (k - 3.0).abs() < 0.05,
+            "{mean} {m2} {k}"
+        );
+        let x: Vec<f64> = (0..n).map(|_| standard_exponential(&mut rng)).collect();
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
+        assert!(
+            (mean - 1.0).abs() < 0.01 && (var - 1.0).abs() < 0.03,
+            "{mean} {var}"
+        );
+        // Gamma(k, θ): mean kθ, variance kθ², both branches (k < 1 boosted, k ≥ 1).
+        for (shape, scale) in [(0.05, 20.0), (0.5, 2.0), (3.0, 0.5)] {
+            let g: Vec<f64> = (0..n).map(|_| gamma(shape, scale, &mut rng)).collect();
+            let mean = g.iter().sum::<f64>() / n as f64;
+            let var = g.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
+            let (em, ev) = (shape * scale, shape * scale * scale);
+            assert!(
+                (mean / em - 1.0).abs() < 0.03,
+                "k={shape}: mean {mean} vs {em}"
+            );
+            assert!(
+                (var / ev - 1.0).abs() < 0.08,
+                "k={shape}: var {var} vs {ev}"
+            );
+        }
     }
 
     #[test]

@@ -7,6 +7,11 @@
 //!
 //! The contact (tire-envelope) filter used for drive files lives in `rt-core`, so that the
 //! drive file and the real-time tire see the same effective road.
+//!
+//! Determinism: a seed gives the same bytes on every machine. Variates are drawn from
+//! ChaCha20 by [`laplace`]'s samplers with `libm`, every transcendental function on the way to
+//! a file is `libm`'s, and FFTs run without rustfft's CPU-selected SIMD kernels;
+//! `tests/golden_roads.rs` pins the bytes.
 #![forbid(unsafe_code)]
 
 pub mod belgian;

@@ -85,7 +85,7 @@ impl KernelShape {
         -(2.0 * self.q - 1.0)
             * 0.5
             * w
-            * (self.l_r * self.c_tilde * omega_rad_per_m / self.omega0_rad_per_m).atan()
+            * libm::atan(self.l_r * self.c_tilde * omega_rad_per_m / self.omega0_rad_per_m)
     }
 }
 
@@ -163,7 +163,8 @@ impl MovingAverage {
             }
             let modulus = (0.5 * m as f64 * power).sqrt();
             let ph = shape.phase(om, spectrum.local_waviness(om));
-            transfer[k] = Complex::from_polar(modulus, ph);
+            // libm, not from_polar (std sin/cos): the same bits on every platform.
+            transfer[k] = Complex::new(modulus * libm::cos(ph), modulus * libm::sin(ph));
         }
         let mut planner = RealFftPlanner::<f64>::new();
         Ok(MovingAverage {

@@ -123,15 +123,15 @@ pub fn sections(
     }
     // Cholesky factors at log-spaced nodes over the band.
     let band = road.spectrum.band();
-    let (lo, hi) = (band.lo_rad_per_m.ln(), band.hi_rad_per_m.ln());
+    let (lo, hi) = (libm::log(band.lo_rad_per_m), libm::log(band.hi_rad_per_m));
     let node_of = |om: f64| -> usize {
-        let t = (om.ln() - lo) / (hi - lo);
+        let t = (libm::log(om) - lo) / (hi - lo);
         ((t * (NODES - 1) as f64).round().max(0.0) as usize).min(NODES - 1)
     };
     let mut factors = Vec::with_capacity(NODES);
     let mut r = vec![0.0; nv * nv];
     for i in 0..NODES {
-        let om = (lo + (hi - lo) * i as f64 / (NODES - 1) as f64).exp();
+        let om = libm::exp(lo + (hi - lo) * i as f64 / (NODES - 1) as f64);
         let w = road.spectrum.local_waviness(om);
         for a in 0..nv {
             for b in 0..nv {

@@ -232,7 +232,7 @@ impl Obstacle {
                     0.0
                 };
                 amplitude_m
-                    * (2.0 * std::f64::consts::PI * i as f64 * dx / wavelength_m + phi).sin()
+                    * libm::sin(2.0 * std::f64::consts::PI * i as f64 * dx / wavelength_m + phi)
             }
         }
     }

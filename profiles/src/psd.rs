@@ -93,7 +93,7 @@ pub fn welch(z: &[f64], dx_m: f64, segment_len: usize) -> Result<Psd, PsdError> 
     let m = segment_len.clamp(8, z.len());
     let step = (m / 2).max(1);
     let window: Vec<f64> = (0..m)
-        .map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / m as f64).cos())
+        .map(|i| 0.5 - 0.5 * libm::cos(2.0 * PI * i as f64 / m as f64))
         .collect();
     let u: f64 = window.iter().map(|w| w * w).sum();
     let mut planner = RealFftPlanner::<f64>::new();
@@ -151,10 +151,10 @@ pub struct IsoFit {
 /// `[n_lo, n_hi]` cycles/m (ISO: 0.011–2.83).
 pub fn fit_iso(periodogram: &Psd, n_lo: f64, n_hi: f64) -> Result<IsoFit, PsdError> {
     // Third-octave bands centred on n0·2^(k/3), so that n0 is a band centre.
-    let ratio = 2f64.powf(1.0 / 3.0);
-    let half = 2f64.powf(1.0 / 6.0);
-    let k_lo = ((n_lo / N0_CYCLES_PER_M).log2() * 3.0).floor() as i32;
-    let k_hi = ((n_hi / N0_CYCLES_PER_M).log2() * 3.0).ceil() as i32;
+    let ratio = libm::pow(2f64, 1.0 / 3.0);
+    let half = libm::pow(2f64, 1.0 / 6.0);
+    let k_lo = (libm::log2(n_lo / N0_CYCLES_PER_M) * 3.0).floor() as i32;
+    let k_hi = (libm::log2(n_hi / N0_CYCLES_PER_M) * 3.0).ceil() as i32;
     let (mut sw, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut bands = 0usize;
     for k in k_lo..=k_hi {
@@ -170,7 +170,7 @@ pub fn fit_iso(periodogram: &Psd, n_lo: f64, n_hi: f64) -> Result<IsoFit, PsdErr
         for (n, g) in periodogram.n_cycles_per_m.iter().zip(&periodogram.gd_m3) {
             if *n >= lo && *n < hi {
                 sum += g;
-                logn += n.ln();
+                logn += libm::log(*n);
                 m += 1;
             }
         }
@@ -179,8 +179,8 @@ pub fn fit_iso(periodogram: &Psd, n_lo: f64, n_hi: f64) -> Result<IsoFit, PsdErr
         }
         let mf = m as f64;
         // Regress on the mean log-frequency of the bins actually averaged.
-        let x = logn / mf - N0_CYCLES_PER_M.ln();
-        let y = (sum / mf).ln() - (digamma(mf) - mf.ln());
+        let x = logn / mf - libm::log(N0_CYCLES_PER_M);
+        let y = libm::log(sum / mf) - (digamma(mf) - libm::log(mf));
         let w = 1.0 / trigamma(mf);
         sw += w;
         sx += w * x;
@@ -195,10 +195,10 @@ pub fn fit_iso(periodogram: &Psd, n_lo: f64, n_hi: f64) -> Result<IsoFit, PsdErr
     let det = sw * sxx - sx * sx;
     let slope = (sw * sxy - sx * sy) / det;
     let intercept = (sy - slope * sx) / sw;
-    let gd_n0 = intercept.exp();
+    let gd_n0 = libm::exp(intercept);
     let w = -slope;
     let n_omega0 = 1.0 / (2.0 * PI);
-    let gd_omega0 = gd_n0 * (n_omega0 / N0_CYCLES_PER_M).powf(-w) / (2.0 * PI);
+    let gd_omega0 = gd_n0 * libm::pow(n_omega0 / N0_CYCLES_PER_M, -w) / (2.0 * PI);
     Ok(IsoFit {
         waviness_w: w,
         gd_n0_m3: gd_n0,
@@ -245,11 +245,10 @@ pub fn variance(z: &[f64]) -> f64 {
 mod tests {
     use super::*;
     use rand::SeedableRng;
-    use rand_distr::{Distribution, StandardNormal};
 
     fn white(n: usize, seed: u64) -> Vec<f64> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        (0..n).map(|_| StandardNormal.sample(&mut rng)).collect()
+        crate::laplace::gaussian(n, &mut rng)
     }
 
     #[test]

@@ -14,7 +14,7 @@ pub fn digamma(mut x: f64) -> f64 {
         x += 1.0;
     }
     let f = 1.0 / (x * x);
-    r + x.ln()
+    r + libm::log(x)
         - 0.5 / x
         - f * (1.0 / 12.0 - f * (1.0 / 120.0 - f * (1.0 / 252.0 - f * (1.0 / 240.0 - f / 132.0))))
 }
@@ -47,11 +47,13 @@ pub fn matern_correlation(nu: f64, x: f64) -> f64 {
     for i in 1..=n {
         let t = i as f64 * h;
         let w = if i == n { 0.5 } else { 1.0 };
-        s += w * (-x * (t.cosh() - 1.0)).exp() * (nu * t).cosh();
+        s += w * libm::exp(-x * (libm::cosh(t) - 1.0)) * libm::cosh(nu * t);
     }
     let k_scaled = s * h;
-    let log = std::f64::consts::LN_2 + nu * (0.5 * x).ln() + k_scaled.ln() - x - libm::lgamma(nu);
-    log.exp().min(1.0)
+    let log = std::f64::consts::LN_2 + nu * libm::log(0.5 * x) + libm::log(k_scaled)
+        - x
+        - libm::lgamma(nu);
+    libm::exp(log).min(1.0)
 }
 
 #[cfg(test)]

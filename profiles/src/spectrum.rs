@@ -114,7 +114,7 @@ impl IsoClass {
         if !(gd_n0_m3.is_finite() && gd_n0_m3 > 0.0) {
             return None;
         }
-        let i = ((gd_n0_m3 / 16e-6).ln() / 4f64.ln()).round();
+        let i = (libm::log(gd_n0_m3 / 16e-6) / libm::log(4f64)).round();
         Some(IsoClass::ALL[i.clamp(0.0, 7.0) as usize])
     }
 }
@@ -184,7 +184,7 @@ impl Spectrum {
     pub fn mira(a0: f64, w1: f64, w2: f64) -> Self {
         let omega_break = 2.0 * PI * BSI_BREAK_CYCLES_PER_M;
         Spectrum::TwoSlope {
-            c_m3: 10f64.powf(a0),
+            c_m3: libm::pow(10f64, a0),
             omega0_rad_per_m: omega_break,
             w1,
             w2,
@@ -307,7 +307,7 @@ impl Spectrum {
                 omega0_rad_per_m,
                 waviness,
                 ..
-            } => gd_omega0_m3 * (omega_rad_per_m / omega0_rad_per_m).powf(-waviness),
+            } => gd_omega0_m3 * libm::pow(omega_rad_per_m / omega0_rad_per_m, -waviness),
             Spectrum::TwoSlope {
                 c_m3,
                 omega0_rad_per_m,
@@ -321,7 +321,7 @@ impl Spectrum {
                 } else {
                     w2
                 };
-                c_m3 * (omega_rad_per_m / omega0_rad_per_m).powf(-w)
+                c_m3 * libm::pow(omega_rad_per_m / omega0_rad_per_m, -w)
             }
             Spectrum::Matern {
                 c_m3,
@@ -333,7 +333,7 @@ impl Spectrum {
             } => {
                 let r = omega_rad_per_m / omega0_rad_per_m;
                 let d = corner * corner + r * r;
-                c_m3 * (d.powf(-0.5 * w1) + d.powf(-0.5 * w2))
+                c_m3 * (libm::pow(d, -0.5 * w1) + libm::pow(d, -0.5 * w2))
             }
         }
     }
@@ -360,7 +360,7 @@ impl Spectrum {
                 let a = self.gd(omega_rad_per_m * (1.0 - h));
                 let b = self.gd(omega_rad_per_m * (1.0 + h));
                 if a > 0.0 && b > 0.0 {
-                    -(b / a).ln() / ((1.0 + h) / (1.0 - h)).ln()
+                    -libm::log(b / a) / libm::log((1.0 + h) / (1.0 - h))
                 } else {
                     2.0
                 }
@@ -402,8 +402,8 @@ impl Spectrum {
                 s
             }
             Spectrum::Matern { .. } => {
-                let pieces = ((b / a).ln() / 1.2f64.ln()).ceil().max(1.0) as usize;
-                let r = (b / a).powf(1.0 / pieces as f64);
+                let pieces = (libm::log(b / a) / libm::log(1.2f64)).ceil().max(1.0) as usize;
+                let r = libm::pow(b / a, 1.0 / pieces as f64);
                 let mut s = 0.0;
                 let mut lo = a;
                 for _ in 0..pieces {
@@ -426,10 +426,10 @@ impl Spectrum {
 /// `∫_a^b c·(Ω/Ω0)^−w dΩ`.
 fn power_integral(c: f64, omega0: f64, w: f64, a: f64, b: f64) -> f64 {
     if (w - 1.0).abs() < 1e-12 {
-        c * omega0 * (b / a).ln()
+        c * omega0 * libm::log(b / a)
     } else {
         let e = 1.0 - w;
-        c * omega0.powf(w) * (b.powf(e) - a.powf(e)) / e
+        c * libm::pow(omega0, w) * (libm::pow(b, e) - libm::pow(a, e)) / e
     }
 }
 
