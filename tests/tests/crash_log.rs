@@ -172,7 +172,7 @@ fn a_rig_run_killed_at_random_moments_leaves_a_readable_log_losing_at_most_the_f
 }
 
 /// Runs `args` to the end once (the reference), then `trials` times killed at a seeded
-/// random moment in `1/3..1.3 ×` the reference's duration. After each kill, every one of
+/// random moment in `1/3..1.3 ×` (or `0.85..1.05 ×`) the reference's duration. After each kill, every one of
 /// `outputs` is either absent or byte-identical to the reference's (or, for files named in
 /// `varying`, parses as the same JSON up to the keys given): never a partial file at the
 /// target path. Returns how many kills left a temporary file behind (killed mid-write).
@@ -210,8 +210,13 @@ fn kill_writer(
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
-        // From a third of the run on: the files are written at the end.
-        let at_ms = rng.random_range(full_ms / 3..full_ms * 13 / 10 + 1);
+        // The files are written at the end: every other kill falls in the last 15 % of
+        // the reference's duration, the others anywhere from a third of it on.
+        let at_ms = if trial % 2 == 0 {
+            rng.random_range(full_ms / 3..full_ms * 13 / 10 + 1)
+        } else {
+            rng.random_range(full_ms * 85 / 100..full_ms * 105 / 100 + 1)
+        };
         std::thread::sleep(Duration::from_millis(at_ms));
         child.kill().unwrap();
         child.wait().unwrap();
@@ -250,9 +255,9 @@ fn a_killed_road_generate_never_leaves_a_partial_file() {
     let d = dir("road");
     let out = d.join("long.crg");
     let o = out.to_str().unwrap();
-    // 2 km at 1 cm, 31 lines: a 25 MB OpenCRG file, long enough to be killed writing it.
+    // 1 km at 1 cm, 31 lines: a 12 MB OpenCRG file, long enough to be killed writing it.
     let args = [
-        "road", "generate", "iso", "--class", "C", "--length", "2000", "-o", o,
+        "road", "generate", "iso", "--class", "C", "--length", "1000", "-o", o,
     ];
     kill_writer(&d, &args, std::slice::from_ref(&out), &[], 20, 2);
 }
