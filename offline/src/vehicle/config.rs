@@ -9,8 +9,10 @@
 //! image in the x-z plane. Stiffnesses are N/m and N·m/rad, forces N, velocities m/s.
 //!
 //! Each structural component is either `model = "rigid"` (mass properties from this file)
-//! or `model = "flexible"` (a Craig-Bampton superelement from the FE component library; its
-//! mass comes from the FE model). The documented default is the embedded
+//! or `model = "flexible"` (a Craig-Bampton superelement from the FE component library, fitted
+//! to the hard points; the LCA, strut rod and tie rod weigh what their steel does, the body
+//! (BiW) and subframe carry this file's mass properties as distributed non-structural mass,
+//! the twist-beam axle its wheel ends). The documented default is the embedded
 //! `vehicles/c_segment_sedan.toml` ([`DEFAULT_TOML`]).
 
 use rt_core::model::TireParams;
@@ -236,7 +238,8 @@ pub struct TwistBeamConfig {
     pub spring_upper_m: [f64; 3],
     pub damper_lower_m: [f64; 3],
     pub damper_upper_m: [f64; 3],
-    /// One side: trailing arm, half the beam, hub, brake, wheel and tire.
+    /// One side: trailing arm, half the beam, hub, brake, wheel and tire. Flexible: the
+    /// whole axle as one FE superelement (see `wheel_end_mass_kg`).
     pub arm: PartConfig,
     pub pivot_bushing: BushingConfig,
     /// The beam between the two arms as a 6-DOF element at the beam centre: its rotational
@@ -245,6 +248,22 @@ pub struct TwistBeamConfig {
     pub spring_rate_npm: f64,
     pub bump_stop: StopConfig,
     pub rebound_stop: StopConfig,
+    /// With `arm.model = "flexible"` the whole axle (both arms and the beam) is one FE
+    /// superelement (`beam_joint` is then unused: the beam's own section twists) carrying, at
+    /// each wheel centre, the wheel end (hub, brake, wheel and tire) as a lumped mass of this
+    /// mass (kg; default 27) ...
+    #[serde(default = "d_wheel_end_mass")]
+    pub wheel_end_mass_kg: f64,
+    /// ... and this inertia about the wheel centre (kg·m², Ixx Iyy Izz; default
+    /// [0.8, 0.0, 0.8]: the wheel spins on its bearing, so its spin inertia is left out).
+    #[serde(default = "d_wheel_end_inertia")]
+    pub wheel_end_inertia_kgm2: [f64; 3],
+}
+fn d_wheel_end_mass() -> f64 {
+    27.0
+}
+fn d_wheel_end_inertia() -> [f64; 3] {
+    [0.8, 0.0, 0.8]
 }
 
 /// A bump or rebound stop acting along the damper axis: free for `clearance_m` of travel from
@@ -468,6 +487,10 @@ impl VehicleConfig {
             );
         }
         v.part("rear.arm", &r.arm);
+        v.positive("rear.wheel_end_mass_kg", r.wheel_end_mass_kg);
+        for (i, &x) in r.wheel_end_inertia_kgm2.iter().enumerate() {
+            v.non_negative(&format!("rear.wheel_end_inertia_kgm2[{i}]"), x);
+        }
         v.bushing("rear.pivot_bushing", &r.pivot_bushing);
         v.bushing("rear.beam_joint", &r.beam_joint);
         v.positive("rear.spring_rate_npm", r.spring_rate_npm);

@@ -25,6 +25,7 @@ use super::config::{
 use super::structure::{
     Element, Material, Row, Structure, StructureError, bushing_axes, mirror_superelement,
 };
+use crate::components::{LumpedMass, MassTarget};
 use crate::superelement::Superelement;
 
 /// Supplies Craig-Bampton superelements for components marked `model = "flexible"`.
@@ -41,20 +42,30 @@ pub struct ComponentRequest<'a> {
     pub hard_points: Vec<(&'static str, [f64; 3])>,
     pub modes: Option<usize>,
     pub mesh: Option<&'a str>,
+    /// Mass properties the whole component must have in the car (body, subframe, rear
+    /// axle: the config's, carried as non-structural mass); `None` = steel only.
+    pub mass: Option<MassTarget>,
+    /// A twist-beam axle's wheel end (hub, brake, wheel, tire) lumped at each wheel centre.
+    pub wheel_end: Option<LumpedMass>,
 }
 
-/// The built-in FE components (`offline::components`): LCA, strut rod and tie rod meshed at
-/// the requested hard points, Craig-Bampton reduced and orthogonalized.
+/// The built-in FE components (`offline::components`): LCA, strut rod, tie rod, subframe,
+/// BiW and twist-beam axle meshed at the requested hard points, Craig-Bampton reduced and
+/// orthogonalized.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct BuiltinComponents;
 
 impl ComponentLibrary for BuiltinComponents {
     fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, String> {
-        crate::components::superelement_at(
+        crate::components::superelement_at_with(
             request.kind,
             &request.hard_points,
             request.modes,
             request.mesh,
+            &crate::components::Carried {
+                mass: request.mass,
+                wheel_end: request.wheel_end,
+            },
         )
     }
 }
@@ -98,6 +109,9 @@ pub struct OutputPoint {
     pub kind: PointKind,
     pub part: usize,
     pub position_m: [f64; 3],
+    /// Where the point is held on a flexible part: the interface node it moves rigidly
+    /// with (the tire contact point with its wheel centre); the point itself otherwise.
+    pub anchor_m: [f64; 3],
 }
 
 /// A wheel of the car.
@@ -153,6 +167,25 @@ fn inertia_tensor(p: &PartConfig, right: bool) -> [[f64; 3]; 3] {
     [[ixx, -ixy, -izx], [-ixy, iyy, -iyz], [-izx, -iyz, izz]]
 }
 
+/// The config's mass properties of a part (left side).
+fn mass_target(p: &PartConfig) -> MassTarget {
+    MassTarget {
+        mass_kg: p.mass_kg,
+        cg_m: p.cg_m,
+        inertia_kgm2: inertia_tensor(p, false),
+    }
+}
+
+/// The config's extra attachment points on part `part`, as extra hard points of a flexible
+/// part (each gets an interface node).
+fn attachment_points(cfg: &VehicleConfig, part: &str) -> Vec<(&'static str, [f64; 3])> {
+    cfg.attachments
+        .iter()
+        .filter(|a| a.part == part)
+        .map(|a| ("attachment", a.position_m))
+        .collect()
+}
+
 fn material(b: &BushingConfig) -> Material {
     match b.material {
         BushingMaterial::Rubber => Material::Rubber,
@@ -181,6 +214,21 @@ impl Builder<'_> {
         right: bool,
         hard_points: Vec<(&'static str, [f64; 3])>,
     ) -> Result<usize, LayoutError> {
+        self.part_with(field, name, kind, cfg, right, hard_points, None, None)
+    }
+
+    /// [`Builder::part`] for a flexible component that carries the mass properties `mass`.
+    fn part_with(
+        &mut self,
+        field: &str,
+        name: &str,
+        kind: &str,
+        cfg: &PartConfig,
+        right: bool,
+        hard_points: Vec<(&'static str, [f64; 3])>,
+        mass: Option<MassTarget>,
+        wheel_end: Option<LumpedMass>,
+    ) -> Result<usize, LayoutError> {
         let side = |p: [f64; 3]| if right { mirror(p) } else { p };
         match cfg.model {
             ComponentModel::Rigid => Ok(self.s.add_rigid(
@@ -198,6 +246,8 @@ impl Builder<'_> {
                             hard_points,
                             modes: cfg.modes,
                             mesh: cfg.mesh.as_deref(),
+                            mass,
+                            wheel_end,
                         };
                         let se = self.lib.superelement(&req).map_err(|message| {
                             LayoutError::Component {
@@ -249,11 +299,25 @@ impl Builder<'_> {
     }
 
     fn point(&mut self, name: String, kind: PointKind, part: usize, p: [f64; 3]) -> usize {
+        self.point_via(name, kind, part, p, p)
+    }
+
+    /// A point moving rigidly with the part's node at `anchor` (the tire contact patch with
+    /// the wheel centre: wheel and tire are rigid in the structure).
+    fn point_via(
+        &mut self,
+        name: String,
+        kind: PointKind,
+        part: usize,
+        p: [f64; 3],
+        anchor: [f64; 3],
+    ) -> usize {
         self.points.push(OutputPoint {
             name,
             kind,
             part,
             position_m: p,
+            anchor_m: anchor,
         });
         self.points.len() - 1
     }
@@ -295,7 +359,19 @@ pub fn build_layout(
         ("rear_spring_upper", r.spring_upper_m),
         ("rear_damper_upper", r.damper_upper_m),
     ]);
-    let body = b.part("body", "body", "biw", &cfg.body, false, body_points)?;
+    body_points.extend(attachment_points(cfg, "body"));
+    // A flexible body is the BiW frame carrying the sprung mass (trim, powertrain,
+    // occupants) so that its mass, CG and inertia are the config's.
+    let body = b.part_with(
+        "body",
+        "body",
+        "biw",
+        &cfg.body,
+        false,
+        body_points,
+        Some(mass_target(&cfg.body)),
+        None,
+    )?;
     let mut sub_points: Vec<(&'static str, [f64; 3])> = cfg
         .subframe
         .mounts_m
@@ -308,13 +384,16 @@ pub fn build_layout(
         ("tie_rod_inner", f.tie_rod_inner_m),
         ("arb_bearing", f.arb_link_m),
     ]);
-    let subframe = b.part(
+    sub_points.extend(attachment_points(cfg, "subframe"));
+    let subframe = b.part_with(
         "subframe",
         "subframe",
         "subframe",
         &cfg.subframe.part,
         false,
         sub_points,
+        Some(mass_target(&cfg.subframe.part)),
+        None,
     )?;
     for &m in &cfg.subframe.mounts_m {
         for right in [false, true] {
@@ -476,11 +555,12 @@ pub fn build_layout(
             knuckle,
             wc,
         );
-        let contact = b.point(
+        let contact = b.point_via(
             format!("tire_contact_{c}"),
             PointKind::TireContact,
             knuckle,
             [wc[0], wc[1], 0.0],
+            wc,
         );
         wheels.push(WheelInfo {
             name: c.to_string(),
@@ -518,26 +598,55 @@ pub fn build_layout(
         b.s.add_scalar("anti_roll_bar_front", row, f.arb_rate_npm, Material::Steel);
     }
 
-    // Twist-beam rear: two trailing arms joined at the beam centre.
+    // Twist-beam rear: two rigid trailing arms joined by the beam as a 6-DOF element at the
+    // beam centre, or the whole axle (both arms and the beam, FE steel) as one superelement
+    // with the wheel ends lumped at the wheel centres. (A mass target like the body's does
+    // not fit here: the rigid arms' idealized CG and inertia are out of reach of any mass
+    // distribution over the FE axle's nodes.)
+    let flexible_axle = r.arm.model == ComponentModel::Flexible;
+    let axle = if flexible_axle {
+        let mut pts = vec![
+            ("pivot", r.pivot_m),
+            ("wheel_centre", r.wheel_centre_m),
+            ("beam_centre", r.beam_centre_m),
+            ("spring_lower", r.spring_lower_m),
+            ("damper_lower", r.damper_lower_m),
+        ];
+        pts.extend(attachment_points(cfg, "rear_axle"));
+        Some(b.part_with(
+            "rear.arm",
+            "rear_axle",
+            "rear_axle",
+            &r.arm,
+            false,
+            pts,
+            None,
+            Some(LumpedMass {
+                mass_kg: r.wheel_end_mass_kg,
+                inertia_kgm2: {
+                    let [a, b, c] = r.wheel_end_inertia_kgm2;
+                    [[a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, c]]
+                },
+            }),
+        )?)
+    } else {
+        None
+    };
     let mut arms = Vec::new();
     for right in [false, true] {
         let c = if right { "RR" } else { "RL" };
         let side = |p: [f64; 3]| if right { mirror(p) } else { p };
-        if r.arm.model == ComponentModel::Flexible {
-            return Err(LayoutError::Component {
-                field: "rear.arm.model".into(),
-                message: "a flexible twist-beam axle is not supported yet; set model = \"rigid\""
-                    .into(),
-            });
-        }
-        let arm = b.part(
-            "rear.arm",
-            &format!("arm_{c}"),
-            "trailing_arm",
-            &r.arm,
-            right,
-            vec![],
-        )?;
+        let arm = match axle {
+            Some(a) => a,
+            None => b.part(
+                "rear.arm",
+                &format!("arm_{c}"),
+                "trailing_arm",
+                &r.arm,
+                right,
+                vec![],
+            )?,
+        };
         b.bushing(
             &format!("pivot_bushing_{c}"),
             body,
@@ -557,11 +666,12 @@ pub fn build_layout(
         )?;
         let wc = side(r.wheel_centre_m);
         let centre = b.point(format!("wheel_centre_{c}"), PointKind::WheelCentre, arm, wc);
-        let contact = b.point(
+        let contact = b.point_via(
             format!("tire_contact_{c}"),
             PointKind::TireContact,
             arm,
             [wc[0], wc[1], 0.0],
+            wc,
         );
         wheels.push(WheelInfo {
             name: c.to_string(),
@@ -595,14 +705,16 @@ pub fn build_layout(
         });
         arms.push(arm);
     }
-    b.bushing(
-        "twist_beam",
-        arms[0],
-        arms[1],
-        r.beam_centre_m,
-        &r.beam_joint,
-        false,
-    )?;
+    if !flexible_axle {
+        b.bushing(
+            "twist_beam",
+            arms[0],
+            arms[1],
+            r.beam_centre_m,
+            &r.beam_joint,
+            false,
+        )?;
+    }
 
     // Tire contact stiffness (standing car), kept apart from the free structure.
     let tire_kz = cfg
@@ -612,7 +724,7 @@ pub fn build_layout(
     let mut tire_springs = Vec::new();
     for w in &wheels {
         let p = &b.points[w.contact];
-        let rows = b.s.point_rows(p.part, p.position_m)?;
+        let rows = b.s.point_rows_via(p.part, p.position_m, p.anchor_m)?;
         // The wheel spins on its bearing, so the longitudinal contact force reaches the
         // carrier at the wheel centre (the carrier's pitch does not drag the contact patch);
         // lateral and vertical forces act at the contact point.

@@ -364,7 +364,7 @@ fn to_model(cfg: &VehicleConfig, b: &Built, tire: &rtm::TireParams) -> rtm::Mode
         };
         // point_rows succeeded while the layout was built.
         let rows = s
-            .point_rows(p.part, p.position_m)
+            .point_rows_via(p.part, p.position_m, p.anchor_m)
             .expect("output points were checked when the layout was built");
         let mut shape = Vec::with_capacity(dirs.len() * n);
         for d in &dirs {

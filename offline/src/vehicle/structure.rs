@@ -231,13 +231,26 @@ impl Structure {
 
     /// Kinematics of the material point at `p_m` of part `part` (small displacements).
     pub fn point_rows(&self, part: usize, p_m: [f64; 3]) -> Result<PointRows, StructureError> {
+        self.point_rows_via(part, p_m, p_m)
+    }
+
+    /// Kinematics of the point `p_m` held rigidly by the part's material point at
+    /// `anchor_m`: on a flexible part, the interface node there (within
+    /// [`NODE_TOLERANCE_M`]) carries `p_m` on a rigid lever; on a rigid part the anchor
+    /// does not matter.
+    pub fn point_rows_via(
+        &self,
+        part: usize,
+        p_m: [f64; 3],
+        anchor_m: [f64; 3],
+    ) -> Result<PointRows, StructureError> {
         let pt = &self.parts[part];
         let (base, r) = match &pt.body {
             PartBody::Rigid { cg_m, .. } => (pt.offset, sub(p_m, *cg_m)),
             PartBody::Flexible(se) => {
                 let mut best = (f64::INFINITY, 0usize);
                 for (i, n) in se.boundary.iter().enumerate() {
-                    let d = norm(sub(p_m, n.position_m));
+                    let d = norm(sub(anchor_m, n.position_m));
                     if d < best.0 {
                         best = (d, i);
                     }
@@ -245,7 +258,7 @@ impl Structure {
                 if se.boundary.is_empty() || best.0 > NODE_TOLERANCE_M {
                     return Err(StructureError::NoBoundaryNode {
                         part: pt.name.clone(),
-                        point_m: p_m,
+                        point_m: anchor_m,
                         nearest: se
                             .boundary
                             .get(best.1)

@@ -902,17 +902,129 @@ fn thesis_scale_config_parses() {
     let cfg = VehicleConfig::from_toml(text, "thesis_scale.toml").unwrap();
     let f = &cfg.front;
     let tie = f.tie_rod.as_ref().unwrap();
-    for (p, n) in [(&f.lca, 318), (&f.strut_rod, 330), (tie, 318)] {
+    let parts = [
+        (&f.lca, 318),
+        (&f.strut_rod, 330),
+        (tie, 318),
+        (&cfg.subframe.part, 426),
+        (&cfg.body, 558),
+        (&cfg.rear.arm, 360),
+    ];
+    for (p, n) in parts {
         assert_eq!(p.model, config::ComponentModel::Flexible);
         assert_eq!(p.modes, Some(n));
         assert_eq!(p.mesh.as_deref(), Some("thesis"));
     }
+    // Table 2.1: 318·2 + 330·2 + 426 + 318·2 + 558 + 360 = 3276 component modes.
+    let per_side = [true, true, true, false, false, false];
+    let total: usize = parts
+        .iter()
+        .zip(per_side)
+        .map(|((_, n), two)| if two { 2 * n } else { *n })
+        .sum();
+    assert_eq!(total, 3276);
     // Everything else equals the default car.
     let d = VehicleConfig::default_car();
     assert_eq!(cfg.body.mass_kg, d.body.mass_kg);
+    assert_eq!(cfg.subframe.part.mass_kg, d.subframe.part.mass_kg);
+    assert_eq!(cfg.front.lca.mass_kg, d.front.lca.mass_kg);
     assert_eq!(cfg.front.spring_rate_npm, d.front.spring_rate_npm);
     let e = build(&cfg, &RigidOnly, "thesis_scale.toml")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("front.lca.model"), "{e}");
+    assert!(e.contains("body.model"), "{e}");
+}
+
+/// The default car with its body (BiW), subframe and twist-beam axle flexible too (coarse
+/// meshes, a few dozen modes each): the built-in FE library fits them to the hard points.
+fn full_flex_toml(biw_modes: usize, sub_modes: usize, axle_modes: usize) -> String {
+    let t = DEFAULT_TOML
+        .replace(
+            "[body]\nmodel = \"rigid\"",
+            &format!("[body]\nmodel = \"flexible\"\nmesh = \"standard\"\nmodes = {biw_modes}"),
+        )
+        .replace(
+            "model = \"rigid\"\nmass_kg = 28.0",
+            &format!(
+                "model = \"flexible\"\nmesh = \"coarse\"\nmodes = {sub_modes}\nmass_kg = 28.0"
+            ),
+        )
+        .replace(
+            "arm = { mass_kg",
+            &format!(
+                "arm = {{ model = \"flexible\", mesh = \"coarse\", modes = {axle_modes}, mass_kg"
+            ),
+        );
+    let cfg = VehicleConfig::from_toml(&t, "flex.toml").unwrap();
+    for p in [&cfg.body, &cfg.subframe.part, &cfg.rear.arm, &cfg.front.lca] {
+        assert_eq!(p.model, config::ComponentModel::Flexible);
+    }
+    t
+}
+
+/// A car with flexible BiW, subframe and twist-beam axle besides the LCAs: the FE library
+/// fits them to the hard points, the BiW and subframe carry the config's mass properties,
+/// the static wheel loads sum to the weight of the parts as built, the ride modes stay in
+/// their ranges, and the BiW's global modes (seed Table 5.1: 30–66 Hz) are system modes.
+#[test]
+fn flexible_body_subframe_and_twist_beam_assemble() {
+    let cfg = VehicleConfig::from_toml(&full_flex_toml(40, 20, 20), "flex.toml").unwrap();
+    let b = build(&cfg, &BuiltinComponents, "flex.toml").unwrap();
+    let names: Vec<&str> = b.model.components.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["body", "subframe", "lca_FL", "lca_FR", "rear_axle"]);
+    let s = &b.layout.structure;
+    let part = |n: &str| &s.parts[s.part_index(n).unwrap()];
+    // Body and subframe: exactly the config's mass; the axle: FE steel plus two wheel ends.
+    assert!((part("body").mass_kg() / cfg.body.mass_kg - 1.0).abs() < 1e-9);
+    assert!((part("subframe").mass_kg() / cfg.subframe.part.mass_kg - 1.0).abs() < 1e-9);
+    let axle = part("rear_axle").mass_kg();
+    assert!(
+        (axle - 2.0 * cfg.rear.wheel_end_mass_kg - 23.4).abs() < 1.0,
+        "axle {axle} kg"
+    );
+    let total: f64 = s.parts.iter().map(|p| p.mass_kg()).sum();
+    assert_eq!(b.total_mass_kg, total);
+    let mg = total * b.gravity_mps2;
+    let sum: f64 = b.wheel_loads_n.iter().sum();
+    assert!((sum / mg - 1.0).abs() < 1e-9, "{sum} vs {mg}");
+    assert!((b.wheel_loads_n[0] / b.wheel_loads_n[1] - 1.0).abs() < 1e-9);
+    assert!((b.wheel_loads_n[2] / b.wheel_loads_n[3] - 1.0).abs() < 1e-9);
+    assert_eq!(b.free_modes.omega2.iter().filter(|&&w| w == 0.0).count(), 6);
+    // On the tires: bounce and pitch within 1 % of the rigid car's (the sprung mass and
+    // springs are the same), the three body modes in 1–2.5 Hz, four wheel hops in 10–15 Hz.
+    let on = b.on_tire_modes().unwrap().frequencies_hz();
+    let onr = rigid_built().on_tire_modes().unwrap().frequencies_hz();
+    let on: Vec<f64> = on.into_iter().filter(|&f| f > 0.0).collect();
+    let onr: Vec<f64> = onr.into_iter().filter(|&f| f > 0.0).collect();
+    eprintln!("on tires: flexible {:?}", &on[..10]);
+    eprintln!("on tires: rigid    {:?}", &onr[..10]);
+    for k in 0..2 {
+        assert!(
+            (on[k] / onr[k] - 1.0).abs() < 0.01,
+            "{} vs {}",
+            on[k],
+            onr[k]
+        );
+    }
+    assert!(on[..3].iter().all(|f| (1.0..2.5).contains(f)), "{on:?}");
+    assert!(on[3] > 2.5);
+    let hops = on.iter().filter(|f| (10.0..15.0).contains(*f)).count();
+    assert_eq!(hops, 4, "{on:?}");
+    // BiW global modes: free system modes in 28–66 Hz that are mostly body motion.
+    let fm = &b.free_modes;
+    let global: Vec<f64> = (0..fm.omega2.len())
+        .filter(|&i| (28.0..=66.0).contains(&fm.frequency_hz(i)))
+        .filter(|&i| {
+            let e = b.energy_by_part(fm.phi.column(i).as_slice());
+            e.iter().find(|x| x.0 == "body").unwrap().1 > 0.8
+        })
+        .map(|i| fm.frequency_hz(i))
+        .collect();
+    eprintln!("BiW global system modes {global:?} Hz");
+    assert!(global.len() >= 4, "{global:?}");
+    let first = b.model.components[0].frequencies_hz[0];
+    assert!(
+        (27.0..36.0).contains(&first),
+        "BiW first free mode {first} Hz"
+    );
 }
