@@ -30,10 +30,10 @@
 //! Verified on 2026-12-14 against the ASAM OpenCRG C API (asam-ev/OpenCRG c-api/baselib:
 //! its loader and `crgEvaluv2z`, rebuilt with gcc outside this repository) and against the
 //! independent reader PyOpenCRG 0.2.2 (PyPI), evaluating z at ~4,000–18,000 (u, v) points per
-//! file, grid nodes included: (1) files we write in all four encodings — hybrid-3d, Belgian
-//! block and washboard roads, and every OpenCRG sample file re-written by us (irregular
+//! file, grid nodes included: (1) files we write in all four encodings — hybrid, hybrid-3d,
+//! Belgian block, pothole and washboard roads, and every OpenCRG sample re-written by us (irregular
 //! `at v =` sections, NaN cells, banking and slope folded into the grid): max |Δz| ≤ 1.6e-15 m
-//! against the C API, ≤ 4.6e-15 m (binary) and ≤ 7.4e-9 m (text, our f32 heights) against
+//! against the C API, ≤ 8.0e-15 m (binary) and ≤ 7.4e-9 m (text, our f32 heights) against
 //! PyOpenCRG; (2) the OpenCRG sample files as they are (MATLAB-written, KRBI and LRFI, banked,
 //! sloped, curved, measured Belgian block): max |Δz| ≤ 5.9e-8 m (C API) and ≤ 2.2e-7 m
 //! (PyOpenCRG), the f32 rounding of our heights. Differences left, by design: grid nodes

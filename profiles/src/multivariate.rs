@@ -130,12 +130,26 @@ pub fn sections(
     };
     let mut factors = Vec::with_capacity(NODES);
     let mut r = vec![0.0; nv * nv];
+    // ρ depends on the distance only: evaluate each distinct one once per node (a regular
+    // grid has nv of them, not nv²); the Bessel function is the generator's hot spot.
+    let mut seen: Vec<(u64, f64)> = Vec::with_capacity(nv);
     for i in 0..NODES {
         let om = libm::exp(lo + (hi - lo) * i as f64 / (NODES - 1) as f64);
         let w = road.spectrum.local_waviness(om);
+        seen.clear();
         for a in 0..nv {
-            for b in 0..nv {
-                r[a * nv + b] = coherence.rho(om, (v_m[a] - v_m[b]).abs(), w);
+            for b in 0..=a {
+                let d = (v_m[a] - v_m[b]).abs();
+                let rho = match seen.iter().find(|(bits, _)| *bits == d.to_bits()) {
+                    Some(&(_, rho)) => rho,
+                    None => {
+                        let rho = coherence.rho(om, d, w);
+                        seen.push((d.to_bits(), rho));
+                        rho
+                    }
+                };
+                r[a * nv + b] = rho;
+                r[b * nv + a] = rho;
             }
         }
         factors.push(cholesky(&r, nv));
