@@ -3,12 +3,20 @@
 //! servo-hydraulic actuator and its specimen, produces heartbeats and EMCY messages, and
 //! answers every SYNC with its feedback PDO.
 //!
-//! Timing follows CANopen synchronous PDOs: a setpoint received before SYNC n is applied at
-//! SYNC n; the physics then advances one cycle and the feedback sampled at its end is sent.
-//! Everything advances on SYNC, never on a wall clock, so a stepped run is deterministic.
+//! Timing follows CANopen synchronous PDOs, with the drive on its own clock: a setpoint
+//! received before SYNC n is latched at SYNC n, and SYNC n transmits the feedback sampled at
+//! that moment; the physics, the watchdogs, the fault-reaction ramp and the heartbeat
+//! producer advance in [`VirtualDrive::tick`], once per period of the drive's own clock,
+//! whether or not SYNC comes. A setpoint written before SYNC k is therefore answered by the
+//! feedback of SYNC k + 1 ([`FEEDBACK_DELAY_CYCLES`] = 2 for a controller that reads before
+//! it writes). Nothing reads a wall clock here: the owner passes time in by calling `tick`
+//! (the loopback rig once per controller cycle, the actuator process from its timer or, in
+//! stepped runs, once per SYNC), so a stepped run is deterministic.
 //!
 //! Internal faults (its own watchdogs) raise an EMCY and run the CiA 402 fault reaction: the
-//! drive ramps itself to neutral at a safe speed and then reports Fault.
+//! drive ramps itself to neutral at a safe speed and then reports Fault. A controller that
+//! goes silent (no SYNC, or no setpoints) is one of them: after `rpdo_timeout_cycles` periods
+//! without a latched setpoint an enabled drive raises EMCY 0x8250 and ramps down.
 
 use crate::actuator::{SUBSTEPS, ServoActuator, ServoParams, Specimen};
 use crate::canopen::{Feedback, Message, NmtCommand, NmtState, PdoReceiver, PdoSender};
@@ -16,9 +24,10 @@ use crate::cia402::{Cia402, DriveState};
 use crate::frame::Frame;
 use crate::rig::ActuatorConfig;
 
-/// Cycles from a setpoint written (before SYNC k) to the feedback that answers it: the
-/// controller reads it in cycle k + this.
-pub const FEEDBACK_DELAY_CYCLES: usize = 1;
+/// Cycles from a setpoint written (before SYNC k) to the feedback that answers it: latched
+/// at SYNC k, followed for one period, sampled and sent at SYNC k + 1, read by the
+/// controller in cycle k + 2.
+pub const FEEDBACK_DELAY_CYCLES: usize = 2;
 
 /// EMCY error codes the virtual drive raises (CiA 301 / CiA 402 ranges).
 pub mod emcy {
@@ -77,6 +86,8 @@ impl DriveConfig {
 pub struct DriveStats {
     pub syncs: u64,
     pub setpoints: u64,
+    /// Periods of the drive's own clock.
+    pub ticks: u64,
     pub bad_frames: u64,
     pub emcys: u64,
 }
@@ -286,21 +297,53 @@ impl VirtualDrive {
         }
     }
 
+    /// SYNC: latch the setpoint received since the last SYNC (if enabled) and transmit the
+    /// feedback sampled now. The physics do not advance here: that is [`Self::tick`].
     fn on_sync(&mut self, out: &mut impl FnMut(Frame)) {
         self.stats.syncs += 1;
+        if self.cia.state() == DriveState::OperationEnabled
+            && self.nmt == NmtState::Operational
+            && let Some(sp) = self.pending_sp.take()
+        {
+            self.since_rpdo = 0;
+            self.demand_m = sp;
+        }
+        if self.nmt == NmtState::Operational {
+            let counter = self.tx.next_counter();
+            self.send(
+                Message::Feedback {
+                    node: self.cfg.node,
+                    counter,
+                    feedback: Feedback {
+                        statusword: self.cia.state().statusword(),
+                        position_m: self.actuator.x_m,
+                        force_n: self.force_n,
+                    },
+                },
+                out,
+            );
+        }
+    }
+
+    /// One period of the drive's own clock (`cfg.cycle_s`), whether or not SYNC came: the
+    /// position loop, actuator and specimen advance, the drive's watchdogs run (no setpoint
+    /// latched for more than `rpdo_timeout_cycles` periods while enabled: EMCY 0x8250 and
+    /// the fault reaction), the fault-reaction ramp moves on, and the heartbeat producer
+    /// counts. A real drive runs this from its own timer; the virtual rig's owner calls it
+    /// once per period (in stepped runs, time is passed in this way).
+    pub fn tick(&mut self, out: &mut impl FnMut(Frame)) {
+        if !self.booted {
+            return;
+        }
+        self.stats.ticks += 1;
         let dt = self.cfg.cycle_s;
         let state = self.cia.state();
-        // What the position loop follows this cycle.
+        // What the position loop follows this period.
         let (target, pressure) = match state {
             DriveState::OperationEnabled if self.nmt == NmtState::Operational => {
-                if let Some(sp) = self.pending_sp.take() {
-                    self.since_rpdo = 0;
-                    self.demand_m = sp;
-                } else {
-                    self.since_rpdo += 1;
-                    if self.since_rpdo > self.cfg.rpdo_timeout_cycles {
-                        self.raise(emcy::RPDO_TIMEOUT, 0, out);
-                    }
+                self.since_rpdo = self.since_rpdo.saturating_add(1);
+                if self.since_rpdo > self.cfg.rpdo_timeout_cycles {
+                    self.raise(emcy::RPDO_TIMEOUT, 0, out);
                 }
                 (self.demand_m, true)
             }
@@ -318,6 +361,12 @@ impl VirtualDrive {
             }
             DriveState::SwitchedOn | DriveState::Fault => (self.hold_m, true),
             _ => (self.hold_m, false),
+        };
+        // A fault raised above holds the rod where it is (its ramp starts there), rather
+        // than following the stale demand for one more period.
+        let (state, target) = match self.cia.state() {
+            now if now != state => (now, self.hold_m),
+            now => (now, target),
         };
         if state.is_enabled() {
             self.hold_m = self.actuator.x_m;
@@ -341,28 +390,13 @@ impl VirtualDrive {
                 self.raise(emcy::OVERLOAD, 0, out);
             }
         }
-        if self.nmt == NmtState::Operational {
-            let counter = self.tx.next_counter();
-            self.send(
-                Message::Feedback {
-                    node: self.cfg.node,
-                    counter,
-                    feedback: Feedback {
-                        statusword: self.cia.state().statusword(),
-                        position_m: self.actuator.x_m,
-                        force_n: self.force_n,
-                    },
-                },
-                out,
-            );
-        }
         self.since_heartbeat += 1;
         if self.since_heartbeat >= self.cfg.heartbeat_every_cycles {
             self.heartbeat(out);
         }
     }
 
-    /// Sends a heartbeat now (also used by the actuator process when SYNC is absent).
+    /// Sends a heartbeat now (the producer does so every `heartbeat_every_cycles` ticks).
     pub fn heartbeat(&mut self, out: &mut impl FnMut(Frame)) {
         self.since_heartbeat = 0;
         self.send(
@@ -372,13 +406,6 @@ impl VirtualDrive {
             },
             out,
         );
-    }
-
-    /// The controller went silent (no SYNC for too long) while enabled: fault reaction.
-    pub fn sync_lost(&mut self, out: &mut impl FnMut(Frame)) {
-        if self.cia.state().is_enabled() {
-            self.raise(emcy::RPDO_TIMEOUT, 1, out);
-        }
     }
 }
 
@@ -401,8 +428,11 @@ mod tests {
         out
     }
 
+    /// One bus cycle: SYNC (latch, feedback), then one period of the drive's clock.
     fn sync(d: &mut VirtualDrive) -> Vec<Message> {
-        feed(d, Message::Sync { counter: 1 })
+        let mut out = feed(d, Message::Sync { counter: 1 });
+        d.tick(&mut |f| out.push(Message::decode(&f).unwrap()));
+        out
     }
 
     fn setpoint(d: &mut VirtualDrive, tx: &mut PdoSender, cw: u16, x: f64) -> Vec<Message> {

@@ -1,7 +1,13 @@
-//! The virtual rig hardware: every drive of a rig on its bus endpoints, pumped by the
-//! frames that arrive. `vpg rig actuators` runs one in its own process over SocketCAN; tests
-//! and `--bus loopback` run one in-process, where [`LoopbackRig`] pumps it right after the
-//! controller's write so that each SYNC is answered within the same cycle, deterministically.
+//! The virtual rig hardware: every drive of a rig on its bus endpoints. Frames that arrive
+//! are handed to the drives (setpoints buffered, SYNC latches and transmits); the drives'
+//! physics advance on their own clock, one [`VirtualRig::tick`] per period. `vpg rig
+//! actuators` runs one in its own process over SocketCAN and ticks it from a timer (or, in
+//! stepped runs, once per SYNC with [`VirtualRig::tick_on_sync`], falling back to its timer
+//! when the controller goes silent); tests and `--bus loopback` run one in-process, where
+//! [`LoopbackRig`] pumps it right after the controller's write and then ticks it once: the
+//! controller's cycle is the in-process rig's clock, deterministically, and a controller that
+//! stops sending SYNC or setpoints still leaves the drives ticking into their own fault
+//! reaction.
 
 use crate::bus::loopback::Loopback;
 use crate::bus::{Bus, BusError, BusEvent};
@@ -19,6 +25,8 @@ pub struct VirtualRig {
     out: Vec<Frame>,
     pub tx_errors: u64,
     pub error_frames: u64,
+    /// Stepped runs: each drive ticks right after its bus's SYNC.
+    tick_on_sync: bool,
 }
 
 impl VirtualRig {
@@ -40,7 +48,15 @@ impl VirtualRig {
             out: Vec::with_capacity(64),
             tx_errors: 0,
             error_frames: 0,
+            tick_on_sync: false,
         }
+    }
+
+    /// Ticks every drive right after each SYNC it receives (stepped runs of the actuator
+    /// process: time is the controller's SYNC count, so a run is deterministic).
+    pub fn tick_on_sync(mut self, on: bool) -> Self {
+        self.tick_on_sync = on;
+        self
     }
 
     fn flush(&mut self, bus: usize) {
@@ -70,7 +86,20 @@ impl VirtualRig {
             }
             let out = &mut self.out;
             self.drives[k].1.on_frame(f, &mut |f| out.push(f));
+            if self.tick_on_sync && f.id() == crate::canopen::COB_SYNC {
+                self.drives[k].1.tick(&mut |f| out.push(f));
+            }
             self.flush(bus);
+        }
+    }
+
+    /// One period of every drive's own clock.
+    pub fn tick(&mut self) {
+        for k in 0..self.drives.len() {
+            let b = self.drives[k].0;
+            let out = &mut self.out;
+            self.drives[k].1.tick(&mut |f| out.push(f));
+            self.flush(b);
         }
     }
 
@@ -101,26 +130,6 @@ impl VirtualRig {
                 Ok(true)
             }
             None => Ok(false),
-        }
-    }
-
-    /// Heartbeats from every drive (when SYNC is absent).
-    pub fn heartbeats(&mut self) {
-        for k in 0..self.drives.len() {
-            let b = self.drives[k].0;
-            let out = &mut self.out;
-            self.drives[k].1.heartbeat(&mut |f| out.push(f));
-            self.flush(b);
-        }
-    }
-
-    /// The controller went silent: every enabled drive runs its fault reaction.
-    pub fn sync_lost(&mut self) {
-        for k in 0..self.drives.len() {
-            let b = self.drives[k].0;
-            let out = &mut self.out;
-            self.drives[k].1.sync_lost(&mut |f| out.push(f));
-            self.flush(b);
         }
     }
 
@@ -178,8 +187,10 @@ impl RigBus for LoopbackRig {
     }
     fn write(&mut self, cycle: u64, sp: &Setpoints) {
         self.master.write(cycle, sp);
-        // The drives answer within the cycle, as they would on a wire.
+        // The drives latch and answer the SYNC within the cycle, as they would on a wire,
+        // then their clock advances one period (with or without a SYNC).
         let _ = self.rig.pump();
+        self.rig.tick();
     }
     fn poll_fault(&mut self) -> Option<Fault> {
         self.master.poll_fault()

@@ -55,6 +55,8 @@ fn pair(iface: &str, d: &Path, rig: &Path, tag: &str) -> Pair {
             cap.to_str().unwrap(),
             "--idle-timeout-s",
             "120",
+            "--clock",
+            "stepped",
             "--json",
             "--quiet",
         ])

@@ -171,7 +171,17 @@ pub struct ActuatorsArgs {
     /// Give up when no controller appears within this many seconds (0: wait forever).
     #[arg(long, default_value_t = 0.0)]
     pub idle_timeout_s: f64,
+    /// The drives' clock. `realtime`: their physics, watchdogs and heartbeats advance every
+    /// cycle period of wall time, SYNC only latches setpoints and samples feedback.
+    /// `stepped` (for a `vpg rig run --clock stepped` controller): one period per SYNC, so
+    /// a two-process run is deterministic; when SYNC stops for 0.5 s the wall clock takes
+    /// over, so a silent controller still leads to the drives' own fault reaction.
+    #[arg(long, value_enum, default_value = "realtime")]
+    pub clock: crate::cmd::rig::ClockArg,
 }
+
+/// In stepped runs, how long without SYNC before the drives' own timer takes over.
+const STEPPED_SILENCE: Duration = Duration::from_millis(500);
 
 /// `vpg rig actuators`: the virtual rig hardware as its own process, until SIGINT/SIGTERM
 /// or an NMT stop of every node.
@@ -225,51 +235,65 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
     }
     rig_io::signal::install()
         .map_err(|e| CliError::Failed(format!("cannot install signal handlers: {e}")))?;
-    let mut vr = VirtualRig::new(&rig, buses);
+    let stepped = matches!(a.clock, crate::cmd::rig::ClockArg::Stepped);
+    let mut vr = VirtualRig::new(&rig, buses).tick_on_sync(stepped);
     vr.boot();
     if !g.quiet && !g.json {
         eprintln!(
-            "vpg rig actuators: {} node(s) of rig {} on {}; waiting for the controller (SIGINT/SIGTERM or NMT stop ends)",
+            "vpg rig actuators: {} node(s) of rig {} on {} ({} clock); waiting for the controller (SIGINT/SIGTERM or NMT stop ends)",
             rig.actuators.len(),
             rig.rig.name,
-            ifaces
+            ifaces,
+            if stepped { "stepped" } else { "realtime" }
         );
     }
+    let period = Duration::from_secs_f64(rig.dt_s());
     let started = Instant::now();
+    let mut next_tick = started + period;
     let mut last_sync = None::<Instant>;
-    let mut last_hb = Instant::now();
+    let mut syncs_seen = 0u64;
+    let mut timer_ticks = 0u64;
+    let mut late_resyncs = 0u64;
     let mut seen_operational = false;
-    let mut sync_lost_signalled = false;
     let reason = loop {
         if rig_io::signal::stop_requested() {
             break "signal";
         }
-        let syncs_before: u64 = vr.drives.iter().map(|(_, d)| d.stats.syncs).sum();
+        // Handle frames until the next period of the drives' clock is due.
+        let slice = next_tick
+            .saturating_duration_since(Instant::now())
+            .clamp(Duration::from_micros(50), Duration::from_millis(5))
+            / vr.bus_count() as u32;
         for b in 0..vr.bus_count() {
-            vr.wait_one(b, Duration::from_millis(5))
+            vr.wait_one(b, slice)
                 .map_err(|e| CliError::Failed(e.to_string()))?;
             vr.pump().map_err(|e| CliError::Failed(e.to_string()))?;
         }
-        let syncs: u64 = vr.drives.iter().map(|(_, d)| d.stats.syncs).sum();
         let now = Instant::now();
-        if syncs > syncs_before {
+        let syncs: u64 = vr.drives.iter().map(|(_, d)| d.stats.syncs).sum();
+        if syncs > syncs_seen {
+            syncs_seen = syncs;
             last_sync = Some(now);
-            last_hb = now;
-            sync_lost_signalled = false;
-        } else if now.duration_since(last_hb)
-            >= Duration::from_secs_f64(rig_io::budget::HEARTBEAT_PERIOD_S)
-        {
-            // No SYNC pacing the heartbeat: produce it from the wall clock.
-            vr.heartbeats();
-            last_hb = now;
         }
-        if let Some(t) = last_sync
-            && now.duration_since(t) > Duration::from_millis(500)
-            && !sync_lost_signalled
-        {
-            // The controller went silent: drives that are enabled run their fault reaction.
-            vr.sync_lost();
-            sync_lost_signalled = true;
+        // Stepped: SYNC is the clock while the controller talks; the timer runs the drives
+        // once it has gone silent (never before it first spoke, so runs stay identical).
+        let timer = !stepped || last_sync.is_some_and(|t| now.duration_since(t) > STEPPED_SILENCE);
+        if !timer {
+            next_tick = now + period;
+        } else {
+            let mut n = 0;
+            while now >= next_tick {
+                vr.tick();
+                timer_ticks += 1;
+                next_tick += period;
+                n += 1;
+                if n > 100 {
+                    // Far behind (a stalled machine): resume from now, counted.
+                    late_resyncs += 1;
+                    next_tick = now + period;
+                    break;
+                }
+            }
         }
         if vr
             .drives
@@ -309,13 +333,18 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .map(|(_, d)| {
             json!({"node": d.cfg.node, "nmt": format!("{:?}", d.nmt_state()),
             "drive": format!("{:?}", d.drive_state()), "syncs": d.stats.syncs,
+            "ticks": d.stats.ticks,
             "setpoints": d.stats.setpoints, "bad_frames": d.stats.bad_frames,
             "emcys": d.stats.emcys, "position_m": d.position_m(), "force_n": d.force_n(),
             "fault_code": d.fault_code()})
         })
         .collect();
     if g.json {
-        print_json(&json!({"reason": reason, "nodes": nodes, "capture_frames": capture_lines}));
+        print_json(
+            &json!({"reason": reason, "nodes": nodes, "capture_frames": capture_lines,
+            "clock": if stepped { "stepped" } else { "realtime" }, "timer_ticks": timer_ticks,
+            "late_resyncs": late_resyncs}),
+        );
     } else {
         println!("vpg rig actuators: stopped ({reason})");
         for (_, d) in &vr.drives {
