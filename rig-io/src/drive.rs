@@ -396,6 +396,15 @@ impl VirtualDrive {
         }
     }
 
+    /// An internal fault of the drive itself (power stage, overtemperature, transducer...):
+    /// EMCY with `code`, then the CiA 402 fault reaction, as for its own watchdogs. Ignored
+    /// unless the drive is enabled.
+    pub fn internal_fault(&mut self, code: u16, out: &mut impl FnMut(Frame)) {
+        if self.cia.state().is_enabled() {
+            self.raise(code, 0, out);
+        }
+    }
+
     /// Sends a heartbeat now (the producer does so every `heartbeat_every_cycles` ticks).
     pub fn heartbeat(&mut self, out: &mut impl FnMut(Frame)) {
         self.since_heartbeat = 0;

@@ -93,6 +93,17 @@ impl VirtualRig {
         }
     }
 
+    /// Drive `k` suffers an internal fault with EMCY `code` (see
+    /// [`VirtualDrive::internal_fault`]).
+    pub fn internal_fault(&mut self, k: usize, code: u16) {
+        if k < self.drives.len() {
+            let b = self.drives[k].0;
+            let out = &mut self.out;
+            self.drives[k].1.internal_fault(code, &mut |f| out.push(f));
+            self.flush(b);
+        }
+    }
+
     /// One period of every drive's own clock.
     pub fn tick(&mut self) {
         for k in 0..self.drives.len() {

@@ -19,6 +19,28 @@
 //! Every event (fault, limiter engaging and releasing, ramp start, neutral reached, end) is
 //! recorded with its cycle number in a fixed-capacity queue that the logger drains; if the
 //! queue is full the loss is counted, never hidden.
+//!
+//! ## Reaction times (the rig's default thresholds; the fault campaign asserts them)
+//!
+//! Detection, in cycles after the fault begins on the bus or in the loop:
+//!
+//! | fault | latched as | within |
+//! |---|---|---|
+//! | operator E-stop, non-finite demand | `operator_estop`, `plant_diverged` | the same cycle |
+//! | bus-off error frame | `bus_off` | 2 |
+//! | a drive's internal fault (EMCY) | `drive_emcy` | 2 |
+//! | overrun burst (`overrun_limit` = 5 within 100 cycles) | `overrun_burst` | at the 5th overrun |
+//! | feedback lost (dropped, silenced node, lost SYNC, delayed ≥ 7 cycles) | `stale_feedback` | `stale_feedback_cycles` + 4 = 9 |
+//! | damaged feedback (bad CRC, wrong length, repeats) | `e2e_errors` | `e2e_error_limit` + 4 = 9 |
+//! | counter jumps, reordered feedback | `e2e_errors` | 15 |
+//! | setpoints lost or damaged (the drive's own watchdog: 20 periods, or 10 bad in a row) | `drive_emcy` (0x8250 / 0x8200) | 25 |
+//! | heartbeats lost | `heartbeat_timeout` | `heartbeat_timeout_cycles` + one heartbeat period + 2 = 452 |
+//!
+//! Safe state: once a fault is latched, every channel is parked at neutral (verdict
+//! `Finished`, then NMT stop) within ⌈(d + v²/2a)/v/Δt⌉ + 2⌈v/(a·Δt)⌉ + 2 cycles, where d is
+//! the largest distance of an output from neutral at the latch and v, a the smallest velocity
+//! and acceleration limits (brake a motion away from neutral, come back, brake again), and
+//! never later than `ramp_timeout_cycles`.
 
 use crate::io::{
     CycleStatus, Fault, FaultKind, Feedback, MAX_CHANNELS, Setpoints, Supervisor, Verdict,
@@ -307,6 +329,10 @@ impl SafetySupervisor {
             && target <= hi
             && abs(v_exact) <= lim.max_velocity_mps
             && abs(v_exact - s.v_mps) <= a * dt * (1.0 + 1e-9)
+            // Arriving on the target faster than it moves, by more than one step of braking,
+            // would carry the output past it (a fixed target, e.g. neutral in the ramp:
+            // overshoot and ringing, found by the fault campaign).
+            && abs(v_exact - v_target) <= a * dt * (1.0 + 1e-9)
             && v_exact <= brake_speed(a, hi - s.x_m, dt)
             && v_exact >= -brake_speed(a, s.x_m - lo, dt);
         let mut v_des = if feasible {
@@ -659,9 +685,10 @@ mod tests {
         let f = fault.unwrap();
         assert_eq!((f.kind, f.cycle), (FaultKind::OperatorEStop, 400));
         // From 80 mm at rest: accelerate to 1.2 m/s (15 cycles, 9.6 mm), cruise 62 mm
-        // (52 cycles), brake (15 cycles): 82 cycles is the fastest the limits allow.
+        // (52 cycles), brake (15 cycles): 82 cycles to neutral, the fastest the limits
+        // allow; parked within the 0.5 mm tolerance one cycle earlier.
         let took = end - 400;
-        assert!((82..=90).contains(&took), "took {took} cycles");
+        assert!((81..=90).contains(&took), "took {took} cycles");
         assert!(s.output_m(0).abs() <= 0.0005);
         let mut log = [None; 8];
         let mut i = 0;
