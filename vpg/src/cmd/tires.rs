@@ -204,6 +204,18 @@ fn study(a: &CompareArgs, g: &GlobalArgs, work: &Path, duration_s: f64) -> Resul
             );
         }
     }
+    // Damage under each tire model relative to the flexible (reference) tire's: > 1 means
+    // the cheaper tire model overestimates the component's damage on this road.
+    if let Some(d_flex) = damage
+        .get("flex")
+        .and_then(|v| v["max_damage"].as_f64())
+        .filter(|d| *d > 0.0)
+    {
+        for v in damage.values_mut() {
+            let r = v["max_damage"].as_f64().map(|d| d / d_flex);
+            v["damage_over_flex"] = json!(r);
+        }
+    }
     let flex = &forces[2].1;
     let pairs = vec![
         json!({"a": "ring", "b": "flex", "r": pearson(&forces[1].1, flex)}),
@@ -323,9 +335,10 @@ fn study(a: &CompareArgs, g: &GlobalArgs, work: &Path, duration_s: f64) -> Resul
         if let Value::Object(d) = &out["damage"] {
             for (tire, v) in d {
                 println!(
-                    "  {tire}: {} max damage {:.3e}",
+                    "  {tire}: {} max damage {:.3e} ({:.2} × flex)",
                     out["component"].as_str().unwrap_or(""),
-                    v["max_damage"].as_f64().unwrap_or(f64::NAN)
+                    v["max_damage"].as_f64().unwrap_or(f64::NAN),
+                    v["damage_over_flex"].as_f64().unwrap_or(f64::NAN)
                 );
             }
         }
