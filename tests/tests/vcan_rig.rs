@@ -233,3 +233,69 @@ fn hil_mode_two_processes() {
     let rig = rig_io::rig::DEFAULT_HIL_RIG.replace("\"damper_fl\"", "\"FL_damper\"");
     check_mode("hil", &rig, 1);
 }
+
+/// The controller goes silent mid-run (its own injector drops every SYNC, setpoint and NMT
+/// frame it sends from cycle 300 on): the actuator process, on its own (realtime) clock,
+/// faults each drive by its RPDO watchdog (EMCY 0x8250) and ramps it to neutral; SIGTERM
+/// then ends it, reporting every drive in Fault at neutral.
+#[test]
+fn silent_controller_faults_the_drives() {
+    let Some(iface) = tests::can_iface("vcan_rig silent controller") else {
+        return;
+    };
+    let _one = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let d = dir("silent");
+    let (m, r) = inputs(&d);
+    let bus = format!("socketcan:{iface}");
+    let act = Command::new(tests::vpg_bin())
+        .args(["rig", "actuators", "--bus", &bus, "--idle-timeout-s", "120"])
+        .args(["--json", "--quiet"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start vpg rig actuators");
+    std::thread::sleep(Duration::from_millis(500));
+    let mut silence = Vec::new();
+    for id in ["0x0", "0x80", "0x201", "0x202", "0x203", "0x204"] {
+        silence.push(format!("drop:id={id},from=300"));
+    }
+    let log = d.join("silent.vpglog");
+    let out = Command::new(tests::vpg_bin())
+        .args(["rig", "run", "--model", m.to_str().unwrap()])
+        .args(["--road", r.to_str().unwrap(), "--speed-kmh", "30"])
+        .args(["--duration", "1.5", "--log", log.to_str().unwrap()])
+        .args(["--tire", "point", "--clock", "realtime", "--bus", &bus])
+        .args(["--inject", &silence.join(";"), "--json", "--quiet"])
+        .output()
+        .expect("run vpg rig run");
+    let run: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+    // The controller itself stops on stale feedback (its SYNCs go nowhere).
+    assert_eq!(run["state"], "safe_stop", "{run}");
+    // The drives need 20 ms to notice and at most 0.125 m / 50 mm/s = 2.5 s to park.
+    std::thread::sleep(Duration::from_secs(4));
+    let st = Command::new("kill")
+        .args(["-TERM", &act.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let a_out = act.wait_with_output().unwrap();
+    let j: serde_json::Value = serde_json::from_slice(&a_out.stdout).unwrap_or_else(|_| {
+        panic!(
+            "actuators printed no JSON: {}",
+            String::from_utf8_lossy(&a_out.stderr)
+        )
+    });
+    assert_eq!(j["reason"], "signal", "{j}");
+    assert_eq!(j["clock"], "realtime");
+    for n in j["nodes"].as_array().unwrap() {
+        assert_eq!(n["nmt"], "Operational", "never stopped by NMT: {n}");
+        assert_eq!(n["drive"], "Fault", "{n}");
+        assert_eq!(n["fault_code"], 0x8250, "{n}");
+        assert!(n["position_m"].as_f64().unwrap().abs() < 1e-3, "{n}");
+        // Its clock kept running after the last SYNC.
+        assert!(
+            n["ticks"].as_u64().unwrap() > n["syncs"].as_u64().unwrap() + 1000,
+            "{n}"
+        );
+    }
+}
