@@ -64,15 +64,15 @@ fn healthy_rig_follows_the_prediction() {
         // Every cycle after enabling is compared.
         assert!(p["samples"].as_u64().unwrap() > 1450, "{c}");
         // The pans move 40 mm over the bump; the predicted loop response is met to
-        // 0.04 mm RMS, 0.32 mm peak (measured), far below the 1 mm tolerance.
+        // 0.04 mm RMS, 0.29 mm peak (measured), far below the 1 mm tolerance.
         assert!(num(&p["rms"]) < 1e-4, "{c}");
         assert!(num(&p["peak"]) < 0.5e-3, "{c}");
         assert!(num(&p["rms"]) > 1e-6, "a real comparison, not an echo: {c}");
         assert!(num(&p["correlation"]) > 0.9999, "{c}");
         assert_eq!(num(&p["tolerance"]), 1e-3);
         // The dynamic wheel load of the corner specimen against the model's tire force:
-        // same sign and timing (correlation 0.70 front, 0.84 rear measured), within the
-        // tolerance; a quarter car is not the full car, so not closer.
+        // same sign and timing (correlation 0.65 front, 0.73 rear; RMS 810 / 640 N
+        // measured), within the tolerance; a quarter car is not the full car, so not closer.
         let f = &c["force_n"];
         assert!(num(&f["correlation"]) > 0.6, "{c}");
         assert!(num(&f["rms"]) < 1000.0, "{c}");

@@ -235,9 +235,10 @@ fn hil_mode_two_processes() {
 }
 
 /// The controller goes silent mid-run (its own injector drops every SYNC, setpoint and NMT
-/// frame it sends from cycle 300 on): the actuator process, on its own (realtime) clock,
-/// faults each drive by its RPDO watchdog (EMCY 0x8250) and ramps it to neutral; SIGTERM
-/// then ends it, reporting every drive in Fault at neutral.
+/// frame it sends from cycle 300 on): the stepped actuator process notices the missing SYNC,
+/// its own timer takes over after 0.5 s, each drive's RPDO watchdog faults it (EMCY 0x8250)
+/// and the fault reaction ramps it to neutral; SIGTERM then ends the process, which reports
+/// every drive in Fault at neutral, never stopped by NMT.
 #[test]
 fn silent_controller_faults_the_drives() {
     let Some(iface) = tests::can_iface("vcan_rig silent controller") else {
@@ -249,7 +250,7 @@ fn silent_controller_faults_the_drives() {
     let bus = format!("socketcan:{iface}");
     let act = Command::new(tests::vpg_bin())
         .args(["rig", "actuators", "--bus", &bus, "--idle-timeout-s", "120"])
-        .args(["--json", "--quiet"])
+        .args(["--clock", "stepped", "--json", "--quiet"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -264,14 +265,16 @@ fn silent_controller_faults_the_drives() {
         .args(["rig", "run", "--model", m.to_str().unwrap()])
         .args(["--road", r.to_str().unwrap(), "--speed-kmh", "30"])
         .args(["--duration", "1.5", "--log", log.to_str().unwrap()])
-        .args(["--tire", "point", "--clock", "realtime", "--bus", &bus])
+        .args(["--tire", "point", "--clock", "stepped", "--bus", &bus])
         .args(["--inject", &silence.join(";"), "--json", "--quiet"])
         .output()
         .expect("run vpg rig run");
     let run: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
     // The controller itself stops on stale feedback (its SYNCs go nowhere).
     assert_eq!(run["state"], "safe_stop", "{run}");
-    // The drives need 20 ms to notice and at most 0.125 m / 50 mm/s = 2.5 s to park.
+    assert!(run["cycles"].as_u64().unwrap() > 300, "{run}");
+    // 0.5 s until the timer takes over, 20 ms to notice, at most 0.125 m / 50 mm/s = 2.5 s
+    // to park.
     std::thread::sleep(Duration::from_secs(4));
     let st = Command::new("kill")
         .args(["-TERM", &act.id().to_string()])
@@ -286,7 +289,8 @@ fn silent_controller_faults_the_drives() {
         )
     });
     assert_eq!(j["reason"], "signal", "{j}");
-    assert_eq!(j["clock"], "realtime");
+    assert_eq!(j["clock"], "stepped");
+    assert!(j["timer_ticks"].as_u64().unwrap() > 1000, "{j}");
     for n in j["nodes"].as_array().unwrap() {
         assert_eq!(n["nmt"], "Operational", "never stopped by NMT: {n}");
         assert_eq!(n["drive"], "Fault", "{n}");
