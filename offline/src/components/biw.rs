@@ -7,7 +7,7 @@
 //! length. The suspension's body points then replace template joints (strut tops on the
 //! towers, frontmost and rearmost subframe mounts on the front rails, axle pivots, spring
 //! and damper tops on the rear rails and towers); further points are tied to the nearest
-//! frame nodes by rigid brackets (RBE2). Left-side points are given, the right side is their mirror.
+//! frame nodes by brackets. Left-side points are given, the right side is their mirror.
 //!
 //! Mass: the panels' steel is smeared onto the members (density raised by
 //! [`PANEL_MASS_FACTOR`]). In the car the body also carries trim, glazing, powertrain and
@@ -180,6 +180,7 @@ pub fn biw_at(g: &BiwGeometry, f: Fidelity) -> Result<Component, GeometryError> 
     let roof = boxs(0.07, 0.09, 0.0012);
     let cross = boxs(0.08, 0.08, 0.0012);
     let tower = boxs(0.07, 0.07, 0.0020);
+    let bracket = BeamSection::box_section(0.06, 0.06, 0.0020);
     let mut fr = Frame::default();
     let mut taken: Vec<String> = Vec::new();
     for (s, right) in [("l", false), ("r", true)] {
@@ -270,7 +271,7 @@ pub fn biw_at(g: &BiwGeometry, f: Fidelity) -> Result<Component, GeometryError> 
     for (a, b, sec) in cross_members {
         fr.member_le(a, b, le, sec, up);
     }
-    // Interface names: template joints that took a hard point, rigid brackets for the rest.
+    // Interface names: template joints that took a hard point, brackets for the rest.
     let mut names = Vec::new();
     for (n, p) in &pts {
         for (s, right) in [("l", false), ("r", true)] {
@@ -281,7 +282,7 @@ pub fn biw_at(g: &BiwGeometry, f: Fidelity) -> Result<Component, GeometryError> 
                 fr.joints.push((iface.clone(), node));
             } else {
                 let q = if right { mirror_y(*p) } else { *p };
-                fr.attach(&iface, q);
+                fr.attach(&iface, q, le, bracket);
             }
             names.push(iface);
         }
@@ -289,7 +290,7 @@ pub fn biw_at(g: &BiwGeometry, f: Fidelity) -> Result<Component, GeometryError> 
     for beam in fr.mesh.beams.iter_mut() {
         beam.material = mat;
     }
-    let structure = fr.mass_nodes();
+    let structure = fr.beam_nodes();
     if let Some(t) = &g.carried_mass {
         carry(NAME, &mut fr.mesh, &structure, t)?;
     }

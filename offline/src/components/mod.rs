@@ -35,7 +35,7 @@ pub use subframe::{SubframeGeometry, subframe_at};
 pub use twist_beam::{LumpedMass, TwistBeamGeometry, twist_beam_at};
 
 use crate::cb::component::{Component, ComponentError, ReduceOptions, reduce_component};
-use crate::fe::{Beam, BeamSection, Material, Mesh, Rbe2};
+use crate::fe::{Beam, BeamSection, Material, Mesh};
 use crate::superelement::Superelement;
 
 /// How finely a component is meshed.
@@ -166,7 +166,7 @@ pub fn superelement_at(
 /// - `lca`: `lca_front`, `lca_rear`, `ball_joint` (a hexahedral solid, see [`lca`]).
 /// - `tie_rod`, `strut_rod`: exactly two points (16 mm bar, 22 mm piston rod).
 /// - `subframe`: `mount` (one or more), `lca_front`, `lca_rear`; any other name is an extra
-///   point on a rigid bracket (e.g. `tie_rod_inner`, `arb_bearing`). See [`subframe::subframe_at`].
+///   point on a bracket (e.g. `tie_rod_inner`, `arb_bearing`). See [`subframe::subframe_at`].
 /// - `biw`: `subframe_mount` (one or more), `strut_top`, `rear_pivot`, `rear_spring_upper`,
 ///   `rear_damper_upper`; others are extra points. See [`biw::biw_at`].
 /// - `rear_axle` (or `twist_beam`): `pivot`, `wheel_centre`, `beam_centre`, `spring_lower`
@@ -404,50 +404,48 @@ impl Frame {
         self.member(a, b, n_el, section, up);
     }
 
-    /// Ties a hard point that lies off the frame to it, as Nastran models tie a hard point
-    /// to a bracket: a node exactly at `p`, master of a rigid spider (RBE2) whose slave is
-    /// the nearest frame node (a rigid, massless bracket; the interface node keeps its 6
-    /// independent DOFs). A point on a free frame node reuses it. Returns the node.
-    pub fn attach(&mut self, name: &str, p: [f64; 3]) -> usize {
-        // Frame nodes that are neither masters nor slaves of a spider yet.
-        let mut busy = vec![false; self.mesh.nodes_m.len()];
-        for sp in &self.mesh.spiders {
-            busy[sp.master] = true;
-            sp.slaves.iter().for_each(|&a| busy[a] = true);
+    /// Ties a hard point that lies off the frame to it: a joint exactly at `p` and bracket
+    /// members (a welded or bolted bracket, `section`) to the nearest frame node and to the
+    /// next nearest one that does not lie on the same line through `p`, so the bracket is a
+    /// triangle with the frame, not a cantilever. A point on a node reuses it. Returns the node.
+    pub fn attach(&mut self, name: &str, p: [f64; 3], le_m: f64, section: BeamSection) -> usize {
+        let candidates: Vec<usize> = (0..self.mesh.nodes_m.len()).collect();
+        let by_dist = |fr: &Frame| {
+            let mut c: Vec<(f64, usize)> = candidates
+                .iter()
+                .map(|&i| (dist3(p, fr.mesh.nodes_m[i]), i))
+                .collect();
+            c.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            c
+        };
+        let near = by_dist(self);
+        if let Some(&(d, i)) = near.first()
+            && d < 1e-9
+        {
+            self.joints.push((name.to_string(), i));
+            return i;
         }
-        let nearest = self
-            .beam_nodes()
-            .into_iter()
-            .filter(|&a| !busy[a])
-            .map(|a| (dist3(p, self.mesh.nodes_m[a]), a))
-            .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-        match nearest {
-            Some((d, a)) if d < 1e-9 => {
-                self.joints.push((name.to_string(), a));
-                a
-            }
-            Some((_, a)) => {
-                let n = self.joint(name, p);
-                self.mesh.spiders.push(Rbe2 {
-                    master: n,
-                    slaves: vec![a],
-                });
-                n
-            }
-            None => self.joint(name, p),
+        let n = self.joint(name, p);
+        let Some(&(_, first)) = near.first() else {
+            return n;
+        };
+        let anchor_name = format!("{name}~bracket0");
+        self.joints.push((anchor_name.clone(), first));
+        self.member_le(&anchor_name, name, le_m, section, [0.0, 0.0, 1.0]);
+        let d1 = sub3(self.mesh.nodes_m[first], p);
+        let second = near.iter().skip(1).find(|&&(d, i)| {
+            let d2 = sub3(self.mesh.nodes_m[i], p);
+            let c = dot3(d1, d2) / (norm3(d1) * d);
+            // Not on the line through p and the first anchor, and not much farther than
+            // needed (a long bracket would be a soft spring, not a bracket).
+            c.abs() < 0.94 && d < 4.0 * norm3(d1) + 0.1
+        });
+        if let Some(&(_, second)) = second {
+            let anchor_name = format!("{name}~bracket1");
+            self.joints.push((anchor_name.clone(), second));
+            self.member_le(&anchor_name, name, le_m, section, [0.0, 0.0, 1.0]);
         }
-    }
-
-    /// Nodes that can carry lumped mass: beam nodes and rigid-bracket masters.
-    pub fn mass_nodes(&self) -> Vec<usize> {
-        let mut on = vec![false; self.mesh.nodes_m.len()];
-        for b in &self.mesh.beams {
-            b.nodes.iter().for_each(|&a| on[a] = true);
-        }
-        for sp in &self.mesh.spiders {
-            on[sp.master] = true;
-        }
-        (0..on.len()).filter(|&a| on[a]).collect()
+        n
     }
 
     /// Structural nodes (every node that carries a beam).

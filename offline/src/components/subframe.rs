@@ -2,7 +2,7 @@
 //! runs through the body mounts and the two lower-control-arm bushing points (in x order),
 //! two cross members join the rails at the LCA bushings, and every further point the
 //! subframe carries (tie-rod inner joints on the rack, anti-roll-bar bearings, engine mounts)
-//! is tied to the nearest rail node by a rigid bracket (RBE2). Left-side points are given; the right
+//! is tied to the nearest rail nodes by a bracket. Left-side points are given; the right
 //! side is their mirror image (y → −y). Steel; sections sized like a C-segment cradle.
 //!
 //! Boundary (interface) nodes sit exactly on the points, in this order: each body mount
@@ -80,6 +80,7 @@ pub fn subframe_at(g: &SubframeGeometry, f: Fidelity) -> Result<Component, Geome
     let le = element_length(f);
     let rail = BeamSection::box_section(0.07, 0.08, 0.0025);
     let cross = BeamSection::box_section(0.08, 0.06, 0.002);
+    let bracket = BeamSection::box_section(0.05, 0.05, 0.003);
     let up = [0.0, 0.0, 1.0];
     let mut fr = Frame::default();
     let n_rail = g.body_mounts_m.len() + 2;
@@ -103,14 +104,14 @@ pub fn subframe_at(g: &SubframeGeometry, f: Fidelity) -> Result<Component, Geome
     for (n, p) in &pts[n_rail..] {
         for (s, right) in [("L", false), ("R", true)] {
             let p = if right { mirror_y(*p) } else { *p };
-            fr.attach(&format!("{n}_{s}"), p);
+            fr.attach(&format!("{n}_{s}"), p, le, bracket);
         }
     }
     let names: Vec<String> = pts
         .iter()
         .flat_map(|(n, _)| [format!("{n}_L"), format!("{n}_R")])
         .collect();
-    let structure = fr.mass_nodes();
+    let structure = fr.beam_nodes();
     if let Some(t) = &g.carried_mass {
         carry(NAME, &mut fr.mesh, &structure, t)?;
     }

@@ -255,10 +255,8 @@ fn biw_interfaces_sit_on_the_car_points() {
         }
     }
     assert_eq!(se.rigid_modes, 6);
-    // A beam model has 6 DOF per node; rigid-bracket slaves are eliminated.
-    let slaves: usize = c.mesh.spiders.iter().map(|s| s.slaves.len()).sum();
-    assert_eq!(slaves, 4);
-    assert_eq!(se.fe_dof, 6 * (c.mesh.nodes_m.len() - slaves));
+    // A beam model has 6 DOF per node.
+    assert_eq!(se.fe_dof, 6 * c.mesh.nodes_m.len());
     // The string API the vehicle layout uses builds the same body.
     let named: Vec<(&str, [f64; 3])> = vec![
         ("subframe_mount", g.subframe_mounts_m[0]),
@@ -303,7 +301,7 @@ fn subframe_at_the_default_car_points() {
         se.mass_kg
     );
     assert!((se.cg_m[1]).abs() < 1e-9, "symmetric: cg {:?}", se.cg_m);
-    assert_eq!(se.fe_dof, 6 * (c.mesh.nodes_m.len() - 4));
+    assert_eq!(se.fe_dof, 6 * c.mesh.nodes_m.len());
     // Carried mass (rack, anti-roll bar): the target is what an uneven set of point masses
     // on the nodes gives (so it is attainable); the fit must meet it exactly.
     let mut loaded = c.clone();

@@ -2,7 +2,7 @@
 //! from the body pivot bushing through the beam joint to the spindle, a stub spindle carries
 //! the wheel centre, and an open U cross beam (stiff in bending, soft in torsion: J = Σ b t³/3)
 //! joins the two arms at the beam station. Spring seats, damper mounts and any further point
-//! are tied to the nearest arm node by rigid brackets (RBE2). Left-side points are given; the right side
+//! are tied to the nearest arm nodes by brackets. Left-side points are given; the right side
 //! is their mirror image. The hub, brake, wheel and tire can ride on the wheel centre as a
 //! lumped mass (the wheel's spin is not a structural DOF, so leave its spin inertia out).
 //! The U beam's shear centre offset is not modelled (beam elements act at the centroid).
@@ -137,6 +137,7 @@ pub fn twist_beam_at(g: &TwistBeamGeometry, f: Fidelity) -> Result<Component, Ge
     let le = element_length(f);
     let arm = BeamSection::box_section(0.05, 0.07, 0.003);
     let spindle = BeamSection::tube(0.045, 0.0225);
+    let bracket = BeamSection::box_section(0.05, 0.05, 0.003);
     let up = [0.0, 0.0, 1.0];
     let mut fr = Frame::default();
     for (sd, right) in [("L", false), ("R", true)] {
@@ -154,10 +155,10 @@ pub fn twist_beam_at(g: &TwistBeamGeometry, f: Fidelity) -> Result<Component, Ge
     for (n, q) in &pts[2..] {
         for (sd, right) in [("L", false), ("R", true)] {
             let q = if right { mirror_y(*q) } else { *q };
-            fr.attach(&format!("{n}_{sd}"), q);
+            fr.attach(&format!("{n}_{sd}"), q, le, bracket);
         }
     }
-    let structure = fr.mass_nodes();
+    let structure = fr.beam_nodes();
     if let Some(we) = &g.wheel_end {
         let i = we.inertia_kgm2;
         let ok = we.mass_kg.is_finite()
