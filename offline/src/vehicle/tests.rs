@@ -1028,3 +1028,67 @@ fn flexible_body_subframe_and_twist_beam_assemble() {
         "BiW first free mode {first} Hz"
     );
 }
+
+/// A mid-size stand-in for the thesis-scale car: LCAs, strut rods and tie rods flexible with
+/// every system mode kept, so the spectrum runs from the rigid-body modes to the MHz modes of
+/// the beam and spider interface nodes. The ride modes on the tires must still match the
+/// rigid car's (flexibility of these stiff parts barely moves them): no spurious sub-hertz
+/// mode from round-off (the thesis-scale build once printed a 0.6 Hz one).
+#[test]
+fn wide_spectrum_car_keeps_its_ride_modes() {
+    let t = DEFAULT_TOML
+        .replace("max_frequency_hz = 400.0", "max_frequency_hz = 1.0e9")
+        .replace(FLEX_LCA, "lca = { model = \"flexible\", mesh = \"coarse\", modes = 60, mass_kg")
+        .replace(
+            "strut_rod = { mass_kg",
+            "strut_rod = { model = \"flexible\", mesh = \"coarse\", modes = 30, mass_kg",
+        )
+        .replace(
+            "tie_rod_stiffness_npm = 2.0e7",
+            "tie_rod_stiffness_npm = 2.0e7\ntie_rod = { model = \"flexible\", mesh = \"coarse\", modes = 30, mass_kg = 0.9, cg_m = [-0.135, 0.510, 0.285], inertia_kgm2 = [0.01, 0.0001, 0.01] }",
+        );
+    let cfg = VehicleConfig::from_toml(&t, "wide.toml").unwrap();
+    let b = build(&cfg, &BuiltinComponents, "wide.toml").unwrap();
+    assert_eq!(b.model.components.len(), 6);
+    let n = b.free_modes.omega2.len();
+    assert_eq!(b.kept_modes, n, "every mode kept");
+    let top = b.free_modes.frequency_hz(n - 1);
+    eprintln!("{n} system modes, top {top:.3e} Hz");
+    assert!(top > 1e5, "top mode {top} Hz: not a wide spectrum");
+    assert_eq!(b.free_modes.omega2.iter().filter(|&&w| w == 0.0).count(), 6);
+    let on: Vec<f64> = b
+        .on_tire_modes()
+        .unwrap()
+        .frequencies_hz()
+        .into_iter()
+        .filter(|&f| f > 0.0)
+        .collect();
+    let onr: Vec<f64> = rigid_built()
+        .on_tire_modes()
+        .unwrap()
+        .frequencies_hz()
+        .into_iter()
+        .filter(|&f| f > 0.0)
+        .collect();
+    eprintln!("on tires: wide  {:?}", &on[..10]);
+    eprintln!("on tires: rigid {:?}", &onr[..10]);
+    // The body modes (pitch, bounce, roll, below 2.5 Hz) within 0.5 %; the suspension
+    // modes at 3.5–4 Hz and the four wheel hops within 2 % (the flexible tie rod is softer
+    // than the rigid car's 2·10⁷ N/m link).
+    for k in 0..10 {
+        let tol = if onr[k] < 2.5 { 0.005 } else { 0.02 };
+        assert!(
+            (on[k] / onr[k] - 1.0).abs() < tol,
+            "mode {k}: {} vs {}",
+            on[k],
+            onr[k]
+        );
+    }
+    // The model file's own on-tire analysis (modal basis, all modes) agrees too.
+    let fi: Vec<f64> = on_tire_frequencies(&b.model, 5000)
+        .unwrap()
+        .into_iter()
+        .filter(|&f| f > 0.0)
+        .collect();
+    assert!(fi[0] > 1.0, "{:?}", &fi[..4]);
+}
