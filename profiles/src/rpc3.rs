@@ -214,7 +214,7 @@ pub fn read(bytes: &[u8]) -> Result<TimeHistory, Rpc3Error> {
     };
     let blocks = num("NUM_HEADER_BLOCKS", &expect(1, "NUM_HEADER_BLOCKS")?)? as usize;
     let n_params = num("NUM_PARAMS", &expect(2, "NUM_PARAMS")?)? as usize;
-    if n_params < 3 || n_params * 128 > blocks * 512 {
+    if n_params < 3 || n_params.saturating_mul(128) > blocks.saturating_mul(512) {
         return Err(Rpc3Error::Value {
             key: "NUM_PARAMS".into(),
             value: n_params.to_string(),
@@ -275,16 +275,29 @@ pub fn read(bytes: &[u8]) -> Result<TimeHistory, Rpc3Error> {
     } else {
         4
     };
-    let total_pts = frames * ppf;
-    let groups = total_pts.div_ceil(ppg);
-    let expected = groups * ppg * n_ch * width;
-    let data_bytes = &bytes[(blocks * 512).min(bytes.len())..];
-    if data_bytes.len() < expected {
-        return Err(Rpc3Error::Truncated {
-            expected,
-            found: data_bytes.len(),
+    if frames == 0 {
+        return Err(Rpc3Error::Value {
+            key: "FRAMES".into(),
+            value: frames.to_string(),
+            msg: "a time history needs at least one frame".into(),
         });
     }
+    // Header counts are checked against the data present before anything is sized by them.
+    let sizes = frames.checked_mul(ppf).and_then(|total_pts| {
+        let groups = total_pts.div_ceil(ppg);
+        let expected = groups
+            .checked_mul(ppg)?
+            .checked_mul(n_ch)?
+            .checked_mul(width)?;
+        Some((total_pts, groups, expected))
+    });
+    let data_bytes = &bytes[blocks.saturating_mul(512).min(bytes.len())..];
+    let Some((total_pts, groups, _)) = sizes.filter(|s| s.2 <= data_bytes.len()) else {
+        return Err(Rpc3Error::Truncated {
+            expected: sizes.map_or(usize::MAX, |s| s.2),
+            found: data_bytes.len(),
+        });
+    };
     let samples = match map.get("SAMPLES") {
         Some(v) => (num("SAMPLES", v)? as usize).min(total_pts),
         None => total_pts,

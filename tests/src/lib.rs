@@ -1,5 +1,8 @@
 //! Shared helpers for the cross-crate integration tests in `tests/tests/`.
-#![forbid(unsafe_code)]
+// `deny`, not `forbid`: `fuzz_checks` forwards the global allocator (its one unsafe module).
+#![deny(unsafe_code)]
+
+pub mod fuzz_checks;
 
 pub mod soak;
 

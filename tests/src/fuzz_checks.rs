@@ -1,0 +1,677 @@
+//! What must hold for every reader of outside data, whatever the bytes: one check function
+//! per fuzz target.
+//!
+//! The cargo-fuzz targets in `fuzz/` (nightly, libFuzzer) and the stable regression test
+//! `tests/tests/fuzz_regressions.rs` call the SAME functions here, so an input that once
+//! crashed a reader stays a test in the ordinary `cargo test`. A check panics when a property
+//! fails (that is how libFuzzer sees a crash); a typed error from the reader is a pass.
+//!
+//! Properties checked:
+//! - no panic (integer overflow included: fuzz builds have debug assertions, and so do tests);
+//! - an error's message names the problem (non-empty Display that is not just a variant name);
+//! - no allocation proportional to a length the input *claims*: with [`CountingAlloc`] as the
+//!   global allocator, the largest single allocation during the parse stays within a small
+//!   multiple of the input's size ([`alloc_bound`]);
+//! - where we also write the format, a successful parse written again and read back is the
+//!   same value.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// The fuzz targets: name (the folder under `fuzz/corpus/` and `fuzz/regressions/`) and check.
+pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+    ("crg", crg),
+    ("rpc3", rpc3),
+    ("can_frames", can_frames),
+    ("op4", op4),
+    ("mtx", mtx),
+    ("model", model),
+    ("runlog", runlog),
+    ("vehicle_toml", vehicle_toml),
+    ("rig_toml", rig_toml),
+    ("candump", candump),
+];
+
+// ---------------------------------------------------------------------------------------
+// Allocation probe
+
+/// A global allocator that remembers, per thread, the largest single allocation since the
+/// last [`reset_largest_alloc`]. Install it in a fuzz target or test binary with
+/// `#[global_allocator] static A: CountingAlloc = CountingAlloc;`.
+#[derive(Debug)]
+pub struct CountingAlloc;
+
+static INSTALLED: AtomicBool = AtomicBool::new(false);
+/// Largest allocation among all threads (fuzz targets are single-threaded; the regression
+/// test runs its checks on one thread so the figure is its own).
+static LARGEST: AtomicUsize = AtomicUsize::new(0);
+
+#[allow(unsafe_code)]
+mod counting {
+    //! The only unsafe code of this crate: forwarding the global allocator to `System`.
+    use super::*;
+
+    // SAFETY: every call forwards to `System` with the caller's arguments unchanged; the
+    // bookkeeping touches only atomics (no allocation, no reentrancy).
+    unsafe impl GlobalAlloc for CountingAlloc {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            note(layout.size());
+            // SAFETY: same contract as ours.
+            unsafe { System.alloc(layout) }
+        }
+        unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+            note(layout.size());
+            // SAFETY: same contract as ours.
+            unsafe { System.alloc_zeroed(layout) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            // SAFETY: same contract as ours.
+            unsafe { System.dealloc(ptr, layout) }
+        }
+        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+            note(new_size);
+            // SAFETY: same contract as ours.
+            unsafe { System.realloc(ptr, layout, new_size) }
+        }
+    }
+}
+
+fn note(size: usize) {
+    INSTALLED.store(true, Ordering::Relaxed);
+    LARGEST.fetch_max(size, Ordering::Relaxed);
+}
+
+/// True once [`CountingAlloc`] has served an allocation (it is the global allocator).
+pub fn counting_alloc_installed() -> bool {
+    INSTALLED.load(Ordering::Relaxed)
+}
+
+pub fn reset_largest_alloc() {
+    LARGEST.store(0, Ordering::Relaxed);
+}
+
+pub fn largest_alloc() -> usize {
+    LARGEST.load(Ordering::Relaxed)
+}
+
+/// Largest single allocation a reader may make for an input of `len` bytes: a value per
+/// byte widened to f64 with `Vec` doubling (16×), text widened to `char`s, and a fixed 1 MiB
+/// for buffers that do not depend on the input (postcard's cautious preallocation is at most
+/// 1 MiB, too).
+pub fn alloc_bound(len: usize) -> usize {
+    64 * len + (1 << 20)
+}
+
+/// Runs `f` and panics when it allocated more at once than [`alloc_bound`] of `len`.
+/// Serialized: the probe is process-wide, and test harnesses run tests on several threads.
+pub fn within_alloc_bound<T>(what: &str, len: usize, f: impl FnOnce() -> T) -> T {
+    static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    reset_largest_alloc();
+    let out = f();
+    let largest = largest_alloc();
+    assert!(
+        largest <= alloc_bound(len),
+        "{what}: one allocation of {largest} bytes for an input of {len} bytes \
+         (bound {}): a length field was trusted before it was checked against the input",
+        alloc_bound(len)
+    );
+    out
+}
+
+/// An error message must say what went wrong: more than a bare word.
+fn names_problem(what: &str, e: &dyn std::fmt::Display) {
+    let msg = e.to_string();
+    assert!(
+        msg.len() >= 12 && msg.contains(' '),
+        "{what}: error message {msg:?} does not describe the problem"
+    );
+}
+
+fn same_f64(a: f64, b: f64, abs: f64, rel: f64) -> bool {
+    (a.is_nan() && b.is_nan()) || a == b || (a - b).abs() <= abs + rel * a.abs().max(b.abs())
+}
+
+// ---------------------------------------------------------------------------------------
+// Roads and drive files (profiles)
+
+/// OpenCRG, every encoding: read; when the surface can be written, write it as KDBI (exact
+/// for the f32 heights) and read it back: the same grid and heights.
+pub fn crg(data: &[u8]) {
+    use profiles::crg;
+    let r = within_alloc_bound("crg", data.len(), || crg::read(data));
+    let s = match r {
+        Ok(s) => s,
+        Err(e) => return names_problem("crg", &e),
+    };
+    assert_eq!(s.z_m.len(), s.nu * s.nv(), "crg: grid size");
+    assert!(
+        s.v_m.windows(2).all(|w| w[0] < w[1]),
+        "crg: long sections not strictly ascending: {:?}",
+        s.v_m
+    );
+    let Ok(bytes) = crg::write(&s, crg::Encoding::Kdbi, "fuzz round trip") else {
+        return;
+    };
+    let t = crg::read(&bytes).unwrap_or_else(|e| panic!("crg: own KDBI file refused: {e}"));
+    assert_eq!(t.nu, s.nu, "crg: stations along u after a round trip");
+    assert_eq!(t.nv(), s.nv(), "crg: long sections after a round trip");
+    let span = s
+        .v_m
+        .iter()
+        .chain([&s.u0_m, &s.u_end_m()])
+        .fold(0.0f64, |a, v| a.max(v.abs()));
+    // Positions: snapped to whole millimetres only within 1e-7 m; printed with 16 digits.
+    let tol = 2e-7 + 1e-14 * span;
+    assert!(
+        same_f64(s.u0_m, t.u0_m, tol, 0.0) && same_f64(s.du_m, t.du_m, 1e-7, 1e-14),
+        "crg: u grid {} + k·{} came back as {} + k·{}",
+        s.u0_m,
+        s.du_m,
+        t.u0_m,
+        t.du_m
+    );
+    for (a, b) in s.v_m.iter().zip(&t.v_m) {
+        // Regular spacing is detected to 1 µm.
+        assert!(
+            same_f64(*a, *b, 2e-6 + tol, 0.0),
+            "crg: long section at v = {a} came back at {b}"
+        );
+    }
+    for (i, (a, b)) in s.z_m.iter().zip(&t.z_m).enumerate() {
+        assert!(
+            a == b || (a.is_nan() && b.is_nan()),
+            "crg: height {i} = {a} came back as {b}"
+        );
+    }
+}
+
+/// RPC III: read; a successful read written as FLOATING_POINT reads back as the same
+/// channels with every sample rounded to f32.
+pub fn rpc3(data: &[u8]) {
+    use profiles::rpc3;
+    let r = within_alloc_bound("rpc3", data.len(), || rpc3::read(data));
+    let th = match r {
+        Ok(th) => th,
+        Err(e) => return names_problem("rpc3", &e),
+    };
+    let n = th.data.len();
+    assert!(
+        th.names.len() == n && th.units.len() == n,
+        "rpc3: names/units do not match the channels"
+    );
+    let Ok(bytes) = rpc3::write(&th, rpc3::DataType::FloatingPoint) else {
+        return;
+    };
+    let back = rpc3::read(&bytes).unwrap_or_else(|e| panic!("rpc3: own file refused: {e}"));
+    assert_eq!(back.dt_s, th.dt_s, "rpc3: DELTA_T after a round trip");
+    assert_eq!(
+        back.names, th.names,
+        "rpc3: channel names after a round trip"
+    );
+    assert_eq!(back.units, th.units, "rpc3: units after a round trip");
+    assert_eq!(
+        back.time_type, th.time_type,
+        "rpc3: TIME_TYPE after a round trip"
+    );
+    assert_eq!(back.data.len(), n, "rpc3: channels after a round trip");
+    for (c, (a, b)) in th.data.iter().zip(&back.data).enumerate() {
+        assert_eq!(
+            a.len(),
+            b.len(),
+            "rpc3: channel {c} samples after a round trip"
+        );
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!(
+                *y == (*x as f32) as f64,
+                "rpc3: channel {c} sample {i} = {x} came back as {y}"
+            );
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Matrices (offline::matrix_io)
+
+/// Nastran OP4, ASCII and binary (sniffed from the content): parse; every real matrix is a
+/// valid CSC matrix; written as ASCII OP4 (exact, 17 digits) and read back, the same values.
+pub fn op4(data: &[u8]) {
+    use offline::matrix_io::op4;
+    let r = within_alloc_bound("op4", data.len(), || op4::parse(data, "fuzz.op4"));
+    let mats = match r {
+        Ok(m) => m,
+        Err(e) => return names_problem("op4", &e),
+    };
+    for m in &mats {
+        let Some(c) = &m.data else { continue };
+        csc_valid("op4", c);
+        assert_eq!(
+            (c.nrows, c.ncols),
+            (m.nrows, m.ncols),
+            "op4: {} dimensions",
+            m.name
+        );
+        for layout in [op4::Op4Layout::Dense, op4::Op4Layout::Bigmat] {
+            let mut out = Vec::new();
+            let name = if m.name.is_empty() || m.name.len() > 8 || m.name.contains(' ') {
+                "M"
+            } else {
+                &m.name
+            };
+            if op4::write_ascii(&mut out, &[(name, c)], layout).is_err() {
+                continue;
+            }
+            let back = op4::parse(&out, "roundtrip.op4")
+                .unwrap_or_else(|e| panic!("op4: own {layout:?} file refused: {e}"));
+            let b = back[0].data.as_ref().expect("real matrix written");
+            assert_eq!(b, c, "op4: matrix {name} after a {layout:?} round trip");
+        }
+    }
+}
+
+/// Matrix Market: parse; a valid CSC matrix that writes (general) and reads back the same.
+pub fn mtx(data: &[u8]) {
+    use offline::matrix_io::mtx;
+    let r = within_alloc_bound("mtx", data.len(), || mtx::parse(data, "fuzz.mtx"));
+    let m = match r {
+        Ok(m) => m,
+        Err(e) => return names_problem("mtx", &e),
+    };
+    csc_valid("mtx", &m);
+    let mut out = Vec::new();
+    mtx::write(&mut out, &m, false).expect("writing to memory");
+    let back =
+        mtx::parse(&out, "roundtrip.mtx").unwrap_or_else(|e| panic!("mtx: own file refused: {e}"));
+    assert_eq!(back, m, "mtx: matrix after a round trip");
+}
+
+fn csc_valid(what: &str, m: &offline::matrix_io::CscMatrix) {
+    assert_eq!(m.col_ptr.len(), m.ncols + 1, "{what}: col_ptr length");
+    assert_eq!(m.col_ptr[0], 0, "{what}: col_ptr[0]");
+    assert!(
+        m.col_ptr.windows(2).all(|w| w[0] <= w[1]),
+        "{what}: col_ptr not ascending"
+    );
+    assert_eq!(m.col_ptr[m.ncols], m.values.len(), "{what}: col_ptr end");
+    assert_eq!(m.row_idx.len(), m.values.len(), "{what}: row_idx length");
+    for j in 0..m.ncols {
+        let rows = &m.row_idx[m.col_ptr[j]..m.col_ptr[j + 1]];
+        assert!(
+            rows.windows(2).all(|w| w[0] < w[1]) && rows.iter().all(|&r| r < m.nrows),
+            "{what}: column {j} rows {rows:?} not ascending within {}",
+            m.nrows
+        );
+    }
+    assert!(
+        m.values.iter().all(|v| v.is_finite() && *v != 0.0),
+        "{what}: stored values"
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// Model file and run log (rt-core)
+
+/// The model file (`.vpgm`): decode as is; and, so that the fuzzer gets past the checksum,
+/// decode again with the header's length and CRC-32 fixed up for the bytes after it. A model
+/// that decodes encodes to a file that decodes to the same model.
+pub fn model(data: &[u8]) {
+    use rt_core::model::Model;
+    let check = |bytes: &[u8]| {
+        let r = within_alloc_bound("model", bytes.len(), || Model::decode(bytes));
+        match r {
+            Err(e) => names_problem("model", &e),
+            Ok(m) => {
+                let again = m
+                    .encode()
+                    .unwrap_or_else(|e| panic!("model: decoded model refused: {e}"));
+                let back = Model::decode(&again)
+                    .unwrap_or_else(|e| panic!("model: own file refused: {e}"));
+                assert_eq!(back, m, "model: after a round trip");
+            }
+        }
+    };
+    check(data);
+    const HEADER_LEN: usize = 24;
+    if data.len() >= HEADER_LEN {
+        let mut fixed = data.to_vec();
+        fixed[..8].copy_from_slice(&rt_core::model::MAGIC);
+        let payload_len = (data.len() - HEADER_LEN) as u64;
+        fixed[12..20].copy_from_slice(&payload_len.to_le_bytes());
+        let crc = rt_core::crc32::crc32(&data[HEADER_LEN..]);
+        fixed[20..24].copy_from_slice(&crc.to_le_bytes());
+        check(&fixed);
+    }
+}
+
+/// The run log (`.vpglog`): parse as is, and with every frame's CRC-32 fixed up (so that the
+/// fuzzer reaches the record decoder); the views `vpg log info/export` and `vpg stress` use
+/// (summary, rows, modal rows) never panic nor allocate per claimed count; a parsed log
+/// re-encoded parses to the same header and records.
+pub fn runlog(data: &[u8]) {
+    use rt_core::log;
+    let check = |bytes: &[u8]| {
+        let r = within_alloc_bound("runlog", bytes.len(), || {
+            log::parse(bytes).map(|p| {
+                let s = p.summary();
+                let rows = p.rows();
+                let modal = p.modal_rows();
+                (p, s, rows.len(), modal.len())
+            })
+        });
+        let (p, s, n_rows, _) = match r {
+            Err(e) => return names_problem("runlog", &e),
+            Ok(x) => x,
+        };
+        if let Some((off, why)) = &p.torn_at {
+            assert!(
+                *off >= 12 && *off <= bytes.len(),
+                "runlog: torn at {off} of {}",
+                bytes.len()
+            );
+            assert!(
+                why.len() >= 12,
+                "runlog: torn-tail reason {why:?} says nothing"
+            );
+        }
+        assert!(
+            s.records as usize >= n_rows,
+            "runlog: {} rows of {} records",
+            n_rows,
+            s.records
+        );
+        let mut again = log::file_header().to_vec();
+        log::encode_frame(&log::Record::Header(p.header.clone()), &mut again);
+        for r in &p.records {
+            log::encode_frame(r, &mut again);
+        }
+        let back = log::parse(&again).unwrap_or_else(|e| panic!("runlog: own log refused: {e}"));
+        assert_eq!(back.torn_at, None, "runlog: own log torn");
+        assert_eq!(back.header, p.header, "runlog: header after a round trip");
+        assert_eq!(
+            back.records, p.records,
+            "runlog: records after a round trip"
+        );
+    };
+    check(data);
+    // Walk the frames, re-computing each CRC; stop where a length does not fit.
+    let mut fixed = data.to_vec();
+    let mut off = 12;
+    while off + 8 <= fixed.len() {
+        let len = u32::from_le_bytes(fixed[off..off + 4].try_into().expect("4 bytes")) as usize;
+        if len > fixed.len() - off - 8 {
+            break;
+        }
+        let crc = rt_core::crc32::crc32(&fixed[off + 8..off + 8 + len]);
+        fixed[off + 4..off + 8].copy_from_slice(&crc.to_le_bytes());
+        off += 8 + len;
+    }
+    if fixed != data {
+        check(&fixed);
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Configuration files and CAN logs
+
+/// Vehicle config TOML: parse and validate; an error names the file.
+pub fn vehicle_toml(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let r = within_alloc_bound("vehicle_toml", data.len(), || {
+        offline::vehicle::config::VehicleConfig::from_toml(text, "fuzz.toml")
+    });
+    if let Err(e) = r {
+        names_problem("vehicle_toml", &e);
+        assert!(
+            e.to_string().contains("fuzz.toml"),
+            "vehicle_toml: {e} does not name the file"
+        );
+    }
+}
+
+/// Rig config TOML: parse and validate; an error names the file.
+pub fn rig_toml(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let r = within_alloc_bound("rig_toml", data.len(), || {
+        rig_io::rig::RigConfig::from_toml(text, "fuzz.toml")
+    });
+    if let Err(e) = r {
+        names_problem("rig_toml", &e);
+        assert!(
+            e.to_string().contains("fuzz.toml"),
+            "rig_toml: {e} does not name the file"
+        );
+    }
+}
+
+/// candump logs (the vcan tests read `candump -L` captures): parse; an error names the
+/// line; every parsed frame is one the frame type accepts.
+pub fn candump(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let r = within_alloc_bound("candump", data.len(), || rig_io::candump::parse(text));
+    match r {
+        Err(e) => {
+            names_problem("candump", &e);
+            assert!(e.to_string().contains("line"), "candump: {e} names no line");
+        }
+        Ok(lines) => {
+            let again: String = lines
+                .iter()
+                .map(|l| rig_io::candump::format_line(l.time_s, &l.iface, &l.frame) + "\n")
+                .collect();
+            let back = rig_io::candump::parse(&again)
+                .unwrap_or_else(|e| panic!("candump: own lines refused: {e}"));
+            assert_eq!(back.len(), lines.len(), "candump: lines after a round trip");
+            for (a, b) in lines.iter().zip(&back) {
+                assert!(
+                    a.frame == b.frame && a.iface == b.iface,
+                    "candump: {a:?} came back as {b:?}"
+                );
+            }
+            for l in &lines {
+                assert!(
+                    l.frame.id() <= 0x7FF,
+                    "candump: identifier {:#x}",
+                    l.frame.id()
+                );
+                assert!(
+                    rig_io::frame::is_valid_fd_len(l.frame.len()),
+                    "candump: length {}",
+                    l.frame.len()
+                );
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Received CAN frames (rig-io)
+
+/// One received frame of the fuzz input, in the kernel's `struct canfd_frame` layout (72
+/// bytes: `can_id` u32 LE with the EFF/RTR/ERR flags, `len`, `flags` (BRS 0x01, FDF 0x04),
+/// two reserved bytes, 64 data bytes), the bytes a SocketCAN socket hands us. The reserved
+/// bytes steer the harness: `res0` bit 0 sends the frame to the virtual actuators instead of
+/// the controller, bit 1 re-computes the E2E CRC of a PDO (so that the fuzzer reaches the
+/// state machines behind the CRC), `res1 & 3` is the number of rig cycles run afterwards.
+pub const CAN_RECORD_LEN: usize = 72;
+
+const CAN_EFF_FLAG: u32 = 0x8000_0000;
+const CAN_RTR_FLAG: u32 = 0x4000_0000;
+const CAN_ERR_FLAG: u32 = 0x2000_0000;
+const CANFD_BRS: u8 = 0x01;
+const CANFD_FDF: u8 = 0x04;
+
+/// A fuzz record as the bus layer would deliver it (`None`: the socket layer drops it, as
+/// `rig_io::bus::socketcan` does for extended, remote and malformed frames).
+fn bus_event(rec: &[u8]) -> Option<rig_io::bus::BusEvent> {
+    use rig_io::bus::{BusEvent, ErrorFrame};
+    let id = u32::from_le_bytes([rec[0], rec[1], rec[2], rec[3]]);
+    let len = rec[4] as usize;
+    let flags = rec[5];
+    let data = &rec[8..];
+    if id & CAN_ERR_FLAG != 0 {
+        let mut d = [0u8; 8];
+        d.copy_from_slice(&data[..8]);
+        return Some(BusEvent::Error(ErrorFrame {
+            class: id & 0x1FFF_FFFF,
+            data: d,
+        }));
+    }
+    if id & (CAN_EFF_FLAG | CAN_RTR_FLAG) != 0 {
+        return None;
+    }
+    let id = (id & 0x7FF) as u16;
+    let payload = &data[..len.min(64)];
+    let f = if flags & CANFD_FDF != 0 {
+        rig_io::Frame::fd(id, payload, flags & CANFD_BRS != 0)
+    } else {
+        rig_io::Frame::classic(id, payload)
+    };
+    f.ok().map(BusEvent::Frame)
+}
+
+/// Decoding one frame: a typed error that names the frame, or a message that encodes to a
+/// frame decoding to the same message.
+fn can_decode_roundtrip(f: &rig_io::Frame) {
+    use rig_io::canopen::Message;
+    match Message::decode(f) {
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(
+                msg.contains("CAN ID"),
+                "can: decode error {msg:?} does not name the frame"
+            );
+        }
+        Ok(m) => {
+            let g = m
+                .encode(f.is_fd())
+                .unwrap_or_else(|e| panic!("can: decoded {m:?} does not encode: {e}"));
+            let back = Message::decode(&g)
+                .unwrap_or_else(|e| panic!("can: re-encoded {m:?} does not decode: {e}"));
+            assert_eq!(back, m, "can: decode(encode(m)) != m for frame {f:?}");
+        }
+    }
+}
+
+type Queue = std::sync::Arc<std::sync::Mutex<std::collections::VecDeque<rig_io::bus::BusEvent>>>;
+
+/// One side of an in-memory wire between the controller and the virtual drives: every frame
+/// either side sends must be a valid rig message (checked here, before it leaves).
+struct Wire {
+    rx: Queue,
+    tx: Queue,
+    name: &'static str,
+}
+
+impl rig_io::bus::Bus for Wire {
+    fn send(&mut self, frame: &rig_io::Frame) -> Result<(), rig_io::bus::BusError> {
+        if let Err(e) = rig_io::canopen::Message::decode(frame) {
+            panic!(
+                "can: {} sent a frame that does not decode ({e}): {frame:?}",
+                self.name
+            );
+        }
+        self.tx
+            .lock()
+            .expect("queue")
+            .push_back(rig_io::bus::BusEvent::Frame(*frame));
+        Ok(())
+    }
+    fn recv(&mut self) -> Result<Option<rig_io::bus::BusEvent>, rig_io::bus::BusError> {
+        Ok(self.rx.lock().expect("queue").pop_front())
+    }
+    fn wait(
+        &mut self,
+        _timeout: std::time::Duration,
+    ) -> Result<Option<rig_io::bus::BusEvent>, rig_io::bus::BusError> {
+        self.recv()
+    }
+    fn name(&self) -> &str {
+        self.name
+    }
+}
+
+/// Received CAN frames: every frame the controller decodes (TPDO feedback, heartbeat, EMCY,
+/// error frames) and every frame the virtual actuator decodes (NMT, SYNC, RPDO setpoints with
+/// E2E, controlword), fed into a running controller and rig (default road rig, brought up to
+/// Operation enabled first). Holds: no panic; every decodable frame round-trips; every frame
+/// either side sends decodes; feedback stays finite; faults name a configured channel.
+pub fn can_frames(data: &[u8]) {
+    use rig_io::bus::BusEvent;
+    use rig_io::canopen::{COB_RPDO1, COB_TPDO1, PDO_LEN};
+    use rig_io::rig::{RigConfig, RigMode};
+    use rig_io::virtual_rig::VirtualRig;
+    use rt_core::io::{Feedback, RigBus, Setpoints};
+    static RIG: std::sync::OnceLock<RigConfig> = std::sync::OnceLock::new();
+    let cfg = RIG.get_or_init(|| RigConfig::default_for(RigMode::Road));
+    let to_master: Queue = Default::default();
+    let to_rig: Queue = Default::default();
+    let n_bus = cfg.buses.len();
+    assert_eq!(n_bus, 1, "the default road rig has one bus");
+    let mut master = rig_io::master::CanRig::new(
+        cfg,
+        vec![Box::new(Wire {
+            rx: to_master.clone(),
+            tx: to_rig.clone(),
+            name: "controller",
+        })],
+    );
+    let mut rig = VirtualRig::new(
+        cfg,
+        vec![Box::new(Wire {
+            rx: to_rig.clone(),
+            tx: to_master.clone(),
+            name: "virtual drive",
+        })],
+    );
+    rig.boot();
+    let n = cfg.actuators.len();
+    let sp = Setpoints::new(n);
+    let mut fb = Feedback::new(n);
+    let mut cycle = 0u64;
+    let mut run = |master: &mut rig_io::master::CanRig, rig: &mut VirtualRig, cycles: u32| {
+        for _ in 0..cycles {
+            master.read(cycle, &mut fb);
+            for (i, c) in fb.channels().iter().enumerate() {
+                assert!(
+                    c.position_m.is_finite() && c.velocity_mps.is_finite() && c.force_n.is_finite(),
+                    "can: channel {i} feedback not finite: {c:?}"
+                );
+            }
+            while let Some(f) = master.poll_fault() {
+                assert!(
+                    f.channel.is_none_or(|c| (c as usize) < n),
+                    "can: fault {f:?} names no configured channel"
+                );
+            }
+            master.write(cycle, &sp);
+            let _ = rig.pump();
+            cycle += 1;
+        }
+    };
+    // Up to Operation enabled (NMT start, CiA 402 walk), as in a run.
+    run(&mut master, &mut rig, 8);
+    for rec in data.chunks_exact(CAN_RECORD_LEN) {
+        let Some(mut ev) = bus_event(rec) else {
+            continue;
+        };
+        if let BusEvent::Frame(f) = &mut ev {
+            let base = f.id() & !0x7F;
+            if rec[6] & 2 != 0 && (base == COB_TPDO1 || base == COB_RPDO1) && f.len() == PDO_LEN {
+                let id = f.id();
+                let counter = f.data()[1] & 0x0F;
+                rig_io::e2e::protect(id, counter, f.data_mut());
+            }
+            can_decode_roundtrip(f);
+        }
+        let q = if rec[6] & 1 != 0 { &to_rig } else { &to_master };
+        q.lock().expect("queue").push_back(ev);
+        run(&mut master, &mut rig, (rec[7] & 3) as u32);
+    }
+    run(&mut master, &mut rig, 1);
+}

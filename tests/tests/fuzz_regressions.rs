@@ -1,0 +1,463 @@
+//! Every committed fuzz seed (`fuzz/corpus/<target>/*`) and every input that once crashed a
+//! reader (`fuzz/regressions/<target>/*`) through the same check the fuzz target runs
+//! (`tests::fuzz_checks`), on stable, in the ordinary `cargo test`.
+
+use tests::fuzz_checks::{CountingAlloc, TARGETS, counting_alloc_installed};
+
+#[global_allocator]
+static ALLOC: CountingAlloc = CountingAlloc;
+
+fn fuzz_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz")
+}
+
+fn inputs(kind: &str, target: &str) -> Vec<std::path::PathBuf> {
+    let d = fuzz_dir().join(kind).join(target);
+    let mut v: Vec<_> = match std::fs::read_dir(&d) {
+        Ok(rd) => rd
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_file() && p.file_name().is_some_and(|n| n != ".gitkeep"))
+            .collect(),
+        Err(_) => Vec::new(),
+    };
+    v.sort();
+    v
+}
+
+/// One test, not one per target: the allocation probe is process-wide, so the checks must
+/// not run concurrently.
+#[test]
+fn every_seed_and_regression_input_passes_its_check() {
+    let _ = Box::new(0u8);
+    assert!(
+        counting_alloc_installed(),
+        "the allocation probe is not the global allocator"
+    );
+    let mut total = 0;
+    for (name, check) in TARGETS {
+        let seeds = inputs("corpus", name);
+        assert!(!seeds.is_empty(), "no seed corpus for fuzz target {name}");
+        let regressions = inputs("regressions", name);
+        for p in seeds.iter().chain(&regressions) {
+            let bytes = std::fs::read(p).unwrap();
+            let r = std::panic::catch_unwind(|| check(&bytes));
+            assert!(
+                r.is_ok(),
+                "fuzz target {name}: input {} fails its check",
+                p.display()
+            );
+            total += 1;
+        }
+        eprintln!(
+            "{name}: {} seeds, {} regression inputs",
+            seeds.len(),
+            regressions.len()
+        );
+    }
+    assert!(total >= TARGETS.len());
+}
+
+/// The checks can fail: a reader that panics or allocates per claimed length is caught.
+#[test]
+fn the_allocation_probe_catches_a_trusted_length() {
+    let r = std::panic::catch_unwind(|| {
+        tests::fuzz_checks::within_alloc_bound("probe", 16, || vec![0u8; 64 << 20].len())
+    });
+    assert!(r.is_err(), "a 64 MiB allocation for a 16-byte input passed");
+}
+
+/// Writes the seed corpora with our own writers: `cargo test -p tests --test
+/// fuzz_regressions -- --ignored write_seed_corpus`. The outputs are committed; each file is a
+/// few KB at most.
+#[test]
+#[ignore = "writes fuzz/corpus/; run by hand when a format changes"]
+fn write_seed_corpus() {
+    let put = |target: &str, name: &str, bytes: &[u8]| {
+        let d = fuzz_dir().join("corpus").join(target);
+        std::fs::create_dir_all(&d).unwrap();
+        assert!(
+            bytes.len() <= 16 << 10,
+            "{target}/{name}: seed of {} bytes",
+            bytes.len()
+        );
+        std::fs::write(d.join(name), bytes).unwrap();
+    };
+    seeds_crg(&put);
+    seeds_rpc3(&put);
+    seeds_can(&put);
+    seeds_matrices(&put);
+    seeds_model_and_log(&put);
+    seeds_text(&put);
+}
+
+fn repo() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn seeds_matrices(put: Put) {
+    use offline::matrix_io::{CscMatrix, mtx, op4};
+    let k = CscMatrix::from_triplets(
+        4,
+        4,
+        vec![
+            (0, 0, 2.0),
+            (1, 0, -1.0),
+            (0, 1, -1.0),
+            (1, 1, 2.0),
+            (2, 2, 1.5e6),
+            (3, 3, 1e-3),
+            (3, 2, 0.25),
+            (2, 3, 0.25),
+        ],
+    );
+    let r = CscMatrix::from_triplets(3, 5, vec![(0, 0, 1.0), (2, 4, -3.5), (1, 2, 7.0)]);
+    for (name, layout) in [
+        ("dense", op4::Op4Layout::Dense),
+        ("bigmat", op4::Op4Layout::Bigmat),
+    ] {
+        let mut out = Vec::new();
+        op4::write_ascii(&mut out, &[("KAA", &k), ("R", &r)], layout).unwrap();
+        put("op4", &format!("ascii_{name}.op4"), &out);
+    }
+    // Binary OP4 (we read it but do not write it): the small Nastran- and pyyeti-written
+    // files of offline/tests/data/op4 (BSD-3-Clause, see the LICENSE file there).
+    for f in [
+        "double_bigmat_be",
+        "double_nonbigmat_le",
+        "single_nonbigmat_be",
+        "single_bigmat_le_i64",
+        "single_dense_be",
+        "rdbin",
+    ] {
+        let bytes = std::fs::read(repo().join(format!("offline/tests/data/op4/{f}.op4"))).unwrap();
+        put("op4", &format!("{f}.op4"), &bytes);
+    }
+    let mut out = Vec::new();
+    mtx::write(&mut out, &k, true).unwrap();
+    put("mtx", "symmetric.mtx", &out);
+    let mut out = Vec::new();
+    mtx::write(&mut out, &r, false).unwrap();
+    put("mtx", "general.mtx", &out);
+    put(
+        "mtx",
+        "array.mtx",
+        b"%%MatrixMarket matrix array real general\n% comment\n2 3\n1.0\n0\n-2.5e3\n4\n0.0\n6\n",
+    );
+    put(
+        "mtx",
+        "skew_integer.mtx",
+        b"%%MatrixMarket matrix coordinate integer skew-symmetric\n3 3 2\n2 1 5\n3 2 -1\n",
+    );
+}
+
+fn seeds_model_and_log(put: Put) {
+    use rt_core::log::{self, LogHeader, Record};
+    use rt_core::{model::TireParams, synth};
+    let car = synth::full_car(
+        &synth::CarParams::default(),
+        &TireParams::default(),
+        2,
+        true,
+        1,
+    );
+    put("model", "small_car.vpgm", &car.encode().unwrap());
+    let header = LogHeader {
+        model: "small car".into(),
+        tire: "ring".into(),
+        clock: "stepped".into(),
+        seed: 1,
+        dt_s: 1e-3,
+        speed_mps: 13.9,
+        channels: vec!["FL.fz_n".into(), "FR.fz_n".into(), "FL.z_m".into()],
+        modes: 3,
+        components: vec![("lca_left".into(), 2), ("body".into(), 1)],
+    };
+    let mut b = log::file_header().to_vec();
+    log::encode_frame(&Record::Header(header), &mut b);
+    for cycle in 0..3u64 {
+        log::encode_frame(
+            &Record::Channels {
+                cycle,
+                offset: 0,
+                vals: vec![3500.0, 3480.5, -0.01],
+            },
+            &mut b,
+        );
+        log::encode_frame(
+            &Record::Modal {
+                cycle,
+                offset: 0,
+                vals: vec![1e-3, -2e-4],
+            },
+            &mut b,
+        );
+        log::encode_frame(
+            &Record::Modal {
+                cycle,
+                offset: 2,
+                vals: vec![5e-5],
+            },
+            &mut b,
+        );
+    }
+    log::encode_frame(
+        &Record::Event {
+            cycle: 2,
+            code: 3,
+            channel: 1,
+            detail: 7,
+        },
+        &mut b,
+    );
+    log::encode_frame(&Record::Dropped { total: 1 }, &mut b);
+    let complete_len = b.len();
+    log::encode_frame(
+        &Record::Footer {
+            cycles: 3,
+            dropped: 1,
+            overruns: 0,
+            state: "stopped".into(),
+        },
+        &mut b,
+    );
+    put("runlog", "complete.vpglog", &b);
+    put("runlog", "torn.vpglog", &b[..complete_len + 5]);
+}
+
+fn seeds_text(put: Put) {
+    for f in ["c_segment_sedan", "thesis_scale"] {
+        put(
+            "vehicle_toml",
+            &format!("{f}.toml"),
+            &std::fs::read(repo().join(format!("vehicles/{f}.toml"))).unwrap(),
+        );
+    }
+    for f in ["hil-damper", "road-4poster"] {
+        put(
+            "rig_toml",
+            &format!("{f}.toml"),
+            &std::fs::read(repo().join(format!("rigs/{f}.toml"))).unwrap(),
+        );
+    }
+    let f1 =
+        rig_io::Frame::classic(0x181, &[0x12, 0x03, 0x37, 0x02, 0x10, 0x00, 0xC4, 0x09]).unwrap();
+    let f2 = rig_io::Frame::fd(0x201, &[1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12], true).unwrap();
+    let f3 = rig_io::Frame::classic(0x080, &[]).unwrap();
+    let mut text = String::new();
+    for (i, f) in [f1, f2, f3].iter().enumerate() {
+        text += &rig_io::candump::format_line(1_700_000_000.0 + i as f64 * 1e-3, "vcan0", f);
+        text.push('\n');
+    }
+    put("candump", "capture.log", text.as_bytes());
+}
+
+type Put<'a> = &'a dyn Fn(&str, &str, &[u8]);
+
+fn seeds_crg(put: Put) {
+    use profiles::{crg, surface::Surface};
+    // A small bumpy road: 12 stations × 3 long sections, one missing height.
+    let mut z: Vec<f32> = (0..36).map(|i| 0.01 * ((i as f32) * 0.7).sin()).collect();
+    z[7] = f32::NAN;
+    let regular = Surface {
+        u0_m: 5.0,
+        du_m: 0.25,
+        nu: 12,
+        v_m: vec![-1.0, 0.0, 1.0],
+        z_m: z.clone(),
+    };
+    let irregular = Surface {
+        v_m: vec![-0.8, 0.1, 0.9],
+        ..regular.clone()
+    };
+    for enc in [
+        crg::Encoding::Krbi,
+        crg::Encoding::Kdbi,
+        crg::Encoding::Lrfi,
+        crg::Encoding::Ldfi,
+    ] {
+        let name = enc.name().to_ascii_lowercase();
+        put(
+            "crg",
+            &format!("{name}.crg"),
+            &crg::write(&regular, enc, "fuzz seed").unwrap(),
+        );
+        put(
+            "crg",
+            &format!("{name}_at_v.crg"),
+            &crg::write(&irregular, enc, "fuzz seed").unwrap(),
+        );
+    }
+    // Hand-written headers for what our writer never emits: centred sections, reference line
+    // slope and banking channels, comments, OPTS/MODS sections, a file reference.
+    put(
+        "crg",
+        "minimal_centred_lrfi.crg",
+        b"$CT\nminimal\n$ROAD_CRG\nREFERENCE_LINE_INCREMENT = 1.0\nLONG_SECTION_V_INCREMENT = 0.50\n$\n$KD_Definition\n#:LRFI\nD:long section 1,m\nD:long section 2,m\nD:long section 3,m\n$\n$$$$\n 0.0000000 0.0111111 0.0222222\n *missing*-0.0111111 0.0000000\n",
+    );
+    put(
+        "crg",
+        "slope_banking_ldfi.crg",
+        b"* comment line\n$CT ! title\nslope and banking\n$ROAD_CRG\nreference_line_start_u = 0.0\nREFERENCE_LINE_END_U = 2.0D0\nREFERENCE_LINE_INCREMENT = 1.0 ! m\nREFERENCE_LINE_START_Z = 0.5\nLONG_SECTION_V_RIGHT = -1.0\nLONG_SECTION_V_LEFT = 1.0\n$ROAD_CRG_OPTS\nBORDER_MODE_U = 2\n$ROAD_CRG_MODS\nSCALE_Z = 1.0\n$KD_Definition\n#:LDFI\nD:reference line slope,m/m\nD:reference line banking,m/m\nD:reference line phi,rad\nD:long section 1,m\nD:long section 2,m\n$\n$$$$$$$$$$$$$$$$$$$$\n             0.01000             0.00000             0.00000             0.10000\n             0.20000\n             0.02000             0.01000             0.00000             0.10000\n             0.20000\n             0.03000             0.02000             0.00000             0.10000\n             0.20000\n",
+    );
+    put(
+        "crg",
+        "file_reference.crg",
+        b"$CT\nreference only\n$ROAD_CRG_FILE\nother.crg\n$\n",
+    );
+}
+
+fn seeds_rpc3(put: Put) {
+    use profiles::rpc3::{self, DataType, TimeHistory};
+    let th = TimeHistory {
+        dt_s: 1.0 / 512.0,
+        time_type: "DRIVE".into(),
+        names: vec!["FL".into(), "FR".into()],
+        units: vec!["m".into(), "m".into()],
+        data: (0..2)
+            .map(|c| {
+                (0..40)
+                    .map(|i| 0.01 * ((i + 3 * c) as f64 * 0.3).sin())
+                    .collect()
+            })
+            .collect(),
+    };
+    // PTS_PER_FRAME is 1024: one frame of 2 channels, a few KB per file.
+    put(
+        "rpc3",
+        "drive_short_integer.rsp",
+        &rpc3::write(&th, DataType::ShortInteger).unwrap(),
+    );
+    put(
+        "rpc3",
+        "drive_float.rsp",
+        &rpc3::write(&th, DataType::FloatingPoint).unwrap(),
+    );
+}
+
+fn seeds_can(put: Put) {
+    use rig_io::canopen::{Feedback, Message, NmtCommand, NmtState, Setpoint};
+    use tests::fuzz_checks::CAN_RECORD_LEN;
+    // One 72-byte canfd_frame record per frame; res0 bit 0: to the drives, bit 1: fix the
+    // E2E CRC; res1: cycles to run after it.
+    let rec = |f: rig_io::Frame, to_drives: bool, cycles: u8| {
+        let mut r = [0u8; CAN_RECORD_LEN];
+        r[..4].copy_from_slice(&(f.id() as u32).to_le_bytes());
+        r[4] = f.len() as u8;
+        r[5] = if f.is_fd() {
+            0x04 | f.is_brs() as u8
+        } else {
+            0
+        };
+        r[6] = to_drives as u8 | 2;
+        r[7] = cycles;
+        r[8..8 + f.len()].copy_from_slice(f.data());
+        r
+    };
+    let err = |class: u32, d1: u8| {
+        let mut r = [0u8; CAN_RECORD_LEN];
+        r[..4].copy_from_slice(&(0x2000_0000 | class).to_le_bytes());
+        r[4] = 8;
+        r[9] = d1;
+        r[7] = 1;
+        r
+    };
+    let enc = |m: Message, fd: bool| m.encode(fd).unwrap();
+    let fb = |node, sw, counter| Message::Feedback {
+        node,
+        counter,
+        feedback: Feedback {
+            statusword: sw,
+            position_m: 0.012,
+            force_n: 2500.0,
+        },
+    };
+    let sp = |node, cw, counter| Message::Setpoint {
+        node,
+        counter,
+        setpoint: Setpoint {
+            controlword: cw,
+            position_m: -0.004,
+        },
+    };
+    let seeds: Vec<(&str, Vec<[u8; CAN_RECORD_LEN]>)> = vec![
+        (
+            "controller_feedback",
+            vec![
+                rec(enc(fb(1, 0x0237, 9), true), false, 1),
+                rec(enc(fb(2, 0x0008, 10), true), false, 1),
+            ],
+        ),
+        (
+            "controller_heartbeat_emcy",
+            vec![
+                rec(
+                    enc(
+                        Message::Heartbeat {
+                            node: 3,
+                            state: NmtState::BootUp,
+                        },
+                        false,
+                    ),
+                    false,
+                    1,
+                ),
+                rec(
+                    enc(
+                        Message::Emcy {
+                            node: 1,
+                            code: 0x8611,
+                            register: 0x81,
+                            info: [1, 0, 0, 0, 0],
+                        },
+                        false,
+                    ),
+                    false,
+                    1,
+                ),
+            ],
+        ),
+        (
+            "controller_error_frames",
+            vec![err(0x004, 0x20), err(0x040, 0), err(0x200, 0)],
+        ),
+        (
+            "drives_nmt_sync",
+            vec![
+                rec(
+                    enc(
+                        Message::Nmt {
+                            command: NmtCommand::Stop,
+                            node: 0,
+                        },
+                        false,
+                    ),
+                    true,
+                    0,
+                ),
+                rec(enc(Message::Sync { counter: 3 }, false), true, 1),
+                rec(
+                    enc(
+                        Message::Nmt {
+                            command: NmtCommand::ResetNode,
+                            node: 2,
+                        },
+                        false,
+                    ),
+                    true,
+                    2,
+                ),
+            ],
+        ),
+        (
+            "drives_setpoints",
+            vec![
+                rec(enc(sp(1, 0x000F, 8), true), true, 0),
+                rec(enc(sp(1, 0x0080, 9), true), true, 1),
+                rec(enc(sp(4, 0x0006, 3), false), true, 1),
+            ],
+        ),
+    ];
+    for (name, recs) in seeds {
+        put("can_frames", name, &recs.concat());
+    }
+}
