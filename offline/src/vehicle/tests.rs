@@ -944,9 +944,9 @@ fn full_flex_toml(biw_modes: usize, sub_modes: usize, axle_modes: usize) -> Stri
             &format!("[body]\nmodel = \"flexible\"\nmesh = \"standard\"\nmodes = {biw_modes}"),
         )
         .replace(
-            "model = \"rigid\"\nmass_kg = 18.9",
+            "model = \"rigid\"\nmass_kg = 28.0",
             &format!(
-                "model = \"flexible\"\nmesh = \"coarse\"\nmodes = {sub_modes}\nmass_kg = 18.9"
+                "model = \"flexible\"\nmesh = \"coarse\"\nmodes = {sub_modes}\nmass_kg = 28.0"
             ),
         )
         .replace(
