@@ -170,7 +170,20 @@ fn seeds_model_and_log(put: Put) {
         speed_mps: 13.9,
         channels: vec!["FL.fz_n".into(), "FR.fz_n".into(), "FL.z_m".into()],
         modes: 3,
-        components: vec![("lca_left".into(), 2), ("body".into(), 1)],
+        model_crc32: 0x1234_5678,
+        model_format_version: rt_core::model::FORMAT_VERSION,
+        components: vec![
+            rt_core::log::ComponentIdentity {
+                name: "lca_left".into(),
+                modes: 2,
+                data_crc32: 7,
+            },
+            rt_core::log::ComponentIdentity {
+                name: "body".into(),
+                modes: 1,
+                data_crc32: 9,
+            },
+        ],
     };
     let mut b = log::file_header().to_vec();
     log::encode_frame(&Record::Header(header), &mut b);
