@@ -19,7 +19,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// The fuzz targets: name (the folder under `fuzz/corpus/` and `fuzz/regressions/`) and check.
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+/// A check: panics when a property fails for the input.
+pub type Check = fn(&[u8]);
+
+pub const TARGETS: &[(&str, Check)] = &[
     ("crg", crg),
     ("rpc3", rpc3),
     ("can_frames", can_frames),
