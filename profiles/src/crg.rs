@@ -272,13 +272,20 @@ pub fn read(bytes: &[u8]) -> Result<Surface, CrgError> {
     let nu = match key("REFERENCE_LINE_END_U") {
         Some(u1) => {
             let n = (u1 - u0) / du;
+            // A huge END_U saturates the row count (then refused as truncated, never an
+            // overflow of `rows × channels`); a non-finite one names itself.
+            if !n.is_finite() {
+                return Err(CrgError::Inconsistent(format!(
+                    "REFERENCE_LINE_END_U = {u1} with START_U = {u0} and increment {du} m gives no row count"
+                )));
+            }
             if n < -1e-6 || (n - n.round()).abs() > 1e-3 * n.abs().max(1.0) {
                 return Err(CrgError::Inconsistent(format!(
                     "REFERENCE_LINE_END_U − START_U = {} is not a whole number of increments {du}",
                     u1 - u0
                 )));
             }
-            n.round() as usize + 1
+            (n.round() as usize).saturating_add(1)
         }
         None => {
             // Rows held, ignoring NaN padding of a binary block.
@@ -298,7 +305,7 @@ pub fn read(bytes: &[u8]) -> Result<Surface, CrgError> {
             rows
         }
     };
-    let expected = nu * n_ch;
+    let expected = nu.saturating_mul(n_ch);
     if values.len() < expected {
         let at = match encoding {
             Encoding::Krbi | Encoding::Kdbi => format!(
@@ -961,6 +968,25 @@ mod tests {
             read(extra.as_bytes()),
             Err(CrgError::Inconsistent(_))
         ));
+        // An END_U far beyond the data, or not a number: refused, never an overflow.
+        let end_line = text
+            .lines()
+            .find(|l| l.starts_with("REFERENCE_LINE_END_U"))
+            .unwrap()
+            .to_string();
+        for huge in ["1e300", "inf", "NaN"] {
+            let bad = text.replace(&end_line, &format!("REFERENCE_LINE_END_U = {huge}"));
+            let e = read(bad.as_bytes()).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    CrgError::Truncated { .. }
+                        | CrgError::Inconsistent(_)
+                        | CrgError::Header { .. }
+                ),
+                "{huge}: {e}"
+            );
+        }
         // No separator.
         assert!(matches!(
             read(b"$CT\nhello\n"),

@@ -191,43 +191,45 @@ pub fn parse(bytes: &[u8], label: &str) -> Result<CscMatrix, MatrixIoError> {
         }
     } else {
         // Array: column-major; symmetric stores the lower triangle (diagonal included),
-        // skew-symmetric the strict lower triangle.
-        let mut coords = Vec::new();
-        for j in 0..ncols {
-            let i0 = match sym {
-                Symmetry::General => 0,
-                Symmetry::Symmetric => j,
-                Symmetry::Skew => j + 1,
-            };
-            for i in i0..nrows {
-                coords.push((i, j));
-            }
-        }
-        let mut k = 0usize;
+        // skew-symmetric the strict lower triangle. The position of each value is computed
+        // as it is read, never listed up front: a size line is outside data, and a 20-byte
+        // file announcing 10^5 × 10^5 must not make us allocate for 10^10 entries.
+        let i0 = |j: usize| match sym {
+            Symmetry::General => 0,
+            Symmetry::Symmetric => j,
+            Symmetry::Skew => j + 1,
+        };
+        let (r, c) = (nrows as u128, ncols as u128);
+        let expected: u128 = match sym {
+            Symmetry::General => r * c,
+            Symmetry::Symmetric => r * (r + 1) / 2,
+            Symmetry::Skew => r * r.saturating_sub(1) / 2,
+        };
+        let (mut i, mut j) = (i0(0), 0usize);
+        let mut k: u128 = 0;
         let mut last_line = size_line;
         for (ln, l) in data.by_ref() {
             last_line = ln;
             for tok in l.split_whitespace() {
-                let Some(&(i, j)) = coords.get(k) else {
-                    return Err(err(
-                        ln,
-                        format!("more values than the {} expected", coords.len()),
-                    ));
-                };
+                while j < ncols && i >= nrows {
+                    j += 1;
+                    i = i0(j);
+                }
+                if j >= ncols {
+                    return Err(err(ln, format!("more values than the {expected} expected")));
+                }
                 let v = parse_val(tok, ln)?;
                 if v != 0.0 {
                     push(i, j, v);
                 }
+                i += 1;
                 k += 1;
             }
         }
-        if k < coords.len() {
+        if k < expected {
             return Err(err(
                 last_line + 1,
-                format!(
-                    "file ends after {k} of the {} values expected",
-                    coords.len()
-                ),
+                format!("file ends after {k} of the {expected} values expected"),
             ));
         }
     }
@@ -273,6 +275,19 @@ mod tests {
         assert_eq!(d[(2, 2)], 2.5);
         assert_eq!(d[(1, 1)], 0.0);
         assert_eq!(m.nnz(), 6);
+    }
+
+    #[test]
+    fn array_size_line_is_not_trusted() {
+        // 10^10 announced values in a 50-byte file: refused at its end, nothing allocated
+        // for the announced size (this once listed every position up front).
+        let e = p("%%MatrixMarket matrix array real general\n100000 100000\n1\n").unwrap_err();
+        assert!(e.to_string().contains("1 of the 10000000000 values"), "{e}");
+        let e = p("%%MatrixMarket matrix array real skew-symmetric\n3 3\n1 2 3 4\n").unwrap_err();
+        assert!(
+            e.to_string().contains("more values than the 3 expected"),
+            "{e}"
+        );
     }
 
     #[test]
