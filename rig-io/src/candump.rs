@@ -79,6 +79,10 @@ pub fn parse(text: &str) -> Result<Vec<LogLine>, CandumpError> {
         if hex.len() % 2 != 0 || hex.len() > 128 {
             return Err(err("odd or overlong data"));
         }
+        // Byte pairs are sliced below: a non-ASCII character would split (found by fuzzing).
+        if !hex.is_ascii() {
+            return Err(err("bad data byte"));
+        }
         let mut data = [0u8; 64];
         for k in 0..hex.len() / 2 {
             data[k] =

@@ -667,7 +667,7 @@ pub fn can_frames(data: &[u8]) {
             let base = f.id() & !0x7F;
             if rec[6] & 2 != 0 && (base == COB_TPDO1 || base == COB_RPDO1) && f.len() == PDO_LEN {
                 let id = f.id();
-                let counter = f.data()[1] & 0x0F;
+                let counter = (f.data()[1] & 0x0F) % rig_io::e2e::COUNTER_MODULO;
                 rig_io::e2e::protect(id, counter, f.data_mut());
             }
             can_decode_roundtrip(f);
