@@ -714,6 +714,11 @@ fn validate_tire(t: &TireParams) -> Result<(), (&'static str, String)> {
         ),
         ("residual_stiffness_npm", t.residual_stiffness_npm),
         ("mf.relaxation_length_m", t.mf.relaxation_length_m),
+        ("mf.b", t.mf.b),
+        ("mf.c", t.mf.c),
+        ("cam.half_length_m", t.cam.half_length_m),
+        ("cam.half_height_m", t.cam.half_height_m),
+        ("cam.order", t.cam.order),
         ("flex.radial_stiffness_npm2", t.flex.radial_stiffness_npm2),
         (
             "flex.tangential_stiffness_npm2",
@@ -746,11 +751,20 @@ fn validate_tire(t: &TireParams) -> Result<(), (&'static str, String)> {
         ("flex.tread_depth_m", t.flex.tread_depth_m),
         ("flex.friction", t.flex.friction),
         ("mf.mu", t.mf.mu),
+        ("cam.base_m", t.cam.base_m),
     ];
     for (f, x) in nonneg {
         if !(x.is_finite() && x >= 0.0) {
             return Err((f, alloc::format!("finite and ≥ 0 expected, got {x}")));
         }
+    }
+    // Pacejka's curvature factor: E ≤ 1 keeps the force curve single-valued; NaN would reach
+    // F_x in the loop (found by fuzzing the model reader).
+    if !(t.mf.e.is_finite() && t.mf.e <= 1.0) {
+        return Err((
+            "mf.e",
+            alloc::format!("finite and ≤ 1 expected, got {}", t.mf.e),
+        ));
     }
     if t.tread_lines == 0 || t.tread_lines > crate::tire::MAX_TREAD_LINES {
         return Err((
