@@ -139,7 +139,8 @@ pub fn reduce_built(
     reduce_component(c, &opts).map_err(|e| e.to_string())
 }
 
-/// Masses a built-in component carries besides its steel (see [`superelement_at_with`]).
+/// What a built-in component carries besides its steel, and how the car tunes it (see
+/// [`superelement_at_with`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Carried {
     /// The whole component's mass properties (subframe, BiW, rear axle): the difference
@@ -147,6 +148,9 @@ pub struct Carried {
     pub mass: Option<MassTarget>,
     /// Rear axle: hub, brake, wheel and tire at each wheel centre.
     pub wheel_end: Option<LumpedMass>,
+    /// Rear axle: the cross beam's torsion rate (N·m/rad), see
+    /// [`TwistBeamGeometry::beam_torsion_nmprad`].
+    pub beam_torsion_nmprad: Option<f64>,
 }
 
 /// [`superelement_at_with`] with steel only.
@@ -292,6 +296,7 @@ pub fn superelement_at_with(
                     "damper_mount",
                 ]),
                 wheel_end: carried.wheel_end,
+                beam_torsion_nmprad: carried.beam_torsion_nmprad,
                 carried_mass: carried.mass,
             };
             (

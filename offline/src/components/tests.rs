@@ -344,6 +344,7 @@ fn twist_beam_at_the_default_car_points() {
         damper_mount_m: [-2.740, 0.640, 0.230],
         extra_points_m: vec![],
         wheel_end: Some(we),
+        beam_torsion_nmprad: None,
         carried_mass: None,
     };
     let c = twist_beam_at(&g, Fidelity::Standard).unwrap();

@@ -7,6 +7,14 @@
 //! lumped mass (the wheel's spin is not a structural DOF, so leave its spin inertia out).
 //! The U beam's shear centre offset is not modelled (beam elements act at the centroid).
 //!
+//! The beam's torsion rate is what makes a twist beam an anti-roll bar: a bare 4 mm open U
+//! (J = Σ b t³/3) twists at only ~0.4 kN·m/rad over its length, far softer than production
+//! axles, whose profiles are closed at the arm junctions or carry an inner torsion bar. With
+//! [`TwistBeamGeometry::beam_torsion_nmprad`] set (the car's twist-beam rate, the relative
+//! end rotation the rigid model's beam joint resists), the cross beam's torsion constant is
+//! `J = k_t L / G` over its length `L`, so the flexible and the rigid axle are the same part;
+//! bending and shear stay the U profile's.
+//!
 //! Boundary (interface) nodes sit exactly on the points, in this order: `pivot_L/R`,
 //! `wheel_centre_L/R`, `spring_seat_L/R`, `damper_mount_L/R`, then each extra point
 //! (`{name}_L`, `{name}_R`), all 6-DOF beam nodes.
@@ -14,7 +22,7 @@
 use super::carried_mass::{MassTarget, carry};
 use super::{Fidelity, Frame, GeometryError, check_points, mirror_y};
 use crate::cb::component::Component;
-use crate::fe::{BeamSection, PointMass};
+use crate::fe::{BeamSection, Material, PointMass};
 
 /// A lumped mass on a node (hub, brake, wheel and tire at the wheel centre).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,6 +48,9 @@ pub struct TwistBeamGeometry {
     pub extra_points_m: Vec<(String, [f64; 3])>,
     /// Hub, brake, wheel and tire lumped at each wheel centre.
     pub wheel_end: Option<LumpedMass>,
+    /// Torsion rate of the cross beam between its two ends (N·m/rad); None = the bare
+    /// open U profile's own `G J / L`.
+    pub beam_torsion_nmprad: Option<f64>,
     /// When given, non-structural mass is distributed over the structure so that the whole
     /// axle (wheel ends included) has exactly these mass properties.
     pub carried_mass: Option<MassTarget>,
@@ -57,6 +68,7 @@ impl TwistBeamGeometry {
             damper_mount_m: [-0.42, 0.589, 0.0],
             extra_points_m: vec![],
             wheel_end: None,
+            beam_torsion_nmprad: None,
             carried_mass: None,
         }
     }
@@ -151,7 +163,20 @@ pub fn twist_beam_at(g: &TwistBeamGeometry, f: Fidelity) -> Result<Component, Ge
         fr.member_le(&j("beam_joint"), &j("spindle_base"), le, arm, up);
         fr.member_le(&j("spindle_base"), &j("wheel_centre"), le, spindle, up);
     }
-    fr.member_le("beam_joint_L", "beam_joint_R", le, u_section(), up);
+    let mut beam = u_section();
+    if let Some(k_t) = g.beam_torsion_nmprad {
+        if !(k_t.is_finite() && k_t > 0.0) {
+            return Err(GeometryError::new(
+                NAME,
+                "beam_torsion_nmprad",
+                format!("{k_t}: expected a finite torsion rate > 0 N·m/rad"),
+            ));
+        }
+        let m = Material::STEEL;
+        let shear_pa = m.youngs_pa / (2.0 * (1.0 + m.poisson));
+        beam.j_m4 = k_t * 2.0 * joint[1] / shear_pa;
+    }
+    fr.member_le("beam_joint_L", "beam_joint_R", le, beam, up);
     for (n, q) in &pts[2..] {
         for (sd, right) in [("L", false), ("R", true)] {
             let q = if right { mirror_y(*q) } else { *q };

@@ -11,8 +11,8 @@
 //! Each structural component is either `model = "rigid"` (mass properties from this file)
 //! or `model = "flexible"` (a Craig-Bampton superelement from the FE component library, fitted
 //! to the hard points; the LCA, strut rod and tie rod weigh what their steel does, the body
-//! (BiW) and subframe carry this file's mass properties as distributed non-structural mass,
-//! the twist-beam axle its wheel ends). The documented default is the embedded
+//! (BiW), subframe and twist-beam axle carry this file's mass properties, the difference to
+//! their FE structure (and the axle's lumped wheel ends) as distributed non-structural mass). The documented default is the embedded
 //! `vehicles/c_segment_sedan.toml` ([`DEFAULT_TOML`]).
 
 use rt_core::model::TireParams;
@@ -239,19 +239,22 @@ pub struct TwistBeamConfig {
     pub damper_lower_m: [f64; 3],
     pub damper_upper_m: [f64; 3],
     /// One side: trailing arm, half the beam, hub, brake, wheel and tire. Flexible: the
-    /// whole axle as one FE superelement (see `wheel_end_mass_kg`).
+    /// whole axle as one FE superelement (see `wheel_end_mass_kg`) whose mass, CG and inertia
+    /// are those of this arm and its mirror image together.
     pub arm: PartConfig,
     pub pivot_bushing: BushingConfig,
     /// The beam between the two arms as a 6-DOF element at the beam centre: its rotational
-    /// stiffness about y is the beam's torsional stiffness (N·m/rad).
+    /// stiffness about y (local x) is the beam's torsion rate (N·m/rad of relative end
+    /// rotation); stiff in the other directions. A flexible axle's FE beam twists at that
+    /// same rate.
     pub beam_joint: BushingConfig,
     pub spring_rate_npm: f64,
     pub bump_stop: StopConfig,
     pub rebound_stop: StopConfig,
     /// With `arm.model = "flexible"` the whole axle (both arms and the beam) is one FE
-    /// superelement (`beam_joint` is then unused: the beam's own section twists) carrying, at
-    /// each wheel centre, the wheel end (hub, brake, wheel and tire) as a lumped mass of this
-    /// mass (kg; default 27) ...
+    /// superelement (its beam's torsion constant set from `beam_joint`'s torsion rate)
+    /// carrying, at each wheel centre, the wheel end (hub, brake, wheel and tire) as a lumped
+    /// mass of this mass (kg; default 27) ...
     #[serde(default = "d_wheel_end_mass")]
     pub wheel_end_mass_kg: f64,
     /// ... and this inertia about the wheel centre (kg·m², Ixx Iyy Izz; default

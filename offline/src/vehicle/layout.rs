@@ -25,7 +25,7 @@ use super::config::{
 use super::structure::{
     Element, Material, Row, Structure, StructureError, bushing_axes, mirror_superelement,
 };
-use crate::components::{LumpedMass, MassTarget};
+use crate::components::{Carried, LumpedMass, MassTarget};
 use crate::superelement::Superelement;
 
 /// Supplies Craig-Bampton superelements for components marked `model = "flexible"`.
@@ -47,6 +47,8 @@ pub struct ComponentRequest<'a> {
     pub mass: Option<MassTarget>,
     /// A twist-beam axle's wheel end (hub, brake, wheel, tire) lumped at each wheel centre.
     pub wheel_end: Option<LumpedMass>,
+    /// A twist-beam axle's beam torsion rate (N·m/rad): the rigid model's beam-joint rate.
+    pub beam_torsion_nmprad: Option<f64>,
 }
 
 /// The built-in FE components (`offline::components`): LCA, strut rod, tie rod, subframe,
@@ -65,6 +67,7 @@ impl ComponentLibrary for BuiltinComponents {
             &crate::components::Carried {
                 mass: request.mass,
                 wheel_end: request.wheel_end,
+                beam_torsion_nmprad: request.beam_torsion_nmprad,
             },
         )
     }
@@ -176,6 +179,30 @@ fn mass_target(p: &PartConfig) -> MassTarget {
     }
 }
 
+/// The mass properties of a left-side part and its mirror image together (the two
+/// trailing arms of a twist-beam axle as one part): CG on the centre plane, inertia about it
+/// by the parallel-axis theorem.
+fn pair_mass_target(p: &PartConfig) -> MassTarget {
+    let m = p.mass_kg;
+    let [x, y, z] = p.cg_m;
+    let l = inertia_tensor(p, false);
+    let r = inertia_tensor(p, true);
+    // Offsets ±y of each half's CG from the pair's CG [x, 0, z].
+    let mut i = [[0.0; 3]; 3];
+    for a in 0..3 {
+        for b in 0..3 {
+            let d = [0.0, y, 0.0];
+            let shift = m * (if a == b { y * y } else { 0.0 } - d[a] * d[b]);
+            i[a][b] = l[a][b] + r[a][b] + 2.0 * shift;
+        }
+    }
+    MassTarget {
+        mass_kg: 2.0 * m,
+        cg_m: [x, 0.0, z],
+        inertia_kgm2: i,
+    }
+}
+
 /// The config's extra attachment points on part `part`, as extra hard points of a flexible
 /// part (each gets an interface node).
 fn attachment_points(cfg: &VehicleConfig, part: &str) -> Vec<(&'static str, [f64; 3])> {
@@ -214,10 +241,19 @@ impl Builder<'_> {
         right: bool,
         hard_points: Vec<(&'static str, [f64; 3])>,
     ) -> Result<usize, LayoutError> {
-        self.part_with(field, name, kind, cfg, right, hard_points, None, None)
+        self.part_with(
+            field,
+            name,
+            kind,
+            cfg,
+            right,
+            hard_points,
+            Carried::default(),
+        )
     }
 
-    /// [`Builder::part`] for a flexible component that carries the mass properties `mass`.
+    /// [`Builder::part`] for a flexible component that carries more than its steel (or is
+    /// tuned by the car, the twist beam's torsion rate).
     fn part_with(
         &mut self,
         field: &str,
@@ -226,8 +262,7 @@ impl Builder<'_> {
         cfg: &PartConfig,
         right: bool,
         hard_points: Vec<(&'static str, [f64; 3])>,
-        mass: Option<MassTarget>,
-        wheel_end: Option<LumpedMass>,
+        carried: Carried,
     ) -> Result<usize, LayoutError> {
         let side = |p: [f64; 3]| if right { mirror(p) } else { p };
         match cfg.model {
@@ -246,8 +281,9 @@ impl Builder<'_> {
                             hard_points,
                             modes: cfg.modes,
                             mesh: cfg.mesh.as_deref(),
-                            mass,
-                            wheel_end,
+                            mass: carried.mass,
+                            wheel_end: carried.wheel_end,
+                            beam_torsion_nmprad: carried.beam_torsion_nmprad,
                         };
                         let se = self.lib.superelement(&req).map_err(|message| {
                             LayoutError::Component {
@@ -369,8 +405,10 @@ pub fn build_layout(
         &cfg.body,
         false,
         body_points,
-        Some(mass_target(&cfg.body)),
-        None,
+        Carried {
+            mass: Some(mass_target(&cfg.body)),
+            ..Default::default()
+        },
     )?;
     let mut sub_points: Vec<(&'static str, [f64; 3])> = cfg
         .subframe
@@ -392,8 +430,10 @@ pub fn build_layout(
         &cfg.subframe.part,
         false,
         sub_points,
-        Some(mass_target(&cfg.subframe.part)),
-        None,
+        Carried {
+            mass: Some(mass_target(&cfg.subframe.part)),
+            ..Default::default()
+        },
     )?;
     for &m in &cfg.subframe.mounts_m {
         for right in [false, true] {
@@ -600,9 +640,9 @@ pub fn build_layout(
 
     // Twist-beam rear: two rigid trailing arms joined by the beam as a 6-DOF element at the
     // beam centre, or the whole axle (both arms and the beam, FE steel) as one superelement
-    // with the wheel ends lumped at the wheel centres. (A mass target like the body's does
-    // not fit here: the rigid arms' idealized CG and inertia are out of reach of any mass
-    // distribution over the FE axle's nodes.)
+    // with the wheel ends lumped at the wheel centres, its beam twisting at the beam joint's
+    // torsion rate and non-structural mass carried so that the axle's mass, CG and inertia
+    // are those of the two rigid arms: the same part either way.
     let flexible_axle = r.arm.model == ComponentModel::Flexible;
     let axle = if flexible_axle {
         let mut pts = vec![
@@ -613,6 +653,7 @@ pub fn build_layout(
             ("damper_lower", r.damper_lower_m),
         ];
         pts.extend(attachment_points(cfg, "rear_axle"));
+        let [a, bb, c] = r.wheel_end_inertia_kgm2;
         Some(b.part_with(
             "rear.arm",
             "rear_axle",
@@ -620,14 +661,14 @@ pub fn build_layout(
             &r.arm,
             false,
             pts,
-            None,
-            Some(LumpedMass {
-                mass_kg: r.wheel_end_mass_kg,
-                inertia_kgm2: {
-                    let [a, b, c] = r.wheel_end_inertia_kgm2;
-                    [[a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, c]]
-                },
-            }),
+            Carried {
+                mass: Some(pair_mass_target(&r.arm)),
+                wheel_end: Some(LumpedMass {
+                    mass_kg: r.wheel_end_mass_kg,
+                    inertia_kgm2: [[a, 0.0, 0.0], [0.0, bb, 0.0], [0.0, 0.0, c]],
+                }),
+                beam_torsion_nmprad: Some(r.beam_joint.k_rot_nmprad[0]),
+            },
         )?)
     } else {
         None

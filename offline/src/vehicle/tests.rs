@@ -963,7 +963,7 @@ fn full_flex_toml(biw_modes: usize, sub_modes: usize, axle_modes: usize) -> Stri
 }
 
 /// A car with flexible BiW, subframe and twist-beam axle besides the LCAs: the FE library
-/// fits them to the hard points, the BiW and subframe carry the config's mass properties,
+/// fits them to the hard points, the BiW, subframe and axle carry the config's mass properties,
 /// the static wheel loads sum to the weight of the parts as built, the ride modes stay in
 /// their ranges, and the BiW's global modes (seed Table 5.1: 30–66 Hz) are system modes.
 #[test]
@@ -974,14 +974,13 @@ fn flexible_body_subframe_and_twist_beam_assemble() {
     assert_eq!(names, ["body", "subframe", "lca_FL", "lca_FR", "rear_axle"]);
     let s = &b.layout.structure;
     let part = |n: &str| &s.parts[s.part_index(n).unwrap()];
-    // Body and subframe: exactly the config's mass; the axle: FE steel plus two wheel ends.
+    // Body, subframe and axle: exactly the config's mass (the axle: both rigid arms').
     assert!((part("body").mass_kg() / cfg.body.mass_kg - 1.0).abs() < 1e-9);
     assert!((part("subframe").mass_kg() / cfg.subframe.part.mass_kg - 1.0).abs() < 1e-9);
     let axle = part("rear_axle").mass_kg();
-    let steel = axle - 2.0 * cfg.rear.wheel_end_mass_kg;
     assert!(
-        (10.0..30.0).contains(&steel),
-        "axle {axle} kg, steel {steel} kg"
+        (axle / (2.0 * cfg.rear.arm.mass_kg) - 1.0).abs() < 1e-9,
+        "axle {axle} kg"
     );
     let total: f64 = s.parts.iter().map(|p| p.mass_kg()).sum();
     assert_eq!(b.total_mass_kg, total);
@@ -1092,4 +1091,138 @@ fn wide_spectrum_car_keeps_its_ride_modes() {
         .filter(|&f| f > 0.0)
         .collect();
     assert!(fi[0] > 1.0, "{:?}", &fi[..4]);
+}
+
+/// Compliance of the rear axle at the two wheel centres with the body held: rows
+/// [x, y, z, rx, ry, rz] of the left and right wheel centres.
+fn axle_compliance(b: &Built) -> DMatrix<f64> {
+    let s = &b.layout.structure;
+    let parts: Vec<usize> = ["arm_RL", "arm_RR", "rear_axle"]
+        .iter()
+        .filter_map(|n| s.part_index(n).ok())
+        .collect();
+    let mut dofs = Vec::new();
+    for &p in &parts {
+        let pt = &s.parts[p];
+        dofs.extend(pt.offset..pt.offset + pt.n_dof());
+    }
+    let k = s.stiffness();
+    let n = dofs.len();
+    let kaa = DMatrix::from_fn(n, n, |i, j| k[(dofs[i], dofs[j])]);
+    let pos = |d: usize| dofs.iter().position(|&x| x == d).unwrap();
+    let mut rows = Vec::new();
+    for w in &b.layout.wheels[2..] {
+        let c = &b.layout.points[w.centre];
+        let r = s.point_rows(c.part, c.position_m).unwrap();
+        for row in r.iter() {
+            let mut v = DVector::zeros(n);
+            for &(i, cc) in &row.0 {
+                v[pos(i)] += cc;
+            }
+            rows.push(v);
+        }
+    }
+    let r = DMatrix::from_columns(&rows);
+    let x = kaa.clone().cholesky().unwrap().solve(&r);
+    r.transpose() * x
+}
+
+/// The default car with only the twist-beam axle flexible (coarse FE, 20 modes).
+fn flexible_axle_built() -> Built {
+    let t = rigid_toml().replace(
+        "arm = { mass_kg",
+        "arm = { model = \"flexible\", mesh = \"coarse\", modes = 20, mass_kg",
+    );
+    let cfg = VehicleConfig::from_toml(&t, "axle.toml").unwrap();
+    assert_eq!(cfg.rear.arm.model, config::ComponentModel::Flexible);
+    build(&cfg, &BuiltinComponents, "axle.toml").unwrap()
+}
+
+/// The flexible twist-beam axle is the rigid one: the FE axle (steel, two wheel ends and the
+/// carried rest) has the two rigid arms' mass, CG and inertia, its beam twists at the beam
+/// joint's rate, so the car's ride modes and the axle's own rates at the wheel centres (body
+/// held) agree with the rigid car's.
+#[test]
+fn flexible_twist_beam_axle_is_the_rigid_axle() {
+    let b = flexible_axle_built();
+    let rb = rigid_built();
+    let cfg = VehicleConfig::default_car();
+    let s = &b.layout.structure;
+    let PartBody::Flexible(se) = &s.parts[s.part_index("rear_axle").unwrap()].body else {
+        panic!("rear_axle is flexible")
+    };
+    // Mass properties: the two arms of the rigid car combined (parallel axis by hand).
+    let arm = &cfg.rear.arm;
+    let (m, y) = (arm.mass_kg, arm.cg_m[1]);
+    assert!(
+        (se.mass_kg / (2.0 * m) - 1.0).abs() < 1e-9,
+        "{}",
+        se.mass_kg
+    );
+    assert!((se.cg_m[0] - arm.cg_m[0]).abs() < 1e-9 && se.cg_m[1].abs() < 1e-9);
+    assert!((se.cg_m[2] - arm.cg_m[2]).abs() < 1e-9);
+    let [ixx, iyy, izz] = arm.inertia_kgm2;
+    let want = [2.0 * (ixx + m * y * y), 2.0 * iyy, 2.0 * (izz + m * y * y)];
+    for k in 0..3 {
+        assert!(
+            (se.inertia_kgm2[k][k] / want[k] - 1.0).abs() < 1e-6,
+            "I[{k}] {} vs {}",
+            se.inertia_kgm2[k][k],
+            want[k]
+        );
+    }
+    assert_eq!(b.total_mass_kg, rb.total_mass_kg);
+    let mg = b.total_mass_kg * b.gravity_mps2;
+    let sum: f64 = b.wheel_loads_n.iter().sum();
+    assert!((sum / mg - 1.0).abs() < 1e-9, "{sum} vs {mg}");
+    for k in 0..4 {
+        assert!(
+            (b.wheel_loads_n[k] / rb.wheel_loads_n[k] - 1.0).abs() < 1e-3,
+            "wheel {k}: {} vs {}",
+            b.wheel_loads_n[k],
+            rb.wheel_loads_n[k]
+        );
+    }
+    // Ride modes on the tires: bounce, pitch and roll (the body mode with most of its
+    // z, ry, rx energy) within 1 %, the four wheel hops within 1 %.
+    let (on, onr) = (b.on_tire_modes().unwrap(), rb.on_tire_modes().unwrap());
+    for (dof, lo, hi) in [(2, 1.3, 1.5), (4, 1.25, 1.45), (3, 1.55, 1.85)] {
+        let (f, _) = dominant(&b, &on, "body", dof, 5.0);
+        let (fr, _) = dominant(&rb, &onr, "body", dof, 5.0);
+        eprintln!("body[{dof}]: flexible axle {f:.4} Hz, rigid {fr:.4} Hz");
+        assert!(
+            (f / fr - 1.0).abs() < 0.01,
+            "body[{dof}]: {f} vs rigid {fr}"
+        );
+        assert!((lo..hi).contains(&fr), "body[{dof}]: {fr} Hz");
+    }
+    let hops = |m: &Modes| -> Vec<f64> {
+        m.frequencies_hz()
+            .into_iter()
+            .filter(|f| (10.0..16.0).contains(f))
+            .collect()
+    };
+    let (h, hr) = (hops(&on), hops(&onr));
+    eprintln!("wheel hops: flexible axle {h:?}, rigid {hr:?}");
+    assert_eq!(h.len(), 4);
+    assert_eq!(hr.len(), 4);
+    for (x, y) in h.iter().zip(&hr) {
+        assert!((x / y - 1.0).abs() < 0.01, "{h:?} vs {hr:?}");
+    }
+    // The axle's rates at the wheel centres with the body held: bounce (both wheels up)
+    // and roll (opposite travel: springs plus the beam's twist) within 2 %, and roll is
+    // stiffer than bounce by the beam's torsion (a twist beam is an anti-roll bar).
+    let (c, cr) = (axle_compliance(&b), axle_compliance(&rb));
+    let rate = |c: &DMatrix<f64>, sgn: f64| -> f64 {
+        let mut f = DVector::zeros(12);
+        f[2] = 1.0;
+        f[8] = sgn;
+        1.0 / (c * &f)[2]
+    };
+    for (what, sgn) in [("bounce", 1.0), ("roll", -1.0)] {
+        let (k, kr) = (rate(&c, sgn), rate(&cr, sgn));
+        eprintln!("{what} wheel rate: flexible axle {k:.0} N/m, rigid {kr:.0} N/m");
+        assert!((k / kr - 1.0).abs() < 0.02, "{what}: {k} vs {kr}");
+    }
+    assert!(rate(&cr, -1.0) > 1.5 * rate(&cr, 1.0));
 }
