@@ -443,6 +443,13 @@ pub enum LogError {
     Version { found: u32, expected: u32 },
     #[error("log: no header frame at offset 12 ({0})")]
     NoHeader(String),
+    /// The header frame decodes but holds a value no run can have.
+    #[error("log: header frame at offset 12: {field} is {value}, expected {expected}")]
+    BadHeader {
+        field: &'static str,
+        value: String,
+        expected: &'static str,
+    },
 }
 
 /// A log read back: every intact frame, and where (if anywhere) it stopped being intact.
@@ -494,6 +501,22 @@ pub fn parse(bytes: &[u8]) -> Result<ParsedLog, LogError> {
         }
     };
     records.remove(0);
+    // The cycle period scales every time axis a reader derives (stress histories, exports);
+    // a log whose header cannot say it is malformed, not a log of a strange run.
+    if !(header.dt_s.is_finite() && header.dt_s > 0.0) {
+        return Err(LogError::BadHeader {
+            field: "dt_s",
+            value: alloc::format!("{}", header.dt_s),
+            expected: "a finite cycle period > 0 s",
+        });
+    }
+    if !header.speed_mps.is_finite() {
+        return Err(LogError::BadHeader {
+            field: "speed_mps",
+            value: alloc::format!("{}", header.speed_mps),
+            expected: "a finite speed in m/s",
+        });
+    }
     Ok(ParsedLog {
         header,
         records,
@@ -532,6 +555,41 @@ fn frame_at(bytes: &[u8], off: usize) -> Result<(Record, usize), String> {
     let rec: Record =
         postcard::from_bytes(payload).map_err(|e| alloc::format!("frame does not decode: {e}"))?;
     Ok((rec, off + 8 + len))
+}
+
+/// The system modal coordinates of a log ([`ParsedLog::modal_rows`]): one row of
+/// [`ModalRows::n_modes`] values per completely logged cycle, stored flat.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ModalRows {
+    n_modes: usize,
+    cycles: Vec<u64>,
+    q: Vec<f32>,
+}
+
+impl ModalRows {
+    /// Modal coordinates per row (the header's mode count).
+    pub fn n_modes(&self) -> usize {
+        self.n_modes
+    }
+    /// Number of complete cycles.
+    pub fn len(&self) -> usize {
+        self.cycles.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.cycles.is_empty()
+    }
+    /// Row `i`: its cycle and coordinates.
+    pub fn get(&self, i: usize) -> Option<(u64, &[f32])> {
+        let c = *self.cycles.get(i)?;
+        Some((c, &self.q[i * self.n_modes..(i + 1) * self.n_modes]))
+    }
+    /// Every row in log order: `(cycle, q)`.
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = (u64, &[f32])> + '_ {
+        self.cycles
+            .iter()
+            .zip(self.q.chunks_exact(self.n_modes.max(1)))
+            .map(|(&c, q)| (c, q))
+    }
 }
 
 /// Per-cycle view of a parsed log.
@@ -626,41 +684,62 @@ impl ParsedLog {
             .collect()
     }
 
-    /// System modal coordinates of every cycle logged completely: `(cycle, q)`; cycles
-    /// with a dropped chunk are left out. Component coordinates follow as `η = map · q`.
-    pub fn modal_rows(&self) -> Vec<(u64, Vec<f32>)> {
+    /// System modal coordinates of every cycle logged completely, in log order; cycles with
+    /// a dropped chunk are left out. Component coordinates follow as `η = map · q`.
+    ///
+    /// The header's mode count is a claim: storage grows only by cycles whose chunks in the
+    /// file add up to it (so a header announcing 10^9 modes costs nothing until 10^9 values
+    /// are there), and every row lives in one flat buffer rather than a `Vec` per cycle.
+    pub fn modal_rows(&self) -> ModalRows {
         let n = self.header.modes as usize;
-        let mut out: Vec<(u64, Vec<f32>)> = Vec::new();
-        let mut cur: Option<(u64, Vec<f32>, usize)> = None;
-        let flush = |cur: Option<(u64, Vec<f32>, usize)>, out: &mut Vec<(u64, Vec<f32>)>| {
-            if let Some((c, v, got)) = cur
-                && got == n
-                && n > 0
-            {
-                out.push((c, v));
-            }
+        let mut out = ModalRows {
+            n_modes: n,
+            cycles: Vec::new(),
+            q: Vec::new(),
         };
-        for r in &self.records {
-            if let Record::Modal {
-                cycle,
-                offset,
-                vals,
-            } = r
-            {
-                if cur.as_ref().map(|c| c.0) != Some(*cycle) {
-                    flush(cur.take(), &mut out);
-                    cur = Some((*cycle, alloc::vec![f32::NAN; n], 0));
+        if n == 0 {
+            return out;
+        }
+        // The chunks of a cycle are consecutive modal records with its number (other record
+        // kinds may sit between them). A chunk that does not fit in 0..n is ignored.
+        let fits = |o: usize, v: &[f32]| o.checked_add(v.len()).is_some_and(|e| e <= n);
+        let chunks: Vec<(u64, usize, &[f32])> = self
+            .records
+            .iter()
+            .filter_map(|r| match r {
+                Record::Modal {
+                    cycle,
+                    offset,
+                    vals,
+                } => Some((*cycle, *offset as usize, vals.as_slice())),
+                _ => None,
+            })
+            .collect();
+        let mut i = 0;
+        while i < chunks.len() {
+            let cycle = chunks[i].0;
+            let mut end = i;
+            let mut got = 0usize;
+            while end < chunks.len() && chunks[end].0 == cycle {
+                let (_, o, v) = chunks[end];
+                if fits(o, v) {
+                    got += v.len();
                 }
-                if let Some((_, v, got)) = cur.as_mut() {
-                    let o = *offset as usize;
-                    if o + vals.len() <= n {
-                        v[o..o + vals.len()].copy_from_slice(vals);
-                        *got += vals.len();
+                end += 1;
+            }
+            if got == n {
+                // n values of this cycle are in the file: now it is safe to make room.
+                let base = out.q.len();
+                out.q.resize(base + n, f32::NAN);
+                for &(_, o, v) in &chunks[i..end] {
+                    if fits(o, v) {
+                        out.q[base + o..base + o + v.len()].copy_from_slice(v);
                     }
                 }
+                out.cycles.push(cycle);
             }
+            i = end;
         }
-        flush(cur, &mut out);
         out
     }
 
@@ -910,6 +989,34 @@ mod tests {
     }
 
     #[test]
+    fn a_header_without_a_cycle_period_is_refused() {
+        for (dt_s, speed_mps, field) in [
+            (f64::NAN, 1.0, "dt_s"),
+            (0.0, 1.0, "dt_s"),
+            (-1e-3, 1.0, "dt_s"),
+            (1e-3, f64::INFINITY, "speed_mps"),
+        ] {
+            let mut b = file_header().to_vec();
+            let h = LogHeader {
+                dt_s,
+                speed_mps,
+                ..header()
+            };
+            encode_frame(&Record::Header(h), &mut b);
+            match parse(&b) {
+                Err(e @ LogError::BadHeader { field: f, .. }) => {
+                    assert_eq!(f, field);
+                    assert!(e.to_string().contains(field), "{e}");
+                }
+                other => panic!("dt_s {dt_s}, speed {speed_mps}: {other:?}"),
+            }
+        }
+        let mut b = file_header().to_vec();
+        encode_frame(&Record::Header(header()), &mut b);
+        assert!(parse(&b).is_ok());
+    }
+
+    #[test]
     fn round_trip_and_torn_tail() {
         let bytes = write_log(100);
         let p = parse(&bytes).unwrap();
@@ -920,7 +1027,7 @@ mod tests {
         assert_eq!(rows[42], (42, vec![42.0, -42.0]));
         let q = p.modal_rows();
         assert_eq!(q.len(), 100);
-        assert_eq!(q[7], (7, vec![0.1f32, 0.2, 0.3]));
+        assert_eq!(q.get(7), Some((7, &[0.1f32, 0.2, 0.3][..])));
         // Cut the file in the middle of a frame: torn tail detected, the rest readable.
         let hdr_end =
             12 + 8 + u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]) as usize;

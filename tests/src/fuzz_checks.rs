@@ -361,10 +361,29 @@ pub fn runlog(data: &[u8]) {
                 (p, s, rows.len(), modal.len())
             })
         });
-        let (p, s, n_rows, _) = match r {
+        let (p, s, n_rows, n_modal) = match r {
             Err(e) => return names_problem("runlog", &e),
             Ok(x) => x,
         };
+        assert!(
+            p.header.dt_s.is_finite() && p.header.dt_s > 0.0 && p.header.speed_mps.is_finite(),
+            "runlog: header with dt_s {} speed_mps {} accepted",
+            p.header.dt_s,
+            p.header.speed_mps
+        );
+        let modal = p.modal_rows();
+        assert_eq!(
+            modal.len(),
+            n_modal,
+            "runlog: modal rows differ between calls"
+        );
+        assert!(
+            modal
+                .iter()
+                .all(|(_, q)| q.len() == p.header.modes as usize),
+            "runlog: a modal row without {} values",
+            p.header.modes
+        );
         if let Some((off, why)) = &p.torn_at {
             assert!(
                 *off >= 12 && *off <= bytes.len(),
@@ -390,9 +409,19 @@ pub fn runlog(data: &[u8]) {
         let back = log::parse(&again).unwrap_or_else(|e| panic!("runlog: own log refused: {e}"));
         assert_eq!(back.torn_at, None, "runlog: own log torn");
         assert_eq!(back.header, p.header, "runlog: header after a round trip");
-        assert_eq!(
-            back.records, p.records,
-            "runlog: records after a round trip"
+        // Records compare bit for bit: a log is a recording, and a NaN a channel carried
+        // (a failed sensor, a diverged model) is data that must come back as it was, which
+        // `PartialEq` on f64 cannot say (NaN != NaN). Re-encoding is bitwise.
+        let mut twice = log::file_header().to_vec();
+        log::encode_frame(&log::Record::Header(back.header.clone()), &mut twice);
+        for r in &back.records {
+            log::encode_frame(r, &mut twice);
+        }
+        assert!(
+            twice == again && back.records.len() == p.records.len(),
+            "runlog: records after a round trip: {:?} became {:?}",
+            p.records,
+            back.records
         );
     };
     check(data);

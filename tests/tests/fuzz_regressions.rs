@@ -474,3 +474,60 @@ fn seeds_can(put: Put) {
         put("can_frames", name, &recs.concat());
     }
 }
+
+/// The regression inputs of issue #9's last findings are refused for the right reason, with
+/// the field named (not just "some error"), or read with nothing lost.
+#[test]
+fn regression_inputs_name_the_field_they_break() {
+    let read = |p: &str| std::fs::read(fuzz_dir().join("regressions").join(p)).unwrap();
+    let op4 = |p: &str| {
+        offline::matrix_io::op4::parse(&read(p), p)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string()
+    };
+    // A 154-byte ASCII file announcing 5·10^7 columns.
+    let e = op4("op4/ascii_ncol_5e7.op4");
+    assert!(e.contains(":1:") && e.contains("NCOL 50000000"), "{e}");
+    // A column record whose word count NW overflowed when turned into bytes.
+    let e = op4("op4/column_nw_overflow.op4");
+    assert!(
+        e.contains("byte offset 60") && e.contains("NW 9126003052178834176"),
+        "{e}"
+    );
+    let e = offline::matrix_io::mtx::parse(&read("mtx/coordinate_1e11_columns.mtx"), "c.mtx")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("c.mtx:2") && e.contains("column count 100000000000"),
+        "{e}"
+    );
+
+    use rt_core::log::{LogError, parse};
+    match parse(&read("runlog/nan_dt_s.vpglog")) {
+        Err(LogError::BadHeader {
+            field: "dt_s",
+            value,
+            ..
+        }) => assert_eq!(value, "NaN"),
+        other => panic!("a NaN cycle period: {other:?}"),
+    }
+    // u32::MAX modes claimed, 3 per cycle in the file: no cycle is complete, nothing else lost.
+    let p = parse(&read("runlog/modes_u32_max.vpglog")).unwrap();
+    assert_eq!(p.header.modes, u32::MAX);
+    assert!(p.modal_rows().is_empty());
+    assert_eq!(p.rows().len() as u64, p.summary().records);
+    assert!(p.summary().records > 0);
+    // A NaN channel value is data: it comes back bit for bit.
+    let p = parse(&read("runlog/nan_channel_value.vpglog")).unwrap();
+    let nan_rows = p
+        .rows()
+        .iter()
+        .filter(|(_, v)| v.iter().any(|x| x.is_nan()))
+        .count();
+    let has_nan = p.records.iter().any(|r| {
+        matches!(r, rt_core::log::Record::Channels { vals, .. } if vals.iter().any(|x| x.is_nan()))
+    });
+    assert!(has_nan, "the input holds a NaN channel value");
+    assert!(nan_rows <= 1);
+}

@@ -15,9 +15,23 @@ pub struct CscMatrix {
     pub values: Vec<f64>,
 }
 
+/// Column pointers cost 8 bytes a column whether or not the column holds anything, and a
+/// matrix file states its column count before any data (an empty column costs a file
+/// nothing). Readers refuse a count beyond this many columns per byte of the file before
+/// building the matrix: a 100-byte file cannot make us allocate for 10^12 columns, and a
+/// real FE matrix (a non-zero diagonal, so at least one entry a column) is far below it.
+pub const MAX_COLUMNS_PER_BYTE: usize = 8;
+
 impl CscMatrix {
+    /// The largest column count a reader accepts from a file of `len_bytes` bytes
+    /// ([`MAX_COLUMNS_PER_BYTE`]).
+    pub fn max_columns_for(len_bytes: usize) -> usize {
+        len_bytes.saturating_mul(MAX_COLUMNS_PER_BYTE)
+    }
+
     /// Builds from (row, col, value) triplets; duplicates are summed, zeros dropped.
-    /// Indices must be in range (callers check and report where they came from).
+    /// Indices must be in range (callers check and report where they came from), and `ncols`
+    /// is allocated for: readers bound it by their input first ([`Self::max_columns_for`]).
     pub fn from_triplets(nrows: usize, ncols: usize, mut t: Vec<(usize, usize, f64)>) -> Self {
         debug_assert!(t.iter().all(|&(r, c, _)| r < nrows && c < ncols));
         t.sort_by_key(|a| (a.1, a.0));

@@ -13,7 +13,7 @@ mod csc;
 pub mod mtx;
 pub mod op4;
 
-pub use csc::CscMatrix;
+pub use csc::{CscMatrix, MAX_COLUMNS_PER_BYTE};
 
 use std::path::Path;
 

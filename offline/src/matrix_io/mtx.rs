@@ -112,6 +112,16 @@ pub fn parse(bytes: &[u8], label: &str) -> Result<CscMatrix, MatrixIoError> {
     }
     let nrows = parse_usize(dims[0], size_line, "the row count")?;
     let ncols = parse_usize(dims[1], size_line, "the column count")?;
+    if ncols > CscMatrix::max_columns_for(bytes.len()) {
+        return Err(err(
+            size_line,
+            format!(
+                "the column count {ncols} is implausible for a file of {} bytes (at most {} columns a byte)",
+                bytes.len(),
+                super::MAX_COLUMNS_PER_BYTE
+            ),
+        ));
+    }
     if sym != Symmetry::General && nrows != ncols {
         return Err(err(
             size_line,
@@ -281,8 +291,15 @@ mod tests {
     fn array_size_line_is_not_trusted() {
         // 10^10 announced values in a 50-byte file: refused at its end, nothing allocated
         // for the announced size (this once listed every position up front).
+        let e = p("%%MatrixMarket matrix array real general\n10000000000 2\n1\n").unwrap_err();
+        assert!(e.to_string().contains("1 of the 20000000000 values"), "{e}");
+        // Columns cost storage even when empty: a count the file cannot hold is refused.
         let e = p("%%MatrixMarket matrix array real general\n100000 100000\n1\n").unwrap_err();
-        assert!(e.to_string().contains("1 of the 10000000000 values"), "{e}");
+        assert!(
+            e.to_string()
+                .contains("t.mtx:2: the column count 100000 is implausible"),
+            "{e}"
+        );
         let e = p("%%MatrixMarket matrix array real skew-symmetric\n3 3\n1 2 3 4\n").unwrap_err();
         assert!(
             e.to_string().contains("more values than the 3 expected"),

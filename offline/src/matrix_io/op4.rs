@@ -347,6 +347,9 @@ fn parse_ascii(bytes: &[u8], label: &str) -> Result<Vec<Op4Matrix>, MatrixIoErro
             )
         })?;
         let ncols = ncols as usize;
+        if ncols > CscMatrix::max_columns_for(bytes.len()) {
+            return Err(l.err(hl, implausible_ncol(ncols, bytes.len())));
+        }
         let nrows = nrows_raw.unsigned_abs() as usize;
         let bigmat = nrows_raw < 0 || nrows >= 65536;
         let complex = mtype >= 3;
@@ -379,6 +382,13 @@ fn parse_ascii(bytes: &[u8], label: &str) -> Result<Vec<Op4Matrix>, MatrixIoErro
                     let (words, row0) = if bigmat {
                         let lw = int_field(&l, sl, s, 0, 8, "L")?;
                         let r = int_field(&l, sl, s, 8, 16, "IROW")?;
+                        // L counts the IROW word and the values: at least 1, at most NW.
+                        if !(1..=left).contains(&lw) {
+                            return Err(l.err(
+                                sl,
+                                format!("sparse string length L {lw} is outside 1..={left} (the words left of NW {nw})"),
+                            ));
+                        }
                         left -= lw + 1;
                         (lw - 1, r)
                     } else {
@@ -412,6 +422,13 @@ fn parse_ascii(bytes: &[u8], label: &str) -> Result<Vec<Op4Matrix>, MatrixIoErro
         });
     }
     Ok(mats)
+}
+
+fn implausible_ncol(ncols: usize, len: usize) -> String {
+    format!(
+        "NCOL {ncols} is implausible for a file of {len} bytes (at most {} columns a byte)",
+        super::MAX_COLUMNS_PER_BYTE
+    )
 }
 
 fn parse_number_format(s: &str) -> Option<(usize, usize)> {
@@ -576,6 +593,9 @@ fn parse_binary(bytes: &[u8], label: &str) -> Result<Vec<Op4Matrix>, MatrixIoErr
             ));
         }
         let ncols = ncols as usize;
+        if ncols > CscMatrix::max_columns_for(bytes.len()) {
+            return Err(b.err(hoff, implausible_ncol(ncols, bytes.len())));
+        }
         let nrows = nrows_raw.unsigned_abs() as usize;
         let bigmat = nrows_raw < 0 || nrows >= 65536;
         let complex = mtype >= 3;
@@ -628,8 +648,8 @@ fn parse_binary(bytes: &[u8], label: &str) -> Result<Vec<Op4Matrix>, MatrixIoErr
                 Ok(())
             };
             if irow > 0 {
-                let len = nw / wper * nbytes as i64;
-                if len as usize != data.len() {
+                // NW is a word count from the file: compare in words, never multiply it out.
+                if (nw / wper) as u64 != (data.len() / nbytes) as u64 || data.len() % nbytes != 0 {
                     return Err(b.err(
                         coff,
                         format!(
@@ -653,17 +673,21 @@ fn parse_binary(bytes: &[u8], label: &str) -> Result<Vec<Op4Matrix>, MatrixIoErr
                     let hdr = &data[p..];
                     let (words, row0) = if bigmat {
                         let lw = b.int(hdr, 0);
-                        (lw - 1, b.int(hdr, 1))
+                        (lw.saturating_sub(1), b.int(hdr, 1))
                     } else {
                         let is = b.int(hdr, 0);
                         let lw = (is >> 16) - 1;
                         (lw, is - ((lw + 1) << 16))
                     };
-                    left -= words + hw as i64;
                     let at = coff + 3 * word + p;
                     p += hw * word;
-                    let len = (words.max(0) / wper) as usize * nbytes;
-                    if words < 0 || words % wper != 0 || left < 0 || p + len > data.len() {
+                    // The string's words come from the file: check them against the words
+                    // NW has left and the bytes the record holds before sizing anything.
+                    let fits = words >= 0
+                        && words % wper == 0
+                        && words <= left - hw as i64
+                        && ((words / wper) as u64) <= ((data.len() - p) / nbytes) as u64;
+                    if !fits {
                         return Err(b.err(
                             at,
                             format!(
@@ -671,6 +695,8 @@ fn parse_binary(bytes: &[u8], label: &str) -> Result<Vec<Op4Matrix>, MatrixIoErr
                             ),
                         ));
                     }
+                    left -= words + hw as i64;
+                    let len = (words / wper) as usize * nbytes;
                     push(at + hw * word, row0, &data[p..p + len])?;
                     p += len;
                 }

@@ -175,7 +175,11 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
 fn export(a: ExportArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let p = load(&a.log)?;
     let rows = p.rows();
-    let modal = if a.modes { p.modal_rows() } else { Vec::new() };
+    let modal = if a.modes {
+        p.modal_rows()
+    } else {
+        Default::default()
+    };
     if a.modes && p.header.modes == 0 {
         return Err(CliError::Input(format!(
             "{}: the log holds no modal coordinates (run without --no-modes)",
@@ -198,11 +202,11 @@ fn export(a: ExportArgs, g: &GlobalArgs) -> Result<(), CliError> {
         let mut mi = 0;
         for (cycle, vals) in &rows {
             let q = if a.modes {
-                while mi < modal.len() && modal[mi].0 < *cycle {
+                while modal.get(mi).is_some_and(|(c, _)| c < *cycle) {
                     mi += 1;
                 }
                 match modal.get(mi) {
-                    Some((c, q)) if c == cycle => Some(q),
+                    Some((c, q)) if c == *cycle => Some(q),
                     // A cycle whose modal chunks were lost is left out of a modal export.
                     _ => continue,
                 }

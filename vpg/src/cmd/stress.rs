@@ -168,7 +168,9 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
             rows.len()
         )));
     }
-    let missing = (rows.last().map_or(0, |r| r.0) - rows[0].0 + 1) as usize - rows.len();
+    let first_cycle = rows.get(0).map_or(0, |r| r.0);
+    let last_cycle = rows.get(rows.len() - 1).map_or(0, |r| r.0);
+    let missing = (last_cycle - first_cycle + 1) as usize - rows.len();
     if missing > 0 {
         return Err(CliError::Input(format!(
             "{}: {missing} cycles of modal coordinates are missing (dropped); a gap would fake stress cycles",
@@ -176,7 +178,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         )));
     }
     let mut eta = Vec::with_capacity(rows.len() * comp.modes);
-    for (_, q) in &rows {
+    for (_, q) in rows.iter() {
         for i in 0..comp.modes {
             let row = &comp.map[i * n_sys..(i + 1) * n_sys];
             eta.push(row.iter().zip(q).map(|(m, &qv)| m * qv as f64).sum::<f64>());
