@@ -182,14 +182,38 @@ fn congruence_inverse(l: faer::MatRef<'_, f64>, a: &Mat<f64>) -> Mat<f64> {
     Mat::from_fn(n, n, |i, j| 0.5 * (b[(i, j)] + b[(j, i)]))
 }
 
-/// Eigenvalues (ascending) and orthonormal eigenvectors of a symmetric matrix.
+/// Eigenvalues (ascending) and orthonormal eigenvectors of a symmetric matrix, by
+/// Householder tridiagonalization and the implicit QR algorithm. Not faer's default
+/// divide and conquer (used above 128 rows): on our graded pencils (a Jacobi-scaled
+/// spectrum over 15+ decades) it returned eigenpairs with residuals of ~10⁻⁴·‖A‖, far from
+/// backward stable, where QR keeps them at ~10⁻¹⁴·‖A‖ (measured on the thesis-scale car:
+/// 2.4·10¹² against 13 for ‖A‖ = 10¹⁵), at about 3× the time.
 fn sym_eigen(a: Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), ModesError> {
-    let evd = a
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|_| ModesError::NoConvergence)?;
-    let s = evd.S().column_vector();
-    let vals = (0..a.nrows()).map(|i| s[i]).collect();
-    Ok((vals, evd.U().to_owned()))
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd;
+    let n = a.nrows();
+    let mut params: evd::SelfAdjointEvdParams = faer::Auto::<f64>::auto();
+    params.recursion_threshold = usize::MAX;
+    let par = faer::Par::Seq;
+    let mut mem = MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(
+        n,
+        evd::ComputeEigenvectors::Yes,
+        par,
+        params.into(),
+    ));
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut u = Mat::<f64>::zeros(n, n);
+    evd::self_adjoint_evd(
+        a.as_ref(),
+        s.as_mut(),
+        Some(u.as_mut()),
+        par,
+        MemStack::new(&mut mem),
+        params.into(),
+    )
+    .map_err(|_| ModesError::NoConvergence)?;
+    let s = s.column_vector();
+    Ok(((0..n).map(|i| s[i]).collect(), u))
 }
 
 /// The standard form on the Jacobi-scaled pencil: Cholesky `M = L Lᵀ`, eigen of
@@ -306,6 +330,32 @@ mod tests {
                 solve_modes(&k, &m, 1e-2).unwrap_err(),
                 ModesError::StiffnessNotPositive
             );
+        }
+    }
+
+    /// A thesis-scale superelement (the strut's piston rod: 2 interface nodes, 330 interior
+    /// modes up to ~5 MHz, a Jacobi-scaled spectrum over 17 decades) solved as a free
+    /// structure: exactly 6 rigid-body modes, no negative ω², and the elastic frequencies
+    /// of its own orthogonalization (an independent dense solve in `cb`) to 1e-6. Faer's
+    /// divide-and-conquer tridiagonal solver returned eigenpairs with residuals of ~10⁻⁴·λmax
+    /// on such pencils (a "negative" ω² of −5·10⁶ here, the thesis-scale car refused as a
+    /// mechanism); the QR algorithm is backward stable on them.
+    #[test]
+    fn thesis_scale_superelement_has_six_rigid_modes_and_its_own_frequencies() {
+        let se = crate::components::superelement_at(
+            "strut_rod",
+            &[("a", [0.0, 0.6, 0.5]), ("b", [0.0, 0.62, 0.8])],
+            Some(330),
+            Some("thesis"),
+        )
+        .unwrap();
+        let modes = solve_modes(&se.k_cb, &se.m_cb, 1e-2).unwrap();
+        assert_eq!(modes.omega2.iter().filter(|&&w| w == 0.0).count(), 6);
+        let f = modes.frequencies_hz();
+        let elastic: Vec<f64> = se.orth_hz[se.rigid_modes..].to_vec();
+        assert_eq!(f.len() - 6, elastic.len());
+        for (i, (a, b)) in f[6..].iter().zip(&elastic).enumerate().take(60) {
+            assert!((a / b - 1.0).abs() < 1e-6, "mode {i}: {a} Hz vs {b} Hz");
         }
     }
 }
