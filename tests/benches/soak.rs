@@ -50,6 +50,23 @@ fn main() {
         r.rss_kib.len(),
         r.log_dropped
     );
+    for f in &r.run.faults {
+        println!(
+            "  fault: {} at cycle {} (channel {:?}, detail {:#x})",
+            f.kind.as_str(),
+            f.cycle,
+            f.channel,
+            f.detail
+        );
+    }
+    for e in r.run.events.iter().take(tests::soak::SOAK_EVENTS) {
+        println!(
+            "  event at cycle {}: {} (channel {})",
+            e.cycle,
+            e.name(),
+            e.channel
+        );
+    }
     for w in &r.run.warnings {
         println!("  warning: {w}");
     }

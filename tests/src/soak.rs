@@ -108,6 +108,9 @@ pub struct SoakReport {
     pub wall_s: f64,
 }
 
+/// Most supervisor events the soak report lists (the run's own report keeps more).
+pub const SOAK_EVENTS: usize = 32;
+
 impl SoakReport {
     /// Growth of the resident set after start-up (KiB): the largest sample minus the first
     /// one taken after the loop began.
@@ -141,6 +144,14 @@ impl SoakReport {
             "samples_lost": self.samples_lost,
             "log_dropped": self.log_dropped,
             "warnings": self.run.warnings,
+            // What ended a run that did not complete (and what the supervisor did).
+            "faults": self.run.faults.iter().map(|f| json!({
+                "kind": f.kind.as_str(), "channel": f.channel, "cycle": f.cycle, "detail": f.detail,
+            })).collect::<Vec<_>>(),
+            "events": self.run.events.iter().take(SOAK_EVENTS).map(|e| json!({
+                "cycle": e.cycle, "event": e.name(), "channel": e.channel, "detail": e.detail,
+            })).collect::<Vec<_>>(),
+            "events_total": self.run.events.len() as u64 + self.run.events_lost,
         })
     }
 }
