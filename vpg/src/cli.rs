@@ -86,7 +86,39 @@ pub fn write_atomic_with(
         let _ = std::fs::remove_file(&tmp);
         return Err(io_err(e));
     }
+    remove_stale_temps(path);
     Ok(())
+}
+
+/// Removes the temporary files an earlier writer of `path` left when it was killed
+/// mid-write (`.NAME.tmp-PID` whose process no longer runs), so a crashed job leaves no
+/// debris once the file has been written again. A live PID's file is another writer's
+/// work in progress and stays; without `/proc` (not Linux) nothing is removed.
+fn remove_stale_temps(path: &Path) {
+    let proc_fs = Path::new("/proc/self");
+    if !proc_fs.exists() {
+        return;
+    }
+    let Some(name) = path.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+        return;
+    };
+    let prefix = format!(".{name}.tmp-");
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let n = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = n.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        if pid != std::process::id() && !Path::new("/proc").join(pid.to_string()).exists() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 fn temp_path(path: &Path) -> PathBuf {
@@ -105,4 +137,37 @@ fn temp_path(path: &Path) -> PathBuf {
 pub fn read_input(path: &Path) -> Result<Vec<u8>, CliError> {
     std::fs::read(path)
         .map_err(|e| CliError::Input(format!("{}: cannot read: {e}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A killed writer's temporary file (its PID gone) is removed by the next successful
+    /// write of the same file; a live process's one and other files' ones are kept.
+    #[test]
+    fn write_atomic_removes_temps_of_dead_writers_only() {
+        let d = std::env::temp_dir().join(format!("vpg-cli-stale-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let out = d.join("road.crg");
+        // PID 1 always runs; 4194304 is above Linux's pid_max limit, so never a process.
+        let dead = d.join(".road.crg.tmp-4194304");
+        let live = d.join(".road.crg.tmp-1");
+        let other = d.join(".other.crg.tmp-4194304");
+        for p in [&dead, &live, &other] {
+            std::fs::write(p, b"partial").unwrap();
+        }
+        write_atomic(&out, b"complete").unwrap();
+        assert_eq!(std::fs::read(&out).unwrap(), b"complete");
+        assert!(!dead.exists(), "a dead writer's temp file stays");
+        assert!(live.exists() && other.exists());
+        let names: Vec<String> = std::fs::read_dir(&d)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names.len(), 3, "{names:?}");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
 }
