@@ -637,9 +637,9 @@ mod tests {
             assert_eq!(crc, want, "{name} log checksum");
         }
     }
-    const GOLDEN_POINT: u32 = 0x0871_7797;
-    const GOLDEN_RING: u32 = 0x09c0_7ada;
-    const GOLDEN_FLEX: u32 = 0xa069_7ec3;
+    const GOLDEN_POINT: u32 = 0xff1b_16bd;
+    const GOLDEN_RING: u32 = 0xfeaa_1bf0;
+    const GOLDEN_FLEX: u32 = 0x5703_1fe9;
 
     /// The safety supervisor's events reach the log as Event records with their cycles,
     /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the

@@ -26,7 +26,7 @@ use crate::contact::envelope::CamParams;
 /// First bytes of every model file.
 pub const MAGIC: [u8; 8] = *b"VPGMODEL";
 /// Version of the payload layout; bump on any change of the structs below.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 const HEADER_LEN: usize = 8 + 4 + 8 + 4;
 
 /// Direction of a mode-shape row at an attachment (vehicle frame: x forward, y left, z up).
@@ -236,6 +236,27 @@ pub struct Wheel {
     /// Static vertical tire load at equilibrium (N, positive in compression).
     pub static_load_n: f64,
     pub tire: TireParams,
+    /// The standing tire's linear contact springs, with which the model was brought to its
+    /// static equilibrium and with which its on-tire ride modes are computed; `None`: the
+    /// vertical tire stiffness alone, on the wheel centre's Z row (models without a contact
+    /// point, such as the synthetic ones).
+    pub contact_springs: Option<ContactSprings>,
+}
+
+/// The linear springs of a standing tire besides its vertical stiffness
+/// ([`TireParams::vertical_stiffness_npm`], which acts on the contact point's Z row). The
+/// wheel spins on its bearing, so the longitudinal contact force reaches the carrier at the
+/// wheel centre; the lateral and vertical forces act at the contact point. The rolling
+/// tire's forces come from the tire models instead; these are for the static equilibrium
+/// and the linear on-tire analysis.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContactSprings {
+    /// Attachment index of the tire contact point (rows Y and Z at least).
+    pub contact: usize,
+    /// Longitudinal stiffness on the wheel centre's X row (N/m).
+    pub longitudinal_stiffness_npm: f64,
+    /// Lateral stiffness on the contact point's Y row (N/m).
+    pub lateral_stiffness_npm: f64,
 }
 
 /// A two-point damper with a tabulated force–velocity law.
@@ -554,6 +575,24 @@ impl Model {
                 field: format!("wheels[{i}].tire.{f}"),
                 reason: r,
             })?;
+            if let Some(c) = &w.contact_springs {
+                need(
+                    format!("wheels[{i}] ({}).contact_springs.contact", w.name),
+                    c.contact,
+                    &[Direction::Y, Direction::Z],
+                )?;
+                for (f, k) in [
+                    ("longitudinal_stiffness_npm", c.longitudinal_stiffness_npm),
+                    ("lateral_stiffness_npm", c.lateral_stiffness_npm),
+                ] {
+                    if !(k.is_finite() && k >= 0.0) {
+                        return inv(
+                            format!("wheels[{i}].contact_springs.{f}"),
+                            format!("finite and ≥ 0 expected, got {k}"),
+                        );
+                    }
+                }
+            }
         }
         for (i, d) in self.dampers.iter().enumerate() {
             let xyz = [Direction::X, Direction::Y, Direction::Z];
@@ -836,6 +875,7 @@ mod tests {
                 y_m: 0.75,
                 static_load_n: 3900.0,
                 tire: TireParams::default(),
+                contact_springs: None,
             }],
             dampers: vec![],
             stops: vec![],
@@ -938,5 +978,35 @@ mod tests {
         assert!(
             matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field == "wheels[0].tire.flex.segments")
         );
+        // Tire contact springs: the contact attachment needs Y and Z rows; stiffnesses finite.
+        let springs = ContactSprings {
+            contact: 0,
+            longitudinal_stiffness_npm: 250e3,
+            lateral_stiffness_npm: 150e3,
+        };
+        let mut m = tiny();
+        m.wheels[0].contact_springs = Some(springs);
+        let e = m.validate().unwrap_err();
+        assert!(
+            matches!(&e, ModelError::Invalid { field, reason } if field == "wheels[0] (FL).contact_springs.contact" && reason.contains("no Y row")),
+            "{e}"
+        );
+        m.attachments[0].directions = vec![Direction::X, Direction::Y, Direction::Z];
+        m.attachments[0].shape = vec![0.0, 0.0, 0.0, 0.0, 0.02, 0.2];
+        assert_eq!(m.validate(), Ok(()));
+        let back = Model::decode(&m.encode().unwrap()).unwrap();
+        assert_eq!(back.wheels[0].contact_springs, Some(springs));
+        m.wheels[0].contact_springs = Some(ContactSprings {
+            lateral_stiffness_npm: f64::NAN,
+            ..springs
+        });
+        assert!(
+            matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field == "wheels[0].contact_springs.lateral_stiffness_npm")
+        );
+        m.wheels[0].contact_springs = Some(ContactSprings {
+            contact: 3,
+            ..springs
+        });
+        assert!(m.validate().is_err());
     }
 }

@@ -307,6 +307,7 @@ pub fn full_car(
             y_m: y,
             static_load_n: static_load,
             tire: *tire,
+            contact_springs: None,
         });
         let (cr, cb) = (p.damper_rebound_nspm, p.damper_bump_nspm);
         dampers.push(Damper {
@@ -427,6 +428,7 @@ pub fn mass_on_tire(mass_kg: f64, tire: &TireParams, gravity_mps2: f64) -> Model
             y_m: 0.0,
             static_load_n: mass_kg * gravity_mps2,
             tire: *tire,
+            contact_springs: None,
         }],
         dampers: vec![],
         stops: vec![],

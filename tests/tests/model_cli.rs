@@ -83,6 +83,35 @@ fn build_default_then_info_json() {
             .count()
             >= 4
     );
+    // `info` reads the build's ride frequencies off the file: the same modes and the same
+    // tire springs (vertical and lateral at the contact points, longitudinal at the wheel
+    // centres), so the same list.
+    let info_tires: Vec<f64> = v["on_tires_hz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(
+        info_tires.len(),
+        on_tires.len(),
+        "{info_tires:?} vs {on_tires:?}"
+    );
+    for (a, b) in info_tires.iter().zip(&on_tires) {
+        assert!((a / b - 1.0).abs() < 1e-6, "{info_tires:?} vs {on_tires:?}");
+    }
+    // All six rigid-body motions are held on the tires; roll and the four hops are there
+    // (the rear hop once read 15.97 Hz in `info`, vertical tire springs only).
+    assert!(on_tires.iter().all(|&f| f > 0.5), "{on_tires:?}");
+    assert!(
+        on_tires.iter().any(|&f| (1.6..1.8).contains(&f)),
+        "{on_tires:?}"
+    );
+    let hops = on_tires
+        .iter()
+        .filter(|&&f| (13.5..15.0).contains(&f))
+        .count();
+    assert_eq!(hops, 4, "{on_tires:?}");
     // Static wheel loads sum to the weight.
     let loads: f64 = v["wheels"]
         .as_array()
@@ -190,6 +219,51 @@ fn bad_inputs_exit_2_and_leave_no_file() {
     let out = vpg(&["model", "info", other.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("version"));
+    // A file of the previous format (version 2: no tire contact springs) is refused with
+    // what to do about it.
+    bytes[8..12].copy_from_slice(&2u32.to_le_bytes());
+    let old = tmp("v2.vpgm");
+    std::fs::write(&old, &bytes).unwrap();
+    let out = vpg(&["model", "info", old.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("v2.vpgm") && err.contains("format version 2") && err.contains("rebuild"),
+        "{err}"
+    );
     let out = vpg(&["model", "info", tmp("missing.vpgm").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
+    // A flexible subframe lighter in the config than its own FE steel: exit 2, the field,
+    // both masses and what to change; no model file.
+    let sedan =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../vehicles/c_segment_sedan.toml");
+    let text = std::fs::read_to_string(sedan).unwrap();
+    let from = "model = \"rigid\"\nmass_kg = 28.0";
+    assert!(text.contains(from));
+    let light = tmp("light.toml");
+    std::fs::write(
+        &light,
+        text.replace(
+            from,
+            "model = \"flexible\"\nmesh = \"coarse\"\nmass_kg = 18.9",
+        ),
+    )
+    .unwrap();
+    let light_model = tmp("light.vpgm");
+    let out = vpg(&[
+        "model",
+        "build",
+        light.to_str().unwrap(),
+        "-o",
+        light_model.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("light.toml")
+            && err.contains("subframe.mass_kg 18.9 kg is below the FE subframe's own steel")
+            && err.contains("raise subframe.mass_kg above"),
+        "{err}"
+    );
+    assert!(!light_model.exists());
 }

@@ -161,6 +161,58 @@ pub fn superelement_at(
     mesh: Option<&str>,
 ) -> Result<Superelement, String> {
     superelement_at_with(kind, hard_points, n_modes, mesh, &Carried::default())
+        .map_err(|e| e.to_string())
+}
+
+/// Why the built-in library cannot supply a component.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LibraryError {
+    /// A component that must carry given mass properties ([`Carried::mass`]) is heavier
+    /// than them on its own: its FE structure (and a rear axle's lumped wheel ends) leave
+    /// nothing, or less than nothing, to distribute.
+    #[error(
+        "the FE {component} alone weighs {structure_kg:.2} kg ({wheel_ends_kg:.2} kg of it lumped wheel ends), not less than the {target_kg:.2} kg it must weigh"
+    )]
+    StructureHeavier {
+        component: &'static str,
+        /// The FE structure's own mass, wheel ends included (kg).
+        structure_kg: f64,
+        /// Of which lumped wheel ends (kg; 0 but for the rear axle).
+        wheel_ends_kg: f64,
+        /// The mass the component must have (kg).
+        target_kg: f64,
+    },
+    /// Any other failure (geometry, reduction), described.
+    #[error("{0}")]
+    Other(String),
+}
+
+impl From<String> for LibraryError {
+    fn from(s: String) -> Self {
+        LibraryError::Other(s)
+    }
+}
+
+/// Refuses, with the numbers, a mass target the bare component (`target` unset while it was
+/// built) already outweighs: [`carried_mass::carry`] would refuse it too, but only in words.
+fn check_lighter_than(
+    component: &'static str,
+    bare: &Component,
+    target: Option<&MassTarget>,
+    wheel_ends_kg: f64,
+) -> Result<(), LibraryError> {
+    let Some(t) = target else { return Ok(()) };
+    let asm = crate::fe::assembly::assemble(&bare.mesh).map_err(|e| e.to_string())?;
+    let own = crate::fe::mass_props::mass_properties(&asm, &bare.mesh.nodes_m);
+    if own.mass_kg >= t.mass_kg * (1.0 - 1e-6) {
+        return Err(LibraryError::StructureHeavier {
+            component,
+            structure_kg: own.mass_kg,
+            wheel_ends_kg,
+            target_kg: t.mass_kg,
+        });
+    }
+    Ok(())
 }
 
 /// A built-in flexible component whose interface nodes sit exactly at the given hard points
@@ -185,7 +237,7 @@ pub fn superelement_at_with(
     n_modes: Option<usize>,
     mesh: Option<&str>,
     carried: &Carried,
-) -> Result<Superelement, String> {
+) -> Result<Superelement, LibraryError> {
     let f = fidelity(mesh)?;
     let point = |name: &str| {
         hard_points
@@ -225,7 +277,8 @@ pub fn superelement_at_with(
                 return Err(format!(
                     "component `{kind}` takes exactly two hard points, got {}",
                     hard_points.len()
-                ));
+                )
+                .into());
             }
             let section = if kind == "tie_rod" {
                 BeamSection::tube(0.016, 0.008)
@@ -253,7 +306,13 @@ pub fn superelement_at_with(
                 lca_front_m: point("lca_front")?,
                 lca_rear_m: point("lca_rear")?,
                 extra_points_m: extras(&["mount", "lca_front", "lca_rear"]),
+                carried_mass: None,
+            };
+            let bare = subframe::subframe_at(&g, f).map_err(|e| e.to_string())?;
+            check_lighter_than("subframe", &bare, carried.mass.as_ref(), 0.0)?;
+            let g = subframe::SubframeGeometry {
                 carried_mass: carried.mass,
+                ..g
             };
             (
                 subframe::subframe_at(&g, f).map_err(|e| e.to_string())?,
@@ -274,7 +333,13 @@ pub fn superelement_at_with(
                     "rear_spring_upper",
                     "rear_damper_upper",
                 ]),
+                carried_mass: None,
+            };
+            let bare = biw::biw_at(&g, f).map_err(|e| e.to_string())?;
+            check_lighter_than("body-in-white", &bare, carried.mass.as_ref(), 0.0)?;
+            let g = biw::BiwGeometry {
                 carried_mass: carried.mass,
+                ..g
             };
             (biw::biw_at(&g, f).map_err(|e| e.to_string())?, Kind::Biw)
         }
@@ -297,7 +362,14 @@ pub fn superelement_at_with(
                 ]),
                 wheel_end: carried.wheel_end,
                 beam_torsion_nmprad: carried.beam_torsion_nmprad,
+                carried_mass: None,
+            };
+            let bare = twist_beam::twist_beam_at(&g, f).map_err(|e| e.to_string())?;
+            let wheel_ends_kg = 2.0 * carried.wheel_end.map_or(0.0, |w| w.mass_kg);
+            check_lighter_than("rear axle", &bare, carried.mass.as_ref(), wheel_ends_kg)?;
+            let g = twist_beam::TwistBeamGeometry {
                 carried_mass: carried.mass,
+                ..g
             };
             (
                 twist_beam::twist_beam_at(&g, f).map_err(|e| e.to_string())?,
@@ -307,10 +379,11 @@ pub fn superelement_at_with(
         other => {
             return Err(format!(
                 "no built-in flexible `{other}` at arbitrary hard points (available: lca, tie_rod, strut_rod, subframe, biw, rear_axle); set model = \"rigid\""
-            ));
+            )
+            .into());
         }
     };
-    reduce_built(&comp, table, n_modes)
+    Ok(reduce_built(&comp, table, n_modes)?)
 }
 
 /// Number of modes of each flexible body in the seed's vehicle model (Table 2.1).

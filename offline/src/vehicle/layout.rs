@@ -25,14 +25,14 @@ use super::config::{
 use super::structure::{
     Element, Material, Row, Structure, StructureError, bushing_axes, mirror_superelement,
 };
-use crate::components::{Carried, LumpedMass, MassTarget};
+use crate::components::{Carried, LibraryError, LumpedMass, MassTarget};
 use crate::superelement::Superelement;
 
 /// Supplies Craig-Bampton superelements for components marked `model = "flexible"`.
 pub trait ComponentLibrary {
     /// A superelement for the LEFT-side component `kind` ("lca", "subframe", ...) with
     /// boundary nodes at the given named hard points (vehicle frame, m).
-    fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, String>;
+    fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, LibraryError>;
 }
 
 /// What the layout asks of the component library.
@@ -58,7 +58,7 @@ pub struct ComponentRequest<'a> {
 pub struct BuiltinComponents;
 
 impl ComponentLibrary for BuiltinComponents {
-    fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, String> {
+    fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, LibraryError> {
         crate::components::superelement_at_with(
             request.kind,
             &request.hard_points,
@@ -78,11 +78,11 @@ impl ComponentLibrary for BuiltinComponents {
 pub struct RigidOnly;
 
 impl ComponentLibrary for RigidOnly {
-    fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, String> {
-        Err(format!(
+    fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, LibraryError> {
+        Err(LibraryError::Other(format!(
             "no flexible `{}` component is available in this build; set model = \"rigid\"",
             request.kind
-        ))
+        )))
     }
 }
 
@@ -93,7 +93,56 @@ pub enum LayoutError {
     Component { field: String, message: String },
     #[error(transparent)]
     Structure(#[from] StructureError),
+    #[error(transparent)]
+    MassBelowStructure(#[from] MassBelowStructure),
 }
+
+/// A flexible part must weigh what the config says (the BiW, subframe and twist-beam axle
+/// carry the difference to their FE structure as distributed mass), but its FE structure
+/// alone is heavier: the config's mass is below the part as built.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MassBelowStructure {
+    /// The config's part (`body`, `subframe`, `rear.arm`); its `mass_kg` is what to change.
+    pub part_field: String,
+    /// The FE component ("subframe", "body-in-white", "rear axle").
+    pub component: &'static str,
+    /// `{part_field}.mass_kg` (kg).
+    pub config_kg: f64,
+    /// What the whole FE component must weigh: `config_kg`, or both arms for the axle (kg).
+    pub target_kg: f64,
+    /// The FE component's own mass, wheel ends included (kg).
+    pub structure_kg: f64,
+    /// Of which the rear axle's two lumped wheel ends (kg; 0 for the others).
+    pub wheel_ends_kg: f64,
+}
+
+impl std::fmt::Display for MassBelowStructure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let field = format!("{}.mass_kg", self.part_field);
+        let model = format!("{}.model", self.part_field);
+        if self.wheel_ends_kg > 0.0 {
+            write!(
+                f,
+                "{field} {:.1} kg (both arms: {:.1} kg) is below the FE {}'s own {:.1} kg ({:.1} kg of steel and two wheel ends of rear.wheel_end_mass_kg {:.1} kg); raise {field} above {:.1} kg, lower rear.wheel_end_mass_kg, or set {model} = \"rigid\"",
+                self.config_kg,
+                self.target_kg,
+                self.component,
+                self.structure_kg,
+                self.structure_kg - self.wheel_ends_kg,
+                0.5 * self.wheel_ends_kg,
+                self.config_kg * self.structure_kg / self.target_kg,
+            )
+        } else {
+            write!(
+                f,
+                "{field} {:.1} kg is below the FE {}'s own steel {:.1} kg (the flexible part carries the difference as distributed mass); raise {field} above {:.1} kg or set {model} = \"rigid\"",
+                self.config_kg, self.component, self.structure_kg, self.structure_kg,
+            )
+        }
+    }
+}
+
+impl std::error::Error for MassBelowStructure {}
 
 /// Kind of an output point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -285,11 +334,24 @@ impl Builder<'_> {
                             wheel_end: carried.wheel_end,
                             beam_torsion_nmprad: carried.beam_torsion_nmprad,
                         };
-                        let se = self.lib.superelement(&req).map_err(|message| {
-                            LayoutError::Component {
+                        let se = self.lib.superelement(&req).map_err(|e| match e {
+                            LibraryError::StructureHeavier {
+                                component,
+                                structure_kg,
+                                wheel_ends_kg,
+                                target_kg,
+                            } => LayoutError::MassBelowStructure(MassBelowStructure {
+                                part_field: field.to_string(),
+                                component,
+                                config_kg: cfg.mass_kg,
+                                target_kg,
+                                structure_kg,
+                                wheel_ends_kg,
+                            }),
+                            LibraryError::Other(message) => LayoutError::Component {
                                 field: format!("{field}.model"),
                                 message,
-                            }
+                            },
                         })?;
                         self.cache.insert(field.to_string(), se.clone());
                         se

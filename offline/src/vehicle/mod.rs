@@ -24,8 +24,8 @@ use rt_core::model as rtm;
 
 pub use config::{ConfigError, DEFAULT_TOML, VehicleConfig};
 pub use layout::{
-    BuiltinComponents, ComponentLibrary, ComponentRequest, Layout, LayoutError, PointKind,
-    RigidOnly,
+    BuiltinComponents, ComponentLibrary, ComponentRequest, Layout, LayoutError, MassBelowStructure,
+    PointKind, RigidOnly,
 };
 pub use modes::{Modes, ModesError};
 
@@ -124,11 +124,16 @@ impl Built {
 }
 
 /// Ride frequencies (Hz, ascending) of a model file's car standing on its tires: the modal
-/// stiffness `diag(ω²)` plus each wheel's linear vertical tire stiffness on its wheel-centre
-/// Z row (vertical motion of the centre and the contact point agree). Surge, sway and yaw
-/// stay rigid (0 Hz): a vertical tire spring does not hold them. `None` above `max_modes`
-/// modes (a dense eigenproblem of that size is the build's job, not an info query's).
+/// stiffness `diag(ω²)` plus each wheel's linear tire springs on its mode-shape rows, the
+/// springs the build stood the car on ([`rtm::ContactSprings`]: vertical and lateral at the
+/// contact point, longitudinal at the wheel centre; without them the vertical stiffness on
+/// the wheel centre's Z row, and surge, sway and yaw stay rigid at 0 Hz). `vpg model build`
+/// and `vpg model info` both report this list, so they agree; it differs from the full
+/// assembly's [`Built::on_tire_modes`] only by the modes the file leaves out above its
+/// cut-off. `None` above `max_modes` modes (a dense eigenproblem of that size is the build's
+/// job, not an info query's).
 pub fn on_tire_frequencies(model: &rtm::Model, max_modes: usize) -> Option<Vec<f64>> {
+    use rtm::Direction::{X, Y, Z};
     let n = model.n_modes();
     if n > max_modes {
         return None;
@@ -139,11 +144,25 @@ pub fn on_tire_frequencies(model: &rtm::Model, max_modes: usize) -> Option<Vec<f
         k[(j, j)] = w * w;
     }
     for w in &model.wheels {
-        let row = model.attachments.get(w.centre)?.row(rtm::Direction::Z, n)?;
         let kz = w.tire.vertical_stiffness_npm;
-        for i in 0..n {
-            for j in 0..n {
-                k[(i, j)] += kz * row[i] * row[j];
+        let centre = model.attachments.get(w.centre)?;
+        let springs = match &w.contact_springs {
+            Some(c) => {
+                let contact = model.attachments.get(c.contact)?;
+                vec![
+                    (centre, X, c.longitudinal_stiffness_npm),
+                    (contact, Y, c.lateral_stiffness_npm),
+                    (contact, Z, kz),
+                ]
+            }
+            None => vec![(centre, Z, kz)],
+        };
+        for (a, dir, ks) in springs {
+            let row = a.row(dir, n)?;
+            for i in 0..n {
+                for j in 0..n {
+                    k[(i, j)] += ks * row[i] * row[j];
+                }
             }
         }
     }
@@ -394,6 +413,13 @@ fn to_model(cfg: &VehicleConfig, b: &Built, tire: &rtm::TireParams) -> rtm::Mode
                 y_m: c.position_m[1],
                 static_load_n: load,
                 tire: *tire,
+                // The springs of `Layout::tire_springs`: the contact point's attachment is
+                // the layout point of the same index.
+                contact_springs: Some(rtm::ContactSprings {
+                    contact: w.contact,
+                    longitudinal_stiffness_npm: cfg.tire_contact.longitudinal_stiffness_npm,
+                    lateral_stiffness_npm: cfg.tire_contact.lateral_stiffness_npm,
+                }),
             }
         })
         .collect();

@@ -279,6 +279,16 @@ fn model_rows_reproduce_on_tire_modes() {
         checked += 1;
     }
     assert!(checked >= 10, "only {checked} modes below 30 Hz");
+    // `on_tire_frequencies` (what `vpg model build` and `info` print) is this computation.
+    let fi = on_tire_frequencies(m, 1000).unwrap();
+    for i in 0..n {
+        let f = reduced.frequency_hz(i);
+        assert!(
+            (fi[i] - f).abs() <= 1e-9 * f.max(1.0),
+            "mode {i}: {} vs {f}",
+            fi[i]
+        );
+    }
 }
 
 #[test]
@@ -657,7 +667,10 @@ fn flexible_component_map_recovers_component_coordinates() {
     // nodes at the LCA hard points: three nodes, rigidly tied, plus one interior mode.
     struct Lib;
     impl ComponentLibrary for Lib {
-        fn superelement(&self, req: &ComponentRequest<'_>) -> Result<Superelement, String> {
+        fn superelement(
+            &self,
+            req: &ComponentRequest<'_>,
+        ) -> Result<Superelement, crate::components::LibraryError> {
             assert_eq!(req.kind, "lca");
             Ok(three_node_lca(&req.hard_points))
         }
@@ -780,44 +793,61 @@ fn three_node_lca(hard: &[(&'static str, [f64; 3])]) -> Superelement {
     }
 }
 
+/// `vpg model info`'s ride frequencies from the model file alone are the build's: the
+/// file's modes with the same tire springs the build stood the car on (vertical and lateral
+/// at the contact point, longitudinal at the wheel centre). Against the full assembly on
+/// those springs they differ only by the modes left out above the 400 Hz cut-off.
 #[test]
 fn on_tire_frequencies_from_the_model_file() {
     let b = default_built();
     let f = on_tire_frequencies(&b.model, 1000).unwrap();
-    // Vertical tire springs leave surge, sway and yaw free.
-    assert_eq!(f.iter().filter(|&&x| x == 0.0).count(), 3, "{:?}", &f[..8]);
-    // The full assembly with the same vertical tire springs (no in-plane contact
-    // stiffness) has the same ride modes; mode truncation at 400 Hz costs < 1 %.
-    let mut k = b.stiffness_free.clone();
-    for e in b
-        .layout
-        .tire_springs
-        .iter()
-        .filter(|e| e.name.ends_with(".kz"))
-    {
-        for &(i, ci) in &e.row.0 {
-            for &(j, cj) in &e.row.0 {
-                k[(i, j)] += e.k * ci * cj;
-            }
-        }
+    // Every wheel carries its contact springs, so the car is held in all six directions.
+    for w in &b.model.wheels {
+        let c = w.contact_springs.unwrap();
+        assert_eq!(
+            b.model.attachments[c.contact].name,
+            format!("tire_contact_{}", w.name)
+        );
+        assert_eq!(c.longitudinal_stiffness_npm, 250e3);
+        assert_eq!(c.lateral_stiffness_npm, 150e3);
     }
-    let full = modes::solve_modes(&k, &b.mass, 1e-2)
-        .unwrap()
-        .frequencies_hz();
+    assert_eq!(f.iter().filter(|&&x| x == 0.0).count(), 0, "{:?}", &f[..8]);
+    let full = b.on_tire_modes().unwrap().frequencies_hz();
     let mut checked = 0;
     for (x, y) in f.iter().zip(&full) {
         if *y > 30.0 {
             break;
         }
-        if *y == 0.0 {
-            assert_eq!(*x, 0.0);
-            continue;
-        }
-        assert!((x / y - 1.0).abs() < 0.01, "{x} vs {y}");
+        assert!((x / y - 1.0).abs() < 2e-4, "{x} vs {y}");
         checked += 1;
     }
-    assert!(checked >= 8);
+    eprintln!(
+        "model file {:?}\nassembly   {:?}",
+        &f[..checked],
+        &full[..checked]
+    );
+    assert!(checked >= 10);
+    // The wheel hops (10–16 Hz) are the assembly's within 5·10⁻⁵: the rear hop used to read
+    // 15.97 Hz from the file (vertical springs only) against the build's 15.09 Hz.
+    let hops: Vec<(f64, f64)> = f
+        .iter()
+        .zip(&full)
+        .filter(|(_, y)| (10.0..16.0).contains(*y))
+        .map(|(x, y)| (*x, *y))
+        .collect();
+    assert_eq!(hops.len(), 4, "{hops:?}");
+    for (x, y) in hops {
+        assert!((x / y - 1.0).abs() < 5e-5, "{x} vs {y}");
+    }
     assert!(on_tire_frequencies(&b.model, 10).is_none());
+    // Without contact springs (a model of the old kind): vertical springs at the wheel
+    // centres only, surge, sway and yaw free.
+    let mut m = b.model.clone();
+    for w in &mut m.wheels {
+        w.contact_springs = None;
+    }
+    let f = on_tire_frequencies(&m, 1000).unwrap();
+    assert_eq!(f.iter().filter(|&&x| x == 0.0).count(), 3, "{:?}", &f[..8]);
 }
 
 /// The default car's flexible LCAs (the built-in FE solid, coarse mesh), reduced and
@@ -1225,4 +1255,69 @@ fn flexible_twist_beam_axle_is_the_rigid_axle() {
         assert!((k / kr - 1.0).abs() < 0.02, "{what}: {k} vs {kr}");
     }
     assert!(rate(&cr, -1.0) > 1.5 * rate(&cr, 1.0));
+}
+
+/// A flexible BiW, subframe or axle whose config mass is below its own FE structure's is
+/// refused with the numbers and what to change (the flexible part carries the difference
+/// between the two as distributed mass, so it cannot be negative).
+#[test]
+fn config_mass_below_the_fe_structure_is_refused_with_the_numbers() {
+    let flex = full_flex_toml(40, 20, 20);
+    let cases = [
+        ("body", "mass_kg = 1260.0", "mass_kg = 150.0", 150.0, 0.0),
+        ("subframe", "mass_kg = 28.0", "mass_kg = 18.9", 18.9, 0.0),
+        ("rear.arm", "mass_kg = 39.5", "mass_kg = 30.0", 30.0, 54.0),
+    ];
+    for (part, from, to, config_kg, wheel_ends_kg) in cases {
+        assert_eq!(flex.matches(from).count(), 1, "{from}");
+        let t = flex.replace(from, to);
+        let cfg = VehicleConfig::from_toml(&t, "light.toml").unwrap();
+        let e = build(&cfg, &BuiltinComponents, "light.toml").unwrap_err();
+        let msg = e.to_string();
+        eprintln!("{msg}");
+        let BuildError::Layout {
+            error: LayoutError::MassBelowStructure(m),
+            ..
+        } = &e
+        else {
+            panic!("{part}: {e:?}")
+        };
+        assert_eq!(m.part_field, part);
+        assert_eq!(m.config_kg, config_kg);
+        assert_eq!(m.wheel_ends_kg, wheel_ends_kg);
+        let per_side = if part == "rear.arm" { 2.0 } else { 1.0 };
+        assert_eq!(m.target_kg, per_side * config_kg);
+        assert!(m.structure_kg > m.target_kg, "{m:?}");
+        let field = format!("{part}.mass_kg");
+        assert!(msg.starts_with("light.toml: "), "{msg}");
+        assert!(
+            msg.contains(&format!("{field} {config_kg:.1} kg")) && msg.contains("raise"),
+            "{msg}"
+        );
+        assert!(msg.contains(&format!("{part}.model = \"rigid\"")), "{msg}");
+    }
+    // The numbers: the subframe's steel and the axle's steel plus wheel ends as the FE
+    // library builds them (coarse meshes here), the body's frame with its panels.
+    let t = flex.replace("mass_kg = 28.0", "mass_kg = 18.9");
+    let e = build(
+        &VehicleConfig::from_toml(&t, "light.toml").unwrap(),
+        &BuiltinComponents,
+        "light.toml",
+    )
+    .unwrap_err();
+    let BuildError::Layout {
+        error: LayoutError::MassBelowStructure(m),
+        ..
+    } = &e
+    else {
+        panic!()
+    };
+    assert!((20.0..27.0).contains(&m.structure_kg), "{m:?}");
+    assert!(
+        e.to_string().contains(&format!(
+            "subframe.mass_kg 18.9 kg is below the FE subframe's own steel {:.1} kg",
+            m.structure_kg
+        )),
+        "{e}"
+    );
 }

@@ -89,10 +89,10 @@ fn build(a: BuildArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::Failed(format!("{source}: {e}")))?;
     write_atomic(&a.output, &bytes)?;
     let m = &built.model;
-    let ride = built.on_tire_modes().ok().map(|modes| {
-        modes
-            .frequencies_hz()
-            .into_iter()
+    // The same computation `vpg model info` makes on this file (the model's modes and its
+    // tire springs), so both report the same ride frequencies.
+    let ride = vehicle::on_tire_frequencies(m, usize::MAX).map(|f| {
+        f.into_iter()
             .take_while(|&f| f <= 30.0)
             .collect::<Vec<f64>>()
     });
@@ -219,10 +219,7 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
             .filter(|&&f| f > 0.0 && f <= 30.0)
             .map(|f| format!("{f:.2}"))
             .collect();
-        println!(
-            "  on its tires (Hz, vertical tire stiffness): {}",
-            r.join(" ")
-        );
+        println!("  on its tires (Hz, linear tire springs): {}", r.join(" "));
     }
     for w in &m.wheels {
         println!("  wheel {}: static load {:.0} N", w.name, w.static_load_n);
