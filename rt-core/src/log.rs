@@ -610,20 +610,9 @@ impl ParsedLog {
         let mut dropped = 0u64;
         let mut events = 0;
         let mut footer = None;
-        let mut cur_cycle = u64::MAX;
-        let mut have = 0usize;
+        complete_cycles(&self.records, nch, channel_chunk, |_, _| records += 1);
         for r in &self.records {
             match r {
-                Record::Channels { cycle, vals, .. } => {
-                    if *cycle != cur_cycle {
-                        cur_cycle = *cycle;
-                        have = 0;
-                    }
-                    have += vals.len();
-                    if have == nch {
-                        records += 1;
-                    }
-                }
                 Record::Dropped { total } => dropped = dropped.max(*total),
                 Record::Event { .. } => events += 1,
                 Record::Footer {
@@ -700,85 +689,115 @@ impl ParsedLog {
         if n == 0 {
             return out;
         }
-        // The chunks of a cycle are consecutive modal records with its number (other record
-        // kinds may sit between them). A chunk that does not fit in 0..n is ignored.
-        let fits = |o: usize, v: &[f32]| o.checked_add(v.len()).is_some_and(|e| e <= n);
-        let chunks: Vec<(u64, usize, &[f32])> = self
-            .records
-            .iter()
-            .filter_map(|r| match r {
-                Record::Modal {
-                    cycle,
-                    offset,
-                    vals,
-                } => Some((*cycle, *offset as usize, vals.as_slice())),
-                _ => None,
-            })
-            .collect();
-        let mut i = 0;
-        while i < chunks.len() {
-            let cycle = chunks[i].0;
-            let mut end = i;
-            let mut got = 0usize;
-            while end < chunks.len() && chunks[end].0 == cycle {
-                let (_, o, v) = chunks[end];
-                if fits(o, v) {
-                    got += v.len();
-                }
-                end += 1;
-            }
-            if got == n {
-                // n values of this cycle are in the file: now it is safe to make room.
-                let base = out.q.len();
-                out.q.resize(base + n, f32::NAN);
-                for &(_, o, v) in &chunks[i..end] {
-                    if fits(o, v) {
-                        out.q[base + o..base + o + v.len()].copy_from_slice(v);
-                    }
-                }
-                out.cycles.push(cycle);
-            }
-            i = end;
-        }
+        complete_cycles(&self.records, n, modal_chunk, |cycle, range| {
+            // n values of this cycle are in the file: now it is safe to make room.
+            let base = out.q.len();
+            out.q.resize(base + n, f32::NAN);
+            fill(&self.records[range], n, modal_chunk, &mut out.q[base..]);
+            out.cycles.push(cycle);
+        });
         out
     }
 
     /// Complete cycles as rows: `(cycle, channel values)`; cycles with a dropped chunk
-    /// are left out.
+    /// are left out. A row is made only for a cycle whose chunks hold every channel.
     pub fn rows(&self) -> Vec<(u64, Vec<f64>)> {
         let nch = self.header.channels.len();
         let mut out: Vec<(u64, Vec<f64>)> = Vec::new();
-        let mut cur: Option<(u64, Vec<f64>, usize)> = None;
-        for r in &self.records {
-            if let Record::Channels {
-                cycle,
-                offset,
-                vals,
-            } = r
-            {
-                if cur.as_ref().map(|c| c.0) != Some(*cycle) {
-                    if let Some((c, v, got)) = cur.take()
-                        && got == nch
-                    {
-                        out.push((c, v));
-                    }
-                    cur = Some((*cycle, alloc::vec![f64::NAN; nch], 0));
+        complete_cycles(&self.records, nch, channel_chunk, |cycle, range| {
+            let mut v = alloc::vec![f64::NAN; nch];
+            fill(&self.records[range], nch, channel_chunk, &mut v);
+            out.push((cycle, v));
+        });
+        out
+    }
+}
+
+/// A chunk of one cycle's values: `(cycle, offset, values)`.
+type Chunk<'a, T> = Option<(u64, usize, &'a [T])>;
+
+fn channel_chunk(r: &Record) -> Chunk<'_, f64> {
+    match r {
+        Record::Channels {
+            cycle,
+            offset,
+            vals,
+        } => Some((*cycle, *offset as usize, vals)),
+        _ => None,
+    }
+}
+
+fn modal_chunk(r: &Record) -> Chunk<'_, f32> {
+    match r {
+        Record::Modal {
+            cycle,
+            offset,
+            vals,
+        } => Some((*cycle, *offset as usize, vals)),
+        _ => None,
+    }
+}
+
+fn chunk_fits(offset: usize, len: usize, n: usize) -> bool {
+    offset.checked_add(len).is_some_and(|e| e <= n)
+}
+
+/// The one rule for "this cycle was logged completely", shared by [`ParsedLog::summary`],
+/// [`ParsedLog::rows`] and [`ParsedLog::modal_rows`]: the chunks of a cycle are consecutive
+/// chunk records with its number (records of other kinds may sit between them); chunks that
+/// do not fit in `0..n` are ignored, and the cycle is complete when the rest add up to
+/// exactly `n` values. Calls `each(cycle, range of its records)` per complete cycle, without
+/// allocating.
+fn complete_cycles<'a, T: 'a>(
+    records: &'a [Record],
+    n: usize,
+    chunk: fn(&'a Record) -> Chunk<'a, T>,
+    mut each: impl FnMut(u64, core::ops::Range<usize>),
+) {
+    // (cycle, first record, one past its last record, values that fit)
+    let mut cur: Option<(u64, usize, usize, usize)> = None;
+    for (i, r) in records.iter().enumerate() {
+        let Some((cycle, o, v)) = chunk(r) else {
+            continue;
+        };
+        let got = if chunk_fits(o, v.len(), n) {
+            v.len()
+        } else {
+            0
+        };
+        match &mut cur {
+            Some((c, _, end, have)) if *c == cycle => {
+                *end = i + 1;
+                *have += got;
+            }
+            _ => {
+                if let Some((c, start, end, have)) = cur.take()
+                    && have == n
+                {
+                    each(c, start..end);
                 }
-                if let Some((_, v, got)) = cur.as_mut() {
-                    let o = *offset as usize;
-                    if o + vals.len() <= nch {
-                        v[o..o + vals.len()].copy_from_slice(vals);
-                        *got += vals.len();
-                    }
-                }
+                cur = Some((cycle, i, i + 1, got));
             }
         }
-        if let Some((c, v, got)) = cur
-            && got == nch
-        {
-            out.push((c, v));
+    }
+    if let Some((c, start, end, have)) = cur
+        && have == n
+    {
+        each(c, start..end);
+    }
+}
+
+/// Copies the fitting chunks of `records` (one complete cycle) into `row` (`n` values).
+fn fill<'a, T: Copy + 'a>(
+    records: &'a [Record],
+    n: usize,
+    chunk: fn(&'a Record) -> Chunk<'a, T>,
+    row: &mut [T],
+) {
+    for (_, o, v) in records.iter().filter_map(chunk) {
+        if chunk_fits(o, v.len(), n) {
+            row[o..o + v.len()].copy_from_slice(v);
         }
-        out
     }
 }
 

@@ -525,7 +525,23 @@ impl Model {
                 return inv(name.into(), format!("finite and > 0 expected, got {x}"));
             }
         }
+        // Lengths: finite (a NaN here reaches every geometric quantity derived from them; the
+        // first of these was found by fuzzing the model reader, as a NaN attachment position).
+        for (name, x) in [
+            ("vehicle.wheelbase_m", v.wheelbase_m),
+            ("vehicle.track_m", v.track_m),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return inv(name.into(), format!("finite and ≥ 0 expected, got {x}"));
+            }
+        }
         for (i, a) in self.attachments.iter().enumerate() {
+            if let Some(k) = a.position_m.iter().position(|x| !x.is_finite()) {
+                return inv(
+                    format!("attachments[{i}] ({}).position_m[{k}]", a.name),
+                    format!("finite expected, got {}", a.position_m[k]),
+                );
+            }
             if a.shape.len() != a.directions.len() * n {
                 return inv(
                     format!("attachments[{i}] ({}).shape", a.name),
@@ -565,6 +581,12 @@ impl Model {
                 w.centre,
                 &[Direction::X, Direction::Z],
             )?;
+            if !(w.x_m.is_finite() && w.y_m.is_finite()) {
+                return inv(
+                    format!("wheels[{i}] ({}).x_m/y_m", w.name),
+                    format!("finite expected, got ({}, {})", w.x_m, w.y_m),
+                );
+            }
             if !(w.static_load_n.is_finite() && w.static_load_n >= 0.0) {
                 return inv(
                     format!("wheels[{i}].static_load_n"),
@@ -613,6 +635,12 @@ impl Model {
                 return inv(
                     format!("dampers[{i}] ({}).velocity_mps", d.name),
                     "finite, strictly ascending velocities expected".into(),
+                );
+            }
+            if !d.static_force_n.is_finite() {
+                return inv(
+                    format!("dampers[{i}] ({}).static_force_n", d.name),
+                    format!("finite expected, got {}", d.static_force_n),
                 );
             }
             unit_axis(&d.axis).map_err(|r| ModelError::Invalid {
@@ -690,6 +718,28 @@ impl Model {
             if let Some(k) = c.map.iter().position(|x| !x.is_finite()) {
                 return inv(
                     format!("components[{i}] ({}).map[{k}]", c.name),
+                    "not finite".into(),
+                );
+            }
+            if let Some(k) = c
+                .frequencies_hz
+                .iter()
+                .position(|x| !(x.is_finite() && *x >= 0.0))
+            {
+                return inv(
+                    format!("components[{i}] ({}).frequencies_hz[{k}]", c.name),
+                    format!("finite and ≥ 0 expected, got {}", c.frequencies_hz[k]),
+                );
+            }
+            if let Some(k) = c.nodes_m.iter().position(|x| !x.is_finite()) {
+                return inv(
+                    format!("components[{i}] ({}).nodes_m[{k}]", c.name),
+                    "not finite".into(),
+                );
+            }
+            if let Some(k) = c.stress_shapes.iter().position(|x| !x.is_finite()) {
+                return inv(
+                    format!("components[{i}] ({}).stress_shapes[{k}]", c.name),
                     "not finite".into(),
                 );
             }

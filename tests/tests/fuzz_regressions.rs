@@ -530,4 +530,17 @@ fn regression_inputs_name_the_field_they_break() {
     });
     assert!(has_nan, "the input holds a NaN channel value");
     assert!(nan_rows <= 1);
+    // A channel chunk beyond the header's channels, then the rest of that cycle: summary and
+    // rows agree on which cycles are complete (they once counted chunks differently).
+    let p = parse(&read("runlog/chunk_outside_channels.vpglog")).unwrap();
+    assert_eq!(p.rows().len() as u64, p.summary().records);
+
+    // Fixed-width fields are cut by byte: a multi-byte character is refused where it is.
+    let e = op4("op4/non_ascii_in_field.op4");
+    assert!(e.contains("byte offset") && e.contains("not ASCII"), "{e}");
+    // Every number of a model is checked at load, attachment positions included.
+    let e = rt_core::model::Model::decode(&read("model/nan_attachment_position.vpgm"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("position_m["), "{e}");
 }

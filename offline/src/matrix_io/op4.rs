@@ -299,11 +299,15 @@ fn read_ascii_numbers(
 }
 
 fn parse_ascii(bytes: &[u8], label: &str) -> Result<Vec<Op4Matrix>, MatrixIoError> {
-    let text = std::str::from_utf8(bytes).map_err(|e| MatrixIoError::Offset {
-        path: label.into(),
-        offset: e.valid_up_to(),
-        msg: "not ASCII text and not a binary OP4 file".into(),
-    })?;
+    // Fixed-width fields are cut by byte column: a multi-byte character would straddle one.
+    if let Some(offset) = bytes.iter().position(|b| !b.is_ascii()) {
+        return Err(MatrixIoError::Offset {
+            path: label.into(),
+            offset,
+            msg: "not ASCII text and not a binary OP4 file".into(),
+        });
+    }
+    let text = std::str::from_utf8(bytes).expect("ASCII is UTF-8");
     let mut l = Lines {
         lines: text.lines().collect(),
         next: 0,
