@@ -538,9 +538,22 @@ fn regression_inputs_name_the_field_they_break() {
     // Fixed-width fields are cut by byte: a multi-byte character is refused where it is.
     let e = op4("op4/non_ascii_in_field.op4");
     assert!(e.contains("byte offset") && e.contains("not ASCII"), "{e}");
-    // Every number of a model is checked at load, attachment positions included.
-    let e = rt_core::model::Model::decode(&read("model/nan_attachment_position.vpgm"))
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("position_m["), "{e}");
+    // Every number of a model is checked at load, attachment positions included. The inputs
+    // are of this build's model format (a format change must rewrite them, or they would
+    // only test the version check).
+    for (file, field) in [
+        ("model/nan_attachment_position.vpgm", ").position_m[1]"),
+        ("model/nan_magic_formula_e.vpgm", ".tire.mf.e"),
+    ] {
+        let bytes = read(file);
+        assert_eq!(
+            bytes[8..12],
+            rt_core::model::FORMAT_VERSION.to_le_bytes(),
+            "{file}: rewrite it for this model format"
+        );
+        let e = rt_core::model::Model::decode(&bytes)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(field) && e.contains("NaN"), "{file}: {e}");
+    }
 }
