@@ -639,7 +639,7 @@ mod tests {
     }
     const GOLDEN_POINT: u32 = 0xff1b_16bd;
     const GOLDEN_RING: u32 = 0xfeaa_1bf0;
-    const GOLDEN_FLEX: u32 = 0x5703_1fe9;
+    const GOLDEN_FLEX: u32 = 0xbe4e_f4af;
 
     /// The safety supervisor's events reach the log as Event records with their cycles,
     /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the

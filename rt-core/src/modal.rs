@@ -109,6 +109,29 @@ impl ModalStepper {
         self.h_s
     }
 
+    /// The mean rate of the coordinate `g·q` over the coming step (its change over the step
+    /// divided by `h`) when the generalized forces `f` are held: the exact response, with no
+    /// force beyond `f`.
+    #[inline]
+    pub fn mean_rate(&self, g: &[f64], q: &[f64], qd: &[f64], f: &[f64]) -> f64 {
+        let n = self.a11.len();
+        let (g, q, qd, f) = (&g[..n], &q[..n], &qd[..n], &f[..n]);
+        let mut dx = 0.0;
+        for j in 0..n {
+            dx += g[j] * ((self.a11[j] - 1.0) * q[j] + self.a12[j] * qd[j] + self.b1[j] * f[j]);
+        }
+        dx / self.h_s
+    }
+
+    /// How much a force `F` held over one step on the coordinate `g·q` (generalized forces
+    /// `F·g`) adds to that coordinate's mean rate over the step: `Σ g_j² b1_j / h` (m/s per N).
+    /// Non-negative (`b1 = (1 − a11)/ω² ≥ 0`); `h/(2m)` for a free mass `m`.
+    pub fn mean_rate_compliance(&self, g: &[f64]) -> f64 {
+        let n = self.a11.len();
+        let g = &g[..n];
+        (0..n).map(|j| g[j] * g[j] * self.b1[j]).sum::<f64>() / self.h_s
+    }
+
     /// One exact step of every mode with generalized forces `f` held over the step.
     #[inline]
     pub fn step(&self, q: &mut [f64], qd: &mut [f64], f: &[f64]) {

@@ -12,6 +12,17 @@
 //! stiffness seen by a mode: 318 Hz at 1 ms. Stiffer element dynamics (the tire belts) are
 //! sub-stepped inside the tire models.
 //!
+//! Dampers are the exception: their force is taken at the stroke rate it produces, the mean
+//! rate over the step of the exact modal response to the held forces including the damper's
+//! own, `F = T(v̄_free − c·F)` with `c` the step's stroke-rate compliance
+//! ([`ModalStepper::mean_rate_compliance`]), solved exactly on the piecewise-linear table.
+//! The work the damper does over the step is then `−F·v̄·h ≤ 0` for any passive table,
+//! so a damper can only take energy out whatever its rate and the modes it acts on. A force
+//! from the start-of-step rate is unstable where `c_d·sin(ωh)/(ω·m) > 1 + cos(ωh)` for a
+//! mode of effective mass `m` at the damper (e.g. a 1 kg piston rod on its top mount at 250 Hz
+//! with a 3 kN·s/m damper: the thesis-scale car blew up within 20 cycles), and for any
+//! damping where `sin(ωh) < 0` (500–1000 Hz at 1 ms) beyond the modal damping's margin.
+//!
 //! ## State
 //! Modal coordinates are deviations from static equilibrium; the element forces passed to
 //! the modes are deviations from their static preloads. At start the plant solves the
@@ -144,6 +155,10 @@ impl TwoPoint {
 #[derive(Clone, Debug)]
 struct DamperEl {
     geo: TwoPoint,
+    /// The stroke in modal coordinates (`stroke = g·q`), `n` entries.
+    g: Vec<f64>,
+    /// Stroke-rate compliance over one step (m/s per N), see [`ModalStepper::mean_rate_compliance`].
+    compliance: f64,
     v: Vec<f64>,
     f: Vec<f64>,
     force_n: f64,
@@ -268,6 +283,8 @@ impl Plant {
         for d in &model.dampers {
             dampers.push(DamperEl {
                 geo: two_point(d.a, d.b, d.axis, &mut rows),
+                g: Vec::new(),
+                compliance: 0.0,
                 v: d.velocity_mps.clone(),
                 f: d.force_n.clone(),
                 force_n: 0.0,
@@ -310,6 +327,17 @@ impl Plant {
             }),
             DT_S,
         );
+        for d in dampers.iter_mut() {
+            let mut g = vec![0.0; n];
+            for k in 0..3 {
+                let (ra, rb) = (d.geo.rows_a[k], d.geo.rows_b[k]);
+                for (j, gj) in g.iter_mut().enumerate() {
+                    *gj += d.geo.axis[k] * (rows[ra * n + j] - rows[rb * n + j]);
+                }
+            }
+            d.compliance = stepper.mean_rate_compliance(&g);
+            d.g = g;
+        }
         let mut p = Self {
             n,
             stepper,
@@ -477,27 +505,6 @@ impl Plant {
             let tr = TreadRoad::new(road, rim.v_m, w.width_m, w.lines);
             w.pan_m = w.cam.at(&|u| tr.height_m(u), rim.u_m).height_m;
         }
-        // Dampers: table force, or the specimen's measured force in the loop.
-        for (di, d) in self.dampers.iter_mut().enumerate() {
-            let (s, sd) = d.geo.stroke(&self.y, &self.yd);
-            d.stroke_m = s;
-            d.stroke_rate_mps = sd;
-            let mut force = table(&d.v, &d.f, sd);
-            for (c, role) in self.channels.iter().enumerate() {
-                if let ChannelRole::DamperStroke {
-                    damper,
-                    force_feedback: true,
-                } = *role
-                    && damper == di
-                    && c < feedback.n
-                {
-                    force = feedback.ch[c].force_n;
-                }
-            }
-            d.force_n = force;
-            // The damper resists extension: on the ends it pulls them together.
-            d.geo.apply(-force, &mut self.row_f);
-        }
         for st in self.stops.iter_mut() {
             let (s, _) = st.geo.stroke(&self.y, &self.yd);
             let pen = match st.kind {
@@ -525,6 +532,36 @@ impl Plant {
                 for j in 0..n {
                     self.f[j] += fr * row[j];
                 }
+            }
+        }
+        // Dampers, after every other force is known: the table force at the mean stroke rate
+        // it leaves over the step (see the module docs), or the specimen's measured force in
+        // the loop. One pass in order: a damper sees the forces of those before it.
+        for (di, d) in self.dampers.iter_mut().enumerate() {
+            let (s, _) = d.geo.stroke(&self.y, &self.yd);
+            let v_free = self.stepper.mean_rate(&d.g, &self.q, &self.qd, &self.f);
+            let mut measured = None;
+            for (c, role) in self.channels.iter().enumerate() {
+                if let ChannelRole::DamperStroke {
+                    damper,
+                    force_feedback: true,
+                } = *role
+                    && damper == di
+                    && c < feedback.n
+                {
+                    measured = Some(feedback.ch[c].force_n);
+                }
+            }
+            let force = match measured {
+                Some(f) => f,
+                None => table_implicit(&d.v, &d.f, v_free, d.compliance),
+            };
+            d.stroke_m = s;
+            d.stroke_rate_mps = v_free - d.compliance * force;
+            d.force_n = force;
+            // The damper resists extension: on the ends it pulls them together.
+            for (fj, gj) in self.f.iter_mut().zip(&d.g) {
+                *fj -= force * gj;
             }
         }
         self.stepper.step(&mut self.q, &mut self.qd, &self.f);
@@ -632,6 +669,29 @@ impl Plant {
 
 /// Linear interpolation in an ascending table, slope-extrapolated beyond the ends.
 #[inline]
+/// The force `F = T(v0 − c·F)` of the piecewise-linear table `T` (linear beyond its ends):
+/// the point where `v + c·T(v) = v0`, found segment by segment (exact, at most one pass
+/// over the table). A segment falling steeply enough that `1 + c·slope ≤ 0` (an active,
+/// non-physical table) has no such point; if none is found the table is read at `v0`.
+fn table_implicit(x: &[f64], y: &[f64], v0: f64, c: f64) -> f64 {
+    let n = x.len();
+    if !(c > 0.0) || n < 2 {
+        return table(x, y, v0);
+    }
+    for j in 0..n - 1 {
+        let k = (y[j + 1] - y[j]) / (x[j + 1] - x[j]);
+        let den = 1.0 + c * k;
+        if !(den > 0.0) {
+            continue;
+        }
+        let v = (v0 - c * (y[j] - k * x[j])) / den;
+        if (j == 0 || v >= x[j]) && (j == n - 2 || v <= x[j + 1]) {
+            return y[j] + k * (v - x[j]);
+        }
+    }
+    table(x, y, v0)
+}
+
 fn table(x: &[f64], y: &[f64], v: f64) -> f64 {
     let n = x.len();
     // Binary search for the segment.
@@ -837,5 +897,113 @@ mod tests {
             }
         }
         assert!(worst < 1.0, "tire force deviation {worst} N");
+    }
+
+    /// One mode (mass `m_kg` on a spring at `f_hz`, undamped) with a linear damper `c` from
+    /// its point to the ground; no tires.
+    fn mass_spring_damper(m_kg: f64, f_hz: f64, c_nspm: f64) -> Model {
+        use crate::model::{Attachment, AttachmentKind, Damper, Mode, VehicleData};
+        let s = 1.0 / m_kg.sqrt();
+        let xyz = vec![Direction::X, Direction::Y, Direction::Z];
+        let att = |name: &str, z: f64| Attachment {
+            name: name.into(),
+            kind: AttachmentKind::DamperEnd,
+            position_m: [0.0; 3],
+            directions: xyz.clone(),
+            shape: vec![0.0, 0.0, z],
+        };
+        Model {
+            name: "mass, spring, damper".into(),
+            vehicle: VehicleData {
+                mass_kg: m_kg,
+                wheelbase_m: 0.0,
+                track_m: 0.0,
+                gravity_mps2: 9.81,
+            },
+            modes: vec![Mode {
+                frequency_hz: f_hz,
+                damping_ratio: 0.0,
+            }],
+            attachments: vec![att("mass", s), att("ground", 0.0)],
+            wheels: vec![],
+            dampers: vec![Damper {
+                name: "d".into(),
+                a: 0,
+                b: 1,
+                axis: [0.0, 0.0, 1.0],
+                velocity_mps: vec![-1.0, 0.0, 1.0],
+                force_n: vec![-c_nspm, 0.0, c_nspm],
+                static_force_n: 0.0,
+            }],
+            stops: vec![],
+            rig_points: vec![],
+            components: vec![],
+        }
+    }
+
+    /// Runs `steps` from 1 mm at rest; returns the displacement (m) after each step and the
+    /// largest energy increase over one step (J).
+    fn release(model: &Model, m_kg: f64, steps: usize) -> (Vec<f64>, f64) {
+        let z = [0.0f32; 2];
+        let road = RoadGrid::track(-1e3, 2e3, &z).unwrap();
+        let mut p = Plant::new(model, &cfg(TireKind::Point, 0.0), &road).unwrap();
+        p.state_mut().0[0] = 1e-3 * m_kg.sqrt();
+        let w = 2.0 * PI * model.modes[0].frequency_hz;
+        let energy = |p: &Plant| 0.5 * (p.qd()[0].powi(2) + (w * p.q()[0]).powi(2));
+        let (fb, mut sp) = (Feedback::new(0), Setpoints::new(0));
+        let (mut xs, mut rise) = (Vec::new(), f64::NEG_INFINITY);
+        for _ in 0..steps {
+            let e0 = energy(&p);
+            p.step(&road, &fb, &mut sp);
+            rise = rise.max(energy(&p) - e0);
+            xs.push(p.q()[0] / m_kg.sqrt());
+        }
+        (xs, rise)
+    }
+
+    /// A light mode under a heavy damper (1 kg at 250 Hz, 3 kN·s/m: a piston rod on its top
+    /// mount, ωh = 1.57): the damper only takes energy out, every step, and the motion dies
+    /// as the near-critical damping (ζ = 0.95) says. A force from the start-of-step stroke
+    /// rate diverges here: its one-step map is stable only while c·sin(ωh)/(ωm) < 1 + cos(ωh),
+    /// and that is 1.91 against 1.00 (the thesis-scale car's front dampers blew up so).
+    #[test]
+    fn a_heavy_damper_on_a_light_mode_only_takes_energy_out() {
+        let (m, f, c) = (1.0, 250.0, 3000.0);
+        let w = 2.0 * PI * f;
+        let wh = w * DT_S;
+        assert!(c * wh.sin() / (w * m) > 1.0 + wh.cos() + 0.5);
+        let (xs, rise) = release(&mass_spring_damper(m, f, c), m, 200);
+        assert!(rise <= 1e-18, "energy rose by {rise:e} J in a step");
+        // ζω = c/2m = 1500 /s: e^(−30) of the start after 20 ms.
+        assert!(xs[19].abs() < 1e-9, "{:e} m after 20 ms", xs[19]);
+        assert!(xs.iter().all(|x| x.is_finite()));
+    }
+
+    /// A resolved case (100 kg at 2 Hz, ζ = 0.2): the logarithmic decrement over ten periods
+    /// is the analytic 2πζ/√(1−ζ²) to 0.5 %, and the period is the damped one.
+    #[test]
+    fn a_damper_on_a_resolved_mode_gives_the_analytic_decay() {
+        let (m, f) = (100.0, 2.0);
+        let w = 2.0 * PI * f;
+        let zeta = 0.2;
+        let c = 2.0 * zeta * m * w;
+        let (xs, _) = release(&mass_spring_damper(m, f, c), m, 6000);
+        // Peaks of the displacement (local maxima).
+        let peaks: Vec<(usize, f64)> = (1..xs.len() - 1)
+            .filter(|&i| xs[i] > xs[i - 1] && xs[i] >= xs[i + 1] && xs[i] > 0.0)
+            .map(|i| (i, xs[i]))
+            .collect();
+        assert!(peaks.len() >= 4, "{peaks:?}");
+        let (i0, x0) = peaks[0];
+        let (i3, x3) = peaks[3];
+        let dec = (x0 / x3).ln() / 3.0;
+        let want = 2.0 * PI * zeta / (1.0 - zeta * zeta).sqrt();
+        assert!((dec / want - 1.0).abs() < 5e-3, "decrement {dec} vs {want}");
+        let period_s = (i3 - i0) as f64 * DT_S / 3.0;
+        let want_s = 1.0 / (f * (1.0 - zeta * zeta).sqrt());
+        assert!(
+            (period_s / want_s - 1.0).abs() < 2e-3,
+            "{period_s} vs {want_s}"
+        );
     }
 }
