@@ -121,6 +121,22 @@ pub fn write_ascii<W: Write>(
                 format!("OP4 matrix name {name:?} must be 1 to 8 ASCII characters without blanks"),
             ));
         }
+        // Fixed 8-character integer fields: a count that needs more digits would shift every
+        // field after it (the sparse layout writes the row count negated, one digit less).
+        let max_rows = match layout {
+            Op4Layout::Dense => 99_999_999,
+            Op4Layout::Bigmat => 9_999_999,
+        };
+        if m.nrows > max_rows || m.ncols >= 99_999_999 {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!(
+                    "OP4 matrix {name}: {} × {} does not fit the 8-character fields of this layout \
+                     (at most {max_rows} rows and 99999998 columns)",
+                    m.nrows, m.ncols
+                ),
+            ));
+        }
         let form = if m.nrows != m.ncols {
             2
         } else if m.is_symmetric(0.0) {
@@ -721,6 +737,19 @@ fn parse_binary(bytes: &[u8], label: &str) -> Result<Vec<Op4Matrix>, MatrixIoErr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn counts_beyond_the_fixed_fields_are_refused_not_shifted() {
+        let big = CscMatrix::from_triplets(16_645_897, 2, vec![(0, 0, 1.0)]);
+        let mut out = Vec::new();
+        let e = write_ascii(&mut out, &[("M", &big)], Op4Layout::Bigmat).unwrap_err();
+        assert!(e.to_string().contains("16645897 × 2"), "{e}");
+        // Dense writes the count as is: 8 digits fit, and it reads back the same.
+        let mut out = Vec::new();
+        write_ascii(&mut out, &[("M", &big)], Op4Layout::Dense).unwrap();
+        let back = parse(&out, "big.op4").unwrap();
+        assert_eq!(back[0].data.as_ref(), Some(&big));
+    }
 
     fn sample() -> CscMatrix {
         CscMatrix::from_triplets(
