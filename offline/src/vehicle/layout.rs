@@ -231,7 +231,7 @@ fn mass_target(p: &PartConfig) -> MassTarget {
 /// The mass properties of a left-side part and its mirror image together (the two
 /// trailing arms of a twist-beam axle as one part): CG on the centre plane, inertia about it
 /// by the parallel-axis theorem.
-fn pair_mass_target(p: &PartConfig) -> MassTarget {
+pub(crate) fn pair_mass_target(p: &PartConfig) -> MassTarget {
     let m = p.mass_kg;
     let [x, y, z] = p.cg_m;
     let l = inertia_tensor(p, false);

@@ -1266,7 +1266,7 @@ fn config_mass_below_the_fe_structure_is_refused_with_the_numbers() {
     let cases = [
         ("body", "mass_kg = 1260.0", "mass_kg = 150.0", 150.0, 0.0),
         ("subframe", "mass_kg = 28.0", "mass_kg = 18.9", 18.9, 0.0),
-        ("rear.arm", "mass_kg = 39.5", "mass_kg = 30.0", 30.0, 54.0),
+        ("rear.arm", "mass_kg = 41.0", "mass_kg = 30.0", 30.0, 54.0),
     ];
     for (part, from, to, config_kg, wheel_ends_kg) in cases {
         assert_eq!(flex.matches(from).count(), 1, "{from}");
@@ -1320,4 +1320,35 @@ fn config_mass_below_the_fe_structure_is_refused_with_the_numbers() {
         )),
         "{e}"
     );
+}
+
+/// The default car's rigid arms (both together) are mass properties the FE axle can carry at
+/// every mesh: the non-structural rest is a non-negative distribution over its nodes. (The
+/// axle's own height spread J_zz, ~0.04 kg·m², varies by ~10 % between meshes with the
+/// brackets' discretization, so the config's values leave the carried 5 kg room in height.)
+#[test]
+fn rigid_arm_mass_properties_are_reachable_by_the_fe_axle_at_every_mesh() {
+    use crate::components::{Fidelity, LumpedMass, TwistBeamGeometry, twist_beam_at};
+    let cfg = VehicleConfig::default_car();
+    let r = &cfg.rear;
+    let [a, bb, c] = r.wheel_end_inertia_kgm2;
+    for f in [Fidelity::Coarse, Fidelity::Standard, Fidelity::ThesisScale] {
+        let g = TwistBeamGeometry {
+            pivot_m: r.pivot_m,
+            wheel_centre_m: r.wheel_centre_m,
+            beam_centre_m: r.beam_centre_m,
+            spring_seat_m: r.spring_lower_m,
+            damper_mount_m: r.damper_lower_m,
+            extra_points_m: vec![],
+            wheel_end: Some(LumpedMass {
+                mass_kg: r.wheel_end_mass_kg,
+                inertia_kgm2: [[a, 0.0, 0.0], [0.0, bb, 0.0], [0.0, 0.0, c]],
+            }),
+            beam_torsion_nmprad: Some(r.beam_joint.k_rot_nmprad[0]),
+            carried_mass: Some(layout::pair_mass_target(&r.arm)),
+        };
+        if let Err(e) = twist_beam_at(&g, f) {
+            panic!("{f:?}: {e}");
+        }
+    }
 }

@@ -51,8 +51,9 @@ pub fn run(cmd: ModelCommand, g: &GlobalArgs) -> Result<(), CliError> {
     }
 }
 
-/// The on-tire analysis in `info` is a dense eigenproblem; skip it for very large models.
-const ON_TIRE_MAX_MODES: usize = 1500;
+/// The on-tire analysis in `info` is a dense eigenproblem of the model's size; skip it
+/// beyond this (the thesis-scale car, all 3564 system modes kept, is within).
+const ON_TIRE_MAX_MODES: usize = 5000;
 
 fn progress(g: &GlobalArgs, msg: &str) {
     if !g.quiet && std::io::stderr().is_terminal() {
