@@ -580,6 +580,21 @@ fn can_decode_roundtrip(f: &rig_io::Frame) {
             );
         }
         Ok(m) => {
+            // Decoding is stateless and leaves the alive counter to the E2E check, so a PDO
+            // can decode with counter 15, which no sender produces (0..=14) and encoding
+            // cannot write: the property is then that the E2E check refuses it, so the
+            // receiver counts a bad frame rather than acting on it.
+            if let Message::Setpoint { counter, .. } | Message::Feedback { counter, .. } = m
+                && counter >= rig_io::e2e::COUNTER_MODULO
+            {
+                let mut rx = rig_io::canopen::PdoReceiver::new(1);
+                let r = rx.check(f);
+                assert!(
+                    matches!(r, Err(rig_io::canopen::DecodeError::CounterJump { .. })),
+                    "can: PDO with counter {counter} passed the E2E check: {r:?}"
+                );
+                return;
+            }
             let g = m
                 .encode(f.is_fd())
                 .unwrap_or_else(|e| panic!("can: decoded {m:?} does not encode: {e}"));
