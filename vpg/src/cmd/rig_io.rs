@@ -176,7 +176,12 @@ pub struct ActuatorsArgs {
     /// `stepped` (for a `vpg rig run --clock stepped` controller): one period per SYNC, so
     /// a two-process run is deterministic; when SYNC stops for 0.5 s the wall clock takes
     /// over, so a silent controller still leads to the drives' own fault reaction.
-    #[arg(long, value_enum, default_value = "realtime", hide_possible_values = true)]
+    #[arg(
+        long,
+        value_enum,
+        default_value = "realtime",
+        hide_possible_values = true
+    )]
     pub clock: crate::cmd::rig::ClockArg,
 }
 
