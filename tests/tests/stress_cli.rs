@@ -192,6 +192,64 @@ fn stress_from_a_rig_run_log() {
         "{err}"
     );
     assert!(!out2.exists());
+    // The same log with cycle 100's modal records dropped (a gap), or with cycles 100 and 101
+    // swapped (out of order): refused by name, nothing written.
+    let parsed = rt_core::log::parse(&std::fs::read(&log).unwrap()).unwrap();
+    let rewrite = |edit: &dyn Fn(&rt_core::log::Record) -> Option<rt_core::log::Record>| {
+        let mut bytes = rt_core::log::file_header().to_vec();
+        rt_core::log::encode_frame(
+            &rt_core::log::Record::Header(parsed.header.clone()),
+            &mut bytes,
+        );
+        for r in &parsed.records {
+            if let Some(r) = edit(r) {
+                rt_core::log::encode_frame(&r, &mut bytes);
+            }
+        }
+        bytes
+    };
+    use rt_core::log::Record;
+    let gap = rewrite(&|r| match r {
+        Record::Modal { cycle: 100, .. } => None,
+        r => Some(r.clone()),
+    });
+    let swapped = rewrite(&|r| match r {
+        Record::Modal {
+            cycle,
+            offset,
+            vals,
+        } if *cycle == 100 || *cycle == 101 => Some(Record::Modal {
+            cycle: 201 - cycle,
+            offset: *offset,
+            vals: vals.clone(),
+        }),
+        r => Some(r.clone()),
+    });
+    for (tag, bytes, want) in [
+        (
+            "gap",
+            gap,
+            "1 cycles of modal coordinates are missing (dropped) after cycle 99",
+        ),
+        ("swapped", swapped, "cycle 100 follows cycle 101"),
+    ] {
+        let bad = d.join(format!("{tag}.vpglog"));
+        std::fs::write(&bad, bytes).unwrap();
+        let (code, _, err) = vpg(&[
+            "stress",
+            "--model",
+            s(&m),
+            "--log",
+            s(&bad),
+            "--component",
+            "arm",
+            "-o",
+            s(&out2),
+        ]);
+        assert_eq!(code, 2, "{tag}: {err}");
+        assert!(err.contains(want), "{tag}: {err}");
+        assert!(!out2.exists());
+    }
     std::fs::remove_dir_all(&d).unwrap();
 }
 

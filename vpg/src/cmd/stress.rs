@@ -168,13 +168,20 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
             rows.len()
         )));
     }
-    let first_cycle = rows.get(0).map_or(0, |r| r.0);
-    let last_cycle = rows.get(rows.len() - 1).map_or(0, |r| r.0);
-    let missing = (last_cycle - first_cycle + 1) as usize - rows.len();
-    if missing > 0 {
+    // Each cycle must follow the one before: a gap (dropped records) would fake stress
+    // cycles, and a cycle out of order means the log is not one run's.
+    let cycles = || rows.iter().map(|r| r.0);
+    if let Some((p, c)) = cycles().zip(cycles().skip(1)).find(|&(p, c)| c <= p) {
         return Err(CliError::Input(format!(
-            "{}: {missing} cycles of modal coordinates are missing (dropped); a gap would fake stress cycles",
+            "{}: cycle {c} follows cycle {p}: the modal records are out of order",
             a.log.display()
+        )));
+    }
+    if let Some((p, c)) = cycles().zip(cycles().skip(1)).find(|&(p, c)| c != p + 1) {
+        return Err(CliError::Input(format!(
+            "{}: {} cycles of modal coordinates are missing (dropped) after cycle {p}; a gap would fake stress cycles",
+            a.log.display(),
+            c - p - 1
         )));
     }
     let mut eta = Vec::with_capacity(rows.len() * comp.modes);
