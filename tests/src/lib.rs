@@ -60,6 +60,55 @@ pub fn run_vpg(args: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// One `vpg rig run` of a test: model, road and log given, the rest set by the builder
+/// (the command's own defaults otherwise). Each test file's runs differ only in a few flags;
+/// this keeps the command line in one place.
+pub struct RigRun {
+    args: Vec<String>,
+}
+
+impl RigRun {
+    pub fn new(model: &std::path::Path, road: &std::path::Path, log: &std::path::Path) -> Self {
+        let mut r = Self { args: Vec::new() };
+        for (flag, p) in [("--model", model), ("--road", road), ("--log", log)] {
+            r = r.arg(flag).arg(&p.to_string_lossy());
+        }
+        r
+    }
+    pub fn arg(mut self, a: &str) -> Self {
+        self.args.push(a.to_string());
+        self
+    }
+    pub fn args(self, a: &[&str]) -> Self {
+        a.iter().fold(self, |r, x| r.arg(x))
+    }
+    pub fn speed_kmh(self, v: f64) -> Self {
+        self.arg("--speed-kmh").arg(&v.to_string())
+    }
+    pub fn duration_s(self, s: f64) -> Self {
+        self.arg("--duration").arg(&s.to_string())
+    }
+    pub fn tire(self, t: &str) -> Self {
+        self.arg("--tire").arg(t)
+    }
+    /// The virtual clock: as fast as possible, bit-identical logs.
+    pub fn stepped(self) -> Self {
+        self.arg("--clock").arg("stepped")
+    }
+    /// Exit code, stdout, stderr.
+    pub fn run(self) -> (i32, String, String) {
+        let mut a: Vec<&str> = vec!["rig", "run"];
+        a.extend(self.args.iter().map(|s| s.as_str()));
+        run_vpg(&a)
+    }
+    /// With `--json`: exit code, the JSON report (`Null` if stdout is not one), stderr.
+    pub fn run_json(self) -> (i32, serde_json::Value, String) {
+        let (code, out, err) = self.arg("--json").run();
+        let j = serde_json::from_str(&out).unwrap_or(serde_json::Value::Null);
+        (code, j, err)
+    }
+}
+
 /// A fresh, empty scratch folder for one test (`vpg-<group>-<name>-<pid>` in the temp dir).
 pub fn scratch_dir(group: &str, name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("vpg-{group}-{name}-{}", std::process::id()));

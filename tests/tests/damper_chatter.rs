@@ -19,24 +19,12 @@ fn front_damper_force_does_not_chatter_over_a_pothole() {
     let (code, _, err) = vpg(&["road", "generate", "pothole", "-o", r.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let log = d.join("run.vpglog");
-    let (code, _, err) = vpg(&[
-        "rig",
-        "run",
-        "--model",
-        m.to_str().unwrap(),
-        "--road",
-        r.to_str().unwrap(),
-        "--speed-kmh",
-        "50",
-        "--duration",
-        "1.44",
-        "--tire",
-        "flex",
-        "--clock",
-        "stepped",
-        "--log",
-        log.to_str().unwrap(),
-    ]);
+    let (code, _, err) = tests::RigRun::new(&m, &r, &log)
+        .speed_kmh(50.0)
+        .duration_s(1.44)
+        .tire("flex")
+        .stepped()
+        .run();
     assert_eq!(code, 0, "{err}");
     let p = rt_core::log::parse(&std::fs::read(&log).unwrap()).unwrap();
     let i = p

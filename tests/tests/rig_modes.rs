@@ -27,29 +27,13 @@ fn inputs(d: &Path) -> (PathBuf, PathBuf, PathBuf) {
 use tests::run_vpg as vpg;
 
 fn run(m: &Path, r: &Path, log: &Path, extra: &[&str]) -> (i32, serde_json::Value, String) {
-    let mut args = vec![
-        "rig",
-        "run",
-        "--model",
-        m.to_str().unwrap(),
-        "--road",
-        r.to_str().unwrap(),
-        "--speed-kmh",
-        "30",
-        "--duration",
-        "1.5",
-        "--log",
-        log.to_str().unwrap(),
-        "--tire",
-        "point",
-        "--clock",
-        "stepped",
-        "--json",
-    ];
-    args.extend_from_slice(extra);
-    let (code, out, err) = vpg(&args);
-    let j = serde_json::from_str(&out).unwrap_or(serde_json::Value::Null);
-    (code, j, err)
+    tests::RigRun::new(m, r, log)
+        .speed_kmh(30.0)
+        .duration_s(1.5)
+        .tire("point")
+        .stepped()
+        .args(extra)
+        .run_json()
 }
 
 #[test]

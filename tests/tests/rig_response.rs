@@ -19,30 +19,13 @@ fn inputs(name: &str) -> (PathBuf, PathBuf, PathBuf) {
 }
 
 fn run(d: &Path, m: &Path, r: &Path, extra: &[&str]) -> (i32, serde_json::Value, String) {
-    let log = d.join("run.vpglog");
-    let mut args = vec![
-        "rig",
-        "run",
-        "--model",
-        m.to_str().unwrap(),
-        "--road",
-        r.to_str().unwrap(),
-        "--speed-kmh",
-        "30",
-        "--duration",
-        "1.5",
-        "--log",
-        log.to_str().unwrap(),
-        "--tire",
-        "point",
-        "--clock",
-        "stepped",
-        "--json",
-    ];
-    args.extend_from_slice(extra);
-    let (code, out, err) = vpg(&args);
-    let j = serde_json::from_str(&out).unwrap_or(serde_json::Value::Null);
-    (code, j, err)
+    tests::RigRun::new(m, r, &d.join("run.vpglog"))
+        .speed_kmh(30.0)
+        .duration_s(1.5)
+        .tire("point")
+        .stepped()
+        .args(extra)
+        .run_json()
 }
 
 fn num(v: &serde_json::Value) -> f64 {

@@ -18,27 +18,13 @@ fn write_inputs(d: &Path) -> (PathBuf, PathBuf) {
 use tests::run_vpg as vpg;
 
 fn rig_run(m: &Path, r: &Path, log: &Path, tire: &str) -> (i32, String, String) {
-    vpg(&[
-        "rig",
-        "run",
-        "--model",
-        m.to_str().unwrap(),
-        "--road",
-        r.to_str().unwrap(),
-        "--speed-kmh",
-        "50",
-        "--duration",
-        "1.5",
-        "--log",
-        log.to_str().unwrap(),
-        "--tire",
-        tire,
-        "--clock",
-        "stepped",
-        "--bus",
-        "loopback",
-        "--json",
-    ])
+    tests::RigRun::new(m, r, log)
+        .speed_kmh(50.0)
+        .duration_s(1.5)
+        .tire(tire)
+        .stepped()
+        .args(&["--bus", "loopback", "--json"])
+        .run()
 }
 
 #[test]
@@ -340,27 +326,13 @@ fn supervisor_events_are_in_the_log_with_their_cycles() {
     let log = d.join("e.vpglog");
     // Node 2 (channel 1) falls silent at cycle 400: the supervisor trips on stale feedback,
     // ramps every pan to neutral and finishes; the run ends in a safe stop (exit 1).
-    let (code, out, err) = vpg(&[
-        "rig",
-        "run",
-        "--model",
-        m.to_str().unwrap(),
-        "--road",
-        r.to_str().unwrap(),
-        "--speed-kmh",
-        "50",
-        "--duration",
-        "1.5",
-        "--log",
-        log.to_str().unwrap(),
-        "--tire",
-        "point",
-        "--clock",
-        "stepped",
-        "--inject",
-        "silence:node=2,from=400",
-        "--json",
-    ]);
+    let (code, out, err) = tests::RigRun::new(&m, &r, &log)
+        .speed_kmh(50.0)
+        .duration_s(1.5)
+        .tire("point")
+        .stepped()
+        .args(&["--inject", "silence:node=2,from=400", "--json"])
+        .run();
     assert_eq!(code, 1, "{err}");
     let j: serde_json::Value = serde_json::from_str(&out).unwrap();
     let fault_cycle = j["faults"][0]["cycle"].as_u64().unwrap();
