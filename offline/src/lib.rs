@@ -6,6 +6,7 @@
 //! rainflow and fatigue damage → reports. The specification is chapter 2 of the seed thesis.
 #![forbid(unsafe_code)]
 
+pub mod atomic;
 pub mod cb;
 pub mod components;
 pub mod eigen;

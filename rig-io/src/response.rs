@@ -97,15 +97,22 @@ struct ErrStats {
     ms: f64,
     armed_off: bool,
     crossings: u64,
+    peak_cycle: u64,
+    max_ms: f64,
+    beyond: u64,
 }
 
 impl ErrStats {
-    /// Adds one sample; returns the moving RMS when it just crossed `tol`.
-    fn add(&mut self, pred: f64, meas: f64, alpha: f64, tol: f64) -> Option<f64> {
+    /// Adds one sample of `cycle`; returns the moving RMS when it just crossed `tol`.
+    fn add(&mut self, cycle: u64, pred: f64, meas: f64, alpha: f64, tol: f64) -> Option<f64> {
         let e = meas - pred;
         self.n += 1;
         self.sum_e2 += e * e;
-        self.peak = self.peak.max(e.abs());
+        if e.abs() > self.peak {
+            self.peak = e.abs();
+            self.peak_cycle = cycle;
+        }
+        self.beyond += u64::from(e.abs() > tol);
         self.sp += pred;
         self.sm += meas;
         self.spp += pred * pred;
@@ -115,6 +122,7 @@ impl ErrStats {
         if !self.ms.is_finite() {
             self.ms = f64::MAX;
         }
+        self.max_ms = self.max_ms.max(self.ms);
         if !self.armed_off && self.ms > tol * tol {
             self.armed_off = true;
             self.crossings += 1;
@@ -148,6 +156,9 @@ impl ErrStats {
             tolerance,
             moving_rms: self.ms.sqrt(),
             crossings: self.crossings,
+            peak_cycle: self.peak_cycle,
+            max_moving_rms: self.max_ms.sqrt(),
+            samples_beyond_tolerance: self.beyond,
         }
     }
 }
@@ -167,6 +178,12 @@ pub struct QuantityReport {
     pub moving_rms: f64,
     /// How often the moving RMS left the tolerance.
     pub crossings: u64,
+    /// The cycle of the peak error.
+    pub peak_cycle: u64,
+    /// The largest moving RMS of the run (what the tolerance is compared with).
+    pub max_moving_rms: f64,
+    /// Samples whose own error exceeded the tolerance (a peak the moving RMS may smooth).
+    pub samples_beyond_tolerance: u64,
 }
 
 /// The check of one rig point.
@@ -299,13 +316,19 @@ impl ResponseMonitor {
         let mut crossed = [None, None];
         crossed[0] = c
             .pos_stats
-            .add(c.pos_hist[lag - 1], fb.position_m, alpha, tol_x)
+            .add(cycle, c.pos_hist[lag - 1], fb.position_m, alpha, tol_x)
             .map(|rms| (Quantity::Position, rms, tol_x));
         if c.compare_force {
             let tare = *c.force_tare_meas.get_or_insert(fb.force_n);
             crossed[1] = c
                 .force_stats
-                .add(c.force_hist[lag - 1], fb.force_n - tare, alpha, tol_f)
+                .add(
+                    cycle,
+                    c.force_hist[lag - 1],
+                    fb.force_n - tare,
+                    alpha,
+                    tol_f,
+                )
                 .map(|rms| (Quantity::Force, rms, tol_f));
         }
         let mut fault = None;

@@ -151,6 +151,7 @@ fn exec_run(
         channels: names.clone(),
         modes: model.n_modes() as u32,
         components: vec![],
+        planned_cycles: 0,
     };
     let (logger, sink) = Logger::start(std::io::sink(), header, 1 << 20).unwrap();
     let mut bus = FollowerActuator::new(4, 50.0, DT_S);

@@ -573,6 +573,7 @@ mod tests {
             channels: names.clone(),
             modes: model.n_modes() as u32,
             components: alloc::vec![],
+            planned_cycles: 0,
         };
         let (logger, sink) = Logger::start(alloc::vec::Vec::new(), header, 1 << 16).unwrap();
         let mut bus = FollowerActuator::new(4, 50.0, DT_S);
@@ -701,6 +702,7 @@ mod tests {
             channels: names.clone(),
             modes: 0,
             components: alloc::vec![],
+            planned_cycles: 0,
         };
         let (logger, sink) = Logger::start(alloc::vec::Vec::new(), header, 1 << 16).unwrap();
         let lim = ChannelLimits {

@@ -33,8 +33,12 @@ use crate::supervisor::{Event as SupervisorEvent, EventKind};
 pub const MAGIC: [u8; 8] = *b"VPGLOG\0\0";
 /// Version 2: the header carries the model's identity (file checksum, format version, per
 /// component name, mode count and data checksum). Version 3: clock anchors
-/// ([`Record::Clock`]) in realtime runs.
-pub const FORMAT_VERSION: u32 = 3;
+/// ([`Record::Clock`]) in realtime runs. Version 4: the header says how many cycles the run
+/// was set to ([`LogHeader::planned_cycles`]), so a reader of a torn log can say how many
+/// it lost. Version 3 logs are still read (their plan is unknown, 0).
+pub const FORMAT_VERSION: u32 = 4;
+/// The oldest format version this build reads.
+pub const OLDEST_READ_VERSION: u32 = 3;
 /// Channel values per message.
 pub const CHANNEL_CHUNK: usize = 32;
 /// Modal coordinates per message.
@@ -262,6 +266,51 @@ pub struct LogHeader {
     pub modes: u32,
     /// Components of the model (`η = map · q` offline).
     pub components: Vec<ComponentIdentity>,
+    /// Cycles the run was set to (its duration, without the ramp-down after it); 0 when
+    /// unknown (a version 3 log, or a writer without a plan).
+    pub planned_cycles: u64,
+}
+
+/// The version 3 header: [`LogHeader`] without `planned_cycles` (postcard is not
+/// self-describing, so the old layout is decoded by its own type).
+#[derive(Deserialize)]
+struct LogHeaderV3 {
+    model: String,
+    model_crc32: u32,
+    model_format_version: u32,
+    tire: String,
+    clock: String,
+    seed: u64,
+    dt_s: f64,
+    speed_mps: f64,
+    channels: Vec<String>,
+    modes: u32,
+    components: Vec<ComponentIdentity>,
+}
+
+/// The first variant of a version 3 [`Record`], the only one whose layout changed.
+#[derive(Deserialize)]
+enum RecordV3 {
+    Header(LogHeaderV3),
+}
+
+impl From<LogHeaderV3> for LogHeader {
+    fn from(h: LogHeaderV3) -> Self {
+        LogHeader {
+            model: h.model,
+            model_crc32: h.model_crc32,
+            model_format_version: h.model_format_version,
+            tire: h.tire,
+            clock: h.clock,
+            seed: h.seed,
+            dt_s: h.dt_s,
+            speed_mps: h.speed_mps,
+            channels: h.channels,
+            modes: h.modes,
+            components: h.components,
+            planned_cycles: 0,
+        }
+    }
 }
 
 impl LogHeader {
@@ -469,7 +518,7 @@ pub fn parse(bytes: &[u8]) -> Result<ParsedLog, LogError> {
         return Err(LogError::BadMagic);
     }
     let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-    if version != FORMAT_VERSION {
+    if !(OLDEST_READ_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(LogError::Version {
             found: version,
             expected: FORMAT_VERSION,
@@ -479,7 +528,12 @@ pub fn parse(bytes: &[u8]) -> Result<ParsedLog, LogError> {
     let mut records = Vec::new();
     let mut torn_at = None;
     while off < bytes.len() {
-        match frame_at(bytes, off) {
+        let frame = if off == 12 && version == 3 {
+            frame_at_with(bytes, off, decode_v3_header)
+        } else {
+            frame_at_with(bytes, off, decode_record)
+        };
+        match frame {
             Ok((rec, next)) => {
                 records.push(rec);
                 off = next;
@@ -525,7 +579,20 @@ pub fn parse(bytes: &[u8]) -> Result<ParsedLog, LogError> {
     })
 }
 
-fn frame_at(bytes: &[u8], off: usize) -> Result<(Record, usize), String> {
+fn decode_record(payload: &[u8]) -> postcard::Result<Record> {
+    postcard::from_bytes(payload)
+}
+
+fn decode_v3_header(payload: &[u8]) -> postcard::Result<Record> {
+    postcard::from_bytes::<RecordV3>(payload).map(|RecordV3::Header(h)| Record::Header(h.into()))
+}
+
+/// The frame at `off`, its payload decoded by `decode`, and the offset of the next frame.
+fn frame_at_with(
+    bytes: &[u8],
+    off: usize,
+    decode: fn(&[u8]) -> postcard::Result<Record>,
+) -> Result<(Record, usize), String> {
     let rest = &bytes[off..];
     if rest.len() < 8 {
         return Err(alloc::format!(
@@ -552,8 +619,7 @@ fn frame_at(bytes: &[u8], off: usize) -> Result<(Record, usize), String> {
             "frame checksum mismatch (stored {crc:#010x}, computed {computed:#010x})"
         ));
     }
-    let rec: Record =
-        postcard::from_bytes(payload).map_err(|e| alloc::format!("frame does not decode: {e}"))?;
+    let rec = decode(payload).map_err(|e| alloc::format!("frame does not decode: {e}"))?;
     Ok((rec, off + 8 + len))
 }
 
@@ -603,7 +669,41 @@ pub struct Summary {
     pub footer: Option<(u64, u64, u64, String)>,
 }
 
+/// How much of its run a log holds ([`ParsedLog::completeness`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Completeness {
+    /// The footer was written and every frame is intact.
+    pub complete: bool,
+    /// Cycles the run was set to (the header's plan), if known.
+    pub cycles_planned: Option<u64>,
+    /// Cycles the run ran (the footer's count, ramp-down included), if it got that far.
+    pub cycles_run: Option<u64>,
+    /// Cycles whose channels were read completely.
+    pub cycles_read: u64,
+    /// Cycles known to be missing: of the footer's count when there is one, else of the
+    /// plan (a killed run: at least that many, the ramp-down it never ran uncounted);
+    /// `None` when neither is known (a torn version 3 log).
+    pub cycles_lost: Option<u64>,
+}
+
 impl ParsedLog {
+    /// Whether the log is complete and how many cycles it lost, as far as is knowable.
+    pub fn completeness(&self) -> Completeness {
+        let s = self.summary();
+        let cycles_planned = (self.header.planned_cycles > 0).then_some(self.header.planned_cycles);
+        let cycles_run = s.footer.as_ref().map(|f| f.0);
+        let cycles_lost = cycles_run
+            .or(cycles_planned)
+            .map(|n| n.saturating_sub(s.records));
+        Completeness {
+            complete: s.complete,
+            cycles_planned,
+            cycles_run,
+            cycles_read: s.records,
+            cycles_lost,
+        }
+    }
+
     pub fn summary(&self) -> Summary {
         let nch = self.header.channels.len();
         let mut records = 0u64;
@@ -993,6 +1093,7 @@ mod tests {
             channels: vec!["a".into(), "b".into()],
             modes: 3,
             components: vec![],
+            planned_cycles: 0,
         }
     }
 

@@ -140,6 +140,29 @@ impl SpeedProfile {
         }
         p[p.len() - 1].1
     }
+
+    /// Distance (m) covered from t = 0 to `t_s` at this speed: the exact integral of the
+    /// piecewise-linear profile (constant beyond its ends). The plant advances by the
+    /// mid-step speed each period, which is this integral up to the steps straddling a
+    /// corner of the profile (below speed change × period per corner).
+    pub fn distance_m(&self, t_s: f64) -> f64 {
+        let p = &self.points;
+        let mut d = 0.0;
+        // Before the first point: its speed, from t = 0.
+        let t_first = p[0].0.clamp(0.0, t_s.max(0.0));
+        d += p[0].1 * t_first;
+        for w in p.windows(2) {
+            let (a, b) = (w[0].0.max(0.0), w[1].0.min(t_s));
+            if b > a {
+                d += 0.5 * (self.at(a) + self.at(b)) * (b - a);
+            }
+        }
+        let t_last = p[p.len() - 1].0.max(0.0);
+        if t_s > t_last {
+            d += p[p.len() - 1].1 * (t_s - t_last);
+        }
+        d
+    }
 }
 
 /// How the plant is run.
@@ -1006,6 +1029,22 @@ mod tests {
     use crate::model::TireParams;
     use crate::synth;
     use core::f64::consts::PI;
+
+    /// The profile's distance is its integral by hand (areas of the trapezoids), and the
+    /// plant's own per-step advance over the same time agrees with it to a period's change.
+    #[test]
+    fn speed_profile_distance_is_the_integral() {
+        let p = SpeedProfile::from_points(&[(1.0, 10.0), (3.0, 30.0)]).unwrap();
+        // 10 m/s for 1 s, then the ramp 10 -> 20 m/s over 1 s.
+        assert!((p.distance_m(2.0) - 25.0).abs() < 1e-12);
+        // 10·1 + (10 + 30)/2·2 + 30·2.
+        assert!((p.distance_m(5.0) - 110.0).abs() < 1e-12);
+        assert_eq!(SpeedProfile::constant(13.9).distance_m(100.0), 1390.0);
+        let steps: f64 = (0..5000)
+            .map(|k| p.at((k as f64 + 0.5) * DT_S) * DT_S)
+            .sum();
+        assert!((steps - 110.0).abs() < 1e-6, "{steps}");
+    }
 
     fn cfg(tire: TireKind, v: f64) -> PlantConfig {
         PlantConfig::new(tire, SpeedProfile::constant(v))

@@ -130,6 +130,50 @@ pub enum EventKind {
     Finished,
 }
 
+/// Which limit made the limiter alter a demand in a cycle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LimitKind {
+    /// The demand lies beyond the stroke, or reaching it would need braking harder than
+    /// the acceleration limit allows before the stroke end.
+    Stroke,
+    /// The demand moves faster than the velocity limit.
+    Velocity,
+    /// The demand changes speed faster than the acceleration limit (or would overshoot).
+    Acceleration,
+}
+
+impl LimitKind {
+    pub const ALL: [LimitKind; 3] = [
+        LimitKind::Stroke,
+        LimitKind::Velocity,
+        LimitKind::Acceleration,
+    ];
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LimitKind::Stroke => "stroke",
+            LimitKind::Velocity => "velocity",
+            LimitKind::Acceleration => "acceleration",
+        }
+    }
+}
+
+/// Cycles in which the limiter altered a channel's demand while running (not in the
+/// ramp-down, which overrides the demand by design), by the limit that did it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ClipCounts {
+    /// Indexed like [`LimitKind::ALL`].
+    pub cycles: [u64; 3],
+}
+
+impl ClipCounts {
+    pub fn get(&self, k: LimitKind) -> u64 {
+        self.cycles[k as usize]
+    }
+    pub fn total(&self) -> u64 {
+        self.cycles.iter().sum()
+    }
+}
+
 /// One logged event.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Event {
@@ -151,6 +195,7 @@ struct ChannelState {
     v_mps: f64,
     last_target_m: f64,
     limiting: bool,
+    clipped: ClipCounts,
     stale_cycles: u32,
     stale_reported: bool,
     ever_fresh: bool,
@@ -287,6 +332,10 @@ impl SafetySupervisor {
     pub fn output_m(&self, ch: usize) -> f64 {
         self.ch[ch].x_m
     }
+    /// Cycles in which channel `ch`'s demand was altered by a limit, by limit.
+    pub fn clip_counts(&self, ch: usize) -> ClipCounts {
+        self.ch[ch].clipped
+    }
 
     fn log(&mut self, cycle: u64, channel: Option<u8>, kind: EventKind) {
         if self
@@ -313,9 +362,9 @@ impl SafetySupervisor {
         }
     }
 
-    /// One limiter step of channel `i` toward `target` (m). Returns whether it had to alter
-    /// the demand.
-    fn limit(&mut self, i: usize, target: f64) -> bool {
+    /// One limiter step of channel `i` toward `target` (m). Returns the limit that made it
+    /// alter the demand, if it had to.
+    fn limit(&mut self, i: usize, target: f64) -> Option<LimitKind> {
         let lim = self.limits[i];
         let dt = self.dt_s;
         let a = lim.max_acceleration_mps2;
@@ -375,7 +424,24 @@ impl SafetySupervisor {
         } else {
             st.last_target_m
         };
-        !(feasible && x == target)
+        if feasible && x == target {
+            return None;
+        }
+        // What the demand itself asked for beyond a limit: a position beyond the stroke (or
+        // one that cannot be reached without braking past it), a speed beyond the velocity
+        // limit; else its acceleration, or the output catching up with it after a clip, is
+        // what the acceleration limit held back.
+        let kind = if !(target >= lo && target <= hi)
+            || v_exact > brake_speed(a, hi - s.x_m, dt)
+            || v_exact < -brake_speed(a, s.x_m - lo, dt)
+        {
+            LimitKind::Stroke
+        } else if abs(v_target) > lim.max_velocity_mps {
+            LimitKind::Velocity
+        } else {
+            LimitKind::Acceleration
+        };
+        Some(kind)
     }
 
     fn watchdogs(&mut self, status: &CycleStatus, fb: &Feedback, bus_fault: Option<Fault>) {
@@ -498,7 +564,11 @@ impl Supervisor for SafetySupervisor {
             } else {
                 setpoints.ch[i].position_m
             };
-            let altered = self.limit(i, target);
+            let clipped = self.limit(i, target);
+            let altered = clipped.is_some();
+            if let (false, Some(k)) = (ramping, clipped) {
+                self.ch[i].clipped.cycles[k as usize] += 1;
+            }
             if !ramping && altered != self.ch[i].limiting {
                 self.ch[i].limiting = altered;
                 let kind = if altered {
@@ -640,6 +710,40 @@ mod tests {
         }
         // The limiter used the stroke (it is not just stuck at neutral).
         assert!(max_x > 0.09, "{max_x}");
+    }
+
+    /// Clip counts: a demand parked beyond the stroke is a stroke clip every cycle; a sine
+    /// within the stroke whose peak speed (1.5 m/s) exceeds the 1.2 m/s limit is a velocity
+    /// clip where |cos ωt| > 0.8, i.e. 2·acos(0.8)/π = 41.0 % of the time, and the total is
+    /// exactly the number of cycles whose output differs from the demand.
+    #[test]
+    fn clip_counts_by_limit() {
+        let mut s = sup(2);
+        let fb = fresh_fb(2);
+        let n = 20_000u64;
+        let w = 30.0;
+        let mut altered = 0u64;
+        for k in 0..n {
+            let mut sp = Setpoints::new(2);
+            sp.ch[0].position_m = 0.5;
+            let demand = 0.05 * libm::sin(w * k as f64 * DT);
+            sp.ch[1].position_m = demand;
+            s.supervise(&status(k), &fb, &mut sp, None);
+            altered += u64::from(sp.ch[1].position_m != demand);
+        }
+        let c0 = s.clip_counts(0);
+        assert_eq!(c0.get(LimitKind::Stroke), n);
+        assert_eq!(c0.total(), n);
+        let c1 = s.clip_counts(1);
+        assert_eq!(c1.get(LimitKind::Stroke), 0);
+        let share = c1.get(LimitKind::Velocity) as f64 / n as f64;
+        let expected = 2.0 * libm::acos(0.8) / core::f64::consts::PI;
+        assert!((share - expected).abs() < 0.01, "{share} vs {expected}");
+        assert!(
+            c1.get(LimitKind::Acceleration) > 0,
+            "catching up after the clips"
+        );
+        assert_eq!(c1.total(), altered);
     }
 
     #[test]

@@ -303,6 +303,7 @@ pub fn run(cfg: &SoakConfig, hooks: LoopHooks, loop_allocs: fn() -> u64) -> Soak
         channels: names.clone(),
         modes: model.n_modes() as u32,
         components: ComponentIdentity::of_model(&model),
+        planned_cycles: 0,
     };
     let (logger, sink) = Logger::start(std::io::sink(), header, 1 << 16).expect("logger");
     let ops = ArrayQueue::<OperatorCommand>::new(8);

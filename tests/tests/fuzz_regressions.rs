@@ -265,6 +265,7 @@ fn seeds_model_and_log(put: Put) {
                 data_crc32: 9,
             },
         ],
+        planned_cycles: 3,
     };
     let mut b = log::file_header().to_vec();
     log::encode_frame(&Record::Header(header), &mut b);

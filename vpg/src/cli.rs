@@ -66,108 +66,83 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
     write_atomic_with(path, |w| w.write_all(bytes))
 }
 
-/// Like [`write_atomic`], with the content produced by a writer callback.
+/// Like [`write_atomic`], with the content produced by a writer callback (through
+/// [`offline::atomic::write_via`], which also removes what killed writers left).
 pub fn write_atomic_with(
     path: &Path,
     f: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
 ) -> Result<(), CliError> {
-    let tmp = temp_path(path);
-    let io_err =
-        |e: std::io::Error| CliError::Input(format!("{}: cannot write: {e}", path.display()));
-    let result = (|| {
-        let file = std::fs::File::create(&tmp)?;
-        let mut w = std::io::BufWriter::new(file);
+    offline::atomic::write_via(path, |tmp| {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(tmp)?);
         f(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_err(e));
+        w.into_inner().map_err(|e| e.into_error())?;
+        Ok::<(), std::io::Error>(())
+    })
+    .map_err(|e| CliError::Input(format!("{}: cannot write: {e}", path.display())))
+}
+
+/// A path a command reads or writes, with the flag that named it (for messages).
+pub type NamedPath<'a> = (&'a str, &'a Path);
+
+/// Refuses (usage error, exit 2) an output that is one of the command's inputs, before any
+/// work is done: a slip of the keyboard (`--log car.vpgm`, `-o x.vpglog` on `x.vpglog`) must
+/// never destroy an input. Two paths are the same file when they resolve to the same device
+/// and inode, so symbolic links and hard links are caught, not only equal spellings. An
+/// output that does not exist yet cannot be an input; neither can an input that cannot be
+/// looked up (reading it fails later, naming the problem).
+pub fn refuse_output_over_input(
+    inputs: &[NamedPath<'_>],
+    outputs: &[NamedPath<'_>],
+) -> Result<(), CliError> {
+    for &(out_flag, out) in outputs {
+        let Some(out_id) = file_id(out) else {
+            continue;
+        };
+        for &(in_flag, inp) in inputs {
+            if file_id(inp) == Some(out_id) {
+                let same = if out == inp {
+                    String::new()
+                } else {
+                    format!(
+                        " ({} and {} are the same file)",
+                        out.display(),
+                        inp.display()
+                    )
+                };
+                return Err(CliError::Usage(format!(
+                    "{out_flag} {}: that is the input {in_flag} {}{same}; refusing to overwrite an input, choose another output",
+                    out.display(),
+                    inp.display()
+                )));
+            }
+        }
     }
-    remove_stale_temps(path);
     Ok(())
 }
 
-/// Removes the temporary files an earlier writer of `path` left when it was killed
-/// mid-write (`.NAME.tmp-PID` whose process no longer runs), so a crashed job leaves no
-/// debris once the file has been written again. A live PID's file is another writer's
-/// work in progress and stays; without `/proc` (not Linux) nothing is removed.
-fn remove_stale_temps(path: &Path) {
-    let proc_fs = Path::new("/proc/self");
-    if !proc_fs.exists() {
-        return;
-    }
-    let Some(name) = path.file_name().map(|n| n.to_string_lossy().into_owned()) else {
-        return;
-    };
-    let prefix = format!(".{name}.tmp-");
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        return;
-    };
-    for e in entries.flatten() {
-        let n = e.file_name().to_string_lossy().into_owned();
-        let Some(pid) = n.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok()) else {
-            continue;
-        };
-        if pid != std::process::id() && !Path::new("/proc").join(pid.to_string()).exists() {
-            let _ = std::fs::remove_file(e.path());
-        }
-    }
+/// The files a command writes into an output directory `dir` (the directory itself
+/// included), as named outputs for [`refuse_output_over_input`].
+pub fn outputs_in(dir: &Path, files: &[&str]) -> Vec<PathBuf> {
+    std::iter::once(dir.to_path_buf())
+        .chain(files.iter().map(|f| dir.join(f)))
+        .collect()
 }
 
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp_name = format!(".{name}.tmp-{}", std::process::id());
-    match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.join(tmp_name),
-        _ => PathBuf::from(tmp_name),
-    }
+/// Identity of the file `path` resolves to (links followed): device and inode.
+#[cfg(unix)]
+fn file_id(path: &Path) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+}
+
+/// Identity of the file `path` resolves to: its canonical path (no inodes to compare).
+#[cfg(not(unix))]
+fn file_id(path: &Path) -> Option<PathBuf> {
+    std::fs::canonicalize(path).ok()
 }
 
 /// Reads a whole input file, naming it in the error.
 pub fn read_input(path: &Path) -> Result<Vec<u8>, CliError> {
     std::fs::read(path)
         .map_err(|e| CliError::Input(format!("{}: cannot read: {e}", path.display())))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A killed writer's temporary file (its PID gone) is removed by the next successful
-    /// write of the same file; a live process's one and other files' ones are kept.
-    #[test]
-    fn write_atomic_removes_temps_of_dead_writers_only() {
-        let d = std::env::temp_dir().join(format!("vpg-cli-stale-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        let out = d.join("road.crg");
-        // PID 1 always runs; 4194304 is above Linux's pid_max limit, so never a process.
-        let dead = d.join(".road.crg.tmp-4194304");
-        let live = d.join(".road.crg.tmp-1");
-        let other = d.join(".other.crg.tmp-4194304");
-        for p in [&dead, &live, &other] {
-            std::fs::write(p, b"partial").unwrap();
-        }
-        write_atomic(&out, b"complete").unwrap();
-        assert_eq!(std::fs::read(&out).unwrap(), b"complete");
-        assert!(!dead.exists(), "a dead writer's temp file stays");
-        assert!(live.exists() && other.exists());
-        let names: Vec<String> = std::fs::read_dir(&d)
-            .unwrap()
-            .flatten()
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .collect();
-        assert_eq!(names.len(), 3, "{names:?}");
-        std::fs::remove_dir_all(&d).unwrap();
-    }
 }

@@ -63,26 +63,16 @@ where
 {
     use plotters::prelude::*;
     ensure_font();
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp_name = format!(".{name}.tmp-{}.png", std::process::id());
-    let tmp = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.join(tmp_name),
-        _ => std::path::PathBuf::from(tmp_name),
-    };
-    let result = (|| {
-        {
-            let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-            root.fill(&WHITE).map_err(|e| PlotError::new(what, e))?;
-            draw(&root)?;
-            root.present().map_err(|e| PlotError::new(what, e))?;
-        }
-        std::fs::rename(&tmp, path).map_err(|e| PlotError::new(what, e))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    crate::atomic::write_via_suffixed(path, ".png", |tmp| {
+        let root = BitMapBackend::new(tmp, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| PlotError::new(what, e))?;
+        draw(&root)?;
+        root.present().map_err(|e| PlotError::new(what, e))
+    })
+}
+
+impl From<std::io::Error> for PlotError {
+    fn from(e: std::io::Error) -> Self {
+        PlotError::new("the picture file", e)
     }
-    result
 }

@@ -27,24 +27,7 @@ const N0: f64 = 0.1;
 
 /// Draws the plot as a PNG at `path` (960 × 640).
 pub fn plot_psd(path: &Path, plot: &PsdPlot) -> Result<(), PlotError> {
-    let what = "PSD plot";
-    let tmp = {
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let tmp_name = format!(".{name}.tmp-{}.png", std::process::id());
-        match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.join(tmp_name),
-            _ => std::path::PathBuf::from(tmp_name),
-        }
-    };
-    let result = draw(&tmp, plot)
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| PlotError::new(what, e)));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    crate::atomic::write_via_suffixed(path, ".png", |tmp| draw(tmp, plot))
 }
 
 fn draw(path: &Path, plot: &PsdPlot) -> Result<(), PlotError> {

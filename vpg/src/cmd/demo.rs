@@ -478,6 +478,8 @@ pub(crate) fn tire_forces(log: &Path, quantity: &str) -> Result<TireForces, CliE
     let bytes = crate::cli::read_input(log)?;
     let parsed = rt_core::log::parse(&bytes)
         .map_err(|e| CliError::Failed(format!("{}: {e}", log.display())))?;
+    // A torn or lossy log is said on stderr (the study's runs are its own, normally whole).
+    crate::cmd::log::completeness(log, &parsed);
     let names = &parsed.header.channels;
     let rows = parsed.rows();
     let t_col = names

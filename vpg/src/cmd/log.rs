@@ -9,7 +9,9 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand, ValueEnum};
 use serde_json::json;
 
-use crate::cli::{CliError, GlobalArgs, print_json, read_input, write_atomic_with};
+use crate::cli::{
+    CliError, GlobalArgs, print_json, read_input, refuse_output_over_input, write_atomic_with,
+};
 
 #[derive(Subcommand)]
 pub enum LogCommand {
@@ -56,6 +58,57 @@ pub fn run(cmd: LogCommand, g: &GlobalArgs) -> Result<(), CliError> {
     }
 }
 
+/// What every reader of a log reports about its completeness: the JSON keys `complete`,
+/// `cycles_planned`, `cycles_run`, `cycles_read`, `cycles_lost` and `torn_tail`, and, for a
+/// log that is torn (a killed run) or lost cycles, one warning line on stderr naming the
+/// file and what is missing. A result computed from such a log must never look like one
+/// of a whole run.
+pub fn completeness(path: &std::path::Path, p: &rt_core::log::ParsedLog) -> serde_json::Value {
+    let c = p.completeness();
+    let torn = p.torn_at.as_ref().map(|(off, why)| {
+        json!({"offset": off, "reason": why, "bytes": p.len_bytes.saturating_sub(*off)})
+    });
+    let lost = match (c.cycles_lost, c.cycles_run) {
+        (Some(n), Some(_)) => format!("{n} cycles lost"),
+        (Some(n), None) => format!("at least {n} cycles lost"),
+        (None, _) => "cycles lost: unknown (the log does not say how many were planned)".into(),
+    };
+    let of = match (c.cycles_run, c.cycles_planned) {
+        (Some(n), _) => format!(" of {n} run"),
+        (None, Some(n)) => format!(" of {n} planned"),
+        (None, None) => String::new(),
+    };
+    if !c.complete {
+        let why = match &p.torn_at {
+            Some((off, why)) => format!("torn at byte {off}: {why}"),
+            None => "no footer".into(),
+        };
+        eprintln!(
+            "vpg: warning: {}: the log is incomplete ({why}; a killed or failed run): {} cycles read{of}, {lost}",
+            path.display(),
+            c.cycles_read
+        );
+    } else if c.cycles_lost.unwrap_or(0) > 0 {
+        eprintln!(
+            "vpg: warning: {}: {} cycles read{of}, {lost} (the logger dropped records)",
+            path.display(),
+            c.cycles_read
+        );
+    }
+    json!({"complete": c.complete, "cycles_planned": c.cycles_planned, "cycles_run": c.cycles_run,
+           "cycles_read": c.cycles_read, "cycles_lost": c.cycles_lost, "torn_tail": torn})
+}
+
+/// Adds the [`completeness`] keys to a JSON object.
+pub fn with_completeness(mut obj: serde_json::Value, c: &serde_json::Value) -> serde_json::Value {
+    if let (Some(o), Some(c)) = (obj.as_object_mut(), c.as_object()) {
+        for (k, v) in c {
+            o.insert(k.clone(), v.clone());
+        }
+    }
+    obj
+}
+
 fn load(path: &std::path::Path) -> Result<rt_core::log::ParsedLog, CliError> {
     let bytes = read_input(path)?;
     rt_core::log::parse(&bytes).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))
@@ -80,33 +133,33 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
         })
         .collect();
     // Bytes after the last intact frame: a torn last frame of a killed run.
-    let torn = p.torn_at.as_ref().map(|(off, why)| {
-        json!({"offset": off, "reason": why, "bytes": p.len_bytes.saturating_sub(*off)})
-    });
+    let whole = completeness(&a.log, &p);
     if g.json {
-        print_json(&json!({
-            "records": s.records,
-            "channels": p.header.channels,
-            "components": comps,
-            "complete": s.complete,
-            "dropped": s.dropped,
-            "modes": p.header.modes,
-            "events": s.events,
-            "event_log": event_log,
-            "clock_anchors": anchors.len(),
-            "start_unix_ns": anchors.first().map(|a| a.2),
-            "torn_tail": torn,
-            "model": p.header.model,
-            "model_crc32": p.header.model_crc32,
-            "model_format_version": p.header.model_format_version,
-            "log_format_version": rt_core::log::FORMAT_VERSION,
-            "tire": p.header.tire,
-            "clock": p.header.clock,
-            "seed": p.header.seed,
-            "dt_s": p.header.dt_s,
-            "speed_mps": p.header.speed_mps,
-            "state": s.footer.as_ref().map(|f| f.3.clone()),
-        }));
+        print_json(&with_completeness(
+            json!({
+                "records": s.records,
+                "channels": p.header.channels,
+                "components": comps,
+                "complete": s.complete,
+                "dropped": s.dropped,
+                "modes": p.header.modes,
+                "events": s.events,
+                "event_log": event_log,
+                "clock_anchors": anchors.len(),
+                "start_unix_ns": anchors.first().map(|a| a.2),
+                "model": p.header.model,
+                "model_crc32": p.header.model_crc32,
+                "model_format_version": p.header.model_format_version,
+                "log_format_version": rt_core::log::FORMAT_VERSION,
+                "tire": p.header.tire,
+                "clock": p.header.clock,
+                "seed": p.header.seed,
+                "dt_s": p.header.dt_s,
+                "speed_mps": p.header.speed_mps,
+                "state": s.footer.as_ref().map(|f| f.3.clone()),
+            }),
+            &whole,
+        ));
     } else {
         println!(
             "{}: {} records of {} channels, {} modal coordinates per cycle",
@@ -129,6 +182,19 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
         println!(
             "  complete: {}, dropped messages: {}, events: {}",
             s.complete, s.dropped, s.events
+        );
+        let n = |k: &str| {
+            whole[k]
+                .as_u64()
+                .map(|v| v.to_string())
+                .unwrap_or_else(|| "unknown".into())
+        };
+        println!(
+            "  cycles: {} planned, {} run, {} read, {} lost",
+            n("cycles_planned"),
+            n("cycles_run"),
+            n("cycles_read"),
+            n("cycles_lost")
         );
         if let Some(&(cycle, _, unix_ns)) = anchors.first() {
             println!(
@@ -173,7 +239,9 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
 }
 
 fn export(a: ExportArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    refuse_output_over_input(&[("log", &a.log)], &[("-o", &a.output)])?;
     let p = load(&a.log)?;
+    let whole = completeness(&a.log, &p);
     let rows = p.rows();
     let modal = if a.modes {
         p.modal_rows()
@@ -187,7 +255,7 @@ fn export(a: ExportArgs, g: &GlobalArgs) -> Result<(), CliError> {
         )));
     }
     if let Format::Rpc3 = a.format {
-        return export_rpc3(&a, &p, &rows, g);
+        return export_rpc3(&a, &p, &rows, &whole, g);
     }
     let n_modes = p.header.modes as usize;
     let mut written = 0usize;
@@ -228,9 +296,10 @@ fn export(a: ExportArgs, g: &GlobalArgs) -> Result<(), CliError> {
         Ok(())
     })?;
     if g.json {
-        print_json(
-            &json!({"output": a.output.display().to_string(), "rows": written, "format": "csv", "complete": p.summary().complete}),
-        );
+        print_json(&with_completeness(
+            json!({"output": a.output.display().to_string(), "rows": written, "format": "csv"}),
+            &whole,
+        ));
     } else {
         println!("{}: {written} rows written", a.output.display());
     }
@@ -256,6 +325,7 @@ fn export_rpc3(
     a: &ExportArgs,
     p: &rt_core::log::ParsedLog,
     rows: &[(u64, Vec<f64>)],
+    whole: &serde_json::Value,
     g: &GlobalArgs,
 ) -> Result<(), CliError> {
     if a.modes {
@@ -292,9 +362,10 @@ fn export_rpc3(
         .map_err(|e| CliError::Input(format!("{}: RPC III: {e}", a.output.display())))?;
     crate::cli::write_atomic(&a.output, &bytes)?;
     if g.json {
-        print_json(
-            &json!({"output": a.output.display().to_string(), "rows": rows.len(), "channels": names.len(), "format": "rpc3", "complete": p.summary().complete}),
-        );
+        print_json(&with_completeness(
+            json!({"output": a.output.display().to_string(), "rows": rows.len(), "channels": names.len(), "format": "rpc3"}),
+            whole,
+        ));
     } else {
         println!(
             "{}: {} samples of {} channels written (RPC III)",

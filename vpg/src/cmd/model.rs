@@ -9,7 +9,10 @@ use offline::vehicle::{self, VehicleConfig};
 use rt_core::model::Model;
 use serde_json::json;
 
-use crate::cli::{CliError, GlobalArgs, print_json, read_input, write_atomic, write_atomic_with};
+use crate::cli::{
+    CliError, GlobalArgs, print_json, read_input, refuse_output_over_input, write_atomic,
+    write_atomic_with,
+};
 
 #[derive(Subcommand)]
 pub enum ModelCommand {
@@ -116,6 +119,9 @@ fn load_config(config: &Option<PathBuf>) -> Result<(VehicleConfig, String), CliE
 }
 
 fn build(a: BuildArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    if let Some(config) = &a.config {
+        refuse_output_over_input(&[("config", config)], &[("-o", &a.output)])?;
+    }
     let (cfg, source) = load_config(&a.config)?;
     progress(g, &format!("building {} ...", cfg.name));
     let built = vehicle::build(&cfg, &offline_components(), &source)

@@ -12,7 +12,10 @@ use offline::fe::sparse::Csc;
 use offline::matrix_io::{self, CscMatrix, op4};
 use serde_json::json;
 
-use crate::cli::{CliError, GlobalArgs, print_json, write_atomic_with};
+use crate::cli::{
+    CliError, GlobalArgs, NamedPath, outputs_in, print_json, refuse_output_over_input,
+    write_atomic_with,
+};
 
 #[derive(Args)]
 pub struct ReduceArgs {
@@ -77,6 +80,19 @@ fn to_faer(m: &CscMatrix) -> Csc {
 }
 
 pub fn run(a: ReduceArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    let inputs = [
+        ("--stiffness", a.stiffness.as_path()),
+        ("--mass", a.mass.as_path()),
+        ("--boundary", a.boundary.as_path()),
+    ];
+    let mtx = a
+        .export_mtx
+        .as_deref()
+        .map(|d| outputs_in(d, &["mcb.mtx", "kcb.mtx"]))
+        .unwrap_or_default();
+    let mut outputs: Vec<NamedPath> = vec![("-o", &a.output)];
+    outputs.extend(mtx.iter().map(|p| ("--export-mtx", p.as_path())));
+    refuse_output_over_input(&inputs, &outputs)?;
     let ext = a
         .output
         .extension()

@@ -15,7 +15,9 @@ use rt_core::road::RoadGrid;
 use rt_core::tire::TireKind;
 use serde_json::json;
 
-use crate::cli::{CliError, GlobalArgs, print_json, read_input};
+use crate::cli::{
+    CliError, GlobalArgs, NamedPath, print_json, read_input, refuse_output_over_input,
+};
 
 #[derive(Subcommand)]
 pub enum RigCommand {
@@ -114,6 +116,10 @@ pub struct RunArgs {
     /// Wheels that carry the speed hold's traction force (logged as `traction_n`).
     #[arg(long, value_enum, default_value = "front")]
     pub driven: DrivenArg,
+    /// Run even when the run starts off the road or outlasts it (the road is held at its
+    /// end heights beyond it); reported as a warning. Without it such a run is refused.
+    #[arg(long)]
+    pub allow_off_road: bool,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -170,6 +176,10 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         return Err(CliError::Usage("--start-m must be finite".into()));
     }
     let substeps = substeps_for(a.plant_step_ms)?;
+    let mut inputs: Vec<NamedPath> = vec![("--model", &a.model), ("--road", &a.road)];
+    inputs.extend(a.speed_profile.as_deref().map(|p| ("--speed-profile", p)));
+    inputs.extend(a.rig.as_deref().map(|p| ("--rig", p)));
+    refuse_output_over_input(&inputs, &[("--log", &a.log)])?;
     let model_bytes = read_input(&a.model)?;
     let model = Model::decode(&model_bytes)
         .map_err(|e| CliError::Input(format!("{}: {e}", a.model.display())))?;
@@ -197,6 +207,16 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         None => SpeedProfile::constant(speed_mps),
         Some(p) => read_speed_profile(p)?,
     };
+    let cycles = (a.duration * 1000.0).round() as u64;
+    let mut warnings: Vec<String> = Vec::new();
+    if let Some(why) = off_road(&a, &model, &road, &speed, cycles as f64 * DT_S) {
+        if !a.allow_off_road {
+            return Err(CliError::Usage(format!(
+                "{why}; shorten the run or move --start-m onto the road, or pass --allow-off-road to run on the road held flat beyond its ends"
+            )));
+        }
+        warnings.push(format!("off road (--allow-off-road): {why}"));
+    }
     let pcfg = PlantConfig {
         tire,
         speed,
@@ -243,6 +263,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         channels: names.clone(),
         modes: if log_modes { model.n_modes() as u32 } else { 0 },
         components: ComponentIdentity::of_model(&model),
+        planned_cycles: cycles,
     };
     // The log is written in place: it is crash-safe by construction (framed, checksummed,
     // footer last), so a killed run leaves a log that `vpg log info` reports as incomplete.
@@ -259,7 +280,6 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let (logger, sink) = Logger::start(w, header, (per_cycle * 2000).clamp(4096, 1 << 22))
         .map_err(|e| CliError::Input(format!("{}: cannot write: {e}", a.log.display())))?;
     let ops = crossbeam::queue::ArrayQueue::<OperatorCommand>::new(16);
-    let cycles = (a.duration * 1000.0).round() as u64;
     let ecfg = ExecConfig {
         clock,
         cycles,
@@ -282,7 +302,11 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let bus_report = crate::cmd::rig_io::connection_report(&conn, &inject_stats);
     let response = crate::cmd::rig_io::response_report(&mut conn);
     let supervisor_events = crate::cmd::rig_io::events_json(&rep.events, rep.events_lost);
-    for w in &rep.warnings {
+    let limits = limit_report(&supervisor, &rig, &rep.events);
+    warnings.extend(rep.warnings.iter().cloned());
+    warnings.extend(limit_warnings(&limits));
+    warnings.extend(response_warnings(&response, &rig));
+    for w in &warnings {
         if !g.quiet {
             eprintln!("vpg: warning: {w}");
         }
@@ -333,7 +357,8 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "holds_speed": plant.holds_speed(),
             "clock": clock.as_str(),
             "thread": rep.thread_name,
-            "warnings": rep.warnings,
+            "warnings": warnings,
+            "limits": limits,
             "bus": bus_report,
             "response": response,
             "supervisor_events": supervisor_events,
@@ -366,6 +391,9 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         for line in crate::cmd::rig_io::response_lines(&response) {
             println!("{line}");
         }
+        for line in limit_warnings(&limits) {
+            println!("  limits: {line}");
+        }
         for f in &rep.faults {
             println!(
                 "  fault: {} at cycle {}{}",
@@ -397,6 +425,164 @@ fn stop_reason_json(r: &rig_io::fault_reason::FaultReason) -> serde_json::Value 
         "emcy_code": r.emcy_code.map(|c| format!("{c:#06x}")),
         "meaning": r.meaning, "remedy": r.remedy, "line": r.line(),
     })
+}
+
+/// Per actuator channel: in how many cycles of the run proper the supervisor's limiter
+/// altered the demand, by limit (stroke, velocity, acceleration), and how often limiting
+/// began (the `limit_engaged` events).
+fn limit_report(
+    sup: &rt_core::supervisor::SafetySupervisor,
+    rig: &rig_io::rig::RigConfig,
+    events: &[rt_core::log::LogEvent],
+) -> Vec<serde_json::Value> {
+    use rt_core::supervisor::LimitKind;
+    rig.actuators
+        .iter()
+        .enumerate()
+        .map(|(i, act)| {
+            let c = sup.clip_counts(i);
+            let engaged = events
+                .iter()
+                .filter(|e| {
+                    e.code == rt_core::log::event_code::LIMIT_ENGAGED && e.channel == i as i16
+                })
+                .count();
+            let by: serde_json::Map<String, serde_json::Value> = LimitKind::ALL
+                .iter()
+                .map(|&k| (k.as_str().to_string(), json!(c.get(k))))
+                .collect();
+            json!({"channel": act.channel, "actuator": act.name, "clipped_cycles": c.total(),
+                   "by_limit": by, "engaged": engaged})
+        })
+        .collect()
+}
+
+/// One warning per channel the limiter clipped.
+fn limit_warnings(limits: &[serde_json::Value]) -> Vec<String> {
+    limits
+        .iter()
+        .filter(|l| l["clipped_cycles"].as_u64().unwrap_or(0) > 0)
+        .map(|l| {
+            let by = &l["by_limit"];
+            format!(
+                "channel {} ({}): demand clipped by the limits in {} cycles (stroke {}, velocity {}, acceleration {}; limiting began {} times)",
+                l["channel"].as_str().unwrap_or("?"),
+                l["actuator"].as_str().unwrap_or("?"),
+                l["clipped_cycles"],
+                by["stroke"],
+                by["velocity"],
+                by["acceleration"],
+                l["engaged"]
+            )
+        })
+        .collect()
+}
+
+/// One warning per response-tolerance breach: each time the moving RMS of a channel's
+/// error left its tolerance (the monitor's events, and a count of those its queue could not
+/// hold), and per channel and quantity whose error itself went beyond the tolerance, with
+/// its peak and cycle (the moving RMS may smooth a short excursion below the tolerance).
+fn response_warnings(response: &serde_json::Value, rig: &rig_io::rig::RigConfig) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for c in response["channels"].as_array().into_iter().flatten() {
+        for (key, quantity, unit, scale) in [
+            ("position_m", "position", "mm", 1e3),
+            ("force_n", "force", "N", 1.0),
+        ] {
+            let q = &c[key];
+            let n = q["samples_beyond_tolerance"].as_u64().unwrap_or(0);
+            if n == 0 {
+                continue;
+            }
+            let f = |k: &str| scale * q[k].as_f64().unwrap_or(f64::NAN);
+            out.push(format!(
+                "channel {}: {quantity} response error peaked at {:.3} {unit} at cycle {}, beyond its tolerance {:.3} {unit} ({n} samples beyond it; its moving RMS peaked at {:.3} {unit})",
+                c["channel"].as_str().unwrap_or("?"),
+                f("peak"),
+                q["peak_cycle"],
+                f("tolerance"),
+                f("max_moving_rms"),
+            ));
+        }
+    }
+    out.extend(response["events"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|e| {
+            let ch = e["channel"]
+                .as_u64()
+                .and_then(|i| rig.actuators.get(i as usize))
+                .map(|a| a.channel.clone())
+                .unwrap_or_else(|| e["channel"].to_string());
+            let (unit, scale) = match e["quantity"].as_str() {
+                Some("force") => ("N", 1.0),
+                _ => ("mm", 1e3),
+            };
+            format!(
+                "channel {ch}: {} response error (moving RMS) {:.3} {unit} beyond its tolerance {:.3} {unit} at cycle {}{}",
+                e["quantity"].as_str().unwrap_or("?"),
+                scale * e["rms"].as_f64().unwrap_or(f64::NAN),
+                scale * e["tolerance"].as_f64().unwrap_or(f64::NAN),
+                e["cycle"],
+                if e["event"] == "fault" { " (fault)" } else { "" }
+            )
+        }));
+    let lost = response["events_lost"].as_u64().unwrap_or(0);
+    if lost > 0 {
+        out.push(format!(
+            "{lost} more response-tolerance breaches than the monitor could record"
+        ));
+    }
+    out
+}
+
+/// Why the run would leave the road, with the numbers, or `None` when it stays on it: the
+/// vehicle reference starts on the road (`--start-m` within its u range) and every wheel
+/// centre is still on it when the run proper ends (start + the distance the speed covers
+/// in the duration, plus the wheel's position ahead of the reference). Beyond its ends the
+/// road is held flat at its edge heights, which would dilute damage and statistics.
+fn off_road(
+    a: &RunArgs,
+    model: &Model,
+    road: &RoadGrid,
+    speed: &SpeedProfile,
+    duration_s: f64,
+) -> Option<String> {
+    let (u0, u1) = (road.u0_m, road.u_end_m());
+    let distance_m = speed.distance_m(duration_s);
+    let ahead_m = model.wheels.iter().map(|w| w.x_m).fold(0.0, f64::max);
+    let reach_m = a.start_m + distance_m + ahead_m;
+    let road_s = format!(
+        "--road {}: the road covers u = {u0:.3} .. {u1:.3} m ({:.3} m)",
+        a.road.display(),
+        u1 - u0
+    );
+    if !(u0..=u1).contains(&a.start_m) {
+        return Some(format!(
+            "{road_s}, and the run starts off it at --start-m {:.3} m",
+            a.start_m
+        ));
+    }
+    if reach_m > u1 {
+        let speed_s = match &a.speed_profile {
+            Some(p) => format!("the speed profile {}", p.display()),
+            None => format!("{} km/h", a.speed_kmh),
+        };
+        let fits = match &a.speed_profile {
+            None if a.speed_kmh > 0.0 => format!(
+                "; at most {:.3} s fit",
+                (u1 - a.start_m - ahead_m).max(0.0) / (a.speed_kmh / 3.6)
+            ),
+            _ => String::new(),
+        };
+        return Some(format!(
+            "{road_s}; the run starts at --start-m {:.3} m and covers {distance_m:.3} m ({duration_s} s at {speed_s}{fits}), so the front wheels, {ahead_m:.3} m ahead of the reference, reach u = {reach_m:.3} m, {:.3} m beyond the road's end",
+            a.start_m,
+            reach_m - u1
+        ));
+    }
+    None
 }
 
 /// Reads a `t_s,v_mps` CSV (optional header, `#` comments) into a speed profile.

@@ -16,7 +16,9 @@ use rig_io::runtime::{RigConnection, SharedInjectStats};
 use rig_io::virtual_rig::VirtualRig;
 use serde_json::json;
 
-use crate::cli::{CliError, GlobalArgs, print_json, write_atomic};
+use crate::cli::{
+    CliError, GlobalArgs, NamedPath, print_json, refuse_output_over_input, write_atomic,
+};
 
 const INJECT_HELP: &str = "Fault injection between the controller and the bus: RULE[;RULE...], \
 RULE = KIND[:KEY=VALUE,...]; KIND drop|dup|delay|reorder|crc|counter|dlc|unknown|silence|errframe; \
@@ -177,6 +179,8 @@ pub struct DbcArgs {
 
 /// `vpg rig dbc`: a DBC that decodes every frame the rig sends.
 pub fn dbc(a: DbcArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    let inputs: Vec<NamedPath> = a.rig.as_deref().map(|p| ("--rig", p)).into_iter().collect();
+    refuse_output_over_input(&inputs, &[("-o", &a.output)])?;
     let rig = load_rig(&a.rig)?;
     let text = rig_io::dbc::rig_dbc(&rig);
     write_atomic(&a.output, text.as_bytes())?;
@@ -289,6 +293,9 @@ pub struct ActuatorsArgs {
 /// `vpg rig actuators`: the virtual rig hardware as its own process, until SIGINT/SIGTERM
 /// or an NMT stop of every node.
 pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    if let (Some(rig), Some(capture)) = (&a.rig, &a.capture) {
+        refuse_output_over_input(&[("--rig", rig)], &[("--capture", capture)])?;
+    }
     let rig = load_rig(&a.rig)?;
     check_budget(&rig).map_err(|e| CliError::Input(e.to_string()))?;
     let spec = parse_bus(&a.bus)?;
@@ -645,7 +652,8 @@ pub fn response_report(conn: &mut RigConnection) -> serde_json::Value {
     let q = |r: &rig_io::response::QuantityReport| {
         json!({"samples": r.samples, "rms": r.rms, "peak": r.peak,
         "correlation": r.correlation, "tolerance": r.tolerance, "moving_rms": r.moving_rms,
-        "crossings": r.crossings})
+        "crossings": r.crossings, "peak_cycle": r.peak_cycle, "max_moving_rms": r.max_moving_rms,
+        "samples_beyond_tolerance": r.samples_beyond_tolerance})
     };
     let m = conn.master_mut().response_mut();
     let channels: Vec<serde_json::Value> = m

@@ -14,7 +14,7 @@ use profiles::spectrum::{ISO_BAND_CYCLES_PER_M, IsoClass, Spectrum};
 use profiles::{Grid, Model, Surface, psd};
 use serde_json::json;
 
-use crate::cli::{CliError, GlobalArgs, print_json, write_atomic};
+use crate::cli::{CliError, GlobalArgs, print_json, refuse_output_over_input, write_atomic};
 
 #[derive(Subcommand)]
 pub enum RoadCommand {
@@ -552,6 +552,9 @@ pub fn section(
 }
 
 fn psd_cmd(a: PsdArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    if let Some(plot) = &a.plot {
+        refuse_output_over_input(&[("road", &a.file)], &[("--plot", plot)])?;
+    }
     if !(a.segment_m.is_finite() && a.segment_m > 0.0) {
         return Err(usage(format!(
             "--segment-m must be > 0, got {}",
@@ -684,6 +687,10 @@ pub fn rig_channel_limits(rig: Option<&Path>) -> Result<[profiles::drive::RigLim
 }
 
 fn drive_cmd(a: DriveArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    // `road drive` now reads a rig file too (`files`): neither input may be the output.
+    let mut inputs: Vec<crate::cli::NamedPath> = vec![("road", &a.file)];
+    inputs.extend(a.rig.as_deref().map(|p| ("--rig", p)));
+    refuse_output_over_input(&inputs, &[("-o", &a.output)])?;
     use profiles::drive::{self, CHANNELS, DriveParams, Envelope};
     use profiles::rpc3;
     let ext = a

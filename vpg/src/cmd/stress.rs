@@ -9,7 +9,10 @@ use offline::fatigue::{self, Material};
 use offline::stress::{self, ModalHistory, RecoveryConfig, ShapeMatrix};
 use serde_json::json;
 
-use crate::cli::{CliError, GlobalArgs, print_json, read_input, write_atomic, write_atomic_with};
+use crate::cli::{
+    CliError, GlobalArgs, NamedPath, outputs_in, print_json, read_input, refuse_output_over_input,
+    write_atomic, write_atomic_with,
+};
 
 #[derive(Args)]
 pub struct StressArgs {
@@ -51,6 +54,9 @@ fn input_err(path: &Path, e: impl std::fmt::Display) -> CliError {
     CliError::Input(format!("{}: {e}", path.display()))
 }
 
+/// The files `vpg stress` writes into its output folder.
+pub const OUTPUT_FILES: [&str; 3] = ["stress.vtu", "damage.png", "summary.json"];
+
 pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if !(a.plane_step_deg > 0.0 && a.plane_step_deg <= 90.0) {
         return Err(CliError::Usage(format!(
@@ -63,6 +69,11 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "--block-nodes and --block-samples must be at least 1".into(),
         ));
     }
+    let mut inputs: Vec<NamedPath> = vec![("--model", &a.model), ("--log", &a.log)];
+    inputs.extend(a.material.as_deref().map(|p| ("--material", p)));
+    let outputs = outputs_in(&a.output, &OUTPUT_FILES);
+    let outputs: Vec<NamedPath> = outputs.iter().map(|p| ("-o", p.as_path())).collect();
+    refuse_output_over_input(&inputs, &outputs)?;
     let material = match &a.material {
         None => Material::lca_steel(),
         Some(p) => {
@@ -76,6 +87,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let model_crc32 = rt_core::model::file_crc32(&model_bytes)
         .ok_or_else(|| input_err(&a.model, "no model file header"))?;
     let log = rt_core::log::parse(&read_input(&a.log)?).map_err(|e| input_err(&a.log, e))?;
+    let whole = crate::cmd::log::completeness(&a.log, &log);
 
     let names: Vec<&str> = model.components.iter().map(|c| c.name.as_str()).collect();
     let comp = model
@@ -365,6 +377,9 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
                    "input_bytes": rec.memory.input_bytes},
         "elapsed_s": elapsed_s,
         "files": {"vtu": a.output.join("stress.vtu"), "png": a.output.join("damage.png")},
+        "log": crate::cmd::log::with_completeness(json!({"path": a.log}), &whole),
+        "complete": whole["complete"],
+        "cycles_lost": whole["cycles_lost"],
     });
     let text =
         serde_json::to_string_pretty(&summary).map_err(|e| CliError::Failed(e.to_string()))?;

@@ -17,7 +17,9 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{Value, json};
 
-use crate::cli::{CliError, GlobalArgs, print_json};
+use crate::cli::{
+    CliError, GlobalArgs, NamedPath, outputs_in, print_json, refuse_output_over_input,
+};
 use crate::cmd::demo::{force_spectrum, path_str, tire_forces, vpg};
 
 #[derive(clap::Subcommand, Debug)]
@@ -107,6 +109,14 @@ fn compare(a: CompareArgs, g: &GlobalArgs) -> Result<(), CliError> {
             a.speed_kmh
         )));
     }
+    if let Some(dir) = &a.plot {
+        let mut inputs: Vec<NamedPath> = vec![("--road", &a.road)];
+        inputs.extend(a.model.as_deref().map(|p| ("--model", p)));
+        refuse_output_over_input(
+            &inputs,
+            &named(&study_outputs(dir, a.model.is_none()), "--plot"),
+        )?;
+    }
     let surface =
         profiles::road_file::load_road_with(&a.road, super::road::read_options(a.no_sanity))
             .map_err(|e| CliError::Input(e.to_string()))?;
@@ -142,6 +152,28 @@ fn compare(a: CompareArgs, g: &GlobalArgs) -> Result<(), CliError> {
         let _ = std::fs::remove_dir_all(&tmp);
     }
     result
+}
+
+/// Every file the study writes into its folder `dir`: the built car (without `--model`),
+/// each tire's log and stress folder, and the pictures.
+fn study_outputs(dir: &Path, builds_car: bool) -> Vec<PathBuf> {
+    let mut files: Vec<String> = vec!["fz.png".into(), "fz_spectra.png".into()];
+    if builds_car {
+        files.push("car.vpgm".into());
+    }
+    for tire in TIRES {
+        files.push(format!("{tire}.vpglog"));
+        files.push(format!("stress_{tire}"));
+        for f in crate::cmd::stress::OUTPUT_FILES {
+            files.push(format!("stress_{tire}/{f}"));
+        }
+    }
+    let names: Vec<&str> = files.iter().map(String::as_str).collect();
+    outputs_in(dir, &names)
+}
+
+fn named<'a>(paths: &'a [PathBuf], flag: &'a str) -> Vec<NamedPath<'a>> {
+    paths.iter().map(|p| (flag, p.as_path())).collect()
 }
 
 /// The model to run: the given file, or the default car built into the work folder.
