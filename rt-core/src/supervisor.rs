@@ -428,12 +428,12 @@ impl SafetySupervisor {
             return None;
         }
         // What the demand itself asked for beyond a limit: a position beyond the stroke (or
-        // one that cannot be reached without braking past it), a speed beyond the velocity
+        // a speed toward its end that no braking could stop), a speed beyond the velocity
         // limit; else its acceleration, or the output catching up with it after a clip, is
         // what the acceleration limit held back.
         let kind = if !(target >= lo && target <= hi)
-            || v_exact > brake_speed(a, hi - s.x_m, dt)
-            || v_exact < -brake_speed(a, s.x_m - lo, dt)
+            || v_target > brake_speed(a, hi - target, dt)
+            || v_target < -brake_speed(a, target - lo, dt)
         {
             LimitKind::Stroke
         } else if abs(v_target) > lim.max_velocity_mps {
