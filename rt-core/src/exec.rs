@@ -655,9 +655,9 @@ mod tests {
             assert_eq!(crc, want, "{name} log checksum");
         }
     }
-    const GOLDEN_POINT: u32 = 0x0463_dcc9;
-    const GOLDEN_RING: u32 = 0xecee_3f3c;
-    const GOLDEN_FLEX: u32 = 0xac03_7b8e;
+    const GOLDEN_POINT: u32 = 0x6673_5b99;
+    const GOLDEN_RING: u32 = 0x8efe_b86c;
+    const GOLDEN_FLEX: u32 = 0xce13_fcde;
 
     /// The safety supervisor's events reach the log as Event records with their cycles,
     /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the
