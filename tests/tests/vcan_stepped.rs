@@ -5,8 +5,7 @@
 //!   `vpg rig run --bus socketcan:…`) of the same inputs log the same value in every
 //!   channel, every cycle, and the same bytes;
 //! - a stepped pair whose controller is stopped (SIGSTOP) for 2 s in the middle of the run,
-//!   next to CPU hogs, completes, 3 times (cut from 10: ten stopped runs took over 4 min in
-//!   the emulated guest of a loaded host), each log byte-identical to the loopback run; the
+//!   next to CPU hogs, completes, 10 times, each log byte-identical to the loopback run; the
 //!   drives' heartbeat consumer reports the silence (wall time) and their physics never
 //!   take time from the wall clock;
 //! - the controller refuses realtime drives when it is stepped, naming what to start;
@@ -27,7 +26,7 @@ static BUS: Mutex<()> = Mutex::new(());
 const RUN_S: &str = "0.4";
 
 /// Stopped (SIGSTOP 2 s) runs of the determinism test.
-const STOPPED_RUNS: usize = 3;
+const STOPPED_RUNS: usize = 10;
 
 fn inputs(d: &Path) -> (PathBuf, PathBuf) {
     let m = tests::write_small_car(d);
@@ -141,20 +140,43 @@ struct Pair {
     controller_s: f64,
 }
 
-/// One stepped two-process run; `sigstop`: stop the controller at this time after its start
-/// for 2 s.
-fn pair(iface: &str, d: &Path, m: &Path, r: &Path, tag: &str, sigstop: Option<Duration>) -> Pair {
+/// One stepped two-process run; `sigstop_after_syncs`: stop the controller for 2 s once it
+/// has sent this many SYNCs (seen on the bus), so the stop lands inside the run proper
+/// whatever the start-up takes, between two of the controller's heartbeats.
+fn pair(
+    iface: &str,
+    d: &Path,
+    m: &Path,
+    r: &Path,
+    tag: &str,
+    sigstop_after_syncs: Option<u64>,
+) -> Pair {
     let act = start_actuators(iface, Some(m), "stepped");
     let log = d.join(format!("{tag}.vpglog"));
+    let mut syncs = sigstop_after_syncs.map(|_| {
+        rig_io::bus::socketcan::SocketCanBus::open(iface, false, &[(0x080, 0x7FF)])
+            .expect("open the CAN interface")
+    });
     let t0 = Instant::now();
-    let ctl = Command::new(tests::vpg_bin())
+    let mut ctl = Command::new(tests::vpg_bin())
         .args(run_args(m, r, &log, &format!("socketcan:{iface}")))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("start vpg rig run");
-    if let Some(at) = sigstop {
-        std::thread::sleep(at);
+    if let (Some(k), Some(bus)) = (sigstop_after_syncs, syncs.as_mut()) {
+        let mut seen = 0u64;
+        while seen < k {
+            if let Ok(Some(rig_io::bus::BusEvent::Frame(f))) = bus.wait(Duration::from_millis(50))
+                && f.id() == 0x080
+            {
+                seen += 1;
+            }
+            assert!(
+                ctl.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(120),
+                "rig run {tag} ended or stalled before SYNC {k} ({seen} seen)"
+            );
+        }
         let pid = ctl.id().to_string();
         assert!(
             Command::new("kill")
@@ -320,20 +342,16 @@ fn stepped_pair_is_deterministic_under_sigstop_and_cpu_load() {
     let lb = loopback_log(&d, &m, &r);
     let hogs = Hogs::start();
     let n_hogs = hogs.0.len();
-    // One run without a stop tells how long the controller takes here (the clock probe,
-    // then the run): the stops below land in the middle of the run proper.
+    // One run without a stop: the reference for the stopped runs' timing.
     let cal = pair(&iface, &d, &m, &r, "calibration", None);
     check_drives_stepped(&cal);
     assert!(cal.log == lb, "calibration run differs from loopback");
-    let probe_s = 0.6;
-    let at = Duration::from_secs_f64(probe_s + 0.5 * (cal.controller_s - probe_s).max(0.1));
     let cycles = cal.run["cycles"].as_u64().unwrap();
     let mut times = Vec::new();
-    // 3 stopped runs, not 10: each costs the 2 s stop plus a slow emulated run, and ten took
-    // over 4 min in the guest; 3 still show the stop never changes a byte.
     for k in 0..STOPPED_RUNS {
         let t = Instant::now();
-        let p = pair(&iface, &d, &m, &r, &format!("run{k}"), Some(at));
+        // Stopped half-way through the run proper (the clock probe's SYNC comes before it).
+        let p = pair(&iface, &d, &m, &r, &format!("run{k}"), Some(cycles / 2));
         times.push(t.elapsed().as_secs_f64());
         assert_eq!(p.run["state"], "completed", "run {k}: {}", p.run);
         check_drives_stepped(&p);
@@ -341,34 +359,24 @@ fn stepped_pair_is_deterministic_under_sigstop_and_cpu_load() {
             let diffs = channel_differences(&d.join("loopback.vpglog"), &p.log_path);
             panic!("run {k}: log differs from loopback:\n{}", diffs.join("\n"));
         }
-        // The drives' heartbeat consumer reports a silence of about the 2 s stop when the stop
-        // fell between two controller heartbeats. On an idle machine the 0.4 s run proper is
-        // short enough that the stop can land before the controller's first heartbeat (in its
-        // start-up or clock probe), where a silence cannot be told from a controller not yet
-        // started; then there is nothing to report. The bytes above are the property under
-        // test; the report is checked where it is decidable.
+        // The drives' heartbeat consumer reports the stop as a silence of about 2 s after
+        // the SYNC it fell behind, in wall time, and says so on stderr.
         let s = p.actuators["controller_silences"].as_array().unwrap();
-        match s.iter().find(|x| x["silent_s"].as_f64().unwrap() >= 1.9) {
-            Some(stop) => {
-                let after = stop["after_syncs"].as_u64().unwrap();
-                assert!(
-                    after > 0 && after < cycles,
-                    "run {k}: stopped at SYNC {after} of {cycles}"
-                );
-                assert!(
-                    p.actuators_err.contains("controller is silent"),
-                    "{}",
-                    p.actuators_err
-                );
-            }
-            None => {
-                let hb = p.actuators["controller_heartbeats"].as_u64().unwrap();
-                eprintln!(
-                    "vcan_stepped: run {k}: the stop was not reported as a silence ({hb} controller \
-                     heartbeats seen): it fell outside the heartbeat stream"
-                );
-            }
-        }
+        let stop = s
+            .iter()
+            .find(|x| x["silent_s"].as_f64().unwrap() >= 1.9)
+            .unwrap_or_else(|| panic!("run {k}: the 2 s stop was not reported: {s:?}"));
+        let after = stop["after_syncs"].as_u64().unwrap();
+        assert!(
+            after + 2 >= cycles / 2 && after < cycles,
+            "run {k}: stopped after SYNC {} but reported after SYNC {after} of {cycles}",
+            cycles / 2
+        );
+        assert!(
+            p.actuators_err.contains("controller is silent"),
+            "{}",
+            p.actuators_err
+        );
     }
     drop(hogs);
     eprintln!(
