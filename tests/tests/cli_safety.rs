@@ -14,39 +14,8 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// The small car with a flexible "arm" (2 modes following system modes 6 and 7, five
-/// beam nodes), so that `vpg stress` has a component to recover.
 fn car_with_arm(d: &Path) -> PathBuf {
-    let m = tests::write_small_car(d);
-    let mut model = rt_core::model::Model::decode(&std::fs::read(&m).unwrap()).unwrap();
-    let n_sys = model.n_modes();
-    let mut map = vec![0.0; 2 * n_sys];
-    map[6] = 1.0;
-    map[n_sys + 7] = 1.0;
-    let n_nodes = 5;
-    let mut shapes = vec![0.0f32; 2 * n_nodes * 6];
-    for n in 0..n_nodes {
-        shapes[n * 6] = 1e9 * (n + 1) as f32;
-        shapes[6 * n_nodes + n * 6 + 3] = 5e8;
-    }
-    model.components.push(rt_core::model::Component {
-        name: "arm".into(),
-        modes: 2,
-        frequencies_hz: vec![50.0, 120.0],
-        map,
-        dof: 30,
-        nodes_m: (0..n_nodes)
-            .flat_map(|n| [0.1 * n as f64, 0.0, 0.0])
-            .collect(),
-        stress_shapes: shapes,
-        mesh: rt_core::model::ComponentMesh {
-            hex8: vec![],
-            beam2: vec![0, 1, 1, 2, 2, 3, 3, 4],
-            surface_nodes: (0..n_nodes as u32).collect(),
-        },
-    });
-    std::fs::write(&m, model.encode().unwrap()).unwrap();
-    m
+    tests::write_car_with_arm(d)
 }
 
 /// A 30 m track (10 mm spacing) with a 40 mm bump at 9 m.

@@ -75,8 +75,14 @@ fn bad_signals_exit_2_naming_the_line() {
         std::fs::write(&f, text).unwrap();
         let (code, out, err) = vpg(&["fatigue", "rainflow", f.to_str().unwrap(), "--json"]);
         assert_eq!(code, 2, "{text:?}: {err}");
-        assert!(out.is_empty());
         assert!(err.contains(needle), "{text:?}: {err}");
+        // Under --json the error is the one JSON object on stdout.
+        let j: serde_json::Value = serde_json::from_str(&out).expect("one JSON object");
+        assert_eq!(j["error"]["exit_status"], 2, "{out}");
+        assert!(
+            j["error"]["message"].as_str().unwrap().contains(needle),
+            "{out}"
+        );
     }
     std::fs::write(&f, "1\n2\n").unwrap();
     let (code, _, err) = vpg(&[

@@ -2,9 +2,6 @@
 //! and writing output files atomically (temporary name, then rename) so that a killed or
 //! failed command never leaves a file at the target path that looks complete.
 
-// Helpers are used by the command modules as they land.
-#![allow(dead_code)]
-
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -41,23 +38,80 @@ impl CliError {
     }
 }
 
-/// Prints the error (if any) on stderr and returns the process exit code.
-pub fn finish(result: Result<(), CliError>, _g: &GlobalArgs) -> i32 {
+/// Whether this process has printed its JSON object (the `--json` contract is one object on
+/// stdout, so an error after a printed report must not add a second).
+static JSON_PRINTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Prints the error (if any) on stderr and returns the process exit code. Under `--json`
+/// the error is also the one JSON object on stdout, `{"error": {"message", "exit_status"}}`,
+/// unless the command already printed its report (which then says how the job ended).
+pub fn finish(result: Result<(), CliError>, g: &GlobalArgs) -> i32 {
     match result {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("vpg: error: {e}");
+            if g.json && !JSON_PRINTED.load(std::sync::atomic::Ordering::Relaxed) {
+                print_json_error(&e.to_string(), e.exit_code());
+            }
             e.exit_code()
         }
     }
 }
 
-/// Prints one JSON object on stdout (the `--json` contract).
+/// The `--json` form of an error that ends a command.
+pub fn print_json_error(message: &str, exit_status: i32) {
+    print_json(&serde_json::json!({"error": {"message": message, "exit_status": exit_status}}));
+}
+
+/// Prints one JSON object on stdout (the `--json` contract), indented, with arrays of
+/// scalars on one line (a spectrum of 10^4 values is one line, not 10^4).
 pub fn print_json(value: &serde_json::Value) {
+    JSON_PRINTED.store(true, std::sync::atomic::Ordering::Relaxed);
+    let mut text = String::new();
+    write_json(&mut text, value, 0);
     let mut out = std::io::stdout().lock();
     // A closed stdout (e.g. `| head`) is not an error worth a panic.
-    let _ = serde_json::to_writer_pretty(&mut out, value);
-    let _ = writeln!(out);
+    let _ = writeln!(out, "{text}");
+}
+
+fn write_json(out: &mut String, v: &serde_json::Value, depth: usize) {
+    use serde_json::Value;
+    let pad = |out: &mut String, d: usize| out.extend(std::iter::repeat_n("  ", d));
+    match v {
+        Value::Object(m) if !m.is_empty() => {
+            out.push_str("{\n");
+            for (i, (k, x)) in m.iter().enumerate() {
+                pad(out, depth + 1);
+                out.push_str(&serde_json::to_string(k).unwrap_or_default());
+                out.push_str(": ");
+                write_json(out, x, depth + 1);
+                out.push_str(if i + 1 < m.len() { ",\n" } else { "\n" });
+            }
+            pad(out, depth);
+            out.push('}');
+        }
+        Value::Array(a) if a.iter().any(|x| x.is_object() || x.is_array()) => {
+            out.push_str("[\n");
+            for (i, x) in a.iter().enumerate() {
+                pad(out, depth + 1);
+                write_json(out, x, depth + 1);
+                out.push_str(if i + 1 < a.len() { ",\n" } else { "\n" });
+            }
+            pad(out, depth);
+            out.push(']');
+        }
+        Value::Array(a) => {
+            out.push('[');
+            for (i, x) in a.iter().enumerate() {
+                if i > 0 {
+                    out.push_str(", ");
+                }
+                out.push_str(&x.to_string());
+            }
+            out.push(']');
+        }
+        x => out.push_str(&x.to_string()),
+    }
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, fsync,

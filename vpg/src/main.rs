@@ -5,7 +5,7 @@
 mod cli;
 mod cmd;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 #[derive(Parser)]
 #[command(
@@ -38,7 +38,8 @@ enum Command {
     /// Read run logs: summary and export.
     #[command(subcommand)]
     Log(cmd::log::LogCommand),
-    /// Reduced models: Craig-Bampton reduction of your own FE matrices.
+    /// Modal vehicle models: build one from a vehicle config, inspect a model file, reduce
+    /// your own FE matrices (Craig-Bampton), and the BiW modal study.
     #[command(subcommand)]
     Model(cmd::model::ModelCommand),
     /// Fatigue of plain signals: rainflow counting and Palmgren-Miner damage.
@@ -51,11 +52,37 @@ enum Command {
     Stress(cmd::stress::StressArgs),
 }
 
+/// Every command of the tree accepts negative numbers as values (`--speed-kmh -50` is a
+/// value the command then judges, not an unknown flag `-5`).
+fn allow_negative_numbers(cmd: clap::Command) -> clap::Command {
+    let names: Vec<String> = cmd
+        .get_subcommands()
+        .map(|c| c.get_name().to_string())
+        .collect();
+    names
+        .iter()
+        .fold(cmd.allow_negative_numbers(true), |cmd, n| {
+            cmd.mut_subcommand(n, allow_negative_numbers)
+        })
+}
+
 fn main() {
-    let cli = match Cli::try_parse() {
+    let parsed = allow_negative_numbers(Cli::command())
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m));
+    let cli = match parsed {
         Ok(c) => c,
         Err(e) => {
-            // clap prints help/version with exit 0 and usage errors with exit 2.
+            // Help and version print and exit 0. A usage error exits 2; under `--json` it is
+            // also the one JSON object on stdout, as every other error.
+            let json = std::env::args_os().any(|a| a == "--json");
+            if json && e.use_stderr() {
+                let _ = e.print();
+                let text = e.to_string();
+                let first = text.lines().next().unwrap_or("usage error");
+                cli::print_json_error(first.trim_start_matches("error: "), 2);
+                std::process::exit(2);
+            }
             e.exit();
         }
     };

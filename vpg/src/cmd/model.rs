@@ -196,6 +196,11 @@ fn build(a: BuildArgs, g: &GlobalArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// What a flexible component's mode count counts: the vehicle config's `modes` are the
+/// fixed-interface modes alone; the Craig-Bampton basis adds one constraint mode per
+/// boundary DOF (6 per attachment node), and the orthogonalized basis keeps them all.
+const COMPONENT_BASIS: &str = "orthogonalized Craig-Bampton: the config's fixed-interface modes plus one constraint mode per boundary DOF (6 per attachment node)";
+
 fn components_json(m: &Model) -> Vec<serde_json::Value> {
     m.components
         .iter()
@@ -203,6 +208,7 @@ fn components_json(m: &Model) -> Vec<serde_json::Value> {
             json!({
                 "name": c.name,
                 "modes": c.modes,
+                "basis": COMPONENT_BASIS,
                 "dof": c.dof,
                 "frequencies_hz": c.frequencies_hz,
             })
@@ -328,6 +334,9 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "  component {}: {} modes ({f0:.1} .. {f1:.1} Hz), {} DOF",
             c.name, c.modes, c.dof
         );
+    }
+    if !m.components.is_empty() {
+        println!("  (component modes: {COMPONENT_BASIS})");
     }
     Ok(())
 }

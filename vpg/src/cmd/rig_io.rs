@@ -46,9 +46,23 @@ pub fn open_connection(
     let spec = parse_bus(bus)?;
     RigConnection::open(rig, &spec, inject, stepped).map_err(|e| match e {
         rig_io::runtime::RuntimeError::Inject(e) => CliError::Usage(e.to_string()),
-        rig_io::runtime::RuntimeError::Bus(e) => CliError::Failed(e.to_string()),
+        rig_io::runtime::RuntimeError::Bus(e) => bus_error(e),
         e => CliError::Input(e.to_string()),
     })
+}
+
+/// A bus failure as a command error: an interface that cannot be opened is bad input (the
+/// `--bus` names what is not there, exit 2), with the way to get a virtual one; a bus that
+/// fails once open is a failed job (exit 1).
+pub fn bus_error(e: rig_io::bus::BusError) -> CliError {
+    match e {
+        rig_io::bus::BusError::Open { .. } => CliError::Input(format!(
+            "{e} (check `ip link show`; for a virtual CAN bus run the command under \
+             `scripts/with-vcan`, which brings up vcan0, or `ip link add dev vcan0 type vcan && \
+             ip link set up vcan0` where the kernel has the vcan module)"
+        )),
+        e => CliError::Failed(e.to_string()),
+    }
 }
 
 /// Bus statistics of a finished run, for the JSON report.
@@ -373,8 +387,7 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
             // SDO requests: the drives answer any standard master's reads and writes.
             filters.push((rig_io::sdo::COB_SDO_RX + act.node as u16, 0x7FF));
         }
-        let bus = SocketCanBus::open(name, b.fd, &filters)
-            .map_err(|e| CliError::Failed(e.to_string()))?;
+        let bus = SocketCanBus::open(name, b.fd, &filters).map_err(bus_error)?;
         let bus: Box<dyn Bus> = if rules.is_empty() {
             Box::new(bus)
         } else {

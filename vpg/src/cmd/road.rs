@@ -579,17 +579,32 @@ fn psd_cmd(a: PsdArgs, g: &GlobalArgs) -> Result<(), CliError> {
             psd::welch(&z, dx, seg).map_err(|e| CliError::Input(format!("{name}: {e}")))?
         }
     };
+    // An ISO 8608 class describes a stationary random road; a track of discrete events
+    // (a pothole, a curb on a flat road) has a spectrum but no class.
+    let share = psd::slope_energy_share(&z);
+    let stochastic = share >= psd::STOCHASTIC_SLOPE_SHARE_MIN;
+    let class = stochastic.then(|| fit.iso_class.letter().to_string());
+    let not_random = format!(
+        "not a stationary random road: 90 % of its slope energy lies in {:.1} % of its samples \
+         (discrete events), so it has no ISO 8608 class",
+        100.0 * share
+    );
     if let Some(p) = &a.plot {
-        let title = format!(
-            "{} (v = {:+.2} m): ISO class {}, w = {:.2}",
-            a.file
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default(),
-            s.v_m[iv],
-            fit.iso_class.letter(),
-            fit.waviness_w
-        );
+        let file = a
+            .file
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let title = match &class {
+            Some(c) => format!(
+                "{file} (v = {:+.2} m): ISO class {c}, w = {:.2}",
+                s.v_m[iv], fit.waviness_w
+            ),
+            None => format!(
+                "{file} (v = {:+.2} m): not a random road, no ISO class",
+                s.v_m[iv]
+            ),
+        };
         offline::report::psd::plot_psd(
             p,
             &offline::report::psd::PsdPlot {
@@ -620,7 +635,10 @@ fn psd_cmd(a: PsdArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "waviness_w": fit.waviness_w,
             "gd_n0_m3": fit.gd_n0_m3,
             "gd_omega0_m3": fit.gd_omega0_m3,
-            "iso_class": fit.iso_class.letter().to_string(),
+            "iso_class": class,
+            "stochastic": stochastic,
+            "slope_energy_share": share,
+            "note": (!stochastic).then_some(&not_random),
             "fit_bands": fit.bands,
             "rms_m": rms,
             "kurtosis": kurt,
@@ -636,13 +654,18 @@ fn psd_cmd(a: PsdArgs, g: &GlobalArgs) -> Result<(), CliError> {
             dx
         );
         println!(
-            "  ISO 8608 fit over 0.011-2.83 cycles/m ({} third-octave bands): w = {:.3}, Gd(n0 = 0.1) = {:.4e} m³, Gd(Ω0 = 1) = {:.4e} m³ -> class {}",
+            "  ISO 8608 fit over 0.011-2.83 cycles/m ({} third-octave bands): w = {:.3}, Gd(n0 = 0.1) = {:.4e} m³, Gd(Ω0 = 1) = {:.4e} m³ -> {}",
             fit.bands,
             fit.waviness_w,
             fit.gd_n0_m3,
             fit.gd_omega0_m3,
-            fit.iso_class.letter()
+            class
+                .as_ref()
+                .map_or_else(|| "no class".to_string(), |c| format!("class {c}"))
         );
+        if !stochastic {
+            println!("  {not_random}");
+        }
         println!(
             "  rms {:.3} mm, kurtosis {:.3} (excess {:+.3})",
             rms * 1e3,

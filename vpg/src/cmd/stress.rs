@@ -22,7 +22,7 @@ pub struct StressArgs {
     /// The run log with modal coordinates (`vpg rig run --log`).
     #[arg(long)]
     pub log: PathBuf,
-    /// The flexible component to evaluate (e.g. `lca_fl`); see `vpg model info`.
+    /// The flexible component to evaluate (e.g. `lca_FL`; matched without regard to case); see `vpg model info`.
     #[arg(long)]
     pub component: String,
     /// Output folder (created if missing): stress.vtu, damage.png, summary.json.
@@ -90,10 +90,30 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let whole = crate::cmd::log::completeness(&a.log, &log);
 
     let names: Vec<&str> = model.components.iter().map(|c| c.name.as_str()).collect();
+    // Names are matched exactly, else without regard to case (`lca_fl` is `lca_FL`), unless
+    // that is ambiguous.
+    let folded: Vec<_> = model
+        .components
+        .iter()
+        .filter(|c| c.name.eq_ignore_ascii_case(&a.component))
+        .collect();
+    if folded.len() > 1 && !folded.iter().any(|c| c.name == a.component) {
+        return Err(CliError::Input(format!(
+            "{}: component {:?} is ambiguous without regard to case: {}",
+            a.model.display(),
+            a.component,
+            folded
+                .iter()
+                .map(|c| c.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
     let comp = model
         .components
         .iter()
         .find(|c| c.name == a.component)
+        .or(folded.first().copied())
         .ok_or_else(|| {
             CliError::Input(format!(
                 "{}: no flexible component {:?}; the model has {}",
