@@ -22,6 +22,12 @@ pub const BEFORE_PERIODS: f64 = 2.5;
 /// How long it listens after it, in heartbeat periods: a realtime drive sends at least 3.
 pub const AFTER_PERIODS: f64 = 3.5;
 
+/// When the two windows tell a mix (the one outcome that refuses a run), how much longer the
+/// controller listens before it believes it, in heartbeat periods: a realtime drive on a
+/// starved host (a loaded machine, an emulated guest) can miss the short window, and it
+/// catches up within this; a stepped drive stays silent without another SYNC.
+pub const MIX_RECHECK_PERIODS: f64 = 15.0;
+
 /// A drive's clock as its heartbeats tell it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DriveClock {
@@ -62,6 +68,19 @@ pub fn probe<B: Bus + ?Sized>(
 ) -> Vec<NodeClock> {
     let mut before = vec![0u32; rig.actuators.len()];
     let mut after = vec![0u32; rig.actuators.len()];
+    let count = |counts: &mut [u32], b: usize, f: &crate::frame::Frame| {
+        if f.id() & !0x7F != COB_HEARTBEAT {
+            return;
+        }
+        if let Ok(Message::Heartbeat { node, .. }) = Message::decode(f)
+            && let Some(k) = rig
+                .actuators
+                .iter()
+                .position(|a| a.node == node && rig.bus_index(&a.bus) == Some(b))
+        {
+            counts[k] += 1;
+        }
+    };
     let listen = |buses: &mut [Box<B>], counts: &mut [u32], d: Duration| {
         let end = Instant::now() + d;
         loop {
@@ -74,17 +93,7 @@ pub fn probe<B: Bus + ?Sized>(
                 let slice = (end - now).min(Duration::from_millis(2));
                 if let Ok(Some(BusEvent::Frame(f))) = bus.wait(slice) {
                     any = true;
-                    if f.id() & !0x7F != COB_HEARTBEAT {
-                        continue;
-                    }
-                    if let Ok(Message::Heartbeat { node, .. }) = Message::decode(&f)
-                        && let Some(k) = rig
-                            .actuators
-                            .iter()
-                            .position(|a| a.node == node && rig.bus_index(&a.bus) == Some(b))
-                    {
-                        counts[k] += 1;
-                    }
+                    count(counts, b, &f);
                 }
             }
             if !any {
@@ -93,6 +102,16 @@ pub fn probe<B: Bus + ?Sized>(
         }
     };
     listen(buses, &mut before, heartbeat_period.mul_f64(BEFORE_PERIODS));
+    // What the sockets already hold was sent before the SYNC: a controller descheduled at
+    // the window's end would otherwise read it after the SYNC and take a stepped drive's
+    // last timer heartbeats for a realtime drive's.
+    for (b, bus) in buses.iter_mut().enumerate() {
+        while let Ok(Some(ev)) = bus.recv() {
+            if let BusEvent::Frame(f) = ev {
+                count(&mut before, b, &f);
+            }
+        }
+    }
     for (b, bus) in buses.iter_mut().enumerate() {
         // The SYNC the bus's 0x1019 asks for (counter 1, or DLC 0 without a counter).
         let counter = u8::from(rig.buses[b].sync_counter_overflow != 0);
@@ -101,6 +120,31 @@ pub fn probe<B: Bus + ?Sized>(
         }
     }
     listen(buses, &mut after, heartbeat_period.mul_f64(AFTER_PERIODS));
+    let kinds = |after: &[u32]| -> (bool, bool) {
+        let c: Vec<DriveClock> = before
+            .iter()
+            .zip(after)
+            .map(|(&b, &a)| classify(b, a))
+            .collect();
+        (
+            c.contains(&DriveClock::Stepped),
+            c.contains(&DriveClock::Realtime),
+        )
+    };
+    if kinds(&after) == (true, true) {
+        // Listen on in short slices until the mix resolves or the recheck time is over.
+        let slices = 5;
+        for _ in 0..slices {
+            listen(
+                buses,
+                &mut after,
+                heartbeat_period.mul_f64(MIX_RECHECK_PERIODS / slices as f64),
+            );
+            if kinds(&after) != (true, true) {
+                break;
+            }
+        }
+    }
     rig.actuators
         .iter()
         .enumerate()
