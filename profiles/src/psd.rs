@@ -218,36 +218,23 @@ pub fn classify(z: &[f64], dx_m: f64) -> Result<IsoFit, PsdError> {
     )
 }
 
-/// The share of a profile's samples that carries 90 % of its slope energy: the fewest
-/// samples of the increments `Δz` whose squares sum to 90 % of `Σ Δz²`, as a fraction of
-/// all increments. A stationary random road spreads its slope over its whole length
-/// (≈ 0.65 for Gaussian increments, ≈ 0.5 for the heavier-tailed Laplace/hybrid roads);
-/// a discrete event on a flat road (pothole, curb, cleat, bump) puts it in a few samples
-/// (a 1 m pothole on 200 m: < 0.01). NaN for a profile without slope (flat or < 2 samples).
-pub fn slope_energy_share(z: &[f64]) -> f64 {
-    let mut e: Vec<f64> = z
-        .windows(2)
-        .map(|w| (w[1] - w[0]) * (w[1] - w[0]))
-        .collect();
-    let total: f64 = e.iter().sum();
-    if e.is_empty() || total.is_nan() || total <= 0.0 {
+/// The share of a profile's increments that are flat: `|Δz| ≤ 1 nm` (below any road's
+/// texture and any file's resolution). A random road, measured or generated (Gaussian,
+/// Laplace, hybrid, Belgian blocks), has none; discrete events on a flat road (potholes, a
+/// curb, a bump, a cleat) are flat nearly everywhere (a 0.5 m bump on 30 m: 0.98). The
+/// share of slope energy is no test: a Laplace road's heavy tails put 90 % of it in 2 % of
+/// its samples, as a bump does. NaN for fewer than 2 samples.
+pub fn flat_share(z: &[f64]) -> f64 {
+    if z.len() < 2 {
         return f64::NAN;
     }
-    e.sort_unstable_by(|a, b| b.total_cmp(a));
-    let mut acc = 0.0;
-    for (k, v) in e.iter().enumerate() {
-        acc += v;
-        if acc >= 0.9 * total {
-            return (k + 1) as f64 / e.len() as f64;
-        }
-    }
-    1.0
+    let flat = z.windows(2).filter(|w| (w[1] - w[0]).abs() <= 1e-9).count();
+    flat as f64 / (z.len() - 1) as f64
 }
 
-/// Below this [`slope_energy_share`] a track is not a stationary random road, and an
-/// ISO 8608 class (a property of random roads) would mislead. Between the hybrid roads'
-/// ≈ 0.5 and the share of a few discrete events on a flat road.
-pub const STOCHASTIC_SLOPE_SHARE_MIN: f64 = 0.15;
+/// Above this [`flat_share`] a track is discrete events on a flat road, not a random road,
+/// and an ISO 8608 class (a property of random roads) would mislead.
+pub const EVENTS_FLAT_SHARE_MIN: f64 = 0.5;
 
 /// Sample kurtosis `m4/m2²` (3 for a Gaussian). NaN for a constant profile.
 pub fn kurtosis(z: &[f64]) -> f64 {

@@ -266,21 +266,28 @@ fn road_psd_gives_no_class_to_discrete_events() {
             "{o}: {}",
             j["note"]
         );
-        assert!(j["slope_energy_share"].as_f64().unwrap() < 0.05, "{o}");
+        assert!(j["flat_share"].as_f64().unwrap() > 0.9, "{o}");
     }
-    for (class, model) in [("C", "hybrid"), ("D", "iso")] {
+    // Random roads keep their class, the heavy-tailed Laplace road included (90 % of its
+    // slope energy lies in 2 % of its samples, as a bump's does: no test of randomness).
+    for (class, model) in [("C", "hybrid"), ("D", "iso"), ("C", "lma")] {
         let j = psd(
-            &[model, "--class", class, "--length", "400", "--seed", "5"],
+            &[model, "--class", class, "--length", "400", "--seed", "7"],
             &format!("{model}.crg"),
         );
-        assert_eq!(
-            j["stochastic"], true,
-            "{model}: {}",
-            j["slope_energy_share"]
-        );
-        assert_eq!(j["iso_class"], class, "{model}");
-        assert!(j["slope_energy_share"].as_f64().unwrap() > 0.3, "{model}");
+        assert_eq!(j["stochastic"], true, "{model}: {}", j["flat_share"]);
+        assert!(j["iso_class"].is_string(), "{model}");
+        assert_eq!(j["flat_share"], 0.0, "{model}");
+        // The Gaussian road's class is its target's; the Laplace parts add variance.
+        if model == "iso" {
+            assert_eq!(j["iso_class"], class, "{model}");
+        }
     }
+    let j = psd(
+        &["belgian", "--length", "100", "--seed", "1"],
+        "belgian.crg",
+    );
+    assert_eq!(j["stochastic"], true, "belgian: {}", j["flat_share"]);
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -21,7 +21,14 @@ pub struct PsdPlot<'a> {
     pub psd_m3: &'a [f64],
     /// Fitted line `Gd(n0)·(n/n0)^−w` over `[n_lo, n_hi]`, if any: (gd_n0_m3, w, n_lo, n_hi).
     pub fit: Option<(f64, f64, f64, f64)>,
+    /// How the estimate was made (estimator, window, segments), printed under the title.
+    pub estimator: &'a str,
 }
+
+/// Bins this far below the estimate's peak are below the road's band (a generated road has
+/// no content above its highest wavenumber; what the FFT leaves there is rounding noise,
+/// 1e-20 m³ and less) and are not drawn.
+const FLOOR_BELOW_PEAK: f64 = 1e-9;
 
 const N0: f64 = 0.1;
 
@@ -44,6 +51,17 @@ fn draw(path: &Path, plot: &PsdPlot) -> Result<(), PlotError> {
     if pts.is_empty() {
         return Err(PlotError::new(what, "no positive PSD values to draw"));
     }
+    let peak = pts.iter().map(|p| p.1).fold(0.0, f64::max);
+    // The band ends at the last bin above the floor; nothing beyond it is drawn.
+    let last = pts
+        .iter()
+        .rposition(|p| p.1 >= peak * FLOOR_BELOW_PEAK)
+        .unwrap_or(0);
+    let pts: Vec<(f64, f64)> = pts[..=last]
+        .iter()
+        .copied()
+        .filter(|p| p.1 >= peak * FLOOR_BELOW_PEAK)
+        .collect();
     let x_lo = 0.01f64.min(pts[0].0);
     let x_hi = pts.iter().map(|p| p.0).fold(0.0, f64::max).max(3.0);
     let y_max = pts.iter().map(|p| p.1).fold(0.0, f64::max);
@@ -56,6 +74,8 @@ fn draw(path: &Path, plot: &PsdPlot) -> Result<(), PlotError> {
     let mut chart = ChartBuilder::on(&root)
         .caption(plot.title, ("sans-serif", 22))
         .margin(12)
+        // Room on the right for the class letters, clear of the data.
+        .margin_right(40)
         .x_label_area_size(48)
         .y_label_area_size(80)
         .build_cartesian_2d((x_lo..x_hi).log_scale(), (y_lo..y_hi).log_scale())
@@ -81,18 +101,14 @@ fn draw(path: &Path, plot: &PsdPlot) -> Result<(), PlotError> {
             .draw_series(LineSeries::new(line(gd_b), grey.stroke_width(1)))
             .map_err(|e| err(&e))?;
     }
+    // Each class letter in the right margin, at the height where its band's centre line
+    // leaves the plot.
+    let mut letters = Vec::new();
     for (i, letter) in "ABCDEFGH".chars().enumerate() {
         let gd = 16e-6 * 4f64.powi(i as i32);
-        let x = 0.3;
-        let y = gd * (x / N0).powi(-2);
+        let y = gd * (x_hi / N0).powi(-2);
         if y > y_lo && y < y_hi {
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    letter.to_string(),
-                    (x, y),
-                    ("sans-serif", 16).into_font().color(&grey),
-                )))
-                .map_err(|e| err(&e))?;
+            letters.push((letter, chart.backend_coord(&(x_hi, y))));
         }
     }
     chart
@@ -113,11 +129,27 @@ fn draw(path: &Path, plot: &PsdPlot) -> Result<(), PlotError> {
     }
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
         .draw()
         .map_err(|e| err(&e))?;
+    let font = ("sans-serif", 16).into_font().color(&grey);
+    for (letter, (px, py)) in letters {
+        root.draw(&Text::new(
+            letter.to_string(),
+            (px + 8, py - 8),
+            font.clone(),
+        ))
+        .map_err(|e| err(&e))?;
+    }
+    root.draw(&Text::new(
+        plot.estimator.to_string(),
+        (100, 36),
+        ("sans-serif", 14).into_font().color(&BLACK),
+    ))
+    .map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
@@ -138,6 +170,7 @@ mod tests {
             n_cycles_per_m: &n,
             psd_m3: &g,
             fit: Some((256e-6, 2.0, 0.011, 2.83)),
+            estimator: "test",
         };
         plot_psd(&path, &p).unwrap();
         let bytes = std::fs::read(&path).unwrap();

@@ -205,6 +205,9 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "road",
             "psd",
             &path_str(&roads[0].1),
+            // Averaged over 25 m segments, so the picture is not a one-segment periodogram.
+            "--segment-m",
+            "25",
             "--plot",
             &path_str(&psd_png),
         ],

@@ -572,22 +572,39 @@ fn psd_cmd(a: PsdArgs, g: &GlobalArgs) -> Result<(), CliError> {
         ISO_BAND_CYCLES_PER_M.1,
     )
     .map_err(|e| CliError::Input(format!("{name}: {e}")))?;
-    let est = match a.method {
-        PsdMethod::Periodogram => periodogram,
+    let (est, estimator) = match a.method {
+        PsdMethod::Periodogram => (
+            periodogram,
+            format!(
+                "estimate: raw periodogram of the whole {:.0} m section (seed Eq. 4.1); red: ISO 8608 fit",
+                z.len() as f64 * dx
+            ),
+        ),
         PsdMethod::Welch => {
-            let seg = ((a.segment_m / dx).round() as usize).max(8);
-            psd::welch(&z, dx, seg).map_err(|e| CliError::Input(format!("{name}: {e}")))?
+            let seg = ((a.segment_m / dx).round() as usize).max(8).min(z.len());
+            let averages = if seg >= z.len() {
+                1
+            } else {
+                (z.len() - seg) / (seg / 2) + 1
+            };
+            (
+                psd::welch(&z, dx, seg).map_err(|e| CliError::Input(format!("{name}: {e}")))?,
+                format!(
+                    "estimate: Welch, Hann-windowed {:.0} m segments, 50 % overlap, {averages} averages; red: ISO 8608 fit (periodogram, third-octave bands)",
+                    seg as f64 * dx
+                ),
+            )
         }
     };
     // An ISO 8608 class describes a stationary random road; a track of discrete events
     // (a pothole, a curb on a flat road) has a spectrum but no class.
-    let share = psd::slope_energy_share(&z);
-    let stochastic = share >= psd::STOCHASTIC_SLOPE_SHARE_MIN;
+    let flat = psd::flat_share(&z);
+    let stochastic = flat.is_nan() || flat <= psd::EVENTS_FLAT_SHARE_MIN;
     let class = stochastic.then(|| fit.iso_class.letter().to_string());
     let not_random = format!(
-        "not a stationary random road: 90 % of its slope energy lies in {:.1} % of its samples \
-         (discrete events), so it has no ISO 8608 class",
-        100.0 * share
+        "not a random road: {:.1} % of it is flat (discrete events on a flat road), so it has \
+         no ISO 8608 class",
+        100.0 * flat
     );
     if let Some(p) = &a.plot {
         let file = a
@@ -617,6 +634,7 @@ fn psd_cmd(a: PsdArgs, g: &GlobalArgs) -> Result<(), CliError> {
                     ISO_BAND_CYCLES_PER_M.0,
                     ISO_BAND_CYCLES_PER_M.1,
                 )),
+                estimator: &estimator,
             },
         )
         .map_err(|e| CliError::Failed(format!("{}: {e}", p.display())))?;
@@ -637,7 +655,7 @@ fn psd_cmd(a: PsdArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "gd_omega0_m3": fit.gd_omega0_m3,
             "iso_class": class,
             "stochastic": stochastic,
-            "slope_energy_share": share,
+            "flat_share": flat,
             "note": (!stochastic).then_some(&not_random),
             "fit_bands": fit.bands,
             "rms_m": rms,
