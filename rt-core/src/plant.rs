@@ -31,19 +31,25 @@
 //! The work per cycle is `substeps` times one step's, fixed at configure time.
 //!
 //! ## Speed held as on a proving ground
-//! The car's longitudinal motion is prescribed: the driven wheels' hubs follow the speed
-//! profile. The rigid-body part of the driven hubs' mean longitudinal displacement
-//! (`c = g·q` over the rigid modes, `g` the mean of their x rows) is held at zero by a
-//! traction force `F_t` shared equally by the driven hubs, the drive (or brake) torque
-//! `F_t·R` reacted through the drive shafts. Each step `F_t` is the force that, with every
-//! other held force of the step, leaves `ċ_{k+1} = −ω_d c_{k+1}` exactly (the modal step is
-//! exact, so `c` and `ċ` at the step's end are linear in `F_t`): it cancels the tires'
-//! rolling resistance and obstacle forces within the step they act, with no integrator
-//! wind-up and no step-to-step alternation (a position deadbeat `c_{k+1} = 0` would flip
-//! `ċ`'s sign every step). Internal forces (dampers, stops) do no work on rigid motions and
-//! do not enter. The flexible modes (suspension compliance, wheel recession) stay free.
-//! The inertial load of a speed *change* on the body is not applied (straight-line runs at
-//! constant speed are the design case; a profile's acceleration moves the reference frame).
+//! The car's longitudinal motion is prescribed: its centre of mass follows the speed
+//! profile. The held coordinate is the longitudinal displacement of the centre of mass,
+//! `c = g·q` over the rigid modes: with `α` the rigid modal coordinates of a unit
+//! translation of the whole car in x (least squares on every attachment row, exact for a
+//! free car), `α_j = e_xᵀ M r_j` and the car's mass is `|α|²`, so `c = α·q / |α|²`. It is
+//! held at its start-up value by a traction force `F_t` shared equally by the driven hubs,
+//! the drive (or brake) torque `F_t·R` reacted through the drive shafts. Each step `F_t` is
+//! the force that, with every other held force of the step, leaves `ċ_{k+1} = −ω_d c_{k+1}`
+//! exactly (the modal step is exact, so `c` and `ċ` at the step's end are linear in `F_t`):
+//! it cancels the tires' rolling resistance and obstacle forces within the step they act
+//! (the momentum balance `F_t = −Σ F_x`), with no integrator wind-up and no step-to-step
+//! alternation (a position deadbeat `c_{k+1} = 0` would flip `ċ`'s sign every step).
+//! Internal forces (dampers, stops) do no work on rigid motions and do not enter; neither
+//! does the body's pitch, which moves the hubs in x (they sit below the centre of mass) but
+//! not the centre of mass: holding the hubs' x instead answered every pitching motion with
+//! traction (−5.5 to +8.8 kN at a 90 mm curb on the point tire, which has no F_x). The
+//! flexible modes (suspension compliance, wheel recession) stay free. The inertial load of
+//! a speed *change* on the body is not applied (straight-line runs at constant speed are the
+//! design case; a profile's acceleration moves the reference frame).
 //!
 //! ## State
 //! Modal coordinates are deviations from static equilibrium; the element forces passed to
@@ -197,11 +203,11 @@ impl PlantConfig {
     }
 }
 
-/// The speed hold (see the module docs): the rigid part of the driven hubs' longitudinal
-/// coordinate and the response of its end-of-step value and rate to a unit traction force.
+/// The speed hold (see the module docs): the centre of mass's longitudinal coordinate and
+/// the response of its end-of-step value and rate to a unit traction force.
 #[derive(Clone, Debug)]
 struct Driver {
-    /// Rigid modes with a longitudinal participation at the driven hubs, and `g_j` there.
+    /// Rigid modes in the car's longitudinal translation, and `g_j = α_j / |α|²`.
     rigid: Vec<(usize, f64)>,
     /// Generalized force of a unit traction force: the mean of the driven hubs' x rows.
     gd: Vec<f64>,
@@ -507,8 +513,8 @@ impl Plant {
         Ok(p)
     }
 
-    /// The speed hold's coordinate and response, or `None` when no rigid mode moves the
-    /// driven hubs longitudinally (a model held in x, or one without x rows).
+    /// The speed hold's coordinate and response, or `None` when the car has no free
+    /// longitudinal translation (a model held in x, or one without x rows).
     fn driver(
         model: &Model,
         wheels: &[WheelEl],
@@ -526,19 +532,26 @@ impl Plant {
                 *g += rows[w.row_x * n + j] / driven.len() as f64;
             }
         }
-        let scale = gd.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        let rigid: Vec<(usize, f64)> = (0..n)
+        let rigid_modes: Vec<usize> = (0..n)
             .filter(|&j| {
                 let w = 2.0 * core::f64::consts::PI * model.modes[j].frequency_hz;
-                w * w < 1e-6 && gd[j].abs() > 1e-9 * scale
+                w * w < 1e-6
             })
-            .map(|j| (j, gd[j]))
+            .collect();
+        let alpha = unit_translation_x(model, &rigid_modes)?;
+        let mass_kg: f64 = alpha.iter().map(|a| a * a).sum();
+        let scale = alpha.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let rigid: Vec<(usize, f64)> = rigid_modes
+            .iter()
+            .zip(&alpha)
+            .filter(|&(_, a)| a.abs() > 1e-9 * scale)
+            .map(|(&j, &a)| (j, a / mass_kg))
             .collect();
         let (mut beta1, mut beta2) = (0.0, 0.0);
         for &(j, g) in &rigid {
             let c = stepper.coefficients(j);
-            beta1 += g * g * c.b1;
-            beta2 += g * g * c.b2;
+            beta1 += g * gd[j] * c.b1;
+            beta2 += g * gd[j] * c.b2;
         }
         if rigid.is_empty() || !(beta2 > 0.0) {
             return None;
@@ -924,6 +937,45 @@ impl Plant {
             *o = s;
         }
     }
+}
+
+/// The coordinates `α` on the rigid modes `rigid` of a unit translation of the whole car in
+/// x: every attachment's x row 1, its y, z and rotation rows 0, in least squares over all
+/// attachments (configure time). `None` when no rigid mode or the fit is not a translation
+/// (relative residual above 1e-6: the car is not free in x).
+fn unit_translation_x(model: &Model, rigid: &[usize]) -> Option<Vec<f64>> {
+    let (n, m) = (model.n_modes(), rigid.len());
+    if m == 0 {
+        return None;
+    }
+    // Normal equations AᵀA α = Aᵀb over every row of every attachment.
+    let mut ata = vec![0.0; m * m];
+    let mut atb = vec![0.0; m];
+    let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+    for a in &model.attachments {
+        for (d, &dir) in a.directions.iter().enumerate() {
+            let Some(row) = a.shape.get(d * n..(d + 1) * n) else {
+                continue;
+            };
+            let r: Vec<f64> = rigid.iter().map(|&j| row[j]).collect();
+            let b = if dir == Direction::X { 1.0 } else { 0.0 };
+            for i in 0..m {
+                atb[i] += r[i] * b;
+                for k in 0..m {
+                    ata[i * m + k] += r[i] * r[k];
+                }
+            }
+            rows.push((r, b));
+        }
+    }
+    let alpha = solve_dense(&mut ata, &mut atb, m);
+    let (mut res, mut tot) = (0.0, 0.0);
+    for (r, b) in &rows {
+        let e: f64 = r.iter().zip(&alpha).map(|(x, a)| x * a).sum::<f64>() - b;
+        res += e * e;
+        tot += b * b;
+    }
+    (tot > 0.0 && res <= 1e-6 * tot).then_some(alpha)
 }
 
 /// Linear interpolation in an ascending table, slope-extrapolated beyond the ends.

@@ -176,3 +176,62 @@ fn the_contact_patch_force_is_never_negative_over_potholes() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// The hold keeps the car's centre of mass on its path, not the hubs: pitching moves the
+/// hubs in x (they sit 0.25 m below the centre of mass) without any force. Up a 90 mm curb
+/// the traction is then exactly what the tires' longitudinal forces ask for, the momentum
+/// balance F_t = −Σ F_x in every cycle: zero on the point tire, which has no F_x, and the
+/// belt's rolling resistance and edge forces on the ring and flexible tires. Holding the
+/// driven hubs' rigid x (before) answered the pitching with −5.5 to +8.8 kN of traction on
+/// the point tire.
+#[test]
+fn traction_at_a_curb_answers_the_tires_longitudinal_forces_not_the_pitch() {
+    let d = tests::scratch_dir("speed_hold", "curb");
+    let m = default_car(&d);
+    let r = d.join("curb.crg");
+    let (code, _, err) = vpg(&["road", "generate", "curb", "-o", r.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    for tire in ["point", "ring", "flex"] {
+        let log = d.join(format!("{tire}.vpglog"));
+        let (code, _, err) = tests::RigRun::new(&m, &r, &log)
+            .speed_kmh(V_KMH)
+            .duration_s(1.44)
+            .tire(tire)
+            .stepped()
+            .arg("--no-modes")
+            .run();
+        assert_eq!(code, 0, "{tire}: {err}");
+        let p = rt_core::log::parse(&std::fs::read(&log).unwrap()).unwrap();
+        let traction = column(&p, "traction_n");
+        let fx: Vec<f64> = ["FL", "FR", "RL", "RR"]
+            .iter()
+            .map(|w| column(&p, &format!("{w}.fx_n")))
+            .fold(vec![0.0; traction.len()], |a, c| {
+                a.iter().zip(&c).map(|(x, y)| x + y).collect()
+            });
+        let (mut lo, mut hi, mut worst, mut fx_max) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for (t, f) in traction.iter().zip(&fx) {
+            lo = lo.min(*t);
+            hi = hi.max(*t);
+            worst = worst.max((t + f).abs());
+            fx_max = fx_max.max(f.abs());
+        }
+        println!(
+            "{tire}: traction {lo:.1} .. {hi:.1} N, |F_t + Σ F_x| ≤ {worst:.2e} N, |Σ F_x| ≤ {fx_max:.0} N"
+        );
+        // Per cycle, to round-off of the largest force (the 10 rad/s position return acts
+        // on round-off only).
+        assert!(
+            worst <= 1.0 + 1e-6 * fx_max,
+            "{tire}: F_t + Σ F_x up to {worst} N"
+        );
+        if tire == "point" {
+            // No F_x: no traction, whatever the body does at the curb.
+            assert!(lo > -1.0 && hi < 1.0, "point: traction {lo} .. {hi} N");
+        } else {
+            // The belted tires do push back at the edge (kN), so the check is not vacuous.
+            assert!(fx_max > 1000.0, "{tire}: |Σ F_x| ≤ {fx_max} N");
+        }
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
