@@ -30,7 +30,8 @@ pub use layout::{
 };
 pub use modes::{Modes, ModesError};
 pub use ride::{
-    DamperRate, OnTire, OnTireMode, damper_linear_rate_nspm, on_tire_analysis, on_tire_modes,
+    Contact, DamperRate, OnTire, OnTireMode, damper_linear_rate_nspm, on_tire_analysis,
+    on_tire_modes, ride_analysis,
 };
 
 use structure::{Material, PartBody};

@@ -88,6 +88,26 @@ fn add_outer(m: &mut DMatrix<f64>, c: f64, row: &[f64]) {
 /// ([`rtm::ContactSprings`]: vertical and lateral at the contact point, longitudinal at the
 /// wheel centre; without them the vertical stiffness on the wheel centre's Z row).
 pub fn on_tire_stiffness(model: &rtm::Model) -> Option<DMatrix<f64>> {
+    ride_stiffness(model, Contact::Standing)
+}
+
+/// Which tire springs the ride analysis puts under the car.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Contact {
+    /// Standing on the road (or on a rig's pans): the contact springs the build stood the car
+    /// on, vertical and lateral at the contact point, longitudinal at the wheel centre. The
+    /// lateral spring takes the contact point's track change: on the MacPherson front of the
+    /// default car it raises the front-end bounce from 1.14 to 1.26 Hz.
+    Standing,
+    /// Rolling as the plant runs it: the tire's vertical spring and damper on the wheel
+    /// centre's vertical row, where the plant applies `F_z`; no spring in the road plane (the
+    /// plant has no lateral tire force, and a rolling tire's longitudinal and lateral forces
+    /// come from slip, not from a contact-patch spring). Surge, sway and yaw stay at 0 Hz.
+    Rolling,
+}
+
+/// The stiffness of the car on its tires ([`Contact`]) in the model's modal coordinates.
+pub fn ride_stiffness(model: &rtm::Model, contact: Contact) -> Option<DMatrix<f64>> {
     use rtm::Direction::{X, Y, Z};
     let n = model.n_modes();
     let mut k = DMatrix::<f64>::zeros(n, n);
@@ -98,8 +118,8 @@ pub fn on_tire_stiffness(model: &rtm::Model) -> Option<DMatrix<f64>> {
     for w in &model.wheels {
         let kz = w.tire.vertical_stiffness_npm;
         let centre = model.attachments.get(w.centre)?;
-        let springs = match &w.contact_springs {
-            Some(c) => {
+        let springs = match (&w.contact_springs, contact) {
+            (Some(c), Contact::Standing) => {
                 let contact = model.attachments.get(c.contact)?;
                 vec![
                     (centre, X, c.longitudinal_stiffness_npm),
@@ -107,7 +127,7 @@ pub fn on_tire_stiffness(model: &rtm::Model) -> Option<DMatrix<f64>> {
                     (contact, Z, kz),
                 ]
             }
-            None => vec![(centre, Z, kz)],
+            _ => vec![(centre, Z, kz)],
         };
         for (a, dir, ks) in springs {
             add_outer(&mut k, ks, a.row(dir, n)?);
@@ -120,6 +140,12 @@ pub fn on_tire_stiffness(model: &rtm::Model) -> Option<DMatrix<f64>> {
 /// `diag(2ζω)` of the structure, each damper's linearized rate on its stroke row, and the
 /// tire's vertical damping on the vertical row where its vertical spring acts.
 pub fn on_tire_damping_matrix(model: &rtm::Model) -> Option<DMatrix<f64>> {
+    ride_damping_matrix(model, Contact::Standing)
+}
+
+/// The linear damping of the car on its tires ([`Contact`]): the tire's vertical damper on
+/// the row where its vertical spring acts.
+pub fn ride_damping_matrix(model: &rtm::Model, contact: Contact) -> Option<DMatrix<f64>> {
     use rtm::Direction::Z;
     let n = model.n_modes();
     let mut c = DMatrix::<f64>::zeros(n, n);
@@ -132,9 +158,9 @@ pub fn on_tire_damping_matrix(model: &rtm::Model) -> Option<DMatrix<f64>> {
         add_outer(&mut c, damper_linear_rate_nspm(d), g.as_slice());
     }
     for w in &model.wheels {
-        let at = match &w.contact_springs {
-            Some(cs) => cs.contact,
-            None => w.centre,
+        let at = match (&w.contact_springs, contact) {
+            (Some(cs), Contact::Standing) => cs.contact,
+            _ => w.centre,
         };
         let row = model.attachments.get(at)?.row(Z, n)?;
         add_outer(&mut c, w.tire.vertical_damping_nspm, row);
@@ -194,13 +220,19 @@ pub fn on_tire_modes(model: &rtm::Model, max_modes: usize) -> Option<Vec<OnTireM
 /// ratio. `None` above `max_modes` modes (the dense eigenproblems are the build's job, not
 /// an info query's) or when the model's rows are missing.
 pub fn on_tire_analysis(model: &rtm::Model, max_modes: usize) -> Option<OnTire> {
+    ride_analysis(model, max_modes, Contact::Standing)
+}
+
+/// The ride modes with their damping ratios on the tires of [`Contact`], and each damper's
+/// linearized rate and motion ratio in them ([`on_tire_analysis`] is the standing car's).
+pub fn ride_analysis(model: &rtm::Model, max_modes: usize, contact: Contact) -> Option<OnTire> {
     use rtm::Direction::Z;
     let n = model.n_modes();
     if n > max_modes {
         return None;
     }
-    let k = on_tire_stiffness(model)?;
-    let c = on_tire_damping_matrix(model)?;
+    let k = ride_stiffness(model, contact)?;
+    let c = ride_damping_matrix(model, contact)?;
     let und = modes::solve_modes(&k, &DMatrix::identity(n, n), super::RIGID_OMEGA2).ok()?;
     let mut dampers = Vec::new();
     for d in &model.dampers {

@@ -1556,3 +1556,72 @@ fn loaded_radius_follows_the_static_loads() {
 fn load_defl(b: &Built, i: usize, tire: &rtm::TireParams) -> f64 {
     b.wheel_loads_n[i] / tire.vertical_stiffness_npm
 }
+
+/// The rolling car (`vpg model info`'s `rolling`: vertical tire springs on the wheel
+/// centres, as the plant runs it) against the standing car (`on_tires`: contact springs in
+/// the road plane too), and which spring makes the difference. An independent half car
+/// (scripts/check_halfcar.py) found the front-end bounce at 1.144 Hz against the reported
+/// 1.256: it is the lateral contact spring, through the MacPherson front's track change
+/// (the contact point moves sideways as the wheel travels), a spring the rolling plant does
+/// not have. Dropping it alone takes the bounce from 1.256 to 1.131 Hz (rolling: 1.139);
+/// dropping the longitudinal spring alone moves it the other way, to 1.266 Hz; dropping both
+/// gives the rolling modes to 1e-3 (the row the vertical spring acts on, contact point or
+/// centre, does not matter).
+#[test]
+fn rolling_ride_modes_differ_from_standing_by_the_lateral_contact_spring() {
+    use ride::{Contact, ride_analysis};
+    let b = default_built();
+    let ride = |m: &rtm::Model, c: Contact| -> Vec<(f64, f64)> {
+        ride_analysis(m, 1000, c)
+            .unwrap()
+            .modes
+            .iter()
+            .filter(|x| x.frequency_hz > 0.5 && x.frequency_hz < 20.0)
+            .map(|x| (x.frequency_hz, x.damping_ratio.unwrap()))
+            .collect()
+    };
+    let standing = ride(&b.model, Contact::Standing);
+    let rolling = ride(&b.model, Contact::Rolling);
+    eprintln!("standing {standing:?}\nrolling  {rolling:?}");
+    // Standing: bounce 1.26, pitch 1.34, roll 1.64, sway/yaw/surge on the contact springs
+    // (3–4.2 Hz), four wheel hops. Rolling: surge, sway and yaw at 0 Hz, so three body modes
+    // and four hops.
+    assert_eq!(standing.len(), 10, "{standing:?}");
+    assert_eq!(rolling.len(), 7, "{rolling:?}");
+    assert!((standing[0].0 - 1.256).abs() < 0.005, "{standing:?}");
+    assert!((rolling[0].0 - 1.139).abs() < 0.005, "{rolling:?}");
+    // Pitch is mostly the twist-beam rear, which has almost no track change.
+    assert!((rolling[1].0 / standing[1].0 - 1.0).abs() < 0.01);
+    // The softer front end on the same dampers: ζ up from 0.26 to 0.30.
+    assert!(rolling[0].1 > standing[0].1 + 0.03, "{rolling:?}");
+    let without = |lat: bool, lon: bool| {
+        let mut m = b.model.clone();
+        for w in &mut m.wheels {
+            let c = w.contact_springs.as_mut().unwrap();
+            if lat {
+                c.lateral_stiffness_npm = 0.0;
+            }
+            if lon {
+                c.longitudinal_stiffness_npm = 0.0;
+            }
+        }
+        ride(&m, Contact::Standing)
+    };
+    let no_lat = without(true, false);
+    let no_lon = without(false, true);
+    let none = without(true, true);
+    eprintln!("no lateral {no_lat:?}\nno longitudinal {no_lon:?}\nneither {none:?}");
+    assert!(
+        (no_lat[0].0 / rolling[0].0 - 1.0).abs() < 0.01,
+        "{no_lat:?}"
+    );
+    assert!(
+        (no_lon[0].0 / standing[0].0 - 1.0).abs() < 0.01,
+        "{no_lon:?}"
+    );
+    // Neither spring: the standing analysis is the rolling one but for the vertical spring's
+    // row (contact point instead of the wheel centre).
+    for (x, y) in none.iter().zip(&rolling) {
+        assert!((x.0 / y.0 - 1.0).abs() < 1e-3, "{none:?} vs {rolling:?}");
+    }
+}

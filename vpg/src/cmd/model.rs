@@ -230,6 +230,15 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
             .take_while(|x| x.frequency_hz <= RIDE_MAX_HZ)
             .collect()
     });
+    // The same car as the plant runs it on the road: vertical tire springs only (no lateral
+    // or longitudinal contact spring), which is what a run's free decay shows.
+    let rolling: Option<Vec<vehicle::OnTireMode>> =
+        vehicle::ride_analysis(&m, ON_TIRE_MAX_MODES, vehicle::Contact::Rolling).map(|r| {
+            r.modes
+                .into_iter()
+                .take_while(|x| x.frequency_hz <= RIDE_MAX_HZ)
+                .collect()
+        });
     let rigid = m.modes.iter().filter(|x| x.frequency_hz == 0.0).count();
     if g.json {
         print_json(&json!({
@@ -256,6 +265,16 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 "motion_ratio": d.motion_ratio,
                 "wheel_rate_nspm": d.wheel_rate_nspm,
             })).collect::<Vec<_>>()),
+            // The rolling car (the plant's tire springs: vertical only), same fields as
+            // `on_tires`; `rolling_hz` and `rolling_damping_ratios` as lists.
+            "rolling": rolling.as_ref().map(|r| r.iter().map(|x| json!({
+                "frequency_hz": x.frequency_hz,
+                "damping_ratio": x.damping_ratio,
+                "damped_frequency_hz": x.damped_frequency_hz,
+                "modal_estimate_damping_ratio": x.modal_damping_ratio,
+            })).collect::<Vec<_>>()),
+            "rolling_hz": rolling.as_ref().map(|r| r.iter().map(|x| x.frequency_hz).collect::<Vec<_>>()),
+            "rolling_damping_ratios": rolling.as_ref().map(|r| r.iter().map(|x| x.damping_ratio).collect::<Vec<_>>()),
             "components": components_json(&m),
             "mass_kg": m.vehicle.mass_kg,
             "wheelbase_m": m.vehicle.wheelbase_m,
@@ -291,7 +310,18 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
     }
     if let Some(r) = &ride_modes {
         println!(
-            "  on its tires (linear tire springs; zeta from the dampers linearized at zero stroke rate):"
+            "  standing on its tires (linear tire springs; zeta from the dampers linearized at zero stroke rate):"
+        );
+        for x in r.iter().filter(|x| x.frequency_hz > 0.0) {
+            match x.damping_ratio {
+                Some(z) => println!("    {:8.3} Hz  zeta {z:.3}", x.frequency_hz),
+                None => println!("    {:8.3} Hz", x.frequency_hz),
+            }
+        }
+    }
+    if let Some(r) = &rolling {
+        println!(
+            "  rolling (as the plant runs it: vertical tire springs only, no contact spring in the road plane):"
         );
         for x in r.iter().filter(|x| x.frequency_hz > 0.0) {
             match x.damping_ratio {
