@@ -1109,6 +1109,108 @@ mod tests {
         (idx.len() - 1) as f64 / ((idx[idx.len() - 1] - idx[0]) as f64 * dt)
     }
 
+    /// The speed hold's coordinate on a planar rigid body (x, z, pitch) whose three
+    /// mass-normalized rigid modes are mixed by a rotation, as an eigensolver may return
+    /// them: `|α|²` is the body's mass, and a pitch about the centre of mass moves the held
+    /// coordinate by nothing while it moves a hub 0.2 m below the centre of mass (the old
+    /// held coordinate) by 0.2 m per rad.
+    #[test]
+    fn the_held_coordinate_is_the_centre_of_mass_not_the_hubs() {
+        let (m, i_c, c) = (1400.0f64, 2100.0f64, [-1.05f64, 0.5f64]);
+        // Mode shapes at the centre of mass: translation x, translation z, pitch.
+        let (sm, si) = (1.0 / m.sqrt(), 1.0 / i_c.sqrt());
+        // Rotation mixing the three modes (angles 0.4 about one axis, 0.9 about another).
+        let (a, b) = (0.4f64, 0.9f64);
+        let q1 = [
+            [a.cos(), -a.sin(), 0.0],
+            [a.sin(), a.cos(), 0.0],
+            [0.0, 0.0, 1.0],
+        ];
+        let q2 = [
+            [1.0, 0.0, 0.0],
+            [0.0, b.cos(), -b.sin()],
+            [0.0, b.sin(), b.cos()],
+        ];
+        let mut q = [[0.0; 3]; 3];
+        for r in 0..3 {
+            for k in 0..3 {
+                q[r][k] = (0..3).map(|j| q1[r][j] * q2[j][k]).sum();
+            }
+        }
+        // Displacement (x, z) at point p of pure mode k (before mixing), pitch θ positive
+        // nose up: δx = θ (p_z − c_z), δz = −θ (p_x − c_x).
+        let pure = |p: [f64; 2], k: usize| -> [f64; 2] {
+            match k {
+                0 => [sm, 0.0],
+                1 => [0.0, sm],
+                _ => [si * (p[1] - c[1]), -si * (p[0] - c[0])],
+            }
+        };
+        let points = [[0.0, 0.3], [-2.64, 0.3], [-1.0, 0.9]];
+        let mut attachments = Vec::new();
+        for (n, p) in points.iter().enumerate() {
+            let mut shape = vec![0.0; 6];
+            for j in 0..3 {
+                // Mixed mode j = Σ_k pure_k q[k][j].
+                for k in 0..3 {
+                    let d = pure(*p, k);
+                    shape[j] += d[0] * q[k][j];
+                    shape[3 + j] += d[1] * q[k][j];
+                }
+            }
+            attachments.push(crate::model::Attachment {
+                name: alloc::format!("p{n}"),
+                kind: crate::model::AttachmentKind::DamperEnd,
+                position_m: [p[0], 0.0, p[1]],
+                directions: vec![Direction::X, Direction::Z],
+                shape,
+            });
+        }
+        let model = Model {
+            name: "planar body".into(),
+            vehicle: crate::model::VehicleData {
+                mass_kg: m,
+                wheelbase_m: 2.64,
+                track_m: 0.0,
+                gravity_mps2: 9.81,
+            },
+            modes: vec![
+                crate::model::Mode {
+                    frequency_hz: 0.0,
+                    damping_ratio: 0.0,
+                };
+                3
+            ],
+            attachments,
+            wheels: vec![],
+            dampers: vec![],
+            stops: vec![],
+            rig_points: vec![],
+            components: vec![],
+        };
+        let alpha = unit_translation_x(&model, &[0, 1, 2]).unwrap();
+        let mass: f64 = alpha.iter().map(|x| x * x).sum();
+        assert!((mass / m - 1.0).abs() < 1e-9, "|α|² = {mass}");
+        // Pitch about the centre of mass by 0.01 rad: pure coordinates (0, 0, 0.01 √I),
+        // mixed q_j = Σ_k q[k][j] pure_k.
+        let theta = 0.01;
+        let qm: Vec<f64> = (0..3).map(|j| q[2][j] * theta * i_c.sqrt()).collect();
+        let held: f64 = alpha.iter().zip(&qm).map(|(a, x)| a * x).sum::<f64>() / mass;
+        let hub_x: f64 = (0..3).map(|j| model.attachments[0].shape[j] * qm[j]).sum();
+        assert!(held.abs() < 1e-12, "centre of mass moved {held} m");
+        assert!((hub_x - theta * (0.3 - 0.5)).abs() < 1e-12, "hub x {hub_x}");
+        // A unit x translation reads 1 m.
+        let qx: Vec<f64> = (0..3).map(|j| q[0][j] * m.sqrt()).collect();
+        let held_x: f64 = alpha.iter().zip(&qx).map(|(a, x)| a * x).sum::<f64>() / mass;
+        assert!((held_x - 1.0).abs() < 1e-12, "{held_x}");
+        // A body held in x (no x rows moving): no hold.
+        let mut held_model = model.clone();
+        for a in &mut held_model.attachments {
+            a.shape[..3].fill(0.0);
+        }
+        assert!(unit_translation_x(&held_model, &[0, 1, 2]).is_none());
+    }
+
     #[test]
     fn mass_on_point_tire_rings_at_sqrt_k_over_m_and_conserves_energy() {
         let tp = TireParams {
