@@ -20,8 +20,10 @@ modes (the car as the plant runs it: vertical tire springs only).
 
 Run check (default): reads the plant's log exported as CSV (`vpg rig run --tire point --clock
 stepped`, then `vpg log export --format csv`), drives the half car over the same road (CSV
-track u_m,z_m) at the same speed, and compares per axle the damper stroke, the wheel centre's
-and the body's heave and the tire force: Pearson r, peaks.
+track u_m,z_m) along the wheel paths the plant logged (`<wheel>.u_m`; at the design positions
+moving at the speed if the log has none), and compares per axle, at the middle of each logged
+step, the damper stroke, the wheel centre's and the body's heave and the tire force: Pearson
+r, peaks.
 
 Decay fit (--decay-after T): after time T (the last wheel off the obstacle) the body's heave
 over the front and the rear axle is fitted, both channels at once, to an offset plus two
@@ -40,7 +42,6 @@ Prints one JSON object.
 import argparse
 import json
 import math
-import sys
 import time
 import tomllib
 
