@@ -157,7 +157,7 @@ fn same_car(v: &serde_json::Value) {
 }
 
 /// Per axle: r ≥ 0.995 for the damper stroke, the wheel centre's and the body's heave
-/// (measured ≥ 0.9986 on bump and curb) and ≥ 0.99 for the tire force (≥ 0.9958: the
+/// (measured ≥ 0.9985 on bump and curb) and ≥ 0.99 for the tire force (≥ 0.9958: the
 /// point tire's spring jumps 20 kN at the curb's edge, so r is sensitive to a fraction of a
 /// step in timing; half a step apart gave 0.978); peak F_z within 2 % (measured ≤ 0.6 %),
 /// peak body heave within 4 % (3.4 % at the bump's front), peak compression within 6 % (−4.2 % at the curb's front).
