@@ -73,6 +73,8 @@ fn run_check(
         .tire("point")
         .stepped()
         .arg("--no-modes")
+        // The obstacle roads end 30 m on; beyond, the road is held flat, as the half car's.
+        .arg("--allow-off-road")
         .run();
     assert_eq!(code, 0, "{err}");
     let csv = d.join("run.csv");
