@@ -108,17 +108,32 @@ pub enum Contact {
 
 /// The stiffness of the car on its tires ([`Contact`]) in the model's modal coordinates.
 pub fn ride_stiffness(model: &rtm::Model, contact: Contact) -> Option<DMatrix<f64>> {
+    let t = ride_terms(model, contact)?;
+    Some(dense(&t.stiffness_diag, &t.springs))
+}
+
+/// The ride matrices as the model file holds them: a diagonal in the system modes plus
+/// rank-one terms on mode-shape rows (coefficient, row), in the order they are summed.
+struct RideTerms {
+    /// `ω²` of each system mode.
+    stiffness_diag: Vec<f64>,
+    /// `2ζω` of each system mode.
+    damping_diag: Vec<f64>,
+    /// Tire springs (N/m) on their rows.
+    springs: Vec<(f64, DVector<f64>)>,
+    /// Linearized dampers and the tires' vertical damping (N·s/m) on their rows.
+    dampers: Vec<(f64, DVector<f64>)>,
+}
+
+fn ride_terms(model: &rtm::Model, contact: Contact) -> Option<RideTerms> {
     use rtm::Direction::{X, Y, Z};
     let n = model.n_modes();
-    let mut k = DMatrix::<f64>::zeros(n, n);
-    for (j, m) in model.modes.iter().enumerate() {
-        let w = 2.0 * std::f64::consts::PI * m.frequency_hz;
-        k[(j, j)] = w * w;
-    }
+    let omega = |m: &rtm::Mode| 2.0 * std::f64::consts::PI * m.frequency_hz;
+    let mut springs = Vec::new();
     for w in &model.wheels {
         let kz = w.tire.vertical_stiffness_npm;
         let centre = model.attachments.get(w.centre)?;
-        let springs = match (&w.contact_springs, contact) {
+        let rows = match (&w.contact_springs, contact) {
             (Some(c), Contact::Standing) => {
                 let contact = model.attachments.get(c.contact)?;
                 vec![
@@ -129,11 +144,174 @@ pub fn ride_stiffness(model: &rtm::Model, contact: Contact) -> Option<DMatrix<f6
             }
             _ => vec![(centre, Z, kz)],
         };
-        for (a, dir, ks) in springs {
-            add_outer(&mut k, ks, a.row(dir, n)?);
+        for (a, dir, ks) in rows {
+            springs.push((ks, DVector::from_column_slice(a.row(dir, n)?)));
         }
     }
-    Some(k)
+    let mut dampers = Vec::new();
+    for d in &model.dampers {
+        dampers.push((
+            damper_linear_rate_nspm(d),
+            stroke_row(model, d.a, d.b, d.axis)?,
+        ));
+    }
+    for w in &model.wheels {
+        let at = match (&w.contact_springs, contact) {
+            (Some(cs), Contact::Standing) => cs.contact,
+            _ => w.centre,
+        };
+        let row = model.attachments.get(at)?.row(Z, n)?;
+        dampers.push((
+            w.tire.vertical_damping_nspm,
+            DVector::from_column_slice(row),
+        ));
+    }
+    Some(RideTerms {
+        stiffness_diag: model.modes.iter().map(|m| omega(m) * omega(m)).collect(),
+        damping_diag: model
+            .modes
+            .iter()
+            .map(|m| 2.0 * m.damping_ratio * omega(m))
+            .collect(),
+        springs,
+        dampers,
+    })
+}
+
+/// `diag + Σ c·r·rᵀ`, dense.
+fn dense(diag: &[f64], terms: &[(f64, DVector<f64>)]) -> DMatrix<f64> {
+    let mut k = DMatrix::from_diagonal(&DVector::from_column_slice(diag));
+    for (c, r) in terms {
+        add_outer(&mut k, *c, r.as_slice());
+    }
+    k
+}
+
+/// Models with more system modes than this are solved in a reduced basis (below).
+pub const RITZ_MIN_MODES: usize = 600;
+
+/// In the reduced basis, the system modes up to this frequency are kept as they are; the
+/// ones above enter only through their static response at the ride rows.
+pub const RITZ_KEEP_HZ: f64 = 2.0 * PROJECTION_HZ;
+
+/// The space the ride eigenproblems are solved in: `q = T·y`, with the ride matrices
+/// projected on it. The full space (`T = I`) for small models; for large ones (the thesis
+/// car: 3,564 modes, a dense solve of a minute and gigabytes) the system modes up to a
+/// cut-off plus one residual-flexibility vector per ride row (mode acceleration: the
+/// truncated modes' static response `Λ_t⁻¹·r_t` to a unit load on the row), orthonormalized.
+/// The tire springs and dampers act only on those rows, so the static response of the car
+/// on its tires is kept exactly and the modes far below the cut-off are resolved to the
+/// truncated modes' dynamic share, `(ω/ω_cut)²` of their small static part.
+struct RideBasis {
+    /// Number of system modes.
+    n: usize,
+    /// `None`: the full space.
+    kept: Option<Vec<usize>>,
+    /// Orthonormal residual vectors (length n, zero on the kept modes).
+    residual: Vec<DVector<f64>>,
+    k: DMatrix<f64>,
+    c: DMatrix<f64>,
+}
+
+impl RideBasis {
+    fn full(t: &RideTerms) -> Self {
+        RideBasis {
+            n: t.stiffness_diag.len(),
+            kept: None,
+            residual: Vec::new(),
+            k: dense(&t.stiffness_diag, &t.springs),
+            c: dense(&t.damping_diag, &t.dampers),
+        }
+    }
+
+    fn reduced(t: &RideTerms, keep_hz: f64) -> Self {
+        let n = t.stiffness_diag.len();
+        let w_keep = 2.0 * std::f64::consts::PI * keep_hz;
+        let kept: Vec<usize> = (0..n)
+            .filter(|&j| t.stiffness_diag[j] <= w_keep * w_keep)
+            .collect();
+        let is_kept = {
+            let mut v = vec![false; n];
+            kept.iter().for_each(|&j| v[j] = true);
+            v
+        };
+        // Residual vectors, modified Gram-Schmidt in the identity (modal mass) metric.
+        let mut residual: Vec<DVector<f64>> = Vec::new();
+        for (_, r) in t.springs.iter().chain(&t.dampers) {
+            let mut v = DVector::from_fn(n, |j, _| {
+                if is_kept[j] {
+                    0.0
+                } else {
+                    r[j] / t.stiffness_diag[j]
+                }
+            });
+            let norm0 = v.norm();
+            for u in &residual {
+                let d = u.dot(&v);
+                v.axpy(-d, u, 1.0);
+            }
+            let norm = v.norm();
+            // A row whose truncated response the others already span adds nothing.
+            if norm0 > 0.0 && norm > 1e-8 * norm0 {
+                residual.push(v / norm);
+            }
+        }
+        let r = kept.len() + residual.len();
+        // Tᵀ·v of a full-space vector.
+        let project = |v: &DVector<f64>| -> DVector<f64> {
+            DVector::from_iterator(
+                r,
+                kept.iter()
+                    .map(|&j| v[j])
+                    .chain(residual.iter().map(|u| u.dot(v))),
+            )
+        };
+        let project_matrix = |diag: &[f64], terms: &[(f64, DVector<f64>)]| {
+            let mut m = DMatrix::zeros(r, r);
+            for (a, &j) in kept.iter().enumerate() {
+                m[(a, a)] = diag[j];
+            }
+            // The kept unit vectors and the residual vectors are orthogonal under the
+            // diagonal too (disjoint supports).
+            let off = kept.len();
+            for (a, u) in residual.iter().enumerate() {
+                for (b, w) in residual.iter().enumerate() {
+                    m[(off + a, off + b)] = (0..n).map(|j| u[j] * diag[j] * w[j]).sum::<f64>();
+                }
+            }
+            for (c, row) in terms {
+                let p = project(row);
+                add_outer(&mut m, *c, p.as_slice());
+            }
+            m
+        };
+        let k = project_matrix(&t.stiffness_diag, &t.springs);
+        let c = project_matrix(&t.damping_diag, &t.dampers);
+        RideBasis {
+            n,
+            kept: Some(kept),
+            residual,
+            k,
+            c,
+        }
+    }
+
+    /// `T·Y`: reduced vectors (columns) back in the model's modal coordinates.
+    fn expand(&self, y: &DMatrix<f64>) -> DMatrix<f64> {
+        let Some(kept) = &self.kept else {
+            return y.clone();
+        };
+        let mut q = DMatrix::zeros(self.n, y.ncols());
+        for c in 0..y.ncols() {
+            for (a, &j) in kept.iter().enumerate() {
+                q[(j, c)] = y[(a, c)];
+            }
+            for (b, u) in self.residual.iter().enumerate() {
+                q.column_mut(c).axpy(y[(kept.len() + b, c)], u, 1.0);
+            }
+        }
+        q
+    }
 }
 
 /// The linear damping of the car on its tires in the model's modal coordinates:
@@ -146,26 +324,8 @@ pub fn on_tire_damping_matrix(model: &rtm::Model) -> Option<DMatrix<f64>> {
 /// The linear damping of the car on its tires ([`Contact`]): the tire's vertical damper on
 /// the row where its vertical spring acts.
 pub fn ride_damping_matrix(model: &rtm::Model, contact: Contact) -> Option<DMatrix<f64>> {
-    use rtm::Direction::Z;
-    let n = model.n_modes();
-    let mut c = DMatrix::<f64>::zeros(n, n);
-    for (j, m) in model.modes.iter().enumerate() {
-        let w = 2.0 * std::f64::consts::PI * m.frequency_hz;
-        c[(j, j)] = 2.0 * m.damping_ratio * w;
-    }
-    for d in &model.dampers {
-        let g = stroke_row(model, d.a, d.b, d.axis)?;
-        add_outer(&mut c, damper_linear_rate_nspm(d), g.as_slice());
-    }
-    for w in &model.wheels {
-        let at = match (&w.contact_springs, contact) {
-            (Some(cs), Contact::Standing) => cs.contact,
-            _ => w.centre,
-        };
-        let row = model.attachments.get(at)?.row(Z, n)?;
-        add_outer(&mut c, w.tire.vertical_damping_nspm, row);
-    }
-    Some(c)
+    let t = ride_terms(model, contact)?;
+    Some(dense(&t.damping_diag, &t.dampers))
 }
 
 /// One ride mode of the car standing on its tires.
@@ -226,14 +386,36 @@ pub fn on_tire_analysis(model: &rtm::Model, max_modes: usize) -> Option<OnTire> 
 /// The ride modes with their damping ratios on the tires of [`Contact`], and each damper's
 /// linearized rate and motion ratio in them ([`on_tire_analysis`] is the standing car's).
 pub fn ride_analysis(model: &rtm::Model, max_modes: usize, contact: Contact) -> Option<OnTire> {
+    let keep_hz = (model.n_modes() > RITZ_MIN_MODES).then_some(RITZ_KEEP_HZ);
+    ride_analysis_in(model, max_modes, contact, keep_hz)
+}
+
+/// [`ride_analysis`] with the basis chosen: `keep_hz = None` the full space, `Some(f)` the
+/// system modes up to `f` plus the ride rows' residual vectors ([`RITZ_KEEP_HZ`]).
+pub fn ride_analysis_in(
+    model: &rtm::Model,
+    max_modes: usize,
+    contact: Contact,
+    keep_hz: Option<f64>,
+) -> Option<OnTire> {
     use rtm::Direction::Z;
     let n = model.n_modes();
     if n > max_modes {
         return None;
     }
-    let k = ride_stiffness(model, contact)?;
-    let c = ride_damping_matrix(model, contact)?;
-    let und = modes::solve_modes(&k, &DMatrix::identity(n, n), super::RIGID_OMEGA2).ok()?;
+    let terms = ride_terms(model, contact)?;
+    let basis = match keep_hz {
+        None => RideBasis::full(&terms),
+        Some(f) => RideBasis::reduced(&terms, f),
+    };
+    drop(terms);
+    let r = basis.k.nrows();
+    let mut und =
+        modes::solve_modes(&basis.k, &DMatrix::identity(r, r), super::RIGID_OMEGA2).ok()?;
+    // The reduced eigenvectors, and the same modes in the model's coordinates.
+    let y = std::mem::replace(&mut und.phi, DMatrix::zeros(0, 0));
+    und.phi = basis.expand(&y);
+    let c = &basis.c;
     let mut dampers = Vec::new();
     for d in &model.dampers {
         let g = stroke_row(model, d.a, d.b, d.axis)?;
@@ -249,7 +431,7 @@ pub fn ride_analysis(model: &rtm::Model, max_modes: usize, contact: Contact) -> 
         // Among the ride modes only: a light part's mode far above (the strut rod on its top
         // mount) has a large mass-normalized amplitude at the damper's upper end.
         let w_ride = 2.0 * std::f64::consts::PI * RIDE_HZ;
-        for i in 0..n {
+        for i in 0..r {
             let phi = und.phi.column(i);
             let t = rel.dot(&phi);
             if und.omega2[i] > 0.0 && und.omega2[i] <= w_ride * w_ride && t.abs() > best {
@@ -277,9 +459,9 @@ pub fn ride_analysis(model: &rtm::Model, max_modes: usize, contact: Contact) -> 
         .take_while(|&&w2| w2 <= w_max * w_max)
         .count()
         .max(1)
-        .min(n);
-    let phi = und.phi.columns(0, m);
-    let cr = phi.transpose() * &c * phi;
+        .min(r);
+    let phi = y.columns(0, m);
+    let cr = phi.transpose() * c * phi;
     let omega: Vec<f64> = und.omega2[..m]
         .iter()
         .map(|w2| w2.max(0.0).sqrt())

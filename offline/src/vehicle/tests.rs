@@ -1625,3 +1625,56 @@ fn rolling_ride_modes_differ_from_standing_by_the_lateral_contact_spring() {
         assert!((x.0 / y.0 - 1.0).abs() < 1e-3, "{none:?} vs {rolling:?}");
     }
 }
+
+/// The reduced ride basis that large models are solved in (the thesis car's 3,564 modes:
+/// system modes up to a cut-off plus the ride rows' residual-flexibility vectors) against
+/// the full space, on the default car with the cut-off pulled down to 60 Hz, so that all
+/// but the lowest few dozen system modes enter only through their static response. The
+/// ride modes (body and wheel hops, ≤ 20 Hz) and their damping must agree to well below
+/// what a user reads from `vpg model info` (0.2 % in frequency, 1 % in ζ).
+#[test]
+fn reduced_ride_basis_matches_the_full_space() {
+    use ride::{Contact, ride_analysis_in};
+    let b = default_built();
+    let n = b.model.n_modes();
+    for contact in [Contact::Standing, Contact::Rolling] {
+        let ride = |keep: Option<f64>| -> Vec<(f64, f64)> {
+            ride_analysis_in(&b.model, 5000, contact, keep)
+                .unwrap()
+                .modes
+                .iter()
+                .filter(|x| x.frequency_hz > 0.5 && x.frequency_hz < 20.0)
+                .map(|x| (x.frequency_hz, x.damping_ratio.unwrap()))
+                .collect()
+        };
+        let full = ride(None);
+        let kept = b
+            .model
+            .modes
+            .iter()
+            .filter(|m| m.frequency_hz <= 60.0)
+            .count();
+        assert!(
+            kept < n / 2,
+            "{kept} of {n} modes kept: the test would not reduce"
+        );
+        let reduced = ride(Some(60.0));
+        assert_eq!(full.len(), reduced.len(), "{full:?}\n{reduced:?}");
+        for (f, r) in full.iter().zip(&reduced) {
+            assert!(
+                (r.0 / f.0 - 1.0).abs() < 2e-3,
+                "{contact:?}: {f:?} vs {r:?}"
+            );
+            assert!(
+                (r.1 - f.1).abs() < 0.01 * f.1 + 1e-3,
+                "{contact:?}: {f:?} vs {r:?}"
+            );
+        }
+        // Above RITZ_MIN_MODES the default choice is the reduced basis; below it, the full.
+        assert!(n <= ride::RITZ_MIN_MODES);
+        assert_eq!(
+            ride::ride_analysis(&b.model, 5000, contact),
+            ride_analysis_in(&b.model, 5000, contact, None)
+        );
+    }
+}
