@@ -116,6 +116,12 @@ pub enum Message {
         cob_id: u16,
         node: u8,
     },
+    /// An SDO request (0x600 + node, client to server) or response (0x580 + node), always 8
+    /// bytes: its protocol is [`crate::sdo`]'s (the boot-up configuration, standard tools).
+    Sdo {
+        cob_id: u16,
+        node: u8,
+    },
 }
 
 /// Why a frame is not a valid rig message.
@@ -179,6 +185,8 @@ impl Message {
                 Frame::classic(COB_HEARTBEAT + node as u16, &[state.code()])
             }
             Message::Pdo { cob_id, .. } => Frame::new(cob_id, &[], fd),
+            // As a PDO: the payload is the SDO protocol's ([`crate::sdo`]); 8 zero bytes.
+            Message::Sdo { cob_id, .. } => Frame::classic(cob_id, &[0; 8]),
         }
     }
 
@@ -244,6 +252,10 @@ impl Message {
                     }
                     COB_TPDO1 | COB_RPDO1 | 0x280 | 0x300 | 0x380 | 0x400 | 0x480 | 0x500 => {
                         Ok(Message::Pdo { cob_id: id, node })
+                    }
+                    crate::sdo::COB_SDO_TX | crate::sdo::COB_SDO_RX => {
+                        check_len(f, 8)?;
+                        Ok(Message::Sdo { cob_id: id, node })
                     }
                     _ => Err(unknown),
                 }
@@ -334,9 +346,21 @@ mod tests {
                 got: 2
             })
         );
+        // SDO: always 8 bytes (CiA 301), any other length is a wrong DLC.
         assert_eq!(
             Message::decode(&Frame::classic(0x601, &[0; 8]).unwrap()),
-            Err(DecodeError::UnknownId { id: 0x601 })
+            Ok(Message::Sdo {
+                cob_id: 0x601,
+                node: 1
+            })
+        );
+        assert!(matches!(
+            Message::decode(&Frame::classic(0x581, &[0; 4]).unwrap()),
+            Err(DecodeError::WrongDlc { id: 0x581, .. })
+        ));
+        assert_eq!(
+            Message::decode(&Frame::classic(0x680, &[0; 8]).unwrap()),
+            Err(DecodeError::UnknownId { id: 0x680 })
         );
         assert_eq!(
             Message::decode(&Frame::classic(0x180, &[0; 8]).unwrap()),

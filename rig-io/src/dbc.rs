@@ -274,6 +274,44 @@ pub fn rig_dbc(rig: &RigConfig) -> String {
             pdo_signals(&mut s, &codec, n, scale, (lo, hi), rx, &sg);
             s.push('\n');
         }
+        // SDO (the controller's boot-up configuration, any tool's reads): command byte,
+        // multiplexer (index, sub-index) and the expedited data; segments reuse the bytes.
+        for (id, name, tx, rx) in [
+            (
+                crate::sdo::COB_SDO_RX + node,
+                "SDOrx",
+                CONTROLLER,
+                n.as_str(),
+            ),
+            (
+                crate::sdo::COB_SDO_TX + node,
+                "SDOtx",
+                n.as_str(),
+                CONTROLLER,
+            ),
+        ] {
+            let _ = writeln!(s, "BO_ {id} {name}_{n}: 8 {tx}");
+            for (sig, start, size, max) in [
+                ("Command", 0, 8, 255.0),
+                ("Index", 8, 16, 65535.0),
+                ("SubIndex", 24, 8, 255.0),
+                ("Data", 32, 32, 4294967295.0),
+            ] {
+                sg(
+                    &mut s,
+                    &format!("{n}_{name}_{sig}"),
+                    start,
+                    size,
+                    false,
+                    1.0,
+                    0.0,
+                    max,
+                    "",
+                    rx,
+                );
+            }
+            s.push('\n');
+        }
         let _ = writeln!(s, "BO_ {} Heartbeat_{n}: 1 {n}", COB_HEARTBEAT + node);
         sg(
             &mut s,

@@ -31,8 +31,11 @@ use crate::cia402::{Cia402, DriveState};
 use crate::drive_od::DriveIds;
 use crate::frame::Frame;
 use crate::od::{EntryId, ObjectDictionary};
-use crate::pdo::{Direction, ForceObject, MappingKind, PdoCodec, PdoRx, PdoTx, Scaling};
-use crate::rig::ActuatorConfig;
+use crate::pdo::{
+    Direction, ForceObject, MAX_MAPPED, MappedObject, MappingError, MappingKind, PdoCodec, PdoRx,
+    PdoTx, Scaling,
+};
+use crate::rig::{ActuatorConfig, IdentityConfig};
 use crate::sdo::{SdoAbort, SdoEvent, SdoServer};
 
 /// Cycles from a setpoint written (before SYNC k) to the feedback that answers it: latched
@@ -65,6 +68,10 @@ pub struct DriveConfig {
     pub force: Option<ForceObject>,
     /// Position scaling (increments per metre).
     pub scaling: Scaling,
+    /// 0x1000 and 0x1018 as the rig expects them of the drive it plays (our own where the
+    /// rig names none).
+    pub device_type: Option<u32>,
+    pub identity: IdentityConfig,
 }
 
 impl DriveConfig {
@@ -84,6 +91,8 @@ impl DriveConfig {
             pdo_mapping: a.pdo_mapping,
             force: a.force_object(),
             scaling: a.scaling(),
+            device_type: a.device_type,
+            identity: a.identity,
         }
     }
 }
@@ -124,6 +133,9 @@ pub struct VirtualDrive {
     force_n: f64,
     rpdo: PdoCodec,
     tpdo: PdoCodec,
+    /// Bit 31 of 0x1400:01 / 0x1800:01 clear: the PDO exists (CiA 301 remap disables it).
+    rpdo_valid: bool,
+    tpdo_valid: bool,
     tx: PdoTx,
     rx: PdoRx,
     pending_sp: Option<f64>,
@@ -157,6 +169,8 @@ impl VirtualDrive {
         let mut d = Self {
             rpdo: codec(COB_RPDO1 + n, Direction::Rpdo),
             tpdo: codec(COB_TPDO1 + n, Direction::Tpdo),
+            rpdo_valid: true,
+            tpdo_valid: true,
             actuator: ServoActuator::new(servo, cfg.neutral_m),
             specimen,
             force_n: force,
@@ -337,7 +351,7 @@ impl VirtualDrive {
         if !self.booted {
             return;
         }
-        if f.id() == self.rpdo.cob_id {
+        if self.rpdo_valid && f.id() == self.rpdo.cob_id {
             self.on_rpdo(f, out);
             return;
         }
@@ -361,16 +375,14 @@ impl VirtualDrive {
                     self.cia = Cia402::new();
                     self.fault_code = 0;
                     self.hold_m = self.actuator.x_m;
-                    self.tx = PdoTx::new();
-                    self.rx = PdoRx::new(2);
+                    self.reload_pdos();
                     self.boot(out);
                 }
                 NmtCommand::ResetCommunication => {
                     self.od.restore_defaults(0x1000..=0x1FFF);
                     self.cfg.heartbeat_every_cycles = self.boot_cfg.heartbeat_every_cycles;
                     self.cfg.rpdo_timeout_cycles = self.boot_cfg.rpdo_timeout_cycles;
-                    self.tx = PdoTx::new();
-                    self.rx = PdoRx::new(2);
+                    self.reload_pdos();
                     self.boot(out);
                 }
             },
@@ -413,10 +425,11 @@ impl VirtualDrive {
         }
         self.sync_od();
         let ids = self.ids;
+        let cfg = self.cfg;
         let (reply, ev) = self
             .sdo
-            .on_frame_checked(&mut self.od, f, &mut |_, id, data| {
-                check_write(&ids, id, data)
+            .on_frame_checked(&mut self.od, f, &mut |od, id, data| {
+                check_write(&cfg, &ids, od, id, data)
             });
         if let Some(r) = reply {
             out(r);
@@ -452,7 +465,31 @@ impl VirtualDrive {
             self.cfg.rpdo_timeout_cycles = ms_to_cycles(v, self.cfg.cycle_s).max(1);
         } else if id == ids.following_error_window {
             self.cfg.following_error_m = v as f64 / self.cfg.scaling.increments_per_m;
+        } else if id == ids.rpdo1_cob || id == ids.tpdo1_cob {
+            // Bit 31 cleared: the PDO is created with the mapping as it is now (checked by
+            // `check_write`); set: the PDO is gone until then.
+            self.reload_pdos();
         }
+    }
+
+    /// The PDOs as the dictionary describes them (validity, mapping): at power-up values,
+    /// after a reset, or once a remap enables a PDO. Configure time, never in a cycle.
+    fn reload_pdos(&mut self) {
+        let ids = self.ids;
+        self.rpdo_valid = self.od.int_at(ids.rpdo1_cob) as u32 & PDO_INVALID == 0;
+        self.tpdo_valid = self.od.int_at(ids.tpdo1_cob) as u32 & PDO_INVALID == 0;
+        if self.rpdo_valid
+            && let Ok(c) = mapping_codec(&self.cfg, &self.od, Direction::Rpdo)
+        {
+            self.rpdo = c;
+        }
+        if self.tpdo_valid
+            && let Ok(c) = mapping_codec(&self.cfg, &self.od, Direction::Tpdo)
+        {
+            self.tpdo = c;
+        }
+        self.tx = PdoTx::new();
+        self.rx = PdoRx::new(2);
     }
 
     /// The software position limits 0x607D as a range in metres (none when min > max).
@@ -484,7 +521,7 @@ impl VirtualDrive {
                 None => sp,
             };
         }
-        if self.nmt == NmtState::Operational {
+        if self.nmt == NmtState::Operational && self.tpdo_valid {
             let counter = self.tx.next_counter();
             let position = self.cfg.scaling.feedback_inc(self.actuator.x_m);
             let sw = self.cia.state().statusword();
@@ -606,11 +643,176 @@ impl VirtualDrive {
     }
 }
 
-/// The drive's own checks of an SDO download beyond type and limits.
-fn check_write(ids: &DriveIds, id: EntryId, data: &[u8]) -> Result<(), SdoAbort> {
+/// Bit 31 of a PDO COB-ID: the PDO does not exist (CiA 301).
+const PDO_INVALID: u32 = 0x8000_0000;
+
+/// The PDO objects of one direction: communication COB-ID entry, mapping count entry,
+/// mapping object index, predefined COB-ID.
+fn pdo_objects(cfg: &DriveConfig, ids: &DriveIds, dir: Direction) -> (EntryId, EntryId, u16, u16) {
+    let n = cfg.node as u16;
+    match dir {
+        Direction::Rpdo => (
+            ids.rpdo1_cob,
+            ids.rpdo1_count,
+            crate::drive_od::idx::RPDO1_MAP,
+            COB_RPDO1 + n,
+        ),
+        Direction::Tpdo => (
+            ids.tpdo1_cob,
+            ids.tpdo1_count,
+            crate::drive_od::idx::TPDO1_MAP,
+            COB_TPDO1 + n,
+        ),
+    }
+}
+
+/// Whether the drive can put `o` into (TPDO) or take it from (RPDO) its PDO: the objects its
+/// codec carries (CiA 402 CSP, the E2E objects, the configured force object), with the
+/// object's own size (0x06040041; an unknown object 0x06020000, though the SDO server's
+/// generic mapping check answers it first).
+fn check_mappable(
+    cfg: &DriveConfig,
+    od: &ObjectDictionary,
+    dir: Direction,
+    o: MappedObject,
+) -> Result<(), SdoAbort> {
+    use crate::pdo::*;
+    let Some(e) = od.get(o.index, o.sub) else {
+        return Err(SdoAbort::OBJECT_DOES_NOT_EXIST);
+    };
+    let carried = match dir {
+        Direction::Rpdo => matches!(
+            o.index,
+            OBJ_CONTROLWORD | OBJ_TARGET_POSITION | OBJ_E2E_RPDO_CRC | OBJ_E2E_RPDO_COUNTER
+        ),
+        Direction::Tpdo => {
+            matches!(
+                o.index,
+                OBJ_STATUSWORD | OBJ_POSITION_ACTUAL | OBJ_E2E_TPDO_CRC | OBJ_E2E_TPDO_COUNTER
+            ) || cfg.force.is_some_and(|f| f.object == o)
+        }
+    };
+    if !carried || o.sub != 0 || !e.pdo_mappable || e.bit_len() != Some(o.bits) {
+        return Err(SdoAbort::CANNOT_MAP);
+    }
+    Ok(())
+}
+
+/// The objects the dictionary maps into the PDO of `dir` now (the first sub 0 entries of
+/// 0x1600 or 0x1A00; `count` overrides sub 0).
+fn mapped_objects(
+    od: &ObjectDictionary,
+    dir: Direction,
+    count: Option<usize>,
+) -> heapless::Vec<MappedObject, MAX_MAPPED> {
+    let map = match dir {
+        Direction::Rpdo => crate::drive_od::idx::RPDO1_MAP,
+        Direction::Tpdo => crate::drive_od::idx::TPDO1_MAP,
+    };
+    let n = count
+        .unwrap_or_else(|| od.id(map, 0).map_or(0, |id| od.int_at(id) as usize))
+        .min(MAX_MAPPED);
+    let mut objects = heapless::Vec::new();
+    for s in 1..=n {
+        let e = od.id(map, s as u8).map_or(0, |id| od.int_at(id) as u32);
+        let _ = objects.push(MappedObject::from_entry(e));
+    }
+    objects
+}
+
+/// The codec of the PDO of `dir` mapping `objects` (the configured force object where the
+/// TPDO maps it).
+fn codec_for(
+    cfg: &DriveConfig,
+    dir: Direction,
+    objects: &[MappedObject],
+) -> Result<PdoCodec, MappingError> {
+    let (cob, force) = match dir {
+        Direction::Tpdo => (COB_TPDO1, cfg.force.filter(|f| objects.contains(&f.object))),
+        Direction::Rpdo => (COB_RPDO1, None),
+    };
+    PdoCodec::new(cob + cfg.node as u16, dir, cfg.fd, objects, force.as_ref())
+}
+
+/// The codec of the PDO of `dir` as the dictionary maps it now.
+fn mapping_codec(
+    cfg: &DriveConfig,
+    od: &ObjectDictionary,
+    dir: Direction,
+) -> Result<PdoCodec, MappingError> {
+    codec_for(cfg, dir, &mapped_objects(od, dir, None))
+}
+
+/// The drive's own checks of an SDO download beyond type and limits: 0x1019 values, and
+/// the CiA 301 PDO rules. A COB-ID keeps the predefined identifier (bit 31 its validity;
+/// the drive's sockets listen there only), and clearing bit 31 needs a mapping the drive
+/// can run (else 0x06040043). The mapping is written only while the PDO is invalid, its
+/// entries only while sub 0 is 0 (else 0x06010000, as CANopenNode answers); each entry must
+/// be an object the drive carries (0x06040041), the count a mapping that fits
+/// the frame (0x06040042) and that the drive can run (each object once, the E2E objects in
+/// front, controlword/statusword and position present: else 0x06040043).
+fn check_write(
+    cfg: &DriveConfig,
+    ids: &DriveIds,
+    od: &ObjectDictionary,
+    id: EntryId,
+    data: &[u8],
+) -> Result<(), SdoAbort> {
     if id == ids.sync_overflow && matches!(data, [1] | [241..=255]) {
         // CiA 301: 0 (no counter) or 2..=240.
         return Err(SdoAbort::VALUE_OUT_OF_RANGE);
+    }
+    let u32_of = |d: &[u8]| -> u32 {
+        let mut b = [0u8; 4];
+        let k = d.len().min(4);
+        b[..k].copy_from_slice(&d[..k]);
+        u32::from_le_bytes(b)
+    };
+    let entry = od.entry(id);
+    for dir in [Direction::Rpdo, Direction::Tpdo] {
+        let (cob, count, map, predefined) = pdo_objects(cfg, ids, dir);
+        let valid = od.int_at(cob) as u32 & PDO_INVALID == 0;
+        if id == cob {
+            let v = u32_of(data);
+            // Bits 0..=28 and 29 (29-bit frame): the identifier; bit 30 (RTR) is free.
+            if v & 0x3FFF_FFFF != predefined as u32 {
+                return Err(SdoAbort::VALUE_OUT_OF_RANGE);
+            }
+            if v & PDO_INVALID == 0 && !valid && mapping_codec(cfg, od, dir).is_err() {
+                return Err(SdoAbort::GENERAL_PARAMETER_INCOMPATIBILITY);
+            }
+            return Ok(());
+        }
+        if entry.index != map {
+            continue;
+        }
+        if valid {
+            return Err(SdoAbort::UNSUPPORTED_ACCESS);
+        }
+        if id == count {
+            let n = data.first().copied().unwrap_or(0) as usize;
+            let objects = mapped_objects(od, dir, Some(n));
+            for &o in &objects {
+                check_mappable(cfg, od, dir, o)?;
+            }
+            // Count 0 disables the mapping; any other must be one the drive can run.
+            return match codec_for(cfg, dir, &objects) {
+                _ if n == 0 => Ok(()),
+                Ok(_) => Ok(()),
+                Err(MappingError::TooLong { .. } | MappingError::TooMany { .. }) => {
+                    Err(SdoAbort::PDO_TOO_LONG)
+                }
+                Err(_) => Err(SdoAbort::GENERAL_PARAMETER_INCOMPATIBILITY),
+            };
+        }
+        if od.int_at(count) != 0 {
+            return Err(SdoAbort::UNSUPPORTED_ACCESS);
+        }
+        let v = u32_of(data);
+        if v != 0 {
+            check_mappable(cfg, od, dir, MappedObject::from_entry(v))?;
+        }
+        return Ok(());
     }
     Ok(())
 }

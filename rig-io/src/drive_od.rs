@@ -5,10 +5,17 @@
 //! 0x607A, 0x607D and 0x6065; 0x608F / 0x6091 state it (10^6 increments per revolution,
 //! gear 1:1, where one "revolution" is one metre of rod travel).
 //!
-//! The PDO mapping objects describe the frames the drive really sends and receives: the
-//! rig's mapping for the node ([`crate::pdo`]: standard CSP, or the E2E CRC and alive counter
-//! as manufacturer objects 0x2000 .. 0x2003 in front; the load-cell force in N 0x2011 where
-//! the rig maps it). 0x2010 is the position in 10 µm (the earlier layout's, no longer mapped),
+//! 0x1000 and 0x1018 vendor/product (revision, serial) are the ones the rig TOML expects of
+//! the drive (`device_type`, `identity`) where it names them, ours otherwise: the virtual
+//! drive plays the rig's drive, so a controller's boot-up check ([`crate::boot`]) passes
+//! against it as against the real one; 0x1008 always says it is vpg's virtual drive.
+//!
+//! The PDO communication (0x1400/0x1800: COB-ID, transmission type) and mapping objects
+//! (0x1600/0x1A00, eight entries each) are writable with CiA 301's remap rules (see
+//! `check_write` in [`crate::drive`]), and describe the frames the drive really sends and
+//! receives: at power-up the rig's mapping for the node ([`crate::pdo`]: standard CSP, or
+//! the E2E CRC and alive counter as manufacturer objects 0x2000 .. 0x2003 in front; the
+//! load-cell force in N 0x2011 where the rig maps it), after a remap the written one. 0x2010 is the position in 10 µm (the earlier layout's, no longer mapped),
 //! 0x2012 the load-cell force as REAL32 (N), 0x2100 the actuator's name in the rig.
 
 use crate::drive::DriveConfig;
@@ -72,6 +79,12 @@ pub struct DriveIds {
     pub heartbeat_consumer: EntryId,
     pub sync_overflow: EntryId,
     pub rpdo1_event_timer_ms: EntryId,
+    pub rpdo1_cob: EntryId,
+    pub rpdo1_type: EntryId,
+    pub rpdo1_count: EntryId,
+    pub tpdo1_cob: EntryId,
+    pub tpdo1_type: EntryId,
+    pub tpdo1_count: EntryId,
     pub e2e_tpdo_crc: EntryId,
     pub e2e_tpdo_counter: EntryId,
     pub position_10um: EntryId,
@@ -92,6 +105,44 @@ fn e(index: u16, sub: u8, name: &str, t: DataType, a: Access, v: i128) -> Result
     Entry::new(index, sub, name, t, a, Value::Int(v))
 }
 
+/// A PDO mapping object (0x1600 / 0x1A00): sub 0 the number of mapped objects, writable
+/// (CiA 301 remap: 0 disables the mapping), subs 1..=[`crate::pdo::MAX_MAPPED`] the entries
+/// (`index << 16 | sub << 8 | bits`), `entries` first, the rest 0.
+fn add_mapping(
+    od: &mut ObjectDictionary,
+    index: u16,
+    name: &str,
+    entries: &[i128],
+) -> Result<(), OdError> {
+    use Access::*;
+    use DataType::*;
+    od.add_object(index, name, ObjectKind::Record)?;
+    let n = crate::pdo::MAX_MAPPED;
+    od.add_entry(
+        e(
+            index,
+            0,
+            "Number of mapped objects",
+            Unsigned8,
+            Rw,
+            entries.len() as i128,
+        )?
+        .limits(0, n as i128),
+    )?;
+    for s in 1..=n {
+        let v = entries.get(s - 1).copied().unwrap_or(0);
+        od.add_entry(e(
+            index,
+            s as u8,
+            &format!("Application object {s}"),
+            Unsigned32,
+            Rw,
+            v,
+        )?)?;
+    }
+    Ok(())
+}
+
 /// The dictionary of a drive with `cfg`; `end_stop_m` bounds the software limits' defaults.
 pub fn build(cfg: &DriveConfig, end_stop_m: f64) -> Result<(ObjectDictionary, DriveIds), OdError> {
     use Access::*;
@@ -105,7 +156,7 @@ pub fn build(cfg: &DriveConfig, end_stop_m: f64) -> Result<(ObjectDictionary, Dr
         "Device type",
         Unsigned32,
         Const,
-        DEVICE_TYPE as i128,
+        cfg.device_type.unwrap_or(DEVICE_TYPE) as i128,
     )?)?;
     od.add_var(e(idx::ERROR_REGISTER, 0, "Error register", Unsigned8, Ro, 0)?.mappable())?;
     od.add_var(Entry::new(
@@ -179,7 +230,7 @@ pub fn build(cfg: &DriveConfig, end_stop_m: f64) -> Result<(ObjectDictionary, Dr
                 "Vendor-ID",
                 Unsigned32,
                 Ro,
-                VENDOR_ID as i128,
+                cfg.identity.vendor_id.unwrap_or(VENDOR_ID) as i128,
             )?,
             e(
                 idx::IDENTITY,
@@ -187,10 +238,24 @@ pub fn build(cfg: &DriveConfig, end_stop_m: f64) -> Result<(ObjectDictionary, Dr
                 "Product code",
                 Unsigned32,
                 Ro,
-                PRODUCT_CODE as i128,
+                cfg.identity.product_code.unwrap_or(PRODUCT_CODE) as i128,
             )?,
-            e(idx::IDENTITY, 3, "Revision number", Unsigned32, Ro, rev)?,
-            e(idx::IDENTITY, 4, "Serial number", Unsigned32, Ro, node)?,
+            e(
+                idx::IDENTITY,
+                3,
+                "Revision number",
+                Unsigned32,
+                Ro,
+                cfg.identity.revision.map_or(rev, |r| r as i128),
+            )?,
+            e(
+                idx::IDENTITY,
+                4,
+                "Serial number",
+                Unsigned32,
+                Ro,
+                cfg.identity.serial.map_or(node, |r| r as i128),
+            )?,
         ],
     )?;
     od.add_var(e(
@@ -202,6 +267,9 @@ pub fn build(cfg: &DriveConfig, end_stop_m: f64) -> Result<(ObjectDictionary, Dr
         crate::canopen::SYNC_COUNTER_MAX as i128,
     )?)?;
     let rpdo_timer_ms = ((cfg.rpdo_timeout_cycles as f64) * cfg.cycle_s * 1e3).round() as i128;
+    // PDO communication: COB-ID and transmission type writable for the CiA 301 remap
+    // sequence (the drive's own checks in crate::drive: the predefined COB-ID only, bit 31
+    // the PDO's validity; transmission type synchronous).
     od.add_record(
         idx::RPDO1_COMM,
         "RPDO1 communication parameter",
@@ -212,10 +280,11 @@ pub fn build(cfg: &DriveConfig, end_stop_m: f64) -> Result<(ObjectDictionary, Dr
                 1,
                 "COB-ID used by RPDO",
                 Unsigned32,
-                Ro,
+                Rw,
                 0x200 + node,
             )?,
-            e(idx::RPDO1_COMM, 2, "Transmission type", Unsigned8, Ro, 1)?,
+            // 0..=240: synchronous (latched at the next SYNC), all this drive does.
+            e(idx::RPDO1_COMM, 2, "Transmission type", Unsigned8, Rw, 1)?.limits(0, 240),
             e(
                 idx::RPDO1_COMM,
                 5,
@@ -227,32 +296,18 @@ pub fn build(cfg: &DriveConfig, end_stop_m: f64) -> Result<(ObjectDictionary, Dr
             .limits(1, 0xFFFF),
         ],
     )?;
-    // The mapping the drive's codec really uses (crate::pdo), for the rig's choice.
+    // The mapping the drive's codec uses at power-up (crate::pdo), for the rig's choice.
     let mapped = |dir, force| -> Vec<i128> {
         crate::pdo::builtin_mapping(cfg.pdo_mapping, dir, force)
             .iter()
             .map(|o| o.entry() as i128)
             .collect()
     };
-    let rmap = mapped(crate::pdo::Direction::Rpdo, None);
-    od.add_record(
+    add_mapping(
+        &mut od,
         idx::RPDO1_MAP,
         "RPDO1 mapping parameter",
-        ObjectKind::Record,
-        rmap.iter()
-            .enumerate()
-            .map(|(k, &m)| {
-                let s = k as u8 + 1;
-                e(
-                    idx::RPDO1_MAP,
-                    s,
-                    &format!("Application object {s}"),
-                    Unsigned32,
-                    Ro,
-                    m,
-                )
-            })
-            .collect::<Result<_, _>>()?,
+        &mapped(crate::pdo::Direction::Rpdo, None),
     )?;
     od.add_record(
         idx::TPDO1_COMM,
@@ -264,31 +319,18 @@ pub fn build(cfg: &DriveConfig, end_stop_m: f64) -> Result<(ObjectDictionary, Dr
                 1,
                 "COB-ID used by TPDO",
                 Unsigned32,
-                Ro,
+                Rw,
                 0x180 + node,
             )?,
-            e(idx::TPDO1_COMM, 2, "Transmission type", Unsigned8, Ro, 1)?,
+            // 1: every SYNC, the only transmission this drive does.
+            e(idx::TPDO1_COMM, 2, "Transmission type", Unsigned8, Rw, 1)?.limits(1, 1),
         ],
     )?;
-    let tmap = mapped(crate::pdo::Direction::Tpdo, cfg.force.as_ref());
-    od.add_record(
+    add_mapping(
+        &mut od,
         idx::TPDO1_MAP,
         "TPDO1 mapping parameter",
-        ObjectKind::Record,
-        tmap.iter()
-            .enumerate()
-            .map(|(k, &m)| {
-                let s = k as u8 + 1;
-                e(
-                    idx::TPDO1_MAP,
-                    s,
-                    &format!("Application object {s}"),
-                    Unsigned32,
-                    Ro,
-                    m,
-                )
-            })
-            .collect::<Result<_, _>>()?,
+        &mapped(crate::pdo::Direction::Tpdo, cfg.force.as_ref()),
     )?;
     od.add_var(
         e(
@@ -500,6 +542,39 @@ pub fn build(cfg: &DriveConfig, end_stop_m: f64) -> Result<(ObjectDictionary, Dr
         Const,
         0x80,
     )?)?;
+    // The rig's force object where it is not one of ours (e.g. 0x6077 torque actual of a
+    // standard drive): the drive carries it in its TPDO, so its dictionary has it.
+    if let Some(f) = &cfg.force
+        && od.get(f.object.index, f.object.sub).is_none()
+    {
+        let t = match (f.object.bits, f.signed) {
+            (8, true) => Integer8,
+            (8, false) => Unsigned8,
+            (16, true) => Integer16,
+            (16, false) => Unsigned16,
+            (_, true) => Integer32,
+            (_, false) => Unsigned32,
+        };
+        let entry = e(
+            f.object.index,
+            f.object.sub,
+            "Force feedback (the rig's force object)",
+            t,
+            Ro,
+            0,
+        )?
+        .mappable();
+        if f.object.sub == 0 {
+            od.add_var(entry)?;
+        } else {
+            od.add_record(
+                f.object.index,
+                "Force feedback (the rig's force object)",
+                ObjectKind::Record,
+                vec![entry],
+            )?;
+        }
+    }
     let id = |i: u16, s: u8| od.id(i, s).expect("built above");
     let ids = DriveIds {
         error_register: id(idx::ERROR_REGISTER, 0),
@@ -507,6 +582,12 @@ pub fn build(cfg: &DriveConfig, end_stop_m: f64) -> Result<(ObjectDictionary, Dr
         heartbeat_consumer: id(idx::HEARTBEAT_CONSUMER, 1),
         sync_overflow: id(idx::SYNC_OVERFLOW, 0),
         rpdo1_event_timer_ms: id(idx::RPDO1_COMM, 5),
+        rpdo1_cob: id(idx::RPDO1_COMM, 1),
+        rpdo1_type: id(idx::RPDO1_COMM, 2),
+        rpdo1_count: id(idx::RPDO1_MAP, 0),
+        tpdo1_cob: id(idx::TPDO1_COMM, 1),
+        tpdo1_type: id(idx::TPDO1_COMM, 2),
+        tpdo1_count: id(idx::TPDO1_MAP, 0),
         e2e_tpdo_crc: id(idx::E2E_TPDO_CRC, 0),
         e2e_tpdo_counter: id(idx::E2E_TPDO_COUNTER, 0),
         position_10um: id(idx::POSITION_10UM, 0),
@@ -531,13 +612,17 @@ pub fn eds(od: &ObjectDictionary) -> crate::eds::Eds {
         .get(idx::IDENTITY, 3)
         .map(|e| od.int_at(od.id(e.index, e.sub).expect("present")) as u32)
         .unwrap_or(0);
+    let id_entry = |sub: u8, default: u32| {
+        od.id(idx::IDENTITY, sub)
+            .map_or(default, |id| od.int_at(id) as u32)
+    };
     crate::eds::Eds {
         description: "vpg virtual CiA 402 drive of a servo-hydraulic rig actuator".into(),
         device: crate::eds::DeviceInfo {
             vendor_name: "vpg".into(),
-            vendor_number: VENDOR_ID,
+            vendor_number: id_entry(1, VENDOR_ID),
             product_name: DEVICE_NAME.into(),
-            product_number: PRODUCT_CODE,
+            product_number: id_entry(2, PRODUCT_CODE),
             revision_number: rev,
             order_code: "vpg-rig-actuator".into(),
             baud_rates_kbit: vec![125, 250, 500, 1000],

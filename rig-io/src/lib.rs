@@ -15,6 +15,7 @@ pub mod pdo;
 
 pub use frame::Frame;
 pub mod actuator;
+pub mod boot;
 pub mod budget;
 pub mod bus;
 pub mod candump;

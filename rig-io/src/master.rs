@@ -107,6 +107,10 @@ pub struct CanRig {
     feedback_lost: bool,
     bus_off_reported: bool,
     response: ResponseMonitor,
+    /// What the boot-up configuration found on each node (SocketCAN buses).
+    boot: Vec<crate::boot::NodeBoot>,
+    /// Things found while the connection was set up that the run report should say.
+    setup_warnings: Vec<String>,
 }
 
 impl CanRig {
@@ -171,7 +175,25 @@ impl CanRig {
             feedback_lost: false,
             bus_off_reported: false,
             response: ResponseMonitor::new(rig, crate::drive::FEEDBACK_DELAY_CYCLES),
+            boot: Vec::new(),
+            setup_warnings: Vec::new(),
         }
+    }
+
+    /// Records what the boot-up configuration found, and the set-up's warnings.
+    pub fn with_boot(mut self, boot: Vec<crate::boot::NodeBoot>, warnings: Vec<String>) -> Self {
+        self.boot = boot;
+        self.setup_warnings = warnings;
+        self
+    }
+    /// The nodes as the boot-up configuration found them (empty over loopback).
+    pub fn boot_report(&self) -> &[crate::boot::NodeBoot] {
+        &self.boot
+    }
+    /// Warnings of the connection's set-up (e.g. drives whose clock the controller cannot
+    /// choose).
+    pub fn setup_warnings(&self) -> &[String] {
+        &self.setup_warnings
     }
 
     /// In stepped runs over a real bus: wait up to `timeout` in `read` for every drive's

@@ -53,6 +53,12 @@ pub enum RuntimeError {
     Inject(#[from] InjectError),
     #[error(transparent)]
     Budget(#[from] crate::budget::OverBudget),
+    #[error("socketcan:{buses}: boot-up configuration: {source}")]
+    Boot {
+        buses: String,
+        #[source]
+        source: Box<crate::boot::BootError>,
+    },
 }
 
 /// The model channel each actuator plays, in actuator order. Road mode: a wheel name
@@ -235,24 +241,42 @@ impl RigConnection {
                     let filters = CanRig::filters_for(rig, &b.name);
                     raw.push(Box::new(SocketCanBus::open(name, b.fd, &filters)?));
                 }
-                // Before anything else goes out: the drives' clock must be the controller's.
-                // Long enough to hear the slowest heartbeat producer of the rig.
+                // Before NMT start: every drive checked (type, identity) and configured
+                // over SDO (PDOs, CSP mode, heartbeats, limits), at configure time.
+                let boot = crate::boot::configure(rig, &mut raw, stepped, crate::boot::SDO_TIMEOUT)
+                    .map_err(|source| RuntimeError::Boot {
+                        buses: ifaces.clone(),
+                        source: Box::new(source),
+                    })?;
+                // Then: the drives' clock must be the controller's. Long enough to hear the
+                // slowest heartbeat producer of the rig.
                 let hb = Duration::from_secs_f64(rig.heartbeat_period_s().1);
                 let nodes = clock_probe::probe(rig, &mut raw, hb);
-                clock_probe::check(
-                    stepped,
-                    &nodes,
-                    (hb.as_secs_f64() * clock_probe::AFTER_PERIODS).max(0.0),
-                )
-                .map_err(|what| RuntimeError::ClockMismatch {
-                    buses: ifaces.clone(),
-                    what,
+                let after_s = (hb.as_secs_f64() * clock_probe::AFTER_PERIODS).max(0.0);
+                // Only our virtual drives have a clock the controller chooses (`vpg rig
+                // actuators --clock`); any other drive keeps its own timer for heartbeats
+                // whatever the controller does, so a mismatch is reported, not refused.
+                let (ours, others): (Vec<_>, Vec<_>) = nodes
+                    .into_iter()
+                    .partition(|n| boot.iter().any(|b| b.node == n.node && b.virtual_drive));
+                clock_probe::check(stepped, &ours, after_s).map_err(|what| {
+                    RuntimeError::ClockMismatch {
+                        buses: ifaces.clone(),
+                        what,
+                    }
                 })?;
+                let mut warnings = Vec::new();
+                if let Err(what) = clock_probe::check(stepped, &others, after_s) {
+                    warnings.push(format!(
+                        "drives that are not vpg virtual drives: {what}; a {} run is as deterministic as their process data is tied to SYNC",
+                        if stepped { "stepped" } else { "realtime" }
+                    ));
+                }
                 let mut buses = Vec::new();
                 for (i, bus) in raw.into_iter().enumerate() {
                     buses.push(wrap(i, bus as Box<dyn Bus>));
                 }
-                let mut m = CanRig::new(rig, buses);
+                let mut m = CanRig::new(rig, buses).with_boot(boot, warnings);
                 if stepped {
                     // Long enough for any stall of a loaded host (a stepped run must give
                     // the same bytes whatever the host does); a drive that stays silent

@@ -42,6 +42,7 @@ impl SdoAbort {
     pub const OBJECT_DOES_NOT_EXIST: SdoAbort = SdoAbort(0x0602_0000);
     pub const CANNOT_MAP: SdoAbort = SdoAbort(0x0604_0041);
     pub const PDO_TOO_LONG: SdoAbort = SdoAbort(0x0604_0042);
+    pub const GENERAL_PARAMETER_INCOMPATIBILITY: SdoAbort = SdoAbort(0x0604_0043);
     pub const LENGTH_MISMATCH: SdoAbort = SdoAbort(0x0607_0010);
     pub const LENGTH_TOO_HIGH: SdoAbort = SdoAbort(0x0607_0012);
     pub const LENGTH_TOO_LOW: SdoAbort = SdoAbort(0x0607_0013);
@@ -69,6 +70,7 @@ impl SdoAbort {
             0x0602_0000 => "object does not exist in the object dictionary",
             0x0604_0041 => "object cannot be mapped to the PDO",
             0x0604_0042 => "number and length of mapped objects would exceed the PDO length",
+            0x0604_0043 => "general parameter incompatibility",
             0x0607_0010 => "data type does not match, length of service parameter does not match",
             0x0607_0012 => "data type does not match, length of service parameter too high",
             0x0607_0013 => "data type does not match, length of service parameter too low",
@@ -401,7 +403,8 @@ impl SdoServer {
 
 /// An SDO write with the generic CiA 301 checks of PDO mapping entries on top of the
 /// entry's own (access, length, limits): a mapping entry must name an existing, mappable
-/// object of that bit length, and the mapped objects must fit 64 bits.
+/// object of that bit length, and the mapped objects must fit a CAN FD frame (512 bits; a
+/// device on a classic bus checks its 64 in its own `check`).
 fn write_checked(
     od: &mut ObjectDictionary,
     id: EntryId,
@@ -432,7 +435,7 @@ fn write_checked(
                 check_mapping_entry(od, index < 0x1A00, m)?;
                 bits += m & 0xFF;
             }
-            if bits > 64 {
+            if bits > 8 * crate::frame::FD_MAX_LEN as u32 {
                 return Err(SdoAbort::PDO_TOO_LONG);
             }
         }

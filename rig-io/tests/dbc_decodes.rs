@@ -54,8 +54,9 @@ fn dbc_decodes_every_rig_frame() {
     for rig in rigs {
         let text = rig_io::dbc::rig_dbc(&rig);
         let dbc = Dbc::try_from(text.as_str()).unwrap_or_else(|e| panic!("{e:?}\n{text}"));
-        // NMT, the controller's heartbeat, SYNC, then 4 messages per actuator.
-        assert_eq!(dbc.messages.len(), 3 + 4 * rig.actuators.len());
+        // NMT, the controller's heartbeat, SYNC, then 6 messages per actuator (RPDO1, TPDO1,
+        // SDO request and response, heartbeat, EMCY).
+        assert_eq!(dbc.messages.len(), 3 + 6 * rig.actuators.len());
         let ctl_hb = Message::Heartbeat {
             node: rig_io::canopen::MASTER_NODE,
             state: NmtState::Operational,

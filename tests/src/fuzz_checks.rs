@@ -656,8 +656,8 @@ fn can_decode_roundtrip(cfg: &rig_io::rig::RigConfig, f: &rig_io::Frame) {
                 "can: decode error {msg:?} does not name the frame"
             );
         }
-        // Another node's PDO: nothing of ours to decode.
-        Ok(Message::Pdo { .. }) => {}
+        // Another node's PDO, or an SDO: payloads of their own protocols.
+        Ok(Message::Pdo { .. } | Message::Sdo { .. }) => {}
         Ok(m) => {
             let g = m
                 .encode(f.is_fd())

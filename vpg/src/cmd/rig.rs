@@ -303,6 +303,8 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let response = crate::cmd::rig_io::response_report(&mut conn);
     let supervisor_events = crate::cmd::rig_io::events_json(&rep.events, rep.events_lost);
     let limits = limit_report(&supervisor, &rig, &rep.events);
+    // The connection's set-up warnings first (they were true before the run began).
+    warnings.splice(0..0, conn.master().setup_warnings().iter().cloned());
     warnings.extend(rep.warnings.iter().cloned());
     warnings.extend(limit_warnings(&limits));
     warnings.extend(response_warnings(&response, &rig));
@@ -311,6 +313,20 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             eprintln!("vpg: warning: {w}");
         }
     }
+    let boot: Vec<serde_json::Value> = conn
+        .master()
+        .boot_report()
+        .iter()
+        .map(|b| {
+            let identity: serde_json::Map<String, serde_json::Value> = b
+                .identity
+                .iter()
+                .map(|(sub, v)| (format!("{sub}"), json!(v)))
+                .collect();
+            json!({"node": b.node, "actuator": b.actuator, "device_type": b.device_type,
+                "identity": identity, "virtual_drive": b.virtual_drive, "sdo_writes": b.writes})
+        })
+        .collect();
     let (w, stats) = logger
         .finish(rep.cycles, rep.overruns, rep.state.as_str())
         .map_err(|e| {
@@ -359,6 +375,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "thread": rep.thread_name,
             "warnings": warnings,
             "limits": limits,
+            "boot": boot,
             "bus": bus_report,
             "response": response,
             "supervisor_events": supervisor_events,

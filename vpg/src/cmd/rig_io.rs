@@ -47,6 +47,14 @@ pub fn open_connection(
     RigConnection::open(rig, &spec, inject, stepped).map_err(|e| match e {
         rig_io::runtime::RuntimeError::Inject(e) => CliError::Usage(e.to_string()),
         rig_io::runtime::RuntimeError::Bus(e) => bus_error(e),
+        // A drive that does not answer, or refuses a write, is a failed start (1); a drive
+        // of the wrong type, identity or mode is the wrong rig for the config (2).
+        e @ rig_io::runtime::RuntimeError::Boot { .. } => match &e {
+            rig_io::runtime::RuntimeError::Boot { source, .. } if !source.is_mismatch() => {
+                CliError::Failed(e.to_string())
+            }
+            _ => CliError::Input(e.to_string()),
+        },
         e => CliError::Input(e.to_string()),
     })
 }
