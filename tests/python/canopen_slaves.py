@@ -193,7 +193,10 @@ def main():
     network.subscribe(0x000, nmt)
     for d in drives.values():
         network.subscribe(d.get_u32(0x1400, 1) & 0x7FF, lambda i, m, t, d=d: d.on_rpdo(i, m, t))
-        d.node.nmt.send_command(0)  # boot-up message, then pre-operational with heartbeat
+        d.node.nmt.send_command(0)  # boot-up message
+        # CiA 301: after boot-up a node enters pre-operational by itself (python-canopen
+        # leaves a LocalNode INITIALISING); its heartbeat producer (0x1017) starts here.
+        d.node.nmt.send_command(0x80)
     with open(a.ready, "w") as f:
         f.write("ready\n")
     stopped.wait(a.timeout_s)
