@@ -18,7 +18,11 @@
 //! 0x6040 written by SDO walks the CiA 402 state machine as one in an RPDO does, and 0x6041,
 //! 0x6064, 0x1001 read back the drive's state. Writes of 0x1017 (heartbeat period), 0x1400
 //! sub 5 (RPDO deadline), 0x6065 (following-error window) and 0x607A (target, latched at the
-//! next SYNC, clamped to the software limits 0x607D) take effect at once.
+//! next SYNC, clamped to the software limits 0x607D) take effect at once. The PDOs follow
+//! the CiA 301 remap procedure (0x1400/0x1600, 0x1800/0x1A00, as a master's boot-up
+//! configuration writes them, [`crate::boot`]): while a PDO's COB-ID has bit 31 set it is
+//! neither received nor sent, and clearing it rebuilds the PDO's codec from the mapping
+//! written (checked by `check_write`); NMT resets restore the power-up mapping.
 //!
 //! Internal faults (its own watchdogs) raise an EMCY and run the CiA 402 fault reaction: the
 //! drive ramps itself to neutral at a safe speed and then reports Fault. A controller that

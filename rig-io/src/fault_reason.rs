@@ -166,10 +166,49 @@ pub fn explain(rig: &RigConfig, f: &Fault, stepped: bool) -> FaultReason {
     }
 }
 
+/// The EMCY a `drive_emcy` fault carries, decoded by name (CiA 301 / CiA 402: 0x8611
+/// following error, 0x8250 RPDO timeout, 0x5xxx hardware, 0x3xxx voltage ...), so that each
+/// drive fault of a run report is named, not only its raw code. `None` for other kinds, for
+/// a drive that reported Fault in its statusword without an EMCY, and for code 0 (no error).
+pub fn emcy_of(f: &Fault) -> Option<emcy::EmcyMeaning> {
+    if f.kind != FaultKind::DriveEmcy || f.detail & STATUSWORD_FAULT != 0 {
+        return None;
+    }
+    let code = (f.detail & 0xFFFF) as u16;
+    (code != 0).then(|| emcy::describe(code))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rig::RigMode;
+
+    #[test]
+    fn drive_faults_are_named_by_their_emcy() {
+        let f = |kind, detail| Fault {
+            kind,
+            channel: Some(0),
+            cycle: 7,
+            detail,
+        };
+        let name = |x: Fault| emcy_of(&x).map(|m| (m.name, m.class, m.exact));
+        assert_eq!(
+            name(f(FaultKind::DriveEmcy, 0x8611)),
+            Some((emcy::describe(0x8611).name, "control (CiA 402)", true))
+        );
+        assert_ne!(
+            emcy::describe(0x8611).name,
+            emcy::describe(0x8250).name,
+            "distinct names"
+        );
+        // A code without an entry of its own gets its class (0x5xxx device hardware).
+        assert_eq!(
+            name(f(FaultKind::DriveEmcy, 0x5123)).map(|n| (n.1, n.2)),
+            Some(("device hardware", false))
+        );
+        assert!(emcy_of(&f(FaultKind::DriveEmcy, STATUSWORD_FAULT | 0x08)).is_none());
+        assert!(emcy_of(&f(FaultKind::HeartbeatTimeout, 0x8611)).is_none());
+    }
 
     #[test]
     fn an_rpdo_timeout_says_node_cycle_name_and_remedy() {

@@ -232,7 +232,7 @@ fn budget_and_dbc_through_the_cli() {
     let (code, _, err) = vpg(&["rig", "dbc", "-o", dbc.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&dbc).unwrap();
-    // NMT, SYNC, the controller's heartbeat (node 127), and per node RPDO, TPDO, EMCY and
-    // heartbeat: 3 + 4 × 4.
-    assert_eq!(text.matches("\nBO_ ").count(), 19);
+    // NMT, SYNC, the controller's heartbeat (node 127), and per node RPDO, TPDO, SDO request
+    // and response (the boot-up configuration), EMCY and heartbeat: 3 + 6 × 4.
+    assert_eq!(text.matches("\nBO_ ").count(), 27);
 }

@@ -56,6 +56,18 @@ fn an_rpdo_timeout_stop_names_node_cycle_code_and_remedy() {
         .unwrap();
     assert_eq!(first, cycle);
     assert!(line.contains(s["line"].as_str().unwrap()), "{line}");
+    // Each drive fault of the list is named by its EMCY (the kind stays drive_emcy).
+    let emcy: Vec<&serde_json::Value> = j["faults"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["kind"] == "drive_emcy")
+        .collect();
+    assert!(!emcy.is_empty(), "{}", j["faults"]);
+    let e = &emcy[0]["emcy"];
+    assert_eq!(e["code"], 0x8250, "{e}");
+    assert_eq!(e["name"], "RPDO timeout", "{e}");
+    assert_eq!(e["class"], "protocol error", "{e}"); // CiA 301 0x82xx
 }
 
 #[test]

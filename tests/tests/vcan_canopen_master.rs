@@ -21,6 +21,8 @@ use serde_json::Value;
 
 const CYCLES: usize = 1000;
 
+static BUS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn repo() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
 }
@@ -70,25 +72,55 @@ fn readable_entries(eds: &str) -> BTreeSet<(u64, u64)> {
 
 #[test]
 fn python_canopen_master_drives_our_virtual_drive() {
-    let test = "vcan_canopen_master";
+    master_against("vcan_canopen_master", "master", None);
+}
+
+/// The same against the standard CiA 402 CSP mapping on a classic bus, as off-the-shelf
+/// drives ship (no E2E objects, no force object, SYNC without counter, 6-byte PDOs): the road
+/// rig on one classic bus (vcan has no bit timing: the load limit is raised to carry the
+/// 97.8 % a real 1 Mbit/s bus could not).
+#[test]
+fn python_canopen_master_drives_our_virtual_drive_in_the_standard_classic_mapping() {
+    let text = tests::standard_mapping(rig_io::rig::DEFAULT_ROAD_RIG)
+        .replace("fd = true", "fd = false")
+        .replace("max_load_percent = 70.0", "max_load_percent = 99.0");
+    master_against("vcan_canopen_master standard", "standard", Some(text));
+}
+
+/// Test 1 against the virtual drive of node 1 of `rig_text` (None: the default rig).
+fn master_against(test: &str, tag: &str, rig_text: Option<String>) {
     let Some(iface) = tests::can_iface(test) else {
         return;
     };
     if !tests::python_peer(test, "canopen") {
         return;
     }
-    let d = tests::scratch_dir("vcan-canopen", "master");
+    // One test at a time on the interface (the same node IDs).
+    let _one = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let d = tests::scratch_dir("vcan-canopen", tag);
+    let mut rig_args: Vec<String> = Vec::new();
+    let rig = match &rig_text {
+        None => rig_io::rig::RigConfig::load(None).unwrap(),
+        Some(t) => {
+            let p = d.join("rig.toml");
+            std::fs::write(&p, t).unwrap();
+            rig_args = vec!["--rig".into(), p.to_str().unwrap().into()];
+            rig_io::rig::RigConfig::from_toml(t, "rig.toml").unwrap()
+        }
+    };
+    let rig_args: Vec<&str> = rig_args.iter().map(|s| s.as_str()).collect();
     let eds = d.join("drive.eds");
-    let (code, _, err) =
-        tests::run_vpg(&["rig", "eds", "--node", "1", "-o", eds.to_str().unwrap()]);
+    let mut eds_args = vec!["rig", "eds", "--node", "1", "-o", eds.to_str().unwrap()];
+    eds_args.extend(&rig_args);
+    let (code, _, err) = tests::run_vpg(&eds_args);
     assert_eq!(code, 0, "vpg rig eds: {err}");
     // The default rig's bus is CAN FD: the drive's TPDOs are FD frames.
-    let rig = rig_io::rig::RigConfig::load(None).unwrap();
     let fd = rig.buses[0].fd;
     let bus = format!("socketcan:{iface}");
     let act = Command::new(tests::vpg_bin())
         .args(["rig", "actuators", "--bus", &bus, "--clock", "stepped"])
         .args(["--idle-timeout-s", "1000", "--json", "--quiet"])
+        .args(&rig_args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -204,7 +236,7 @@ fn python_canopen_master_drives_our_virtual_drive() {
     assert_eq!(r["segmented_download"], true);
 
     // 5. The PDO configuration read back: TPDO1 on 0x181 and RPDO1 on 0x201, every SYNC,
-    // carrying the statusword and controlword + target position, 64 bits each.
+    // carrying the statusword and controlword + target position.
     let tpdo = &r["tpdo"][0];
     let rpdo = &r["rpdo"][0];
     assert_eq!(
@@ -226,8 +258,9 @@ fn python_canopen_master_drives_our_virtual_drive() {
     assert!(has(tpdo, 0x6041, 16), "{tpdo}");
     assert!(has(rpdo, 0x6040, 16) && has(rpdo, 0x607A, 32), "{rpdo}");
     // Read back by SDO, each mapping is the one the rig configures for node 1 (the default
-    // road rig: E2E CRC + counter in front, the load cell's force in the TPDO), and fits the
-    // bus's frame: 8 bytes classic, 64 bytes FD.
+    // road rig: E2E CRC + counter in front, the load cell's force in the TPDO; the standard
+    // one: 0x6040 + 0x607A, 0x6041 + 0x6064), and fits the bus's frame: 8 bytes classic,
+    // 64 bytes FD.
     let act = &rig.actuators[0];
     let drive_cfg = rig_io::drive::DriveConfig::from_actuator(act, rig.dt_s(), fd);
     let configured = |dir, force| -> Vec<Vec<u64>> {

@@ -338,7 +338,14 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let faults: Vec<serde_json::Value> = rep
         .faults
         .iter()
-        .map(|f| json!({"kind": f.kind.as_str(), "channel": f.channel, "cycle": f.cycle, "detail": f.detail}))
+        .map(|f| {
+            let mut j = json!({"kind": f.kind.as_str(), "channel": f.channel, "cycle": f.cycle, "detail": f.detail});
+            // A drive's EMCY by name (the kind stays drive_emcy: a contract name).
+            if let Some(m) = rig_io::fault_reason::emcy_of(f) {
+                j["emcy"] = json!({"code": m.code, "name": m.name, "class": m.class});
+            }
+            j
+        })
         .collect();
     // Why the run stopped, if it did: the first fault in words (kind, node, cycle, meaning,
     // remedy), for the one stderr line and the JSON.

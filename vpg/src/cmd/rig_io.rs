@@ -206,7 +206,9 @@ pub fn dbc(a: DbcArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let rig = load_rig(&a.rig)?;
     let text = rig_io::dbc::rig_dbc(&rig);
     write_atomic(&a.output, text.as_bytes())?;
-    let messages = 2 + 4 * rig.actuators.len();
+    // Counted in the text: NMT, SYNC, the controller's heartbeat, and per node RPDO1,
+    // TPDO1, SDO request and response, heartbeat, EMCY.
+    let messages = text.lines().filter(|l| l.starts_with("BO_ ")).count();
     if g.json {
         print_json(
             &json!({"dbc": a.output.display().to_string(), "messages": messages,
