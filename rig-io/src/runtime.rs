@@ -200,7 +200,9 @@ impl RigConnection {
     /// Opens the rig's buses per `spec`, with `inject` (the `--inject` grammar) between the
     /// controller and every bus. `stepped`: wait (bounded) for each cycle's feedback on
     /// SocketCAN so that two-process stepped runs are deterministic. Refuses a rig over its
-    /// bus budget.
+    /// bus budget. On SocketCAN, before NMT start, every drive is checked and configured over
+    /// SDO ([`crate::boot`]; a wrong drive is refused naming node and object), then the
+    /// drives' clock is probed ([`clock_probe`]).
     pub fn open(
         rig: &RigConfig,
         spec: &BusSpec,
