@@ -7,7 +7,7 @@
 
 use super::mesh::{Mesh, MeshError};
 use super::sparse::Csc;
-use super::{beam, hex8};
+use super::{beam, hex8, solid};
 use rayon::prelude::*;
 
 /// Maps each node component (ux..rz) to independent (reduced) DOFs.
@@ -29,6 +29,11 @@ impl DofMap {
         let mut ndof = vec![0u8; nn];
         for h in &mesh.hexes {
             for &a in &h.nodes {
+                ndof[a] = ndof[a].max(3);
+            }
+        }
+        for e in &mesh.solids {
+            for &a in e.nodes() {
                 ndof[a] = ndof[a].max(3);
             }
         }
@@ -268,6 +273,12 @@ pub fn assemble(mesh: &Mesh) -> Result<Assembled, MeshError> {
         .par_iter()
         .map(|h| element_dofs(&dofs, &h.nodes, 3))
         .collect();
+    elems.extend(
+        mesh.solids
+            .par_iter()
+            .map(|e| element_dofs(&dofs, e.nodes(), 3))
+            .collect::<Vec<_>>(),
+    );
     elems.extend(mesh.beams.iter().map(|b| element_dofs(&dofs, &b.nodes, 6)));
     elems.extend(
         mesh.point_masses
@@ -305,6 +316,36 @@ pub fn assemble(mesh: &Mesh) -> Result<Assembled, MeshError> {
                 3,
                 em.k.as_slice(),
                 em.m.as_slice(),
+                &col_ptr,
+                &row_idx,
+                &mut kv,
+                &mut mv,
+            );
+        }
+    }
+    for (ci, chunk) in mesh.solids.chunks(CHUNK).enumerate() {
+        let mats: Vec<Result<(Vec<f64>, Vec<f64>), MeshError>> = chunk
+            .par_iter()
+            .enumerate()
+            .map(|(k, e)| {
+                let x: Vec<[f64; 3]> = e.nodes().iter().map(|&a| mesh.nodes_m[a]).collect();
+                solid::matrices(e.kind, e.nodes(), &x, &e.material).map_err(|fault| {
+                    MeshError::BadSolid {
+                        kind: e.kind.name(),
+                        elem: ci * CHUNK + k,
+                        fault,
+                    }
+                })
+            })
+            .collect();
+        for (e, em) in chunk.iter().zip(mats) {
+            let (ke, me) = em?;
+            scatter(
+                &dofs,
+                e.nodes(),
+                3,
+                &ke,
+                &me,
                 &col_ptr,
                 &row_idx,
                 &mut kv,

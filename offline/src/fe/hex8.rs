@@ -70,6 +70,11 @@ fn jacobian(x: &[[f64; 3]; 8], xi: [f64; 3]) -> (nalgebra::Matrix3<f64>, f64) {
     (inv, det)
 }
 
+/// det J at ξ (the element quality check uses it at the corners as well).
+pub fn det_j(x: &[[f64; 3]; 8], xi: [f64; 3]) -> f64 {
+    jacobian(x, xi).1
+}
+
 /// Fills the strain-displacement columns of one displacement "node" with gradient `b`.
 fn put_b<const C: usize>(bm: &mut SMatrix<f64, 6, C>, col: usize, b: [f64; 3]) {
     bm[(0, col)] = b[0];

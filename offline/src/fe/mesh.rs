@@ -2,6 +2,7 @@
 
 use super::Material;
 use super::beam::BeamSection;
+use super::solid::{Fault, Solid, SolidKind};
 use thiserror::Error;
 
 /// Why a mesh cannot be assembled.
@@ -20,6 +21,12 @@ pub enum MeshError {
         "hex element {elem}: non-positive Jacobian determinant {det_j} (inverted or degenerate)"
     )]
     BadJacobian { elem: usize, det_j: f64 },
+    #[error("{kind} element {elem}: {fault}")]
+    BadSolid {
+        kind: &'static str,
+        elem: usize,
+        fault: Fault,
+    },
     #[error("beam element {elem}: {what}")]
     BadBeam { elem: usize, what: String },
     #[error("spider {spider}: {what}")]
@@ -163,6 +170,8 @@ impl Rbe3Mass {
 pub struct Mesh {
     pub nodes_m: Vec<[f64; 3]>,
     pub hexes: Vec<Hex8>,
+    /// Tetrahedra and wedges.
+    pub solids: Vec<Solid>,
     pub beams: Vec<Beam>,
     pub spiders: Vec<Rbe2>,
     pub point_masses: Vec<PointMass>,
@@ -201,6 +210,12 @@ impl Mesh {
             h.material.validate()?;
             for &a in &h.nodes {
                 check("hex", e, a)?;
+            }
+        }
+        for (e, s) in self.solids.iter().enumerate() {
+            s.material.validate()?;
+            for &a in s.nodes() {
+                check(s.kind.name(), e, a)?;
             }
         }
         for (e, b) in self.beams.iter().enumerate() {
@@ -315,4 +330,86 @@ pub fn add_block(
         }
     }
     first
+}
+
+/// A structured block of `n[0]×n[1]×n[2]` cubes filling the box `origin + [0, size]`, each
+/// cut into 6 tetrahedra around its main diagonal (Kuhn's subdivision: the faces of
+/// neighbouring cubes match), 10-node when `quadratic` (mid-edge nodes at the middle of
+/// the edges), 4-node otherwise. Returns the node indices of the grid points
+/// `(i, j, k)` at `i + (n0+1)(j + (n1+1) k)` of the returned vector (mid-edge nodes are not
+/// in it). For tests and verification meshes.
+pub fn add_tet_block(
+    mesh: &mut Mesh,
+    n: [usize; 3],
+    origin: [f64; 3],
+    size: [f64; 3],
+    material: Material,
+    quadratic: bool,
+) -> Vec<usize> {
+    let (nx, ny) = (n[0] + 1, n[1] + 1);
+    let mut grid = Vec::with_capacity(nx * ny * (n[2] + 1));
+    for k in 0..=n[2] {
+        for j in 0..=n[1] {
+            for i in 0..=n[0] {
+                grid.push(mesh.add_node([
+                    origin[0] + size[0] * i as f64 / n[0] as f64,
+                    origin[1] + size[1] * j as f64 / n[1] as f64,
+                    origin[2] + size[2] * k as f64 / n[2] as f64,
+                ]));
+            }
+        }
+    }
+    let id = |i: usize, j: usize, k: usize| grid[i + nx * (j + ny * k)];
+    let mut mid: std::collections::HashMap<(usize, usize), usize> = Default::default();
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                for perm in [
+                    [0, 1, 2],
+                    [0, 2, 1],
+                    [1, 0, 2],
+                    [1, 2, 0],
+                    [2, 0, 1],
+                    [2, 1, 0],
+                ] {
+                    // The path (0,0,0) → +e_p0 → +e_p1 → (1,1,1) through the cube.
+                    let mut c = [0usize; 3];
+                    let mut v = [id(i, j, k); 4];
+                    for (s, &axis) in perm.iter().enumerate() {
+                        c[axis] = 1;
+                        v[s + 1] = id(i + c[0], j + c[1], k + c[2]);
+                    }
+                    let p: Vec<[f64; 3]> = v.iter().map(|&a| mesh.nodes_m[a]).collect();
+                    let e1: [f64; 3] = std::array::from_fn(|q| p[1][q] - p[0][q]);
+                    let e2: [f64; 3] = std::array::from_fn(|q| p[2][q] - p[0][q]);
+                    let e3: [f64; 3] = std::array::from_fn(|q| p[3][q] - p[0][q]);
+                    let vol = e1[0] * (e2[1] * e3[2] - e2[2] * e3[1])
+                        - e1[1] * (e2[0] * e3[2] - e2[2] * e3[0])
+                        + e1[2] * (e2[0] * e3[1] - e2[1] * e3[0]);
+                    if vol < 0.0 {
+                        v.swap(1, 2);
+                    }
+                    if quadratic {
+                        let mut nodes = [0usize; 10];
+                        nodes[..4].copy_from_slice(&v);
+                        for (e, &[a, b]) in super::tet10::EDGES.iter().enumerate() {
+                            let key = (v[a].min(v[b]), v[a].max(v[b]));
+                            let m = *mid.entry(key).or_insert_with(|| {
+                                let (pa, pb) = (mesh.nodes_m[v[a]], mesh.nodes_m[v[b]]);
+                                mesh.add_node(std::array::from_fn(|q| 0.5 * (pa[q] + pb[q])))
+                            });
+                            nodes[4 + e] = m;
+                        }
+                        mesh.solids.push(
+                            Solid::new(SolidKind::Tet10, &nodes, material).expect("10 nodes"),
+                        );
+                    } else {
+                        mesh.solids
+                            .push(Solid::new(SolidKind::Tet4, &v, material).expect("4 nodes"));
+                    }
+                }
+            }
+        }
+    }
+    grid
 }

@@ -2,7 +2,8 @@
 //!
 //! The thesis's flexible bodies come from Nastran models; we cannot ship those, so the
 //! built-in components are meshed and assembled here: 8-node hexahedra with incompatible
-//! (bubble) modes so coarse solid meshes bend correctly, 3D Timoshenko beams, consistent
+//! (bubble) modes so coarse solid meshes bend correctly, 4- and 10-node tetrahedra and
+//! 6-node wedges for imported meshes ([`solid`]), 3D Timoshenko beams, consistent
 //! mass, lumped non-structural masses (CONM2-like) and masses on RBE3-like distributed
 //! connections (mass without stiffness), RBE2-like rigid spiders that tie an interface node to a patch of nodes, sparse
 //! assembly, mass properties and nodal stress recovery for any displacement field.
@@ -15,14 +16,22 @@ pub mod beam;
 pub mod hex8;
 pub mod mass_props;
 pub mod mesh;
+pub mod quadrature;
+pub mod solid;
 pub mod sparse;
 pub mod statics;
 pub mod stress;
+pub mod tet10;
+pub mod tet4;
+pub mod wedge6;
 
 pub use assembly::{Assembled, DofMap};
 pub use beam::BeamSection;
-pub use mesh::{Beam, Hex8, Mesh, MeshError, PointMass, Rbe2, Rbe3Mass, add_block};
+pub use mesh::{Beam, Hex8, Mesh, MeshError, PointMass, Rbe2, Rbe3Mass, add_block, add_tet_block};
+pub use solid::{Solid, SolidKind};
 
+#[cfg(test)]
+mod solid_tests;
 #[cfg(test)]
 mod tests;
 

@@ -4,7 +4,7 @@
 
 use super::assembly::DofMap;
 use super::mesh::Mesh;
-use super::{beam, hex8};
+use super::{beam, hex8, solid};
 use rayon::prelude::*;
 
 /// Stress tensors (σxx, σyy, σzz, τxy, τyz, τzx; Pa) at every mesh node for each field.
@@ -19,11 +19,24 @@ pub fn nodal_stress(mesh: &Mesh, dofs: &DofMap, fields: &[&[f64]]) -> Vec<Vec<[f
             count[a] += 1;
         }
     }
+    for e in &mesh.solids {
+        for &a in e.nodes() {
+            count[a] += 1;
+        }
+    }
     for b in &mesh.beams {
         for &a in &b.nodes {
             count[a] += 1;
         }
     }
+    let solid_ops: Vec<Vec<f64>> = mesh
+        .solids
+        .par_iter()
+        .map(|e| {
+            let x: Vec<[f64; 3]> = e.nodes().iter().map(|&a| mesh.nodes_m[a]).collect();
+            solid::stress_operator(e.kind, &x, &e.material)
+        })
+        .collect();
     // Each field is independent: parallel over fields, elements in a fixed order inside.
     let ops: Vec<Option<nalgebra::SMatrix<f64, 48, 24>>> = mesh
         .hexes
@@ -51,6 +64,21 @@ pub fn nodal_stress(mesh: &Mesh, dofs: &DofMap, fields: &[&[f64]]) -> Vec<Vec<[f
                 for a in 0..8 {
                     for c in 0..6 {
                         out[h.nodes[a]][c] += s[6 * a + c];
+                    }
+                }
+            }
+            for (e, op) in mesh.solids.iter().zip(&solid_ops) {
+                let nodes = e.nodes();
+                let nc = 3 * nodes.len();
+                let mut ue = vec![0.0; nc];
+                for (a, &node) in nodes.iter().enumerate() {
+                    let d = dofs.node_displacement(node, x);
+                    ue[3 * a..3 * a + 3].copy_from_slice(&d[..3]);
+                }
+                for (a, &node) in nodes.iter().enumerate() {
+                    for c in 0..6 {
+                        let row = &op[(6 * a + c) * nc..(6 * a + c + 1) * nc];
+                        out[node][c] += row.iter().zip(&ue).map(|(s, u)| s * u).sum::<f64>();
                     }
                 }
             }
