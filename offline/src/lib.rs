@@ -13,6 +13,7 @@ pub mod eigen;
 pub mod fatigue;
 pub mod fe;
 pub mod matrix_io;
+pub mod mesh_io;
 pub mod report;
 pub mod stress;
 pub mod superelement;

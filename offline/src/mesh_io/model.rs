@@ -1,0 +1,586 @@
+//! The format-neutral mesh a reader produces, its checks, and its conversion to the FE core.
+
+use super::MeshIoError;
+use crate::eigen::lanczos::{LanczosOptions, lowest_modes};
+use crate::fe::beam::BeamSection;
+use crate::fe::solid::{self, Solid, SolidKind};
+use crate::fe::{self, Beam, Hex8, Material, Mesh, PointMass, Rbe2, Rbe3Mass};
+use std::collections::BTreeMap;
+
+/// Where an item came from: index into [`MeshModel::files`] and a 1-based line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Loc {
+    pub file: usize,
+    pub line: usize,
+}
+
+/// Element types the readers recognise (not all of them assemble yet).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ElementType {
+    Tet4,
+    Tet10,
+    Wedge6,
+    Hex8,
+    /// 4-node shell (Nastran CQUAD4, Abaqus S4/S4R).
+    Quad4,
+    /// 3-node shell (Nastran CTRIA3, Abaqus S3/S3R).
+    Tri3,
+    /// 2-node beam (Nastran CBAR/CBEAM).
+    Beam2,
+}
+
+impl ElementType {
+    pub fn n_nodes(self) -> usize {
+        match self {
+            ElementType::Tet4 => 4,
+            ElementType::Tet10 => 10,
+            ElementType::Wedge6 => 6,
+            ElementType::Hex8 => 8,
+            ElementType::Quad4 => 4,
+            ElementType::Tri3 => 3,
+            ElementType::Beam2 => 2,
+        }
+    }
+
+    /// The key in `vpg model mesh --json` `elements`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ElementType::Tet4 => "tet4",
+            ElementType::Tet10 => "tet10",
+            ElementType::Wedge6 => "wedge6",
+            ElementType::Hex8 => "hex8",
+            ElementType::Quad4 => "quad4",
+            ElementType::Tri3 => "tri3",
+            ElementType::Beam2 => "beam2",
+        }
+    }
+}
+
+/// An element's resolved property.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Property {
+    Solid(Material),
+    Shell {
+        material: Material,
+        thickness_m: f64,
+    },
+    Beam {
+        material: Material,
+        section: BeamSection,
+    },
+}
+
+/// Node ids given explicitly or as inclusive ranges (Nastran THRU, Abaqus GENERATE), kept as
+/// ranges so that a huge range in a file costs nothing until it meets the nodes.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct IdList {
+    pub ids: Vec<u64>,
+    /// (first, last, step): ids that exist in the range are members, others are skipped.
+    pub ranges: Vec<(u64, u64, u64)>,
+}
+
+#[derive(Clone, Debug)]
+pub struct MeshElement {
+    pub id: u64,
+    pub ty: ElementType,
+    /// The card or element type as written (`CTETRA`, `C3D10`), for messages.
+    pub card: String,
+    pub nodes: Vec<u64>,
+    pub property: Property,
+    /// Beams: orientation vector in the local x–y plane (m), or a node id towards it.
+    pub orientation: Option<Orientation>,
+    pub at: Loc,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Orientation {
+    Vector([f64; 3]),
+    Node(u64),
+}
+
+/// A rigid spider: the slaves follow the master in all 6 DOFs (Nastran RBE2 CM = 123456,
+/// or 123 on nodes without rotations).
+#[derive(Clone, Debug)]
+pub struct RigidLink {
+    pub id: u64,
+    pub master: u64,
+    pub slaves: IdList,
+    /// Components tied (Nastran CM digits).
+    pub components: u8,
+    pub at: Loc,
+}
+
+/// An interpolation connection (Nastran RBE3): the reference node follows the weighted
+/// average motion of the independent nodes' translations; it adds no stiffness.
+#[derive(Clone, Debug)]
+pub struct Interpolation {
+    pub id: u64,
+    pub reference: u64,
+    pub nodes: Vec<u64>,
+    pub weights: Vec<f64>,
+    pub at: Loc,
+}
+
+/// A concentrated mass (Nastran CONM2 without offset), inertia about the node (kg·m²).
+#[derive(Clone, Debug)]
+pub struct ConcentratedMass {
+    pub id: u64,
+    pub node: u64,
+    pub mass_kg: f64,
+    pub inertia_kgm2: [[f64; 3]; 3],
+    pub at: Loc,
+}
+
+/// Components fixed at nodes (Nastran SPC1/SPC/GRID PS, Abaqus *BOUNDARY): bit c set for
+/// component c + 1 (1..3 translations, 4..6 rotations).
+#[derive(Clone, Debug)]
+pub struct Fix {
+    pub nodes: IdList,
+    /// A set name instead of (or as well as) ids: resolved at build time.
+    pub set: Option<String>,
+    pub components: u8,
+    pub at: Loc,
+}
+
+#[derive(Clone, Debug)]
+pub struct NodeSet {
+    pub ids: IdList,
+    /// Other sets named as members (Abaqus allows that), resolved at build time.
+    pub sets: Vec<String>,
+    pub at: Loc,
+}
+
+/// A mesh as read from a file, before the checks of [`MeshModel::to_fe`].
+#[derive(Clone, Debug, Default)]
+pub struct MeshModel {
+    /// Files read, the main one first (INCLUDE adds to it); [`Loc::file`] indexes it.
+    pub files: Vec<String>,
+    pub nodes: Vec<(u64, [f64; 3], Loc)>,
+    pub elements: Vec<MeshElement>,
+    pub node_sets: BTreeMap<String, NodeSet>,
+    pub rigid: Vec<RigidLink>,
+    pub interpolations: Vec<Interpolation>,
+    pub masses: Vec<ConcentratedMass>,
+    pub fixes: Vec<Fix>,
+    /// Analysis-control cards skipped (they do not describe the structure): file, line, card.
+    pub ignored: Vec<(String, usize, String)>,
+    pub warnings: Vec<String>,
+}
+
+/// The FE mesh built from a [`MeshModel`], with the maps back to the file's ids.
+#[derive(Clone, Debug)]
+pub struct FeModel {
+    pub mesh: Mesh,
+    /// File id of each mesh node.
+    pub node_ids: Vec<u64>,
+    /// Node sets by name, as mesh node indices (sorted, unique).
+    pub node_sets: BTreeMap<String, Vec<usize>>,
+    /// Components fixed by the file itself (mesh node, bit mask as [`Fix::components`]).
+    pub fixed: Vec<(usize, u8)>,
+    /// Element count per type.
+    pub element_counts: BTreeMap<&'static str, usize>,
+    pub warnings: Vec<String>,
+    /// Main file, for messages.
+    pub source: String,
+}
+
+impl MeshModel {
+    fn place(&self, at: Loc) -> (String, usize) {
+        (
+            self.files.get(at.file).cloned().unwrap_or_default(),
+            at.line,
+        )
+    }
+
+    /// An error at an item's place.
+    pub(crate) fn err(
+        &self,
+        at: Loc,
+        card: impl Into<String>,
+        msg: impl Into<String>,
+    ) -> MeshIoError {
+        let (path, line) = self.place(at);
+        MeshIoError::Card {
+            path,
+            line,
+            card: card.into(),
+            msg: msg.into(),
+        }
+    }
+
+    /// Checks the mesh and builds the FE mesh: every node an element, connection, mass or
+    /// set names must exist; every element must be of a type the FE core assembles, with
+    /// sound geometry (not inverted, not flat); sets must name at least one node.
+    pub fn to_fe(&self) -> Result<FeModel, MeshIoError> {
+        let source = self.files.first().cloned().unwrap_or_default();
+        let mut index: BTreeMap<u64, usize> = BTreeMap::new();
+        let mut mesh = Mesh::default();
+        let mut node_ids = Vec::with_capacity(self.nodes.len());
+        for &(id, x, at) in &self.nodes {
+            if index.insert(id, mesh.nodes_m.len()).is_some() {
+                return Err(self.err(at, format!("node {id}"), "defined twice"));
+            }
+            if x.iter().any(|c| !c.is_finite()) {
+                return Err(self.err(at, format!("node {id}"), "coordinate is not finite"));
+            }
+            mesh.add_node(x);
+            node_ids.push(id);
+        }
+        let node = |id: u64, at: Loc, card: &str| -> Result<usize, MeshIoError> {
+            index
+                .get(&id)
+                .copied()
+                .ok_or_else(|| self.err(at, card, format!("node {id} is not defined")))
+        };
+        let resolve = |l: &IdList, at: Loc, card: &str| -> Result<Vec<usize>, MeshIoError> {
+            let mut v = Vec::with_capacity(l.ids.len());
+            for &id in &l.ids {
+                v.push(node(id, at, card)?);
+            }
+            for &(a, b, step) in &l.ranges {
+                let step = step.max(1);
+                for (&id, &i) in index.range(a..=b.max(a)) {
+                    if (id - a) % step == 0 {
+                        v.push(i);
+                    }
+                }
+            }
+            Ok(v)
+        };
+        let mut counts: BTreeMap<&'static str, usize> = BTreeMap::new();
+        let mut warnings = self.warnings.clone();
+        let mut seen_ids: BTreeMap<u64, Loc> = BTreeMap::new();
+        for e in &self.elements {
+            let card = format!("{} {}", e.card, e.id);
+            if let Some(prev) = seen_ids.insert(e.id, e.at) {
+                return Err(self.err(
+                    e.at,
+                    card,
+                    format!("element id used twice (first at line {})", prev.line),
+                ));
+            }
+            let nodes: Vec<usize> = e
+                .nodes
+                .iter()
+                .map(|&id| node(id, e.at, &card))
+                .collect::<Result<_, _>>()?;
+            let x: Vec<[f64; 3]> = nodes.iter().map(|&a| mesh.nodes_m[a]).collect();
+            *counts.entry(e.ty.name()).or_default() += 1;
+            let bad = |f: solid::Fault| self.err(e.at, card.clone(), f.to_string());
+            let mat = match &e.property {
+                Property::Solid(m) => Some(*m),
+                _ => None,
+            };
+            let check_mat = |m: &Material| {
+                m.validate()
+                    .map_err(|err| self.err(e.at, card.clone(), err.to_string()))
+            };
+            match e.ty {
+                ElementType::Tet4 | ElementType::Tet10 | ElementType::Wedge6 => {
+                    let kind = match e.ty {
+                        ElementType::Tet4 => SolidKind::Tet4,
+                        ElementType::Tet10 => SolidKind::Tet10,
+                        _ => SolidKind::Wedge6,
+                    };
+                    let m = mat.ok_or_else(|| {
+                        self.err(e.at, card.clone(), "a solid element needs a solid property")
+                    })?;
+                    check_mat(&m)?;
+                    solid::check(kind, &nodes, &x).map_err(bad)?;
+                    mesh.solids
+                        .push(Solid::new(kind, &nodes, m).expect("node count checked"));
+                }
+                ElementType::Hex8 => {
+                    let m = mat.ok_or_else(|| {
+                        self.err(e.at, card.clone(), "a solid element needs a solid property")
+                    })?;
+                    check_mat(&m)?;
+                    let x8: [[f64; 3]; 8] = std::array::from_fn(|a| x[a]);
+                    solid::check_hex8(&nodes, &x8).map_err(bad)?;
+                    mesh.hexes.push(Hex8 {
+                        nodes: std::array::from_fn(|a| nodes[a]),
+                        material: m,
+                    });
+                }
+                ElementType::Quad4 | ElementType::Tri3 => {
+                    return Err(self.err(
+                        e.at,
+                        card,
+                        "shell elements are read but cannot be assembled yet (vpg has no shell element); \
+                         mesh the part with solids (10-node tetrahedra) for now",
+                    ));
+                }
+                ElementType::Beam2 => {
+                    let Property::Beam { material, section } = &e.property else {
+                        return Err(self.err(e.at, card, "a beam element needs a beam property"));
+                    };
+                    check_mat(material)?;
+                    let orientation = match e.orientation {
+                        Some(Orientation::Vector(v)) => v,
+                        Some(Orientation::Node(g)) => {
+                            let p = mesh.nodes_m[node(g, e.at, &card)?];
+                            std::array::from_fn(|k| p[k] - x[0][k])
+                        }
+                        None => {
+                            return Err(self.err(
+                                e.at,
+                                card,
+                                "no orientation vector (X1-X3 or G0)",
+                            ));
+                        }
+                    };
+                    fe::beam::local_axes(x[0], x[1], orientation)
+                        .map_err(|what| self.err(e.at, card.clone(), what))?;
+                    section
+                        .validate()
+                        .map_err(|what| self.err(e.at, card.clone(), what))?;
+                    mesh.beams.push(Beam {
+                        nodes: [nodes[0], nodes[1]],
+                        section: *section,
+                        material: *material,
+                        orientation,
+                    });
+                }
+            }
+        }
+        if counts.contains_key("tet4") {
+            warnings.push(fe::tet4::STIFF_WARNING.to_string());
+        }
+        // Sets (members may be other sets; resolved with a depth limit against cycles).
+        let mut node_sets: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+        for (name, s) in &self.node_sets {
+            let mut v = Vec::new();
+            let mut stack: Vec<(&str, usize)> = vec![(name, 0)];
+            while let Some((n, depth)) = stack.pop() {
+                let Some(set) = self.node_sets.get(n) else {
+                    return Err(self.err(
+                        s.at,
+                        format!("set {name}"),
+                        format!("names set {n}, which is not defined"),
+                    ));
+                };
+                if depth > 16 {
+                    return Err(self.err(
+                        s.at,
+                        format!("set {name}"),
+                        "sets nested deeper than 16 (a cycle?)",
+                    ));
+                }
+                v.extend(resolve(&set.ids, set.at, &format!("set {n}"))?);
+                stack.extend(set.sets.iter().map(|m| (m.as_str(), depth + 1)));
+            }
+            v.sort_unstable();
+            v.dedup();
+            if v.is_empty() {
+                return Err(self.err(s.at, format!("set {name}"), "names no node that exists"));
+            }
+            node_sets.insert(name.clone(), v);
+        }
+        for r in &self.rigid {
+            let card = format!("RBE2 {}", r.id);
+            let master = node(r.master, r.at, &card)?;
+            let slaves = resolve(&r.slaves, r.at, &card)?;
+            if slaves.is_empty() {
+                return Err(self.err(r.at, card, "no dependent nodes"));
+            }
+            if r.components != 0b111_111 && r.components != 0b111 {
+                return Err(self.err(
+                    r.at,
+                    card,
+                    "only rigid links of all components (CM = 123456, or 123 on solid nodes) are supported",
+                ));
+            }
+            mesh.spiders.push(Rbe2 { master, slaves });
+        }
+        // Masses: on an RBE3 reference node they hang on the interpolation (mass without
+        // stiffness, as the RBE3 does); elsewhere they are point masses.
+        let mut rbe3_of: BTreeMap<u64, &Interpolation> = BTreeMap::new();
+        for r in &self.interpolations {
+            let card = format!("RBE3 {}", r.id);
+            node(r.reference, r.at, &card)?;
+            for &g in &r.nodes {
+                node(g, r.at, &card)?;
+            }
+            if rbe3_of.insert(r.reference, r).is_some() {
+                return Err(self.err(
+                    r.at,
+                    card,
+                    format!(
+                        "reference node {} is the reference of another RBE3",
+                        r.reference
+                    ),
+                ));
+            }
+        }
+        let mut rbe3_used = vec![false; self.interpolations.len()];
+        for c in &self.masses {
+            let card = format!("CONM2 {}", c.id);
+            let n = node(c.node, c.at, &card)?;
+            if let Some(r) = rbe3_of.get(&c.node) {
+                let k = self
+                    .interpolations
+                    .iter()
+                    .position(|x| std::ptr::eq(x, *r))
+                    .unwrap_or(0);
+                rbe3_used[k] = true;
+                mesh.rbe3_masses.push(Rbe3Mass {
+                    ref_m: mesh.nodes_m[n],
+                    mass_kg: c.mass_kg,
+                    inertia_kgm2: c.inertia_kgm2,
+                    nodes: r.nodes.iter().map(|g| index[g]).collect(),
+                    weights: r.weights.clone(),
+                });
+            } else {
+                mesh.point_masses.push(PointMass {
+                    node: n,
+                    mass_kg: c.mass_kg,
+                    inertia_kgm2: c.inertia_kgm2,
+                });
+            }
+        }
+        for (r, used) in self.interpolations.iter().zip(&rbe3_used) {
+            if !used {
+                warnings.push(format!(
+                    "RBE3 {} (line {}) carries no mass: it adds no stiffness, so it does not change the modes (it is an attachment point only)",
+                    r.id, r.at.line
+                ));
+            }
+        }
+        let mut fixed = Vec::new();
+        for f in &self.fixes {
+            let card = "constraint".to_string();
+            let mut nodes = resolve(&f.nodes, f.at, &card)?;
+            if let Some(s) = &f.set {
+                let v = node_sets.get(s).ok_or_else(|| {
+                    self.err(f.at, card.clone(), format!("node set {s} is not defined"))
+                })?;
+                nodes.extend(v);
+            }
+            if nodes.is_empty() {
+                return Err(self.err(f.at, card, "names no node that exists"));
+            }
+            fixed.extend(nodes.into_iter().map(|n| (n, f.components)));
+        }
+        if let Some(m) = self.elements.iter().find_map(|e| match &e.property {
+            Property::Solid(m)
+            | Property::Shell { material: m, .. }
+            | Property::Beam { material: m, .. } => (m.youngs_pa < 1e7).then_some(m.youngs_pa),
+        }) {
+            warnings.push(format!(
+                "Young's modulus {m} is below 1e7: the file looks like mm-t-s units (MPa); vpg reads SI (m, kg, Pa)"
+            ));
+        }
+        // Assembly-level checks (spider topology, masses on nodes without DOFs) with the
+        // FE core's own messages.
+        fe::DofMap::new(&mesh).map_err(|e| MeshIoError::Content {
+            path: source.clone(),
+            msg: e.to_string(),
+        })?;
+        Ok(FeModel {
+            mesh,
+            node_ids,
+            node_sets,
+            fixed,
+            element_counts: counts,
+            warnings,
+            source,
+        })
+    }
+}
+
+/// What `vpg model mesh` reports.
+#[derive(Clone, Debug)]
+pub struct MeshModes {
+    pub frequencies_hz: Vec<f64>,
+    pub mass_kg: f64,
+    pub n_dof: usize,
+    /// Independent DOFs held fixed.
+    pub fixed_dof: usize,
+    /// Mode shapes over the independent DOFs (zeros at fixed ones), M-normalized, columns.
+    pub shapes: nalgebra::DMatrix<f64>,
+}
+
+/// The `n_modes` lowest modes of the mesh with the file's own constraints and the node set
+/// `fix` (all its components) held, rigid modes included for a free part.
+pub fn modes(
+    fe_model: &FeModel,
+    fix: Option<&str>,
+    n_modes: usize,
+) -> Result<(fe::Assembled, MeshModes), MeshIoError> {
+    let src = &fe_model.source;
+    let content = |msg: String| MeshIoError::Content {
+        path: src.clone(),
+        msg,
+    };
+    let asm = fe::assembly::assemble(&fe_model.mesh).map_err(|e| content(e.to_string()))?;
+    let mut fixed = fe_model.fixed.clone();
+    if let Some(name) = fix {
+        let set = fe_model.node_sets.get(name).ok_or_else(|| {
+            let names: Vec<&str> = fe_model.node_sets.keys().map(|s| s.as_str()).collect();
+            content(format!(
+                "--fix {name}: no node set of that name (sets in the file: {})",
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            ))
+        })?;
+        fixed.extend(set.iter().map(|&n| (n, 0b111_111u8)));
+    }
+    let n = asm.dofs.n_dof();
+    let mut is_fixed = vec![false; n];
+    for &(node, mask) in &fixed {
+        let nd = asm.dofs.node_ndof[node] as usize;
+        if nd == 0 {
+            continue; // a node of no element: nothing to hold
+        }
+        let Some(first) = asm.dofs.node_first[node] else {
+            return Err(content(format!(
+                "node {} is constrained but is a dependent node of an RBE2 (constrain its master)",
+                fe_model.node_ids[node]
+            )));
+        };
+        for c in 0..nd {
+            if mask & (1 << c) != 0 {
+                is_fixed[first + c] = true;
+            }
+        }
+    }
+    let mut map = vec![None; n];
+    let mut free = Vec::new();
+    for d in 0..n {
+        if !is_fixed[d] {
+            map[d] = Some(free.len());
+            free.push(d);
+        }
+    }
+    if free.is_empty() {
+        return Err(content("every DOF is fixed: no modes".into()));
+    }
+    let kf = fe::sparse::extract(&asm.k, &map, &map, free.len(), free.len());
+    let mf = fe::sparse::extract(&asm.m, &map, &map, free.len(), free.len());
+    // A small negative shift keeps K − σM definite for free (or partly free) parts; for a
+    // clamped one it is negligible against its eigenvalues.
+    let opts = LanczosOptions {
+        sigma: -10.0,
+        ..Default::default()
+    };
+    let nev = n_modes.min(free.len());
+    let m = lowest_modes(&kf, &mf, nev, &opts).map_err(|e| content(e.to_string()))?;
+    let mut shapes = nalgebra::DMatrix::zeros(n, m.lambda.len());
+    for j in 0..m.lambda.len() {
+        for (i, &d) in free.iter().enumerate() {
+            shapes[(d, j)] = m.vectors[(i, j)];
+        }
+    }
+    let mass_kg = fe::mass_props::mass_properties(&asm, &fe_model.mesh.nodes_m).mass_kg;
+    let out = MeshModes {
+        frequencies_hz: m.hz(),
+        mass_kg,
+        n_dof: n,
+        fixed_dof: n - free.len(),
+        shapes,
+    };
+    Ok((asm, out))
+}
