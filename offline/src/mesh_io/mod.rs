@@ -124,6 +124,15 @@ pub fn format_of(path: &Path, bytes: &[u8]) -> Format {
 /// Reads a mesh file from disk (includes relative to it).
 pub fn read(path: &Path) -> Result<MeshModel, MeshIoError> {
     let label = path.display().to_string();
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("msh"))
+    {
+        return Err(MeshIoError::Content {
+            path: label,
+            msg: "Gmsh .msh files are not read yet; export the mesh from Gmsh as Abaqus .inp or Nastran .bdf".into(),
+        });
+    }
     let bytes = std::fs::read(path).map_err(|source| MeshIoError::Io {
         path: label.clone(),
         source,

@@ -3,6 +3,7 @@ pub mod demo;
 pub mod fatigue;
 pub mod log;
 pub mod model;
+pub mod model_mesh;
 pub mod model_reduce;
 pub mod rig;
 pub mod rig_io;

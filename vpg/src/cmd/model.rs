@@ -29,6 +29,10 @@ pub enum ModelCommand {
     /// bending found from the mode shapes, Table 5.1 comparison, a mode number vs frequency
     /// plot (DIR/modes.png) and the mode shapes for ParaView (DIR/<variant>.vtu).
     BiwStudy(BiwStudyArgs),
+    /// Check a component mesh of your own (Nastran bulk data .bdf/.dat, Abaqus .inp) before
+    /// it goes into a car: element counts, mass and the lowest modes, with the file's own
+    /// constraints (SPC1, *BOUNDARY) and optionally a node set held fixed.
+    Mesh(super::model_mesh::MeshArgs),
 }
 
 #[derive(Args)]
@@ -80,6 +84,7 @@ pub fn run(cmd: ModelCommand, g: &GlobalArgs) -> Result<(), CliError> {
         ModelCommand::Build(a) => build(a, g),
         ModelCommand::Info(a) => info(a, g),
         ModelCommand::BiwStudy(a) => biw_study(a, g),
+        ModelCommand::Mesh(a) => super::model_mesh::run(a, g),
     }
 }
 

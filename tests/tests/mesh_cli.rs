@@ -1,0 +1,305 @@
+//! `vpg model mesh` on meshes the test writes: a slender steel cantilever of 10-node
+//! tetrahedra as Nastran bulk data and as Abaqus input, against beam theory and against an
+//! independent FE code (scikit-fem, scripts/check_tet10.py); and bad meshes refused, exit 2,
+//! naming file, line and card.
+
+use offline::fe::{self, Material};
+use offline::mesh_io::{self, abaqus, nastran};
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+const STEEL: Material = Material::STEEL;
+
+/// The cantilever: x from the clamped root (x = 0) to the tip, width b along y, height h
+/// along z. Slenderness: Timoshenko's shear and rotary-inertia correction of the first
+/// bending mode is about ½ (1.8751 r/L)² (1 + E/(κG)) with r = b/√12 the radius of
+/// gyration; for L/b = 30 that is 0.07 %, well inside the 0.5 % the comparison with
+/// Euler–Bernoulli may spend on it. Torsion: the clamp also stops the section's warping,
+/// which stiffens by about E Γ/(G J L²) (Γ the warping constant, ~b³h³/1000 for a solid
+/// 2:3 rectangle): 0.03 % here.
+const L: f64 = 0.6;
+const B: f64 = 0.02;
+const H: f64 = 0.03;
+/// Cells of 20 mm × 5 mm × 5 mm, 6 tets each: 4 × 6 across the section, 30 along
+/// (21 000 DOF). Torsion needs the section resolved: with 2 × 3 cells the first torsion
+/// frequency comes out 1.3 % high, with 4 × 6 0.44 % (bending: 0.35 % and 0.32 %).
+const N: [usize; 3] = [30, 4, 6];
+
+fn repo_root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap()
+}
+
+/// The same cantilever with 2 × 3 cells across (5 700 DOF) for the comparison with
+/// scikit-fem: any mesh serves there, and Python's assembly of the fine one takes ~10 s.
+const N_COARSE: [usize; 3] = [30, 2, 3];
+
+fn cantilever() -> (fe::Mesh, Vec<usize>) {
+    cantilever_with(N)
+}
+
+fn cantilever_with(n: [usize; 3]) -> (fe::Mesh, Vec<usize>) {
+    let mut mesh = fe::Mesh::default();
+    fe::add_tet_block(&mut mesh, n, [0.0; 3], [L, B, H], STEEL, true);
+    let root = (0..mesh.nodes_m.len())
+        .filter(|&a| mesh.nodes_m[a][0].abs() < 1e-12)
+        .collect();
+    (mesh, root)
+}
+
+fn write_both(d: &Path, n: [usize; 3]) -> (PathBuf, PathBuf) {
+    let (mesh, root) = cantilever_with(n);
+    let bdf = d.join(format!("beam{}.bdf", n[1]));
+    let inp = d.join(format!("beam{}.inp", n[1]));
+    std::fs::write(
+        &bdf,
+        nastran::write_solids(&mesh, &STEEL, &[(1, root.clone())]),
+    )
+    .unwrap();
+    std::fs::write(&inp, abaqus::write_solids(&mesh, &STEEL, &[("ROOT", root)])).unwrap();
+    (bdf, inp)
+}
+
+fn mesh_json(file: &Path, fix: &str, modes: usize) -> serde_json::Value {
+    let (code, out, err) = tests::run_vpg(&[
+        "model",
+        "mesh",
+        file.to_str().unwrap(),
+        "--fix",
+        fix,
+        "--modes",
+        &modes.to_string(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    serde_json::from_str(&out).unwrap()
+}
+
+fn hz(v: &serde_json::Value) -> Vec<f64> {
+    v["frequencies_hz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+/// Saint-Venant torsion constant of a solid a × c rectangle (a ≥ c), the series of
+/// Timoshenko & Goodier: J = a c³/3 [1 − 192/π⁵ (c/a) Σ_odd tanh(nπa/2c)/n⁵].
+fn rect_torsion_constant(a: f64, c: f64) -> f64 {
+    let s: f64 = (0..50)
+        .map(|k| {
+            let n = (2 * k + 1) as f64;
+            (n * PI * a / (2.0 * c)).tanh() / n.powi(5)
+        })
+        .sum();
+    a * c.powi(3) / 3.0 * (1.0 - 192.0 / PI.powi(5) * (c / a) * s)
+}
+
+/// Which motion a mode is at the tip: bending along y, along z, or twist about x (the
+/// largest of the mean tip displacements uy, uz and the twist angle times the section's
+/// radius of gyration).
+#[derive(Debug, PartialEq)]
+enum Shape {
+    BendY,
+    BendZ,
+    Twist,
+    Other,
+}
+
+fn classify(fe_model: &mesh_io::FeModel, asm: &fe::Assembled, x: &[f64]) -> Shape {
+    let m = &fe_model.mesh;
+    let tip: Vec<usize> = (0..m.nodes_m.len())
+        .filter(|&a| (m.nodes_m[a][0] - L).abs() < 1e-12)
+        .collect();
+    let (yc, zc) = (B / 2.0, H / 2.0);
+    let (mut uy, mut uz, mut th, mut r2, mut ux) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for &a in &tip {
+        let d = asm.dofs.node_displacement(a, x);
+        let (y, z) = (m.nodes_m[a][1] - yc, m.nodes_m[a][2] - zc);
+        uy += d[1];
+        uz += d[2];
+        ux += d[0].abs();
+        th += y * d[2] - z * d[1];
+        r2 += y * y + z * z;
+    }
+    let n = tip.len() as f64;
+    let (uy, uz, ux) = ((uy / n).abs(), (uz / n).abs(), ux / n);
+    let twist = (th / r2).abs() * (r2 / n).sqrt();
+    let max = uy.max(uz).max(twist);
+    if ux > max {
+        Shape::Other
+    } else if max == uy {
+        Shape::BendY
+    } else if max == uz {
+        Shape::BendZ
+    } else {
+        Shape::Twist
+    }
+}
+
+/// One test, two solves (the mesh has 21 000 DOF): the BDF through the library (mode
+/// shapes, to tell bending from torsion) and the INP through `vpg model mesh --json`.
+#[test]
+fn tet10_cantilever_bdf_and_inp_against_beam_theory_and_scikit_fem() {
+    let test = "tet10_cantilever_bdf_and_inp_against_beam_theory_and_scikit_fem";
+    let d = tests::scratch_dir("mesh", "cantilever");
+    let (bdf, inp) = write_both(&d, N);
+    let nm = 8;
+    let b = mesh_json(&inp, "root", nm);
+    let fb = hz(&b);
+    assert_eq!(fb.len(), nm);
+    let mass = STEEL.density_kgm3 * L * B * H;
+    assert!(
+        (b["mass_kg"].as_f64().unwrap() - mass).abs() < 1e-9 * mass,
+        "{b}"
+    );
+    assert_eq!(b["rigid_modes"], 0);
+    assert_eq!(b["elements"]["tet10"], cantilever().0.solids.len());
+
+    // The BDF through the library, with the mode shapes to know which mode is which.
+    let model = mesh_io::read(&bdf).unwrap();
+    let fe_model = model.to_fe().unwrap();
+    assert_eq!(b["nodes"], fe_model.mesh.nodes_m.len());
+    let (asm, modes) = mesh_io::modes(&fe_model, Some("1"), nm).unwrap();
+    let fa = modes.frequencies_hz.clone();
+    // The same mesh through two readers: the same numbers (to the eigen-solver's tolerance).
+    for (x, y) in fa.iter().zip(&fb) {
+        assert!((x - y).abs() < 1e-7 * x, "BDF {x} Hz vs INP {y} Hz");
+    }
+    let shapes: Vec<Shape> = (0..nm)
+        .map(|j| {
+            let col: Vec<f64> = modes.shapes.column(j).iter().copied().collect();
+            classify(&fe_model, &asm, &col)
+        })
+        .collect();
+    eprintln!("modes: {fa:?}\nshapes: {shapes:?}");
+
+    let e = STEEL.youngs_pa;
+    let rho = STEEL.density_kgm3;
+    let area = B * H;
+    // Euler–Bernoulli cantilever: f = (1.8751²/2π L²) √(EI/ρA); the weak axis bends along y.
+    let f_bend =
+        |i: f64| 1.875_104_f64.powi(2) / (2.0 * PI * L * L) * (e * i / (rho * area)).sqrt();
+    let f_y = f_bend(H * B.powi(3) / 12.0);
+    let f_z = f_bend(B * H.powi(3) / 12.0);
+    // Saint-Venant torsion, clamped–free: f = (1/4L) √(G J/(ρ I_p)).
+    let j = rect_torsion_constant(H, B);
+    let ip = B * H * (B * B + H * H) / 12.0;
+    let f_t = 1.0 / (4.0 * L) * (STEEL.shear_pa() * j / (rho * ip)).sqrt();
+    let first = |s: Shape| {
+        shapes
+            .iter()
+            .position(|x| *x == s)
+            .map(|k| fa[k])
+            .unwrap_or_else(|| panic!("no {s:?} mode among the first {nm}: {shapes:?}"))
+    };
+    for (what, fe_hz, theory) in [
+        ("first bending (y)", first(Shape::BendY), f_y),
+        ("first bending (z)", first(Shape::BendZ), f_z),
+        ("first torsion", first(Shape::Twist), f_t),
+    ] {
+        let err = (fe_hz - theory) / theory;
+        eprintln!(
+            "{what}: tet10 {fe_hz:.3} Hz, theory {theory:.3} Hz, {:+.3} %",
+            100.0 * err
+        );
+        assert!(err.abs() < 0.01, "{what}: {fe_hz} Hz vs theory {theory} Hz");
+    }
+    assert_eq!(shapes[0], Shape::BendY);
+
+    // A tet mesh through scikit-fem (P2 tetrahedra, its own assembly) and ARPACK, and
+    // through `vpg model mesh`.
+    if !tests::python_peer(test, "skfem") || !tests::python_peer(test, "meshio") {
+        return;
+    }
+    let (_, inp) = write_both(&d, N_COARSE);
+    let fb = hz(&mesh_json(&inp, "ROOT", nm));
+    let o = std::process::Command::new("python3")
+        .arg(repo_root().join("scripts/check_tet10.py"))
+        .arg(&inp)
+        .args(["--fix", "ROOT", "--modes", &nm.to_string()])
+        .args(["--E", &STEEL.youngs_pa.to_string()])
+        .args(["--nu", &STEEL.poisson.to_string()])
+        .args(["--rho", &STEEL.density_kgm3.to_string()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let theirs = hz(&v);
+    assert_eq!(theirs.len(), nm);
+    for (k, (x, y)) in fb.iter().zip(&theirs).enumerate() {
+        let err = (x - y) / y;
+        eprintln!(
+            "mode {}: vpg {x:.4} Hz, scikit-fem {y:.4} Hz, {err:+.2e}",
+            k + 1
+        );
+        assert!(
+            err.abs() < 0.005,
+            "mode {}: vpg {x} Hz vs scikit-fem {y} Hz",
+            k + 1
+        );
+    }
+}
+
+#[test]
+fn bad_meshes_exit_2_naming_file_line_and_card() {
+    let d = tests::scratch_dir("mesh", "bad");
+    let base =
+        "BEGIN BULK\nGRID,1,,0.,0.,0.\nGRID,2,,1.,0.,0.\nGRID,3,,0.,1.,0.\nGRID,4,,0.,0.,1.\n";
+    let tail = "PSOLID,1,2\nMAT1,2,2.1e11,,0.3,7850.\n";
+    let cases = [
+        (
+            "unknown.bdf",
+            format!("{base}CTETRA,9,1,1,2,3,4\n{tail}CELAS1,3,4\n"),
+            "unknown.bdf:9: CELAS1",
+        ),
+        (
+            "noprop.bdf",
+            format!("{base}CTETRA,9,7,1,2,3,4\n{tail}"),
+            "noprop.bdf:6: CTETRA 9: property 7 is not defined",
+        ),
+        (
+            "inverted.bdf",
+            format!("{base}CTETRA,9,1,1,3,2,4\n{tail}"),
+            "inverted.bdf:6: CTETRA 9: inverted",
+        ),
+        (
+            "emptyset.bdf",
+            format!("{base}CTETRA,9,1,1,2,3,4\n{tail}SET1,3,10,THRU,20\n"),
+            "emptyset.bdf:9: set 3: names no node",
+        ),
+    ];
+    for (name, text, expect) in cases {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        let (code, out, err) = tests::run_vpg(&["model", "mesh", p.to_str().unwrap(), "--json"]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(out.is_empty(), "{name}: {out}");
+        assert!(err.contains(expect), "{name}: {err}");
+    }
+    // --fix naming a set the file does not have.
+    let p = d.join("ok.bdf");
+    std::fs::write(&p, format!("{base}CTETRA,9,1,1,2,3,4\n{tail}")).unwrap();
+    let (code, _, err) = tests::run_vpg(&["model", "mesh", p.to_str().unwrap(), "--fix", "5"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--fix 5: no node set of that name"), "{err}");
+    // A free tet4: 6 rigid modes, and the stiffness warning.
+    let (code, out, err) = tests::run_vpg(&[
+        "model",
+        "mesh",
+        p.to_str().unwrap(),
+        "--modes",
+        "7",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["rigid_modes"], 6, "{v}");
+    assert!(
+        v["warnings"][0].as_str().unwrap().contains("too stiff"),
+        "{v}"
+    );
+    let (code, _, err) = tests::run_vpg(&["model", "mesh", d.join("nope.inp").to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("nope.inp: cannot read"), "{err}");
+}
