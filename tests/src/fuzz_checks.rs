@@ -36,6 +36,8 @@ pub const TARGETS: &[(&str, Check)] = &[
     ("pdo_mapping", pdo_mapping),
     ("eds", eds),
     ("sdo_server", sdo_server),
+    ("nastran", nastran),
+    ("abaqus", abaqus),
 ];
 
 // ---------------------------------------------------------------------------------------
@@ -1042,4 +1044,80 @@ pub fn sdo_server(data: &[u8]) {
             Some(d.drive_state())
         );
     }
+}
+
+/// Nastran bulk data and Abaqus input: parse (includes refused), then the checked
+/// conversion to the FE mesh. Errors name the file and, where there is one, the line; a
+/// mesh that converts and holds only solids of one material is written again in the same
+/// format and reads back with the same nodes and element counts.
+fn mesh_file(what: &str, data: &[u8], label: &str, nastran: bool) {
+    use offline::mesh_io::{self, MeshIoError};
+    let parse = |bytes: &[u8], label: &str| {
+        if nastran {
+            mesh_io::nastran::parse(bytes, label, &mesh_io::no_includes)
+        } else {
+            mesh_io::abaqus::parse(bytes, label, &mesh_io::no_includes)
+        }
+    };
+    let named = |e: &MeshIoError| {
+        names_problem(what, e);
+        let msg = e.to_string();
+        assert!(
+            msg.contains(label),
+            "{what}: error {msg:?} does not name the file"
+        );
+        if let MeshIoError::Card { line, .. } = e {
+            assert!(*line >= 1, "{what}: line 0 in {msg:?}");
+        }
+    };
+    let r = within_alloc_bound(what, data.len(), || {
+        parse(data, label).and_then(|m| m.to_fe().map(|f| (m, f)))
+    });
+    let (_, fe) = match r {
+        Ok(x) => x,
+        Err(e) => return named(&e),
+    };
+    let m = &fe.mesh;
+    let Some(mat) = m
+        .solids
+        .first()
+        .map(|s| s.material)
+        .or(m.hexes.first().map(|h| h.material))
+    else {
+        return;
+    };
+    let one_material =
+        m.solids.iter().all(|s| s.material == mat) && m.hexes.iter().all(|h| h.material == mat);
+    if !(one_material
+        && m.beams.is_empty()
+        && m.spiders.is_empty()
+        && m.point_masses.is_empty()
+        && m.rbe3_masses.is_empty())
+    {
+        return;
+    }
+    let text = if nastran {
+        mesh_io::nastran::write_solids(m, &mat, &[])
+    } else {
+        mesh_io::abaqus::write_solids(m, &mat, &[])
+    };
+    let back = parse(text.as_bytes(), "roundtrip")
+        .and_then(|b| b.to_fe())
+        .unwrap_or_else(|e| panic!("{what}: own file refused: {e}\n{text}"));
+    assert_eq!(
+        back.mesh.nodes_m, m.nodes_m,
+        "{what}: nodes changed in a round trip"
+    );
+    assert_eq!(
+        back.element_counts, fe.element_counts,
+        "{what}: elements changed in a round trip"
+    );
+}
+
+pub fn nastran(data: &[u8]) {
+    mesh_file("nastran", data, "fuzz.bdf", true);
+}
+
+pub fn abaqus(data: &[u8]) {
+    mesh_file("abaqus", data, "fuzz.inp", false);
 }

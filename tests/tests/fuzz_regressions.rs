@@ -90,6 +90,108 @@ fn write_seed_corpus() {
     seeds_model_and_log(&put);
     seeds_text(&put);
     seeds_od(&put);
+    seeds_meshes(&put);
+}
+
+/// Mesh files: what our writers produce (tet10, tet4, wedge-free hex blocks), and hand-
+/// written decks in each Nastran field format and an Abaqus input with sets, sections,
+/// materials, boundary conditions and a step.
+fn seeds_meshes(put: Put) {
+    use offline::fe::{self, Material};
+    use offline::mesh_io::{abaqus, nastran};
+    let steel = Material::STEEL;
+    let mut tet10 = fe::Mesh::default();
+    fe::add_tet_block(
+        &mut tet10,
+        [2, 1, 1],
+        [0.0; 3],
+        [0.2, 0.1, 0.1],
+        steel,
+        true,
+    );
+    let mut tet4 = fe::Mesh::default();
+    fe::add_tet_block(&mut tet4, [1, 1, 1], [0.0; 3], [0.1; 3], steel, false);
+    let mut hex = fe::Mesh::default();
+    fe::add_block(&mut hex, [2, 1, 1], [0.0; 3], [0.2, 0.1, 0.1], steel);
+    for (name, m) in [("tet10", &tet10), ("tet4", &tet4), ("hex8", &hex)] {
+        let root: Vec<usize> = (0..m.nodes_m.len())
+            .filter(|&a| m.nodes_m[a][0] == 0.0)
+            .collect();
+        put(
+            "nastran",
+            &format!("{name}.bdf"),
+            nastran::write_solids(m, &steel, &[(1, root.clone())]).as_bytes(),
+        );
+        put(
+            "abaqus",
+            &format!("{name}.inp"),
+            abaqus::write_solids(m, &steel, &[("ROOT", root)]).as_bytes(),
+        );
+    }
+    // Small field, built so the 8-column fields line up.
+    let sf = |f: &[&str]| -> String {
+        let mut l = format!("{:<8}", f[0]);
+        for x in &f[1..] {
+            l.push_str(&format!("{x:>8}"));
+        }
+        l + "\n"
+    };
+    let mut small = String::from(
+        "SOL 103\nCEND\nSET 2 = 1 THRU 3\nBEGIN BULK\n$ small field, implicit exponents, a tab, PS\n",
+    );
+    for (id, x, y, z, ps) in [
+        ("1", "0.", "0.", "0.", ""),
+        ("2", "1.", "0.", "0.", ""),
+        ("3", "0.", "1.", "0.", ""),
+        ("5", "2.", "0.", "0.", "456"),
+    ] {
+        small.push_str(&sf(&["GRID", id, "", x, y, z, "", ps]));
+    }
+    small.push_str("GRID\t4\t\t0.\t0.\t1.\n");
+    small.push_str(&sf(&["CTETRA", "1", "1", "1", "2", "3", "4"]));
+    small.push_str(&sf(&["CBAR", "2", "2", "2", "5", "0.", "0.", "1."]));
+    small.push_str(&sf(&["PSOLID", "1", "1"]));
+    small.push_str(&sf(&["PBAR", "2", "1", "1.-4", "1.-9", "2.-9", "3.-9"]));
+    small.push_str(&sf(&["MAT1", "1", "2.1+11", "", ".3", "7.85+3"]));
+    small.push_str(&sf(&["CONM2", "4", "5", "", "1.5"]));
+    small.push_str(&sf(&["SPC1", "1", "123", "1", "THRU", "3"]));
+    small.push_str(&sf(&["PARAM", "AUTOSPC", "YES"]));
+    small.push_str("ENDDATA\n");
+    put("nastran", "small_field.bdf", small.as_bytes());
+    let large = "BEGIN BULK\n\
+GRID*                  1                              0.              0.\n\
+*                     0.\n\
+GRID*                  2                              1.              0.\n\
+*                     0.\n\
+GRID*                  3                              0.              1.\n\
+*                     0.\n\
+GRID*                  4                              0.              0.\n\
+*                     1.\n\
+GRID,5,,0.3,0.3,0.3\n\
+CTETRA,1,1,1,2,3,4\n\
+PSOLID,1,1\n\
+MAT1*,1,2.1E11,,0.3\n\
+*,7850.\n\
+RBE3,7,,5,123456,1.0,123,1,2\n\
++,3\n\
+CONM2,8,5,,2.0\n\
+SET1,9,1,2,3\n";
+    put("nastran", "large_and_free_field.bdf", large.as_bytes());
+    let shell = format!("{large}CQUAD4,10,3,1,2,3,4\nPSHELL,3,1,0.002\n");
+    put("nastran", "shell.bdf", shell.as_bytes());
+    let inp = "*HEADING\nhand-written\n** comment\n*NODE, NSET=ALLN\n1, 0., 0., 0.\n2, 1., 0., 0.\n\
+3, 0., 1., 0.\n4, 0., 0., 1.\n5, 1., 1., 0.\n6, 1., 0., 1.\n7, 0., 1., 1.\n\
+*ELEMENT, TYPE=C3D6, ELSET=W\n1, 1, 2, 3, 4, 6, 7\n\
+*NSET, NSET=BASE, GENERATE\n1, 3, 1\n*NSET, NSET=BOTH\nBASE, 4\n*ELSET, ELSET=ALLE\nW\n\
+*SOLID SECTION, ELSET=ALLE, MATERIAL=STEEL\n\
+*MATERIAL, NAME=STEEL\n*ELASTIC\n2.1e11, 0.3\n*DENSITY\n7850.\n\
+*BOUNDARY\nBASE, ENCASTRE\n4, 1, 3\n*STEP\n*FREQUENCY\n10\n*END STEP\n";
+    put("abaqus", "hand.inp", inp.as_bytes());
+    let shell = inp.replace(
+        "*NSET, NSET=BASE",
+        "*ELEMENT, TYPE=S3, ELSET=SH\n2, 2, 5, 3\n*SHELL SECTION, ELSET=SH, MATERIAL=STEEL\n0.002, 5\n*NSET, NSET=BASE",
+    );
+    put("abaqus", "shell.inp", shell.as_bytes());
 }
 
 /// EDS/DCF files (our virtual drive's, and a hand-written one with $NODEID, limits,

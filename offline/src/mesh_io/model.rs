@@ -220,8 +220,14 @@ impl MeshModel {
             if index.insert(id, mesh.nodes_m.len()).is_some() {
                 return Err(self.err(at, format!("node {id}"), "defined twice"));
             }
-            if x.iter().any(|c| !c.is_finite()) {
-                return Err(self.err(at, format!("node {id}"), "coordinate is not finite"));
+            // Beyond 100 km it is no component in metres, and squares of such numbers
+            // would overflow in the geometry checks.
+            if x.iter().any(|c| !(c.abs() <= 1e5)) {
+                return Err(self.err(
+                    at,
+                    format!("node {id}"),
+                    format!("coordinate {x:?} is not finite or beyond 1e5 m"),
+                ));
             }
             mesh.add_node(x);
             node_ids.push(id);
