@@ -324,7 +324,8 @@ pub fn assemble(mesh: &Mesh) -> Result<Assembled, MeshError> {
         }
     }
     for (ci, chunk) in mesh.solids.chunks(CHUNK).enumerate() {
-        let mats: Vec<Result<(Vec<f64>, Vec<f64>), MeshError>> = chunk
+        type KM = (Vec<f64>, Vec<f64>);
+        let mats: Vec<Result<KM, MeshError>> = chunk
             .par_iter()
             .enumerate()
             .map(|(k, e)| {

@@ -211,7 +211,8 @@ fn check_points(
             return Err(Fault::Inverted { det_j: d });
         }
         let ratio = d / scale;
-        if !(ratio >= DEGENERATE_RATIO) {
+        // NaN (an infinite size) counts as degenerate too.
+        if ratio.is_nan() || ratio < DEGENERATE_RATIO {
             return Err(Fault::Degenerate { ratio });
         }
     }

@@ -266,7 +266,9 @@ pub fn parse(bytes: &[u8], label: &str, resolver: &Resolver<'_>) -> Result<MeshM
     let mut unsupported = Vec::new();
     // Element sets: name → (ids, member sets).
     let mut elsets: BTreeMap<String, (IdList, Vec<String>, Loc)> = BTreeMap::new();
-    let mut materials: BTreeMap<String, (Option<(f64, f64)>, Option<f64>, Loc)> = BTreeMap::new();
+    // Material name → ((E, ν) from *ELASTIC, ρ from *DENSITY, place).
+    type MaterialData = (Option<(f64, f64)>, Option<f64>, Loc);
+    let mut materials: BTreeMap<String, MaterialData> = BTreeMap::new();
     let mut current_material: Option<String> = None;
     // (elset, material, thickness, shell?, place)
     let mut sections: Vec<(String, String, Option<f64>, Loc)> = Vec::new();
@@ -474,14 +476,14 @@ pub fn parse(bytes: &[u8], label: &str, resolver: &Resolver<'_>) -> Result<MeshM
                 let Some(name) = &current_material else {
                     return Err(m.err(b.at, b.card(), "not inside a *MATERIAL"));
                 };
-                if let Some(t) = b.param("TYPE") {
-                    if t != "ISOTROPIC" {
-                        return Err(m.err(
-                            b.at,
-                            b.card(),
-                            format!("TYPE={t}: only isotropic elasticity is supported"),
-                        ));
-                    }
+                if let Some(t) = b.param("TYPE")
+                    && t != "ISOTROPIC"
+                {
+                    return Err(m.err(
+                        b.at,
+                        b.card(),
+                        format!("TYPE={t}: only isotropic elasticity is supported"),
+                    ));
                 }
                 if b.has("DEPENDENCIES") || b.data.len() != 1 {
                     return Err(m.err(
@@ -546,14 +548,14 @@ pub fn parse(bytes: &[u8], label: &str, resolver: &Resolver<'_>) -> Result<MeshM
                                     format!("DOFs {a}..{z}: expected 1 <= first <= last <= 6"),
                                 ));
                             }
-                            if let Some(v) = f.get(3) {
-                                if real(m, b, *line, v, "value")? != 0.0 {
-                                    return Err(m.err(
-                                        at,
-                                        b.card(),
-                                        "non-zero prescribed displacements are not supported",
-                                    ));
-                                }
+                            if let Some(v) = f.get(3)
+                                && real(m, b, *line, v, "value")? != 0.0
+                            {
+                                return Err(m.err(
+                                    at,
+                                    b.card(),
+                                    "non-zero prescribed displacements are not supported",
+                                ));
                             }
                             (a..=z).fold(0u8, |acc, c| acc | 1 << (c - 1))
                         }

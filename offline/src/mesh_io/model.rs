@@ -222,7 +222,7 @@ impl MeshModel {
             }
             // Beyond 100 km it is no component in metres, and squares of such numbers
             // would overflow in the geometry checks.
-            if x.iter().any(|c| !(c.abs() <= 1e5)) {
+            if x.iter().any(|c| c.is_nan() || c.abs() > 1e5) {
                 return Err(self.err(
                     at,
                     format!("node {id}"),
@@ -382,6 +382,8 @@ impl MeshModel {
             }
             node_sets.insert(name.clone(), v);
         }
+        let beam_nodes: std::collections::BTreeSet<usize> =
+            mesh.beams.iter().flat_map(|b| b.nodes).collect();
         for r in &self.rigid {
             let card = format!("RBE2 {}", r.id);
             let master = node(r.master, r.at, &card)?;
@@ -395,6 +397,19 @@ impl MeshModel {
                     card,
                     "only rigid links of all components (CM = 123456, or 123 on solid nodes) are supported",
                 ));
+            }
+            // CM = 123 leaves a beam node's rotations free, which the spider cannot do.
+            if r.components == 0b111
+                && let Some(&s) = slaves.iter().find(|s| beam_nodes.contains(s))
+            {
+                return Err(self.err(
+                        r.at,
+                        card,
+                        format!(
+                            "CM = 123 on node {}, which has rotations (a beam node): only CM = 123456 is supported there",
+                            self.nodes[s].0
+                        ),
+                    ));
             }
             mesh.spiders.push(Rbe2 { master, slaves });
         }

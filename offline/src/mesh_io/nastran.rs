@@ -222,7 +222,7 @@ fn split_line(line: &str, large: bool) -> (String, Vec<String>) {
     for c in line.chars() {
         if c == '\t' {
             chars.push(' ');
-            while chars.len() % 8 != 0 {
+            while !chars.len().is_multiple_of(8) {
                 chars.push(' ');
             }
         } else {
@@ -276,14 +276,14 @@ impl Reader<'_> {
         let lines: Vec<&str> = text.lines().collect();
         // Executive and case control come before BEGIN BULK (main file only).
         let mut start = 0;
-        if !bulk_only {
-            if let Some(b) = lines.iter().position(|l| {
+        if !bulk_only
+            && let Some(b) = lines.iter().position(|l| {
                 let u = strip_comment(l).trim().to_ascii_uppercase();
                 u.starts_with("BEGIN") && u.contains("BULK")
-            }) {
-                self.case_control(&lines[..b], file)?;
-                start = b + 1;
-            }
+            })
+        {
+            self.case_control(&lines[..b], file)?;
+            start = b + 1;
         }
         let mut i = start;
         while i < lines.len() {
@@ -743,16 +743,15 @@ pub fn parse(bytes: &[u8], label: &str, resolver: &Resolver<'_>) -> Result<MeshM
                 let components = c.components(m, 2, 0)?;
                 let (slaves, stop) = c.id_list(m, 3)?;
                 // A trailing real is the thermal expansion coefficient ALPHA (unused).
-                if let Some(k) = (stop..c.fields.len()).find(|&k| !c.blank(k)) {
-                    if !(k == stop
+                if let Some(k) = (stop..c.fields.len()).find(|&k| !c.blank(k))
+                    && !(k == stop
                         && matches!(value(c.field(k)), Val::Real(_))
                         && (k + 1..c.fields.len()).all(|q| c.blank(q)))
-                    {
-                        return Err(c.err(
-                            m,
-                            format!("field {} ({:?}): expected a node id", k + 2, c.field(k)),
-                        ));
-                    }
+                {
+                    return Err(c.err(
+                        m,
+                        format!("field {} ({:?}): expected a node id", k + 2, c.field(k)),
+                    ));
                 }
                 model.rigid.push(RigidLink {
                     id,
@@ -994,9 +993,8 @@ pub fn write_solids(mesh: &crate::fe::Mesh, mat: &Material, sets: &[(u64, Vec<us
         eid += 1;
         let _ = write!(s, "{name},{eid},1");
         for (k, n) in nodes.iter().enumerate() {
-            if k == 6 {
-                s.push_str("\n+");
-            } else if k > 6 && (k - 6) % 8 == 0 {
+            // 6 nodes after EID and PID fill the first line, 8 each continuation.
+            if k >= 6 && (k - 6).is_multiple_of(8) {
                 s.push_str("\n+");
             }
             let _ = write!(s, ",{}", n + 1);

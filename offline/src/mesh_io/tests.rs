@@ -402,3 +402,53 @@ fn abaqus_bad_inputs_name_file_line_and_keyword() {
         .to_string();
     assert!(e.contains("t.inp:1: *PART"), "{e}");
 }
+
+/// A cantilever of 20 CBARs (PBAR with I1 ≠ I2, orientation vector along global y): the
+/// first bending frequency in each plane from Euler–Bernoulli with the right second moment
+/// (I1 bends in the element x–y plane), and the first mode along y.
+#[test]
+fn nastran_cbar_cantilever_uses_i1_and_i2_in_their_planes() {
+    let (l, a, i1, i2, j) = (1.0, 1e-4, 2e-9, 8e-9, 5e-9);
+    let mut deck = String::from("BEGIN BULK\n");
+    let n = 20;
+    for k in 0..=n {
+        deck.push_str(&format!(
+            "GRID,{},,{},0.,0.\n",
+            k + 1,
+            l * k as f64 / n as f64
+        ));
+    }
+    for k in 0..n {
+        deck.push_str(&format!("CBAR,{},7,{},{},0.,1.,0.\n", k + 1, k + 1, k + 2));
+    }
+    deck.push_str(&format!(
+        "PBAR,7,1,{a:e},{i1:e},{i2:e},{j:e}\nMAT1,1,2.1e11,,0.3,7850.\nSPC1,1,123456,1\n"
+    ));
+    let fe_model = nas(&deck).unwrap().to_fe().unwrap();
+    let (asm, m) = modes(&fe_model, None, 4).unwrap();
+    let f = |i: f64| {
+        1.875_104_f64.powi(2) / (2.0 * std::f64::consts::PI * l * l)
+            * (2.1e11 * i / (7850.0 * a)).sqrt()
+    };
+    let (fy, fz) = (f(i1), f(i2));
+    assert!(
+        (m.frequencies_hz[0] - fy).abs() < 2e-3 * fy,
+        "{} vs {fy}",
+        m.frequencies_hz[0]
+    );
+    assert!(
+        (m.frequencies_hz[1] - fz).abs() < 2e-3 * fz,
+        "{} vs {fz}",
+        m.frequencies_hz[1]
+    );
+    let x: Vec<f64> = m.shapes.column(0).iter().copied().collect();
+    let tip = asm.dofs.node_displacement(n, &x);
+    assert!(
+        tip[1].abs() > 1e3 * tip[2].abs(),
+        "first mode not along y: {tip:?}"
+    );
+    // RBE2 CM = 123 on beam nodes is refused (it would have to leave rotations free).
+    let bad = format!("{deck}GRID,99,,1.,0.,0.1\nRBE2,5,99,123,{}\n", n + 1);
+    let e = err_text(nas(&bad).unwrap().to_fe());
+    assert!(e.contains("RBE2 5: CM = 123 on node 21"), "{e}");
+}
