@@ -434,9 +434,29 @@ impl MeshModel {
             }
         }
         let mut rbe3_used = vec![false; self.interpolations.len()];
+        // Nodes with rotations: beam nodes and spider masters.
+        let six_dof: std::collections::BTreeSet<usize> = beam_nodes
+            .iter()
+            .copied()
+            .chain(mesh.spiders.iter().map(|s| s.master))
+            .collect();
         for c in &self.masses {
             let card = format!("CONM2 {}", c.id);
             let n = node(c.node, c.at, &card)?;
+            let ok = c.mass_kg.is_finite()
+                && c.mass_kg >= 0.0
+                && c.inertia_kgm2.iter().flatten().all(|v| v.is_finite())
+                && (0..3).all(|a| c.inertia_kgm2[a][a] >= 0.0);
+            if !ok {
+                return Err(self.err(
+                    c.at,
+                    card,
+                    format!(
+                        "mass {} kg, inertia {:?} kg·m²: expected finite, mass >= 0, diagonal >= 0",
+                        c.mass_kg, c.inertia_kgm2
+                    ),
+                ));
+            }
             if let Some(r) = rbe3_of.get(&c.node) {
                 let k = self
                     .interpolations
@@ -444,14 +464,33 @@ impl MeshModel {
                     .position(|x| std::ptr::eq(x, *r))
                     .unwrap_or(0);
                 rbe3_used[k] = true;
-                mesh.rbe3_masses.push(Rbe3Mass {
+                let rm = Rbe3Mass {
                     ref_m: mesh.nodes_m[n],
                     mass_kg: c.mass_kg,
                     inertia_kgm2: c.inertia_kgm2,
                     nodes: r.nodes.iter().map(|g| index[g]).collect(),
                     weights: r.weights.clone(),
-                });
+                };
+                if rm.transfer(&mesh.nodes_m).is_none() {
+                    return Err(self.err(
+                        r.at,
+                        format!("RBE3 {}", r.id),
+                        "its independent nodes lie on one line (or are fewer than 3): they cannot carry the mass's rotation",
+                    ));
+                }
+                mesh.rbe3_masses.push(rm);
             } else {
+                let rotary = c.inertia_kgm2.iter().flatten().any(|v| *v != 0.0);
+                if rotary && !six_dof.contains(&n) {
+                    return Err(self.err(
+                        c.at,
+                        card,
+                        format!(
+                            "rotary inertia on node {}, which has no rotations (a solid node): hang the mass on an RBE2 or RBE3 reference node",
+                            c.node
+                        ),
+                    ));
+                }
                 mesh.point_masses.push(PointMass {
                     node: n,
                     mass_kg: c.mass_kg,

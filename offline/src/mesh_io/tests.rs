@@ -452,3 +452,51 @@ fn nastran_cbar_cantilever_uses_i1_and_i2_in_their_planes() {
     let e = err_text(nas(&bad).unwrap().to_fe());
     assert!(e.contains("RBE2 5: CM = 123 on node 21"), "{e}");
 }
+
+/// CHEXA and CPENTA (Nastran), C3D8 and C3D6 (Abaqus) read; bad masses named by their card.
+#[test]
+fn bricks_wedges_and_bad_masses() {
+    let base = "BEGIN BULK\nGRID,1,,0.,0.,0.\nGRID,2,,1.,0.,0.\nGRID,3,,1.,1.,0.\nGRID,4,,0.,1.,0.\n\
+GRID,5,,0.,0.,1.\nGRID,6,,1.,0.,1.\nGRID,7,,1.,1.,1.\nGRID,8,,0.,1.,1.\n\
+PSOLID,1,2\nMAT1,2,2.1e11,,0.3,7850.\n";
+    let fe = nas(&format!("{base}CHEXA,1,1,1,2,3,4,5,6\n+,7,8\n"))
+        .unwrap()
+        .to_fe()
+        .unwrap();
+    assert_eq!(fe.element_counts["hex8"], 1);
+    let fe = nas(&format!(
+        "{base}CPENTA,1,1,1,2,3,5,6,7\nCPENTA,2,1,1,3,4,5,7,8\n"
+    ))
+    .unwrap()
+    .to_fe()
+    .unwrap();
+    assert_eq!(fe.element_counts["wedge6"], 2);
+    let (_, m) = modes(&fe, None, 7).unwrap();
+    assert!((m.mass_kg - 7850.0).abs() < 1e-9, "{}", m.mass_kg);
+    assert!(
+        m.frequencies_hz[5] < 1e-2 && m.frequencies_hz[6] > 100.0,
+        "{:?}",
+        m.frequencies_hz
+    );
+    // A CONM2 with rotary inertia on a solid node; an RBE3 on collinear nodes.
+    let e = err_text(
+        nas(&format!(
+            "{base}CHEXA,1,1,1,2,3,4,5,6\n+,7,8\nCONM2,9,1,,1.\n+,1.,,1.,,,1.\n"
+        ))
+        .unwrap()
+        .to_fe(),
+    );
+    assert!(e.contains("CONM2 9: rotary inertia on node 1"), "{e}");
+    let e = nas(&format!("{base}CHEXA,1,1,1,2,3,4,5,6\n+,7,8\nGRID,20,,.5,.5,.5\nRBE3,9,,20,123456,1.0,123,1,2\nCONM2,10,20,,1.\n"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("t.bdf:15: RBE3 9: needs at least 3 independent nodes"),
+        "{e}"
+    );
+    let inp = "*NODE\n1,0,0,0\n2,1,0,0\n3,0,1,0\n4,0,0,1\n5,1,0,1\n6,0,1,1\n\
+*ELEMENT, TYPE=C3D6, ELSET=E\n1, 1, 2, 3, 4, 5, 6\n*SOLID SECTION, ELSET=E, MATERIAL=S\n\
+*MATERIAL, NAME=S\n*ELASTIC\n2.1e11, 0.3\n*DENSITY\n7850\n";
+    let fe = self::inp(inp).unwrap().to_fe().unwrap();
+    assert_eq!(fe.element_counts["wedge6"], 1);
+}
