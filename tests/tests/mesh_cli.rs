@@ -274,8 +274,14 @@ fn bad_meshes_exit_2_naming_file_line_and_card() {
         std::fs::write(&p, text).unwrap();
         let (code, out, err) = tests::run_vpg(&["model", "mesh", p.to_str().unwrap(), "--json"]);
         assert_eq!(code, 2, "{name}: {err}");
-        assert!(out.is_empty(), "{name}: {out}");
         assert!(err.contains(expect), "{name}: {err}");
+        // Under --json the error is also the one JSON object on stdout.
+        let j: serde_json::Value = serde_json::from_str(&out).expect("one JSON object");
+        assert_eq!(j["error"]["exit_status"], 2, "{name}: {out}");
+        assert!(
+            j["error"]["message"].as_str().unwrap().contains(expect),
+            "{name}: {out}"
+        );
     }
     // --fix naming a set the file does not have.
     let p = d.join("ok.bdf");
