@@ -133,11 +133,10 @@ pub fn write_small_car(d: &std::path::Path) -> std::path::PathBuf {
     m
 }
 
-/// The small car with a flexible "arm" (2 modes following system modes 6 and 7, five
-/// beam nodes), so that `vpg stress` has a component to recover.
-pub fn write_car_with_arm(d: &std::path::Path) -> std::path::PathBuf {
-    let m = write_small_car(d);
-    let mut model = rt_core::model::Model::decode(&std::fs::read(&m).unwrap()).unwrap();
+/// Adds the test component "arm" to `model`: 2 modes following system modes 6 and 7, five
+/// nodes on a line joined by four 2-node beams, every node on the surface; mode 0 a σxx
+/// rising along the arm, mode 1 a uniform τxy.
+pub fn add_arm(model: &mut rt_core::model::Model) {
     let n_sys = model.n_modes();
     let mut map = vec![0.0; 2 * n_sys];
     map[6] = 1.0;
@@ -164,6 +163,14 @@ pub fn write_car_with_arm(d: &std::path::Path) -> std::path::PathBuf {
             surface_nodes: (0..n_nodes as u32).collect(),
         },
     });
+}
+
+/// The small car with a flexible "arm" ([`add_arm`]), so that `vpg stress` has a component
+/// to recover.
+pub fn write_car_with_arm(d: &std::path::Path) -> std::path::PathBuf {
+    let m = write_small_car(d);
+    let mut model = rt_core::model::Model::decode(&std::fs::read(&m).unwrap()).unwrap();
+    add_arm(&mut model);
     std::fs::write(&m, model.encode().unwrap()).unwrap();
     m
 }

@@ -27,34 +27,7 @@ fn stress_from_a_rig_run_log() {
     let (code, _, err) = vpg(&["model", "build", "--default", "-o", s(&base)]);
     assert_eq!(code, 0, "{err}");
     let mut model = rt_core::model::Model::decode(&std::fs::read(&base).unwrap()).unwrap();
-    let n_sys = model.n_modes();
-    // Component "arm": 2 modes following system modes 6 and 7, 5 nodes on a line.
-    let mut map = vec![0.0; 2 * n_sys];
-    map[6] = 1.0;
-    map[n_sys + 7] = 1.0;
-    let n_nodes = 5;
-    let mut shapes = vec![0.0f32; 2 * n_nodes * 6];
-    for n in 0..n_nodes {
-        shapes[n * 6] = 1e9 * (n + 1) as f32; // mode 0: σxx
-        shapes[6 * n_nodes + n * 6 + 3] = 5e8; // mode 1: τxy
-    }
-    model.components.push(rt_core::model::Component {
-        name: "arm".into(),
-        modes: 2,
-        frequencies_hz: vec![50.0, 120.0],
-        map,
-        dof: 30,
-        nodes_m: (0..n_nodes)
-            .flat_map(|n| [0.1 * n as f64, 0.0, 0.0])
-            .collect(),
-        stress_shapes: shapes,
-        // A beam model: four 2-node beams along the line, every node on the surface.
-        mesh: rt_core::model::ComponentMesh {
-            hex8: vec![],
-            beam2: vec![0, 1, 1, 2, 2, 3, 3, 4],
-            surface_nodes: (0..n_nodes as u32).collect(),
-        },
-    });
+    tests::add_arm(&mut model);
     let m = d.join("arm.vpgm");
     std::fs::write(&m, model.encode().unwrap()).unwrap();
     let road = d.join("road.crg");
