@@ -487,6 +487,7 @@ pub fn plot_mode_curves(path: &std::path::Path, s: &Study) -> Result<(), crate::
         path,
         &LineChart {
             title: &title,
+            note: "",
             x_label: "mode number",
             y_label: "natural frequency (Hz)",
             log_x: false,

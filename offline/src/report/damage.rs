@@ -171,11 +171,170 @@ fn shade(c: RGBColor, f: f64) -> RGBColor {
     RGBColor(m(c.0), m(c.1), m(c.2))
 }
 
-/// Size of the component picture (pixels); the colour bar is to its right.
+/// Size of the component picture (pixels); the colour bar and the hot-spot table are to its
+/// right, the caption below.
 const MAIN: (u32, u32) = (960, 760);
 const TITLE_PX: u32 = 40;
+const BAR_PX: u32 = 130;
+const TABLE_PX: u32 = 330;
+const CAPTION_LINE_PX: u32 = 20;
+/// Faces are painted as `SUBDIV`² bilinear sub-quads (triangles: `SUBDIV`² sub-triangles), each
+/// coloured by the damage interpolated at its centre, so a hot node shows its own colour
+/// near it instead of being averaged away with the face's cooler corners.
+const SUBDIV: usize = 3;
 
-/// Paints the component into `area` (the part left of the colour bar) and returns the view.
+/// Which side of the component's main plane the camera is on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    Above,
+    Below,
+}
+
+impl Side {
+    fn name(self) -> &'static str {
+        match self {
+            Side::Above => "seen from above",
+            Side::Below => "seen from below",
+        }
+    }
+}
+
+/// A surface polygon: 3 or 4 node indices.
+#[derive(Clone, Copy, Debug)]
+struct Poly {
+    nodes: [usize; 4],
+    n: usize,
+}
+
+impl Poly {
+    fn nodes(&self) -> &[usize] {
+        &self.nodes[..self.n]
+    }
+}
+
+/// The surface the camera sees: the boundary faces of the hexahedra.
+fn surface_polys(cells: Cells) -> Vec<Poly> {
+    let hexes: Vec<[usize; 8]> = cells
+        .hex8
+        .chunks_exact(8)
+        .map(|c| std::array::from_fn(|i| c[i] as usize))
+        .collect();
+    crate::cb::component::boundary_faces(&hexes)
+        .into_iter()
+        .map(|f| Poly { nodes: f, n: 4 })
+        .collect()
+}
+
+fn point_in_polygon(p: (f64, f64), poly: &[(f64, f64)]) -> bool {
+    let mut inside = false;
+    let mut j = poly.len() - 1;
+    for i in 0..poly.len() {
+        let (xi, yi) = poly[i];
+        let (xj, yj) = poly[j];
+        if (yi > p.1) != (yj > p.1) && p.0 < (xj - xi) * (p.1 - yi) / (yj - yi) + xi {
+            inside = !inside;
+        }
+        j = i;
+    }
+    inside
+}
+
+impl View {
+    /// As [`View::fit`], from `side` of the component's main plane: `Below` turns the camera
+    /// half a turn about the screen's horizontal axis.
+    pub fn fit_from(points: &[[f64; 3]], size: (u32, u32), margin: f64, side: Side) -> View {
+        let mut v = View::fit(points, size, margin);
+        if side == Side::Below {
+            v.e_v = v.e_v.map(|x| -x);
+            v.e_d = v.e_d.map(|x| -x);
+        }
+        v
+    }
+
+    /// Whether node `k` is seen: no surface polygon without it covers its pixel from nearer.
+    fn sees(&self, points: &[[f64; 3]], polys: &[Poly], k: usize, eps_m: f64) -> bool {
+        let pk = points[k];
+        let (xk, yk) = (
+            dot(sub(pk, self.centre), self.e_u),
+            dot(sub(pk, self.centre), self.e_v),
+        );
+        let dk = self.depth(pk);
+        !polys.iter().any(|p| {
+            if p.nodes().contains(&k) {
+                return false;
+            }
+            let mean_d = p
+                .nodes()
+                .iter()
+                .map(|&a| self.depth(points[a]))
+                .sum::<f64>()
+                / p.n as f64;
+            if mean_d <= dk + eps_m {
+                return false;
+            }
+            let sc: Vec<(f64, f64)> = p
+                .nodes()
+                .iter()
+                .map(|&a| {
+                    let r = sub(points[a], self.centre);
+                    (dot(r, self.e_u), dot(r, self.e_v))
+                })
+                .collect();
+            point_in_polygon((xk, yk), &sc)
+        })
+    }
+}
+
+/// The views to draw: the side that sees the hottest spot (and most of the others), and the
+/// other side too when it sees hot spots the first does not. Returns (side, seen per hot spot).
+fn choose_views(
+    points: &[[f64; 3]],
+    polys: &[Poly],
+    hot_spots: &[usize],
+    size: (u32, u32),
+) -> Vec<(Side, Vec<bool>)> {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in points {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let diag = (0..3).map(|a| (hi[a] - lo[a]).powi(2)).sum::<f64>().sqrt();
+    let eps = 1e-3 * diag.max(1e-9);
+    let seen = |side| -> Vec<bool> {
+        let v = View::fit_from(points, size, 40.0, side);
+        hot_spots
+            .iter()
+            .map(|&k| v.sees(points, polys, k, eps))
+            .collect()
+    };
+    let above = seen(Side::Above);
+    if polys.is_empty() || hot_spots.is_empty() {
+        return vec![(Side::Above, above)];
+    }
+    let below = seen(Side::Below);
+    let score = |s: &[bool]| {
+        s.iter()
+            .enumerate()
+            .map(|(i, &v)| if v { if i == 0 { 100 } else { 1 } } else { 0 })
+            .sum::<usize>()
+    };
+    let (first, second) = if score(&below) > score(&above) {
+        ((Side::Below, below), (Side::Above, above))
+    } else {
+        ((Side::Above, above), (Side::Below, below))
+    };
+    let adds = first.1.iter().zip(&second.1).any(|(a, b)| !a && *b);
+    if adds {
+        vec![first, second]
+    } else {
+        vec![first]
+    }
+}
+
+/// Paints the component into `area` from `side` and returns the view. Hot spots whose
+/// `seen` flag is set get their numbered marker.
 fn render_component(
     area: &DrawingArea<BitMapBackend, Shift>,
     points: &[[f64; 3]],
@@ -183,25 +342,27 @@ fn render_component(
     damage: &[f64],
     hot_spots: &[usize],
     scale: LogScale,
+    side: Side,
+    seen: &[bool],
 ) -> Result<View, PlotError> {
     let what = "damage.png";
     let err = |e: &dyn std::fmt::Display| PlotError::new(what, e);
     let (w, h) = area.dim_in_pixel();
-    let view = View::fit(points, (w, h), 40.0);
-    let hexes: Vec<[usize; 8]> = cells
-        .hex8
-        .chunks_exact(8)
-        .map(|c| std::array::from_fn(|i| c[i] as usize))
-        .collect();
-    let faces = crate::cb::component::boundary_faces(&hexes);
+    let view = View::fit_from(points, (w, h), 40.0, side);
+    let polys = surface_polys(cells);
     enum Prim {
-        Face([usize; 4]),
+        Face(Poly),
         Line([usize; 2]),
         Point(usize),
     }
-    let mut prims: Vec<(f64, Prim)> = Vec::with_capacity(faces.len() + cells.line2.len() / 2);
-    for f in faces {
-        let d = f.iter().map(|&a| view.depth(points[a])).sum::<f64>() / 4.0;
+    let mut prims: Vec<(f64, Prim)> = Vec::with_capacity(polys.len() + cells.line2.len() / 2);
+    for f in polys {
+        let d = f
+            .nodes()
+            .iter()
+            .map(|&a| view.depth(points[a]))
+            .sum::<f64>()
+            / f.n as f64;
         prims.push((d, Prim::Face(f)));
     }
     for l in cells.line2.chunks_exact(2) {
@@ -234,23 +395,83 @@ fn render_component(
     let mean_t = |nodes: &[usize]| {
         nodes.iter().map(|&a| scale.t(damage[a])).sum::<f64>() / nodes.len() as f64
     };
+    let lerp3 = |a: [f64; 3], b: [f64; 3], t: f64| -> [f64; 3] {
+        std::array::from_fn(|i| a[i] + t * (b[i] - a[i]))
+    };
     for (_, p) in &prims {
         match p {
             Prim::Face(f) => {
-                let q = f.map(|a| points[a]);
-                let n = cross(sub(q[2], q[0]), sub(q[3], q[1]));
+                let q: Vec<[f64; 3]> = f.nodes().iter().map(|&a| points[a]).collect();
+                let t: Vec<f64> = f.nodes().iter().map(|&a| scale.t(damage[a])).collect();
+                let n = if f.n == 4 {
+                    cross(sub(q[2], q[0]), sub(q[3], q[1]))
+                } else {
+                    cross(sub(q[1], q[0]), sub(q[2], q[0]))
+                };
                 let nn = dot(n, n).sqrt();
                 let lambert = if nn > 0.0 {
                     dot(n, light).abs() / nn
                 } else {
                     1.0
                 };
-                let c = shade(heat_colour(mean_t(f)), 0.55 + 0.45 * lambert);
-                let poly: Vec<(i32, i32)> = q.iter().map(|&x| view.px(x)).collect();
-                area.draw(&Polygon::new(poly.clone(), c.filled()))
-                    .map_err(|e| err(&e))?;
+                let light_f = 0.55 + 0.45 * lambert;
+                let m = SUBDIV as f64;
+                if f.n == 4 {
+                    // Bilinear sub-quads in the face's natural coordinates (r, s) ∈ [0, 1]².
+                    let at = |r: f64, s: f64| {
+                        let a = lerp3(q[0], q[1], r);
+                        let b = lerp3(q[3], q[2], r);
+                        lerp3(a, b, s)
+                    };
+                    let t_at = |r: f64, s: f64| {
+                        (1.0 - r) * (1.0 - s) * t[0]
+                            + r * (1.0 - s) * t[1]
+                            + r * s * t[2]
+                            + (1.0 - r) * s * t[3]
+                    };
+                    for i in 0..SUBDIV {
+                        for j in 0..SUBDIV {
+                            let (r0, r1) = (i as f64 / m, (i + 1) as f64 / m);
+                            let (s0, s1) = (j as f64 / m, (j + 1) as f64 / m);
+                            let c =
+                                shade(heat_colour(t_at(0.5 * (r0 + r1), 0.5 * (s0 + s1))), light_f);
+                            let poly: Vec<(i32, i32)> = [(r0, s0), (r1, s0), (r1, s1), (r0, s1)]
+                                .iter()
+                                .map(|&(r, s)| view.px(at(r, s)))
+                                .collect();
+                            area.draw(&Polygon::new(poly, c.filled()))
+                                .map_err(|e| err(&e))?;
+                        }
+                    }
+                } else {
+                    // Sub-triangles of a barycentric grid, SUBDIV per edge.
+                    let at = |i: usize, j: usize| {
+                        let (b1, b2) = (i as f64 / m, j as f64 / m);
+                        let b0 = 1.0 - b1 - b2;
+                        let p: [f64; 3] =
+                            std::array::from_fn(|k| b0 * q[0][k] + b1 * q[1][k] + b2 * q[2][k]);
+                        (p, b0 * t[0] + b1 * t[1] + b2 * t[2])
+                    };
+                    for i in 0..SUBDIV {
+                        for j in 0..SUBDIV - i {
+                            let mut tris = vec![[at(i, j), at(i + 1, j), at(i, j + 1)]];
+                            if i + j + 1 < SUBDIV {
+                                tris.push([at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]);
+                            }
+                            for tri in tris {
+                                let tc = (tri[0].1 + tri[1].1 + tri[2].1) / 3.0;
+                                let c = shade(heat_colour(tc), light_f);
+                                let poly: Vec<(i32, i32)> =
+                                    tri.iter().map(|(p, _)| view.px(*p)).collect();
+                                area.draw(&Polygon::new(poly, c.filled()))
+                                    .map_err(|e| err(&e))?;
+                            }
+                        }
+                    }
+                }
                 if outline {
-                    let mut ring = poly;
+                    let c = shade(heat_colour(mean_t(f.nodes())), light_f);
+                    let mut ring: Vec<(i32, i32)> = q.iter().map(|&x| view.px(x)).collect();
                     ring.push(ring[0]);
                     area.draw(&PathElement::new(ring, shade(c, 0.6).stroke_width(1)))
                         .map_err(|e| err(&e))?;
@@ -273,18 +494,10 @@ fn render_component(
             }
         }
     }
-    for (rank, &k) in hot_spots.iter().enumerate() {
-        let p = view.px(points[k]);
-        area.draw(&Circle::new(p, 9, BLACK.stroke_width(2)))
-            .map_err(|e| err(&e))?;
-        area.draw(&Text::new(
-            format!("{}", rank + 1),
-            (p.0 + 10, p.1 - 20),
-            ("sans-serif", 18).into_font().color(&BLACK),
-        ))
-        .map_err(|e| err(&e))?;
-    }
-    // Axis triad in the lower left corner.
+    draw_markers(area, &view, points, hot_spots, seen, |k| {
+        heat_colour(scale.t(damage[k]))
+    })?;
+    // Axis triad in the lower left corner, and the side the camera is on.
     let names = ["x", "y", "z"];
     let o = (50, h as i32 - 50);
     for (a, name) in names.iter().enumerate() {
@@ -305,14 +518,102 @@ fn render_component(
         ))
         .map_err(|e| err(&e))?;
     }
+    area.draw(&Text::new(
+        side.name().to_string(),
+        (100, h as i32 - 30),
+        ("sans-serif", 15).into_font().color(&BLACK),
+    ))
+    .map_err(|e| err(&e))?;
     Ok(view)
 }
 
+/// Numbered hot-spot markers: a ring on the node and its number in a white box, placed
+/// clear of the numbers already drawn (hot spots cluster), with a leader line when moved
+/// away from the ring.
+fn draw_markers(
+    area: &DrawingArea<BitMapBackend, Shift>,
+    view: &View,
+    points: &[[f64; 3]],
+    hot_spots: &[usize],
+    seen: &[bool],
+    node_colour: impl Fn(usize) -> RGBColor,
+) -> Result<(), PlotError> {
+    let err = |e: &dyn std::fmt::Display| PlotError::new("damage.png", e);
+    let (w, h) = area.dim_in_pixel();
+    let font = ("sans-serif", 16).into_font().color(&BLACK);
+    let rings: Vec<(i32, i32)> = hot_spots
+        .iter()
+        .zip(seen)
+        .filter(|(_, s)| **s)
+        .map(|(&k, _)| view.px(points[k]))
+        .collect();
+    let mut boxes: Vec<(i32, i32, i32, i32)> = Vec::new();
+    let overlaps = |b: (i32, i32, i32, i32), o: (i32, i32, i32, i32)| {
+        b.0 < o.2 && o.0 < b.2 && b.1 < o.3 && o.1 < b.3
+    };
+    for (rank, (&k, &s)) in hot_spots.iter().zip(seen).enumerate() {
+        if !s {
+            continue;
+        }
+        let p = view.px(points[k]);
+        // The node's own colour inside the ring: a hot node among cooler neighbours shows
+        // the colour bar's top, which the interpolated faces around it do not reach.
+        area.draw(&Circle::new(p, 6, node_colour(k).filled()))
+            .map_err(|e| err(&e))?;
+        area.draw(&Circle::new(p, 7, BLACK.stroke_width(2)))
+            .map_err(|e| err(&e))?;
+        let label = format!("{}", rank + 1);
+        let (tw, th) = area
+            .estimate_text_size(&label, &font)
+            .map_err(|e| err(&e))?;
+        let (bw, bh) = (tw as i32 + 6, th as i32 + 4);
+        let mut placed = None;
+        'search: for r in [16, 26, 38, 52, 70, 90] {
+            for a in 0..12 {
+                // Up-right first, then round the clock.
+                let ang = std::f64::consts::FRAC_PI_4 - a as f64 * std::f64::consts::PI / 6.0;
+                let cx = p.0 + (r as f64 * ang.cos()).round() as i32;
+                let cy = p.1 - (r as f64 * ang.sin()).round() as i32;
+                let b = (cx - bw / 2, cy - bh / 2, cx + bw / 2, cy + bh / 2);
+                let inside = b.0 >= 2 && b.1 >= 2 && b.2 < w as i32 - 2 && b.3 < h as i32 - 2;
+                let clear = !boxes.iter().any(|o| overlaps(b, *o))
+                    && !rings
+                        .iter()
+                        .any(|q| overlaps(b, (q.0 - 8, q.1 - 8, q.0 + 8, q.1 + 8)));
+                if inside && clear {
+                    placed = Some((b, r));
+                    break 'search;
+                }
+            }
+        }
+        // Crowded beyond all candidates: up-right of the ring, as before.
+        let (b, r) = placed.unwrap_or(((p.0 + 10, p.1 - 26, p.0 + 10 + bw, p.1 - 26 + bh), 16));
+        if r > 16 {
+            let c = ((b.0 + b.2) / 2, (b.1 + b.3) / 2);
+            area.draw(&PathElement::new(vec![p, c], BLACK.stroke_width(1)))
+                .map_err(|e| err(&e))?;
+        }
+        area.draw(&Rectangle::new([(b.0, b.1), (b.2, b.3)], WHITE.filled()))
+            .map_err(|e| err(&e))?;
+        area.draw(&Rectangle::new(
+            [(b.0, b.1), (b.2, b.3)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(|e| err(&e))?;
+        area.draw(&Text::new(label, (b.0 + 3, b.1 + 2), font.clone()))
+            .map_err(|e| err(&e))?;
+        boxes.push(b);
+    }
+    Ok(())
+}
+
 /// Draws the damage picture. `cells` are the component's FE cells (may be empty);
-/// `hot_spots` are node indices, most damaged first.
+/// `hot_spots` are node indices, most damaged first; `caption` lines (material, S-N curve,
+/// event) are printed under the picture.
 pub fn draw_damage_png(
     path: &Path,
     title: &str,
+    caption: &[String],
     points: &[[f64; 3]],
     cells: Cells,
     damage: &[f64],
@@ -345,9 +646,20 @@ pub fn draw_damage_png(
         ));
     }
     let scale = LogScale::of(damage);
-    write_png(path, (MAIN.0 + 140, MAIN.1), what, |root| {
+    let polys = surface_polys(cells);
+    let body_size = (MAIN.0, MAIN.1 - TITLE_PX);
+    let views = choose_views(points, &polys, hot_spots, body_size);
+    let caption_px =
+        CAPTION_LINE_PX * caption.len() as u32 + if caption.is_empty() { 0 } else { 12 };
+    // Each view gets a full-size panel: a second view makes the picture taller, not smaller.
+    let panel_px = MAIN.1 - TITLE_PX;
+    let top_px = TITLE_PX + panel_px * views.len() as u32;
+    let size = (MAIN.0 + BAR_PX + TABLE_PX, top_px + caption_px);
+    write_png(path, size, what, |root| {
         let err = |e: &dyn std::fmt::Display| PlotError::new(what, e);
-        let (main, bar) = root.split_horizontally(MAIN.0);
+        let (top, foot) = root.split_vertically(top_px);
+        let (main, right) = top.split_horizontally(MAIN.0);
+        let (bar, table) = right.split_horizontally(BAR_PX);
         let (head, body) = main.split_vertically(TITLE_PX);
         head.draw(&Text::new(
             title.to_string(),
@@ -355,7 +667,27 @@ pub fn draw_damage_png(
             ("sans-serif", 22).into_font().color(&BLACK),
         ))
         .map_err(|e| err(&e))?;
-        render_component(&body, points, cells, damage, hot_spots, scale)?;
+        // One view, or two stacked when the second side sees hot spots the first does not.
+        let panels: Vec<DrawingArea<BitMapBackend, Shift>> = if views.len() == 2 {
+            let (a, b) = body.split_vertically(panel_px);
+            vec![a, b]
+        } else {
+            vec![body]
+        };
+        for (i, (panel, (side, seen))) in panels.iter().zip(&views).enumerate() {
+            // A hot spot seen in both views is marked in the first only.
+            let seen_here: Vec<bool> = if i == 0 {
+                seen.clone()
+            } else {
+                seen.iter()
+                    .zip(&views[0].1)
+                    .map(|(s, f)| *s && !f)
+                    .collect()
+            };
+            render_component(
+                panel, points, cells, damage, hot_spots, scale, *side, &seen_here,
+            )?;
+        }
         // Colour bar: log10 damage.
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(50)
@@ -370,6 +702,7 @@ pub fn draw_damage_png(
             .disable_x_axis()
             .y_labels(7)
             .y_label_style(("sans-serif", 15))
+            .y_label_formatter(&|v| format!("{v:.1}"))
             .draw()
             .map_err(|e| err(&e))?;
         let steps = 100;
@@ -383,6 +716,73 @@ pub fn draw_damage_png(
             )
         }))
         .map_err(|e| err(&e))?;
+        // The hot-spot table: rank, node, log10 D, position, and where it is seen.
+        let font = ("sans-serif", 14).into_font().color(&BLACK);
+        let bold = ("sans-serif", 15).into_font().color(&BLACK);
+        table
+            .draw(&Text::new("hot spots", (8, 50), bold))
+            .map_err(|e| err(&e))?;
+        let header = "#   node   log10 D   x, y, z (mm)";
+        table
+            .draw(&Text::new(header, (8, 74), font.clone()))
+            .map_err(|e| err(&e))?;
+        for (rank, &k) in hot_spots.iter().enumerate() {
+            let y = 96 + 19 * rank as i32;
+            if y > MAIN.1 as i32 - 40 {
+                break;
+            }
+            let where_seen = views
+                .iter()
+                .position(|(_, s)| s[rank])
+                .map(|i| if views.len() == 2 { ["", "*"][i] } else { "" })
+                .unwrap_or("(hidden)");
+            let ld = if damage[k] > 0.0 {
+                format!("{:.2}", damage[k].log10())
+            } else {
+                "-inf".into()
+            };
+            let row = format!(
+                "{:<3} {:<6} {:<7}  {:.0}, {:.0}, {:.0} {}",
+                rank + 1,
+                k,
+                ld,
+                1e3 * points[k][0],
+                1e3 * points[k][1],
+                1e3 * points[k][2],
+                where_seen
+            );
+            table
+                .draw(&Text::new(row, (8, y), font.clone()))
+                .map_err(|e| err(&e))?;
+        }
+        let mut y = (96 + 19 * hot_spots.len().min(30) as i32 + 8).min(MAIN.1 as i32 - 50);
+        if views.len() == 2 {
+            table
+                .draw(&Text::new(
+                    format!("* marked in the lower view ({})", views[1].0.name()),
+                    (8, y),
+                    font.clone(),
+                ))
+                .map_err(|e| err(&e))?;
+            y += 19;
+        }
+        if (0..hot_spots.len()).any(|r| views.iter().all(|v| !v.1[r])) {
+            table
+                .draw(&Text::new(
+                    "(hidden): on a face neither view shows",
+                    (8, y),
+                    font.clone(),
+                ))
+                .map_err(|e| err(&e))?;
+        }
+        for (i, line) in caption.iter().enumerate() {
+            foot.draw(&Text::new(
+                line.clone(),
+                (16, 4 + (CAPTION_LINE_PX * i as u32) as i32),
+                ("sans-serif", 15).into_font().color(&BLACK),
+            ))
+            .map_err(|e| err(&e))?;
+        }
         Ok(())
     })
 }
@@ -469,7 +869,17 @@ mod tests {
                 hex8: &hex,
                 line2: &[],
             };
-            let v = render_component(&root, &pts, cells, &dmg, &[], LogScale::of(&dmg)).unwrap();
+            let v = render_component(
+                &root,
+                &pts,
+                cells,
+                &dmg,
+                &[],
+                LogScale::of(&dmg),
+                Side::Above,
+                &[],
+            )
+            .unwrap();
             root.present().unwrap();
             v
         };
@@ -499,22 +909,64 @@ mod tests {
             hex8: &hex,
             line2: &line,
         };
-        draw_damage_png(&p, "LCA damage", &pts, cells, &dmg, &[pts.len() - 1, 3]).unwrap();
+        draw_damage_png(
+            &p,
+            "LCA damage",
+            &["material: test steel".into()],
+            &pts,
+            cells,
+            &dmg,
+            &[pts.len() - 1, 3],
+        )
+        .unwrap();
         let bytes = std::fs::read(&p).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
         assert!(bytes.len() > 5000);
         // Points only (no cells) also draw.
-        draw_damage_png(&p, "points", &pts, Cells::default(), &dmg, &[]).unwrap();
+        draw_damage_png(&p, "points", &[], &pts, Cells::default(), &dmg, &[]).unwrap();
         let x = dir.join("x.png");
-        assert!(draw_damage_png(&x, "t", &pts, cells, &dmg[..10], &[]).is_err());
-        assert!(draw_damage_png(&x, "t", &pts, cells, &dmg, &[pts.len()]).is_err());
+        assert!(draw_damage_png(&x, "t", &[], &pts, cells, &dmg[..10], &[]).is_err());
+        assert!(draw_damage_png(&x, "t", &[], &pts, cells, &dmg, &[pts.len()]).is_err());
         let bad = [0u32, 9999];
         let bad_cells = Cells {
             hex8: &[],
             line2: &bad,
         };
-        assert!(draw_damage_png(&x, "t", &pts, bad_cells, &dmg, &[]).is_err());
+        assert!(draw_damage_png(&x, "t", &[], &pts, bad_cells, &dmg, &[]).is_err());
         assert!(!x.exists());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_camera_goes_to_the_side_that_sees_the_hottest_spot() {
+        let (pts, hex) = block([8, 4, 2], [0.4, 0.2, 0.04]);
+        let cells = Cells {
+            hex8: &hex,
+            line2: &[],
+        };
+        let polys = surface_polys(cells);
+        let find = |p: [f64; 3]| {
+            pts.iter()
+                .position(|q| (0..3).all(|a| (q[a] - p[a]).abs() < 1e-12))
+                .unwrap()
+        };
+        let bottom = find([0.2, 0.1, 0.0]);
+        let top = find([0.2, 0.1, 0.04]);
+        let size = (960, 720);
+        let v = choose_views(&pts, &polys, &[bottom], size);
+        assert_eq!(v.len(), 1);
+        assert_eq!((v[0].0, v[0].1.clone()), (Side::Below, vec![true]));
+        let v = choose_views(&pts, &polys, &[top], size);
+        assert_eq!((v[0].0, v[0].1.clone()), (Side::Above, vec![true]));
+        // From above, the bottom node is behind the plate.
+        let above = View::fit_from(&pts, size, 40.0, Side::Above);
+        assert!(!above.sees(&pts, &polys, bottom, 1e-6));
+        assert!(above.sees(&pts, &polys, top, 1e-6));
+        // Hottest on top, the second below: both views, each seeing its own.
+        let v = choose_views(&pts, &polys, &[top, bottom], size);
+        assert_eq!(v.len(), 2);
+        assert_eq!((v[0].0, v[1].0), (Side::Above, Side::Below));
+        assert_eq!(v[0].1, vec![true, false]);
+        assert_eq!(v[1].1, vec![false, true]);
     }
 }

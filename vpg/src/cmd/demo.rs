@@ -329,9 +329,7 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
 
     // 5. The loop's timing.
     progress.step("latency picture");
-    let latency_png = out.join("pictures").join("loop_timing.png");
     let run_json: Vec<(&str, &Value)> = runs.iter().map(|r| (r.0.title, &r.1)).collect();
-    timing_picture(&latency_png, &run_json)?;
     let timing_hists = timing_histograms(&out.join("pictures"), &run_json)?;
 
     progress.step("report");
@@ -410,25 +408,49 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The loop period of every demo run (the embedded rig runs at 1 kHz): the step's deadline.
+const PERIOD_US: f64 = 1000.0;
+
 /// Pictures of one run's vertical tire forces: time histories and their spectra.
 struct TirePictures {
     time_png: String,
     spectrum_png: String,
+    /// What the pictures show (the force plotted, coinciding wheels, the estimator).
+    caption: String,
 }
 
+/// What the demo's tire model is and what its F_z pictures show.
+const FZ_NOTE: &str =
+    "rigid-ring tire; Fz = road on tire at the contact patch (>= 0, 0 when airborne)";
+
 fn tire_pictures(out: &Path, key: &str, title: &str, log: &Path) -> Result<TirePictures, CliError> {
-    let (dt, t, wheels) = tire_forces(log, "fz_n")?;
+    // The contact-patch force: what a tire model is judged by, and never below zero. The rim
+    // force (`<wheel>.fz_n`, also logged) carries the ring's belt inertia and dips below zero
+    // while the belt is off the road, which reads as a wrong sign in a picture of "the" Fz.
+    let (dt, t, wheels) = tire_forces(log, "contact_fz_n")?;
     let time_png = out.join("pictures").join(format!("fz_{key}.png"));
     let chart_err = |e: offline::report::PlotError| CliError::Failed(e.to_string());
     let ttl = format!("{title}: vertical tire forces");
-    let series = wheels
+    let series: Vec<_> = wheels
         .iter()
         .map(|(n, y)| offline::report::chart::Series { name: n, x: &t, y })
+        .collect();
+    let coinciding: Vec<String> = offline::report::chart::coinciding_groups(&series)
+        .into_iter()
+        .filter(|g| g.label.contains(" = ") || g.label.contains(" ≈ "))
+        .map(|g| {
+            if g.max_diff > 0.0 {
+                format!("{} (apart by {:.2} N at most)", g.label, g.max_diff)
+            } else {
+                g.label
+            }
+        })
         .collect();
     offline::report::chart::line_chart(
         &time_png,
         &offline::report::chart::LineChart {
             title: &ttl,
+            note: FZ_NOTE,
             x_label: "t (s)",
             y_label: "Fz (N)",
             log_x: false,
@@ -440,11 +462,14 @@ fn tire_pictures(out: &Path, key: &str, title: &str, log: &Path) -> Result<TireP
 
     // Spectra of the front wheels.
     let mut spectra = Vec::new();
+    let mut estimator = String::new();
     for (n, y) in wheels.iter().take(2) {
-        spectra.push((n.clone(), force_spectrum(n, y, dt)?));
+        let (p, note) = force_spectrum(n, y, dt)?;
+        estimator = note;
+        spectra.push((n.clone(), p));
     }
     let spectrum_png = out.join("pictures").join(format!("fz_spectrum_{key}.png"));
-    let ttl = format!("{title}: spectra of Fz");
+    let ttl = format!("{title}: spectra of contact-patch Fz");
     let series = spectra
         .iter()
         .map(|(n, p)| offline::report::chart::Series {
@@ -457,6 +482,7 @@ fn tire_pictures(out: &Path, key: &str, title: &str, log: &Path) -> Result<TireP
         &spectrum_png,
         &offline::report::chart::LineChart {
             title: &ttl,
+            note: &estimator,
             x_label: "f (Hz)",
             y_label: "PSD of Fz (N²/Hz)",
             log_x: true,
@@ -465,9 +491,22 @@ fn tire_pictures(out: &Path, key: &str, title: &str, log: &Path) -> Result<TireP
         },
     )
     .map_err(chart_err)?;
+    let mut caption = format!(
+        "Vertical force of the road on each tire at its contact patch (the demo runs the \
+         rigid-ring tire). The force on the rim, logged as <wheel>.fz_n, also carries the \
+         belt's inertia and goes below zero while a belt is off the road. Spectra: {estimator}."
+    );
+    if !coinciding.is_empty() {
+        caption.push_str(&format!(
+            " Traces that coincide in the picture are drawn once: {} (the road is one track, \
+             the same under both wheels of an axle; the car is symmetric up to its meshes).",
+            coinciding.join(", ")
+        ));
+    }
     Ok(TirePictures {
         time_png: format!("pictures/fz_{key}.png"),
         spectrum_png: format!("pictures/fz_spectrum_{key}.png"),
+        caption,
     })
 }
 
@@ -511,58 +550,33 @@ pub(crate) fn tire_forces(log: &Path, quantity: &str) -> Result<TireForces, CliE
 }
 
 /// One-sided PSD of a force history (N²/Hz) by Welch's method, the same estimator as the
-/// road PSDs (`profiles::psd::welch`, here over time instead of distance).
+/// road PSDs (`profiles::psd::welch`, here over time instead of distance): Hann-windowed
+/// segments of about an eighth of the history (a power of two, 256 to 4096 samples), 50 %
+/// overlap, so even a 4 s event averages over a dozen segments. Returns the spectrum and a
+/// caption naming the estimator.
 pub(crate) fn force_spectrum(
     name: &str,
     y: &[f64],
     dt_s: f64,
-) -> Result<profiles::psd::Psd, CliError> {
-    let seg = (y.len() / 4)
+) -> Result<(profiles::psd::Psd, String), CliError> {
+    let seg = (y.len() / 8)
         .next_power_of_two()
-        .clamp(64, 4096)
+        .clamp(256, 4096)
         .min(y.len());
     let mean = y.iter().sum::<f64>() / y.len() as f64;
     let z: Vec<f64> = y.iter().map(|v| v - mean).collect();
-    profiles::psd::welch(&z, dt_s, seg)
-        .map_err(|e| CliError::Failed(format!("spectrum of {name}: {e}")))
-}
-
-/// The loop's timing: wake-up latency and step time percentiles of every run.
-fn timing_picture(path: &Path, runs: &[(&str, &Value)]) -> Result<(), CliError> {
-    // Percentile curves (p50, p99, p99.9, max) per run: what a rig engineer reads a latency
-    // histogram for, comparable across runs in one picture.
-    let xs = [50.0, 99.0, 99.9, 100.0];
-    let mut curves: Vec<(String, Vec<f64>)> = Vec::new();
-    for (title, run) in runs {
-        for (key, label) in [("latency_us", "wake-up latency"), ("step_us", "step time")] {
-            let p = &run[key];
-            let ys: Vec<f64> = ["p50", "p99", "p999", "max"]
-                .iter()
-                .map(|k| p[*k].as_f64().unwrap_or(f64::NAN).max(1e-3))
-                .collect();
-            if ys.iter().all(|y| y.is_finite())
-                && !(key == "latency_us" && ys.iter().all(|y| *y <= 1e-3))
-            {
-                curves.push((format!("{title}: {label}"), ys));
-            }
-        }
-    }
-    let series = curves
-        .iter()
-        .map(|(n, y)| offline::report::chart::Series { name: n, x: &xs, y })
-        .collect();
-    offline::report::chart::line_chart(
-        path,
-        &offline::report::chart::LineChart {
-            title: "1 kHz loop: timing percentiles (p50, p99, p99.9, max)",
-            x_label: "percentile",
-            y_label: "µs",
-            log_x: false,
-            log_y: true,
-            series,
-        },
-    )
-    .map_err(|e| CliError::Failed(e.to_string()))
+    let p = profiles::psd::welch(&z, dt_s, seg)
+        .map_err(|e| CliError::Failed(format!("spectrum of {name}: {e}")))?;
+    let averages = if seg > 0 {
+        (y.len().saturating_sub(seg)) / (seg / 2).max(1) + 1
+    } else {
+        0
+    };
+    let note = format!(
+        "Welch: Hann-windowed {seg}-sample segments (df = {:.3} Hz), 50 % overlap, {averages} averages, mean removed",
+        1.0 / (seg as f64 * dt_s)
+    );
+    Ok((p, note))
 }
 
 /// Bins of a `{bin_us, counts, overflow}` histogram from `vpg rig run --json`, merged over
@@ -599,16 +613,6 @@ fn merged_hist(
     (total > 0).then_some((bin_us?, counts, overflow))
 }
 
-/// Regroups fine bins into at most `max_bins` wider ones, so a histogram with a long tail
-/// stays readable; returns edges (µs) and counts.
-fn rebin(bin_us: f64, counts: &[u64], max_bins: usize) -> (Vec<f64>, Vec<u64>) {
-    let group = counts.len().div_ceil(max_bins).max(1);
-    let grouped: Vec<u64> = counts.chunks(group).map(|c| c.iter().sum()).collect();
-    let width = bin_us * group as f64;
-    let edges = (0..=grouped.len()).map(|i| i as f64 * width).collect();
-    (edges, grouped)
-}
-
 /// The loop's latency histograms: wake-up latency over the realtime runs (the stepped clock
 /// never waits, so it has none) and step time over every run. Returns the pictures written,
 /// with a caption each.
@@ -634,24 +638,33 @@ fn timing_histograms(
         let Some((bin_us, counts, overflow)) = merged_hist(runs, key, clock) else {
             continue;
         };
-        let (edges, grouped) = rebin(bin_us, &counts, 200);
+        // Bins equally spaced on a log axis: the body (tens of µs) and a tail of
+        // milliseconds are both readable, and the period is drawn as the deadline.
+        let (edges, grouped) = offline::report::chart::log_bins(bin_us, &counts, 20);
         let total: u64 = grouped.iter().sum::<u64>() + overflow;
-        let title = if overflow > 0 {
-            format!("1 kHz loop: {what} ({total} cycles, {overflow} beyond the last bin)")
-        } else {
-            format!("1 kHz loop: {what} ({total} cycles)")
-        };
+        let title = format!("1 kHz loop: {what}");
+        let mut note = format!("{total} cycles; bins 20 per decade, counts on a log axis");
+        if overflow > 0 {
+            note.push_str(&format!(
+                "; {overflow} beyond the last bin ({} ms)",
+                offline::report::chart::tick_label(counts.len() as f64 * bin_us / 1000.0)
+            ));
+        }
         let path = dir.join(file);
         offline::report::chart::histogram(
             &path,
             &offline::report::chart::Histogram {
                 title: &title,
-                x_label: "µs",
+                note: &note,
+                x_label: "µs (log)",
                 edges: &edges,
                 counts: &grouped,
+                log_x: true,
+                markers: &[(PERIOD_US, "1 ms: the cycle's deadline")],
             },
         )
         .map_err(|e| CliError::Failed(e.to_string()))?;
+        let title = format!("{title} ({note})");
         pics.push((format!("pictures/{file}"), title));
     }
     Ok(pics)
@@ -746,22 +759,33 @@ fn report_html(d: &ReportData) -> String {
     }
     h.push_str("</table>");
 
-    h.push_str("<h2>3. Rig runs (loopback bus)</h2><table><tr><th>road</th><th>state</th><th>cycles</th>\
-                <th>overruns</th><th>step p99.9 (µs)</th><th>latency p99.9 (µs)</th><th>faults</th><th>log</th></tr>");
+    h.push_str("<h2>3. Rig runs (loopback bus)</h2><table><tr><th>road</th><th>clock</th><th>state</th><th>cycles</th>\
+                <th>overruns</th><th>step p50 / p99 / p99.9 / max (µs)</th><th>wake-up latency p99.9 (µs)</th><th>faults</th><th>log</th></tr>");
     for (r, run, _, _, log) in d.runs {
         let faults = run["faults"].as_array().map(|f| f.len()).unwrap_or(0);
         let logname = log
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
+        let step: Vec<String> = ["p50", "p99", "p999", "max"]
+            .iter()
+            .map(|k| num(&run["step_us"][*k], 1))
+            .collect();
+        // The stepped clock never waits for a deadline: it has no wake-up latency to show.
+        let latency = if run["clock"].as_str() == Some("stepped") {
+            "none: stepped clock".to_string()
+        } else {
+            num(&run["latency_us"]["p999"], 1)
+        };
         h.push_str(&format!(
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>logs/{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>logs/{}</td></tr>",
             esc(r.title),
+            num(&run["clock"], 0),
             num(&run["state"], 0),
             num(&run["cycles"], 0),
             num(&run["overruns"], 0),
-            num(&run["step_us"]["p999"], 1),
-            num(&run["latency_us"]["p999"], 1),
+            step.join(" / "),
+            esc(&latency),
             faults,
             esc(&logname)
         ));
@@ -781,13 +805,13 @@ fn report_html(d: &ReportData) -> String {
              waits for a deadline.</p>",
         );
     }
-    h.push_str("<img src=\"pictures/loop_timing.png\" alt=\"loop timing percentiles\">");
     for (r, _, _, pics, _) in d.runs {
         h.push_str(&format!(
-            "<h3>{}: tire forces</h3><div class=\"pair\"><img src=\"{}\" alt=\"Fz\"><img src=\"{}\" alt=\"Fz spectrum\"></div>",
+            "<h3>{}: tire forces</h3><div class=\"pair\"><img src=\"{}\" alt=\"Fz\"><img src=\"{}\" alt=\"Fz spectrum\"></div><p>{}</p>",
             esc(r.title),
             pics.time_png,
-            pics.spectrum_png
+            pics.spectrum_png,
+            esc(&pics.caption)
         ));
     }
 
@@ -838,22 +862,6 @@ fn report_html(d: &ReportData) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn rebin_keeps_every_count_and_the_bin_width() {
-        let counts: Vec<u64> = (0..450).map(|i| (i % 7) as u64).collect();
-        let (edges, grouped) = rebin(1.0, &counts, 200);
-        // 450 bins of 1 µs → groups of 3 µs (ceil(450/200)), 150 of them.
-        assert_eq!(grouped.len(), 150);
-        assert_eq!(edges.len(), 151);
-        assert_eq!(edges[1], 3.0);
-        assert_eq!(edges[150], 450.0);
-        assert_eq!(grouped.iter().sum::<u64>(), counts.iter().sum::<u64>());
-        assert_eq!(grouped[0], counts[0] + counts[1] + counts[2]);
-        // Few bins stay as they are.
-        let (e, g) = rebin(1.0, &[4, 5], 200);
-        assert_eq!((e, g), (vec![0.0, 1.0, 2.0], vec![4, 5]));
-    }
 
     #[test]
     fn histograms_merge_over_runs_of_the_asked_clock_only() {

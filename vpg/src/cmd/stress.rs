@@ -353,9 +353,11 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         duration_s,
         points.len()
     );
+    let caption = damage_caption(&material, &a.log, duration_s, hot.len());
     offline::report::damage::draw_damage_png(
         &a.output.join("damage.png"),
         &title,
+        &caption,
         &points,
         cells,
         &damage,
@@ -453,4 +455,37 @@ fn progress_bar(g: &GlobalArgs, total: usize) -> Option<indicatif::ProgressBar> 
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     Some(b)
+}
+
+/// The damage picture's caption: what the colours were computed with (material, S-N curve,
+/// mean-stress correction) and from which event, so the picture can be read on its own.
+fn damage_caption(material: &Material, log: &Path, duration_s: f64, hot: usize) -> Vec<String> {
+    use offline::fatigue::MeanStressCorrection as Msc;
+    let sn = &material.sn;
+    let knee = match (sn.knee_cycles, sn.slope_after_knee) {
+        (Some(k), Some(m2)) => format!(", slope {m2} after the knee at {k:.0e} cycles"),
+        (Some(k), None) => format!(", endurance limit at {k:.0e} cycles"),
+        _ => String::new(),
+    };
+    let mean = match material.mean_stress {
+        Msc::None => "none".to_string(),
+        Msc::Goodman { ultimate_pa } => format!("Goodman, Rm = {:.0} MPa", ultimate_pa / 1e6),
+        Msc::Fkm { sensitivity_m } => format!("FKM, M = {sensitivity_m:.3}"),
+    };
+    vec![
+        format!(
+            "Material: {}. S-N: Basquin slope {}, {:.0e} cycles at a range of {:.0} MPa{knee}; mean stress: {mean}.",
+            material.name,
+            sn.slope_m,
+            sn.ref_cycles,
+            sn.ref_range_pa / 1e6
+        ),
+        format!(
+            "Event: {} ({duration_s:.1} s). Damage: critical-plane rainflow, Palmgren-Miner, one pass of the event; \
+             numbered: the {hot} most damaged surface nodes.",
+            log.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        ),
+    ]
 }

@@ -416,8 +416,10 @@ fn study(a: &CompareArgs, g: &GlobalArgs, work: &Path, duration_s: f64) -> Resul
     }
     let mut spectra = serde_json::Map::new();
     let mut psds = Vec::new();
+    let mut estimator = String::new();
     for (tire, fz) in &forces {
-        let p = force_spectrum(tire, fz, dt_s)?;
+        let (p, note) = force_spectrum(tire, fz, dt_s)?;
+        estimator = note;
         // Force energy above 80 Hz: where the seed finds the rigid-ring model's validity ends.
         let above_80: f64 = p
             .n_cycles_per_m
@@ -454,6 +456,7 @@ fn study(a: &CompareArgs, g: &GlobalArgs, work: &Path, duration_s: f64) -> Resul
             &png,
             &LineChart {
                 title: &ttl,
+                note: "Fz = road on tire at the contact patch (>= 0, 0 when airborne)",
                 x_label: "t (s)",
                 y_label: "Fz (N)",
                 log_x: false,
@@ -480,6 +483,7 @@ fn study(a: &CompareArgs, g: &GlobalArgs, work: &Path, duration_s: f64) -> Resul
             &png,
             &LineChart {
                 title: &ttl,
+                note: &estimator,
                 x_label: "f (Hz)",
                 y_label: "PSD of Fz (N²/Hz)",
                 log_x: true,
@@ -638,6 +642,7 @@ fn step_study(
                 &png,
                 &LineChart {
                     title: &ttl,
+                    note: "Fz = road on tire at the contact patch, the same run at each plant step",
                     x_label: "t (s)",
                     y_label: "Fz (N)",
                     log_x: false,
