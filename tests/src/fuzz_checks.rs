@@ -38,6 +38,7 @@ pub const TARGETS: &[(&str, Check)] = &[
     ("sdo_server", sdo_server),
     ("nastran", nastran),
     ("abaqus", abaqus),
+    ("gmsh", gmsh),
 ];
 
 // ---------------------------------------------------------------------------------------
@@ -1089,6 +1090,7 @@ fn mesh_file(what: &str, data: &[u8], label: &str, nastran: bool) {
     let one_material =
         m.solids.iter().all(|s| s.material == mat) && m.hexes.iter().all(|h| h.material == mat);
     if !(one_material
+        && m.shells.is_empty()
         && m.beams.is_empty()
         && m.spiders.is_empty()
         && m.point_masses.is_empty()
@@ -1120,4 +1122,50 @@ pub fn nastran(data: &[u8]) {
 
 pub fn abaqus(data: &[u8]) {
     mesh_file("abaqus", data, "fuzz.inp", false);
+}
+
+/// Gmsh .msh 4.1: parse (2 mm shells for a surface mesh), then the checked conversion.
+/// Errors name the file (and the line where there is one); a mesh that converts and holds
+/// only solids or only shells is written again and reads back with the same nodes and
+/// element counts.
+pub fn gmsh(data: &[u8]) {
+    use offline::mesh_io::{MeshIoError, gmsh};
+    let what = "gmsh";
+    let label = "fuzz.msh";
+    let opts = gmsh::GmshOptions {
+        shell_thickness_m: Some(0.002),
+        ..Default::default()
+    };
+    let r = within_alloc_bound(what, data.len(), || {
+        gmsh::parse(data, label, &opts).and_then(|m| m.to_fe())
+    });
+    let fe = match r {
+        Ok(x) => x,
+        Err(e) => {
+            names_problem(what, &e);
+            let msg = e.to_string();
+            assert!(msg.contains(label), "{what}: error {msg:?} does not name the file");
+            if let MeshIoError::Card { line, .. } = e {
+                assert!(line >= 1, "{what}: line 0 in {msg:?}");
+            }
+            return;
+        }
+    };
+    let m = &fe.mesh;
+    let solids = !m.solids.is_empty() || !m.hexes.is_empty();
+    if solids == !m.shells.is_empty() {
+        return;
+    }
+    let text = gmsh::write(m, &[]);
+    let back = gmsh::parse(text.as_bytes(), "roundtrip", &opts)
+        .and_then(|b| b.to_fe())
+        .unwrap_or_else(|e| panic!("{what}: own file refused: {e}\n{text}"));
+    assert_eq!(
+        back.mesh.nodes_m, m.nodes_m,
+        "{what}: nodes changed in a round trip"
+    );
+    assert_eq!(
+        back.element_counts, fe.element_counts,
+        "{what}: elements changed in a round trip"
+    );
 }

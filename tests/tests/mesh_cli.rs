@@ -4,7 +4,7 @@
 //! naming file, line and card.
 
 use offline::fe::{self, Material};
-use offline::mesh_io::{self, abaqus, nastran};
+use offline::mesh_io::{self, abaqus, gmsh, nastran};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
@@ -268,6 +268,42 @@ fn bad_meshes_exit_2_naming_file_line_and_card() {
             format!("{base}CTETRA,9,1,1,2,3,4\n{tail}SET1,3,10,THRU,20\n"),
             "emptyset.bdf:9: set 3: names no node",
         ),
+        (
+            "warped.bdf",
+            format!("{base}CQUAD4,9,1,1,2,3,4\nPSHELL,1,2,0.002\nMAT1,2,2.1e11,,0.3,7850.\n"),
+            "warped.bdf:6: CQUAD4 9: warped",
+        ),
+        (
+            "zeroarea.bdf",
+            format!("{base}GRID,5,,2.,0.,0.\nCTRIA3,9,1,1,2,5\nPSHELL,1,2,0.002\nMAT1,2,2.1e11,,0.3,7850.\n"),
+            "zeroarea.bdf:7: CTRIA3 9: degenerate",
+        ),
+        (
+            "nothick.bdf",
+            format!("{base}CTRIA3,9,1,1,2,3\nPSHELL,1,2\nMAT1,2,2.1e11,,0.3,7850.\n"),
+            "nothick.bdf:7: PSHELL 1: no thickness T",
+        ),
+        (
+            "shellsolid.inp",
+            "*NODE\n1, 0, 0, 0\n2, 1, 0, 0\n3, 0, 1, 0\n*ELEMENT, TYPE=S3, ELSET=E\n7, 1, 2, 3\n\
+             *SOLID SECTION, ELSET=E, MATERIAL=S\n*MATERIAL, NAME=S\n*ELASTIC\n2.1e11, 0.3\n"
+                .to_string(),
+            "shellsolid.inp:6: S3 7: its section does not fit the element",
+        ),
+        (
+            "tri6.msh",
+            "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 3 1 3\n2 1 0 3\n1\n2\n3\n0 0 0\n1 0 0\n0 1 0\n$EndNodes\n\
+             $Elements\n1 1 1 1\n2 1 9 1\n1 1 2 3 1 2 3\n$EndElements\n"
+                .to_string(),
+            "tri6.msh:16: $Elements type 9",
+        ),
+        (
+            "surface.msh",
+            "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 3 1 3\n2 1 0 3\n1\n2\n3\n0 0 0\n1 0 0\n0 1 0\n$EndNodes\n\
+             $Elements\n1 1 1 1\n2 1 2 1\n1 1 2 3\n$EndElements\n"
+                .to_string(),
+            "surface.msh: a surface mesh (shells, first at line 17) needs a thickness",
+        ),
     ];
     for (name, text, expect) in cases {
         let p = d.join(name);
@@ -308,4 +344,135 @@ fn bad_meshes_exit_2_naming_file_line_and_card() {
     let (code, _, err) = tests::run_vpg(&["model", "mesh", d.join("nope.inp").to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("nope.inp: cannot read"), "{err}");
+}
+
+/// A free steel plate a × a × t of n × n MITC4 shells, written as Nastran bulk data
+/// (CQUAD4, PSHELL), Abaqus input (S4, *SHELL SECTION) and Gmsh .msh (thickness given on
+/// the command line): the three files give the same modes, and the plate's first elastic
+/// frequency is Leissa's (λ₁ = 13.468, within 3 % on this coarse mesh; the 2 % check of
+/// five modes on a fine one is in offline's shell tests).
+#[test]
+fn shell_plate_as_bdf_inp_and_msh_gives_the_same_modes() {
+    let d = tests::scratch_dir("mesh", "plate");
+    let (n, a, t) = (8, 1.0, 0.01);
+    let mut mesh = fe::Mesh::default();
+    for j in 0..=n {
+        for i in 0..=n {
+            mesh.add_node([a * i as f64 / n as f64, a * j as f64 / n as f64, 0.0]);
+        }
+    }
+    let id = |i: usize, j: usize| i + (n + 1) * j;
+    for j in 0..n {
+        for i in 0..n {
+            let q = [id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)];
+            mesh.shells
+                .push(fe::Shell::new(fe::ShellKind::Quad4, &q, STEEL, t).unwrap());
+        }
+    }
+    let mut bdf = String::from("BEGIN BULK\n");
+    let mut inp = String::from("*NODE\n");
+    for (k, p) in mesh.nodes_m.iter().enumerate() {
+        bdf += &format!("GRID,{},,{:e},{:e},{:e}\n", k + 1, p[0], p[1], p[2]);
+        inp += &format!("{}, {:e}, {:e}, {:e}\n", k + 1, p[0], p[1], p[2]);
+    }
+    inp += "*ELEMENT, TYPE=S4R, ELSET=PLATE\n";
+    for (k, e) in mesh.shells.iter().enumerate() {
+        let v: Vec<String> = e.nodes().iter().map(|a| (a + 1).to_string()).collect();
+        bdf += &format!("CQUAD4,{},1,{}\n", k + 1, v.join(","));
+        inp += &format!("{}, {}\n", k + 1, v.join(", "));
+    }
+    bdf += &format!(
+        "PSHELL,1,1,{t:e}\nMAT1,1,{:e},,{},{:e}\n",
+        STEEL.youngs_pa, STEEL.poisson, STEEL.density_kgm3
+    );
+    inp += &format!(
+        "*SHELL SECTION, ELSET=PLATE, MATERIAL=S\n{t:e}\n*MATERIAL, NAME=S\n*ELASTIC\n{:e}, {}\n*DENSITY\n{:e}\n",
+        STEEL.youngs_pa, STEEL.poisson, STEEL.density_kgm3
+    );
+    let files = [
+        (d.join("plate.bdf"), bdf),
+        (d.join("plate.inp"), inp),
+        (d.join("plate.msh"), gmsh::write(&mesh, &[])),
+    ];
+    let mut all = Vec::new();
+    for (p, text) in &files {
+        std::fs::write(p, text).unwrap();
+        let (code, out, err) = tests::run_vpg(&[
+            "model",
+            "mesh",
+            p.to_str().unwrap(),
+            "--modes",
+            "8",
+            "--thickness-mm",
+            "10",
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{}: {err}", p.display());
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["elements"]["quad4"], 64, "{v}");
+        assert_eq!(v["nodes"], 81, "{v}");
+        assert_eq!(v["rigid_modes"], 6, "{v}");
+        let m = v["mass_kg"].as_f64().unwrap();
+        assert!((m / (STEEL.density_kgm3 * a * a * t) - 1.0).abs() < 1e-9, "{v}");
+        all.push(hz(&v));
+    }
+    for f in &all[1..] {
+        for (x, y) in f[6..].iter().zip(&all[0][6..]) {
+            assert!((x / y - 1.0).abs() < 1e-9, "{all:?}");
+        }
+    }
+    let dd = STEEL.youngs_pa * t.powi(3) / (12.0 * (1.0 - STEEL.poisson.powi(2)));
+    let f1 = 13.468 / (2.0 * PI * a * a) * (dd / (STEEL.density_kgm3 * t)).sqrt();
+    assert!((all[0][6] / f1 - 1.0).abs() < 0.03, "{} vs {f1}", all[0][6]);
+}
+
+/// The coarse tet10 cantilever as Gmsh .msh with its root as a physical group, fixed by
+/// name: the same frequencies as the Nastran deck of the same mesh.
+#[test]
+fn tet10_cantilever_msh_with_physical_group_matches_bdf() {
+    let d = tests::scratch_dir("mesh", "msh");
+    let (mesh, root) = cantilever_with(N_COARSE);
+    let msh = d.join("beam.msh");
+    std::fs::write(&msh, gmsh::write(&mesh, &[("ROOT", root.clone())])).unwrap();
+    let bdf = d.join("beam.bdf");
+    std::fs::write(&bdf, nastran::write_solids(&mesh, &STEEL, &[(1, root)])).unwrap();
+    let a = mesh_json(&msh, "ROOT", 3);
+    let b = mesh_json(&bdf, "1", 3);
+    assert_eq!(a["elements"]["tet10"], b["elements"]["tet10"], "{a}");
+    for (x, y) in hz(&a).iter().zip(&hz(&b)) {
+        assert!((x / y - 1.0).abs() < 1e-9, "{a} {b}");
+    }
+    // meshio (not our code, with its own Gmsh node numbering) writes the same mesh as
+    // MSH 4.1 from the Abaqus input: the free-free modes agree with the deck's.
+    let test = "tet10_cantilever_msh_with_physical_group_matches_bdf";
+    if tests::python_peer(test, "meshio") {
+        let inp = d.join("beam.inp");
+        std::fs::write(&inp, abaqus::write_solids(&mesh, &STEEL, &[])).unwrap();
+        let other = d.join("meshio.msh");
+        let o = std::process::Command::new("python3")
+            .args([
+                "-c",
+                "import meshio, sys; meshio.write(sys.argv[2], meshio.read(sys.argv[1]), file_format='gmsh', binary=False)",
+            ])
+            .arg(&inp)
+            .arg(&other)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let free = |p: &Path| {
+            let (code, out, err) =
+                tests::run_vpg(&["model", "mesh", p.to_str().unwrap(), "--modes", "8", "--json"]);
+            assert_eq!(code, 0, "{}: {err}", p.display());
+            hz(&serde_json::from_str(&out).unwrap())
+        };
+        let (fa, fb) = (free(&other), free(&bdf));
+        for (x, y) in fa[6..].iter().zip(&fb[6..]) {
+            assert!((x / y - 1.0).abs() < 1e-9, "meshio .msh {fa:?} vs bdf {fb:?}");
+        }
+    }
+    // A physical group that is not there is named with the ones that are.
+    let (code, _, err) =
+        tests::run_vpg(&["model", "mesh", msh.to_str().unwrap(), "--fix", "TIP"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--fix TIP: no node set of that name") && err.contains("ROOT"), "{err}");
 }

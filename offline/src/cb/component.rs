@@ -94,7 +94,8 @@ pub fn boundary_faces(hexes: &[[usize; 8]]) -> Vec<[usize; 4]> {
 }
 
 /// Nodes on the outer surface: nodes of hexahedron faces that belong to one element only,
-/// plus every beam node (a beam's reported fibre is on its surface).
+/// plus every beam and shell node (a beam's reported fibre and a shell's top surface are on the
+/// surface).
 pub fn surface_nodes(mesh: &Mesh) -> Vec<usize> {
     let hexes: Vec<[usize; 8]> = mesh.hexes.iter().map(|h| h.nodes).collect();
     let mut on = vec![false; mesh.nodes_m.len()];
@@ -103,6 +104,10 @@ pub fn surface_nodes(mesh: &Mesh) -> Vec<usize> {
     }
     for b in &mesh.beams {
         b.nodes.iter().for_each(|&a| on[a] = true);
+    }
+    // A shell is all surface.
+    for e in &mesh.shells {
+        e.nodes().iter().for_each(|&a| on[a] = true);
     }
     (0..on.len()).filter(|&a| on[a]).collect()
 }

@@ -7,7 +7,7 @@
 
 use super::mesh::{Mesh, MeshError};
 use super::sparse::Csc;
-use super::{beam, hex8, solid};
+use super::{beam, hex8, shell, solid};
 use rayon::prelude::*;
 
 /// Maps each node component (ux..rz) to independent (reduced) DOFs.
@@ -39,6 +39,11 @@ impl DofMap {
         }
         for b in &mesh.beams {
             for &a in &b.nodes {
+                ndof[a] = 6;
+            }
+        }
+        for s in &mesh.shells {
+            for &a in s.nodes() {
                 ndof[a] = 6;
             }
         }
@@ -74,7 +79,7 @@ impl DofMap {
             let what = match ndof[pm.node] {
                 0 => Some("the node belongs to no element or spider"),
                 3 if rotary => {
-                    Some("rotary inertia needs a 6-DOF node (beam node or spider master)")
+                    Some("rotary inertia needs a 6-DOF node (beam or shell node, or spider master)")
                 }
                 _ => None,
             };
@@ -279,6 +284,12 @@ pub fn assemble(mesh: &Mesh) -> Result<Assembled, MeshError> {
             .map(|e| element_dofs(&dofs, e.nodes(), 3))
             .collect::<Vec<_>>(),
     );
+    elems.extend(
+        mesh.shells
+            .par_iter()
+            .map(|e| element_dofs(&dofs, e.nodes(), 6))
+            .collect::<Vec<_>>(),
+    );
     elems.extend(mesh.beams.iter().map(|b| element_dofs(&dofs, &b.nodes, 6)));
     elems.extend(
         mesh.point_masses
@@ -345,6 +356,37 @@ pub fn assemble(mesh: &Mesh) -> Result<Assembled, MeshError> {
                 &dofs,
                 e.nodes(),
                 3,
+                &ke,
+                &me,
+                &col_ptr,
+                &row_idx,
+                &mut kv,
+                &mut mv,
+            );
+        }
+    }
+    for (ci, chunk) in mesh.shells.chunks(CHUNK).enumerate() {
+        type KM = (Vec<f64>, Vec<f64>);
+        let mats: Vec<Result<KM, MeshError>> = chunk
+            .par_iter()
+            .enumerate()
+            .map(|(k, e)| {
+                let x: Vec<[f64; 3]> = e.nodes().iter().map(|&a| mesh.nodes_m[a]).collect();
+                shell::matrices(e.kind, e.nodes(), &x, &e.material, e.thickness_m).map_err(
+                    |fault| MeshError::BadShell {
+                        kind: e.kind.name(),
+                        elem: ci * CHUNK + k,
+                        fault,
+                    },
+                )
+            })
+            .collect();
+        for (e, em) in chunk.iter().zip(mats) {
+            let (ke, me) = em?;
+            scatter(
+                &dofs,
+                e.nodes(),
+                6,
                 &ke,
                 &me,
                 &col_ptr,

@@ -2,6 +2,7 @@
 
 use super::Material;
 use super::beam::BeamSection;
+use super::shell::{Shell, ShellFault};
 use super::solid::{Fault, Solid, SolidKind};
 use thiserror::Error;
 
@@ -26,6 +27,12 @@ pub enum MeshError {
         kind: &'static str,
         elem: usize,
         fault: Fault,
+    },
+    #[error("{kind} shell element {elem}: {fault}")]
+    BadShell {
+        kind: &'static str,
+        elem: usize,
+        fault: ShellFault,
     },
     #[error("beam element {elem}: {what}")]
     BadBeam { elem: usize, what: String },
@@ -172,6 +179,8 @@ pub struct Mesh {
     pub hexes: Vec<Hex8>,
     /// Tetrahedra and wedges.
     pub solids: Vec<Solid>,
+    /// 4- and 3-node shells (6-DOF nodes).
+    pub shells: Vec<Shell>,
     pub beams: Vec<Beam>,
     pub spiders: Vec<Rbe2>,
     pub point_masses: Vec<PointMass>,
@@ -213,6 +222,12 @@ impl Mesh {
             }
         }
         for (e, s) in self.solids.iter().enumerate() {
+            s.material.validate()?;
+            for &a in s.nodes() {
+                check(s.kind.name(), e, a)?;
+            }
+        }
+        for (e, s) in self.shells.iter().enumerate() {
             s.material.validate()?;
             for &a in s.nodes() {
                 check(s.kind.name(), e, a)?;

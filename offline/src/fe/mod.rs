@@ -3,13 +3,14 @@
 //! The thesis's flexible bodies come from Nastran models; we cannot ship those, so the
 //! built-in components are meshed and assembled here: 8-node hexahedra with incompatible
 //! (bubble) modes so coarse solid meshes bend correctly, 4- and 10-node tetrahedra and
-//! 6-node wedges for imported meshes ([`solid`]), 3D Timoshenko beams, consistent
+//! 6-node wedges for imported meshes ([`solid`]), 4- and 3-node MITC shells ([`shell`]),
+//! 3D Timoshenko beams, consistent
 //! mass, lumped non-structural masses (CONM2-like) and masses on RBE3-like distributed
 //! connections (mass without stiffness), RBE2-like rigid spiders that tie an interface node to a patch of nodes, sparse
 //! assembly, mass properties and nodal stress recovery for any displacement field.
 //!
 //! Units are SI throughout (m, kg, N, Pa). DOFs per node: ux, uy, uz (m) and, for nodes
-//! that carry beams or are spider masters, rx, ry, rz (rad).
+//! that carry beams or shells or are spider masters, rx, ry, rz (rad).
 
 pub mod assembly;
 pub mod beam;
@@ -17,6 +18,7 @@ pub mod hex8;
 pub mod mass_props;
 pub mod mesh;
 pub mod quadrature;
+pub mod shell;
 pub mod solid;
 pub mod sparse;
 pub mod statics;
@@ -28,8 +30,11 @@ pub mod wedge6;
 pub use assembly::{Assembled, DofMap};
 pub use beam::BeamSection;
 pub use mesh::{Beam, Hex8, Mesh, MeshError, PointMass, Rbe2, Rbe3Mass, add_block, add_tet_block};
+pub use shell::{Shell, ShellKind};
 pub use solid::{Solid, SolidKind};
 
+#[cfg(test)]
+mod shell_tests;
 #[cfg(test)]
 mod solid_tests;
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! # mesh_io: bring your own component as a mesh (Nastran bulk data, Abaqus input)
+//! # mesh_io: bring your own component as a mesh (Nastran bulk data, Abaqus input, Gmsh)
 //!
 //! A reader turns a file into a [`MeshModel`]: nodes, elements with their resolved
 //! properties, node sets, rigid and interpolation connections, concentrated masses and
@@ -16,6 +16,7 @@
 //! 1000× off and its coordinates 1000× too large.
 
 pub mod abaqus;
+pub mod gmsh;
 mod model;
 pub mod nastran;
 #[cfg(test)]
@@ -121,22 +122,30 @@ pub fn format_of(path: &Path, bytes: &[u8]) -> Format {
     }
 }
 
-/// Reads a mesh file from disk (includes relative to it).
+/// Reads a mesh file from disk (includes relative to it); a Gmsh .msh with the default
+/// [`gmsh::GmshOptions`] (steel, no shell thickness).
 pub fn read(path: &Path) -> Result<MeshModel, MeshIoError> {
-    let label = path.display().to_string();
-    if path
-        .extension()
+    read_with(path, &gmsh::GmshOptions::default())
+}
+
+/// Whether a file is a Gmsh .msh: by its extension, or by its first line.
+pub fn is_gmsh(path: &Path, bytes: &[u8]) -> bool {
+    path.extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("msh"))
-    {
-        return Err(MeshIoError::Content {
-            path: label,
-            msg: "Gmsh .msh files are not read yet; export the mesh from Gmsh as Abaqus .inp or Nastran .bdf".into(),
-        });
-    }
+        || bytes.trim_ascii_start().starts_with(b"$MeshFormat")
+}
+
+/// [`read`] with what a .msh does not hold (material, shell thickness); other formats
+/// carry their own and ignore `msh`.
+pub fn read_with(path: &Path, msh: &gmsh::GmshOptions) -> Result<MeshModel, MeshIoError> {
+    let label = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|source| MeshIoError::Io {
         path: label.clone(),
         source,
     })?;
+    if is_gmsh(path, &bytes) {
+        return gmsh::parse(&bytes, &label, msh);
+    }
     match format_of(path, &bytes) {
         Format::Nastran => nastran::parse(&bytes, &label, &disk_resolver),
         Format::Abaqus => abaqus::parse(&bytes, &label, &disk_resolver),

@@ -3,6 +3,7 @@
 use super::MeshIoError;
 use crate::eigen::lanczos::{LanczosOptions, lowest_modes};
 use crate::fe::beam::BeamSection;
+use crate::fe::shell::{self, Shell, ShellKind};
 use crate::fe::solid::{self, Solid, SolidKind};
 use crate::fe::{self, Beam, Hex8, Material, Mesh, PointMass, Rbe2, Rbe3Mass};
 use std::collections::BTreeMap;
@@ -14,7 +15,7 @@ pub struct Loc {
     pub line: usize,
 }
 
-/// Element types the readers recognise (not all of them assemble yet).
+/// Element types the readers recognise.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum ElementType {
     Tet4,
@@ -309,12 +310,30 @@ impl MeshModel {
                     });
                 }
                 ElementType::Quad4 | ElementType::Tri3 => {
-                    return Err(self.err(
-                        e.at,
-                        card,
-                        "shell elements are read but cannot be assembled yet (vpg has no shell element); \
-                         mesh the part with solids (10-node tetrahedra) for now",
-                    ));
+                    let kind = if e.ty == ElementType::Quad4 {
+                        ShellKind::Quad4
+                    } else {
+                        ShellKind::Tri3
+                    };
+                    let Property::Shell {
+                        material,
+                        thickness_m,
+                    } = &e.property
+                    else {
+                        return Err(self.err(
+                            e.at,
+                            card,
+                            "a shell element needs a shell property (PSHELL, *SHELL SECTION) with a thickness",
+                        ));
+                    };
+                    check_mat(material)?;
+                    shell::check(kind, &nodes, &x, *thickness_m).map_err(|f| {
+                        self.err(e.at, card.clone(), f.to_string())
+                    })?;
+                    mesh.shells.push(
+                        Shell::new(kind, &nodes, *material, *thickness_m)
+                            .expect("node count checked"),
+                    );
                 }
                 ElementType::Beam2 => {
                     let Property::Beam { material, section } = &e.property else {
@@ -382,8 +401,13 @@ impl MeshModel {
             }
             node_sets.insert(name.clone(), v);
         }
-        let beam_nodes: std::collections::BTreeSet<usize> =
-            mesh.beams.iter().flat_map(|b| b.nodes).collect();
+        // Nodes with rotations of their own: beam and shell nodes.
+        let beam_nodes: std::collections::BTreeSet<usize> = mesh
+            .beams
+            .iter()
+            .flat_map(|b| b.nodes)
+            .chain(mesh.shells.iter().flat_map(|s| s.nodes().to_vec()))
+            .collect();
         for r in &self.rigid {
             let card = format!("RBE2 {}", r.id);
             let master = node(r.master, r.at, &card)?;
@@ -406,7 +430,7 @@ impl MeshModel {
                         r.at,
                         card,
                         format!(
-                            "CM = 123 on node {}, which has rotations (a beam node): only CM = 123456 is supported there",
+                            "CM = 123 on node {}, which has rotations (a beam or shell node): only CM = 123456 is supported there",
                             self.nodes[s].0
                         ),
                     ));
@@ -434,7 +458,7 @@ impl MeshModel {
             }
         }
         let mut rbe3_used = vec![false; self.interpolations.len()];
-        // Nodes with rotations: beam nodes and spider masters.
+        // Nodes with rotations: beam and shell nodes and spider masters.
         let six_dof: std::collections::BTreeSet<usize> = beam_nodes
             .iter()
             .copied()

@@ -3,8 +3,9 @@
 //! first field), `$` comments, INCLUDE, and the executive/case-control sections before
 //! BEGIN BULK (case-control `SET n = ...` node lists are read there).
 //!
-//! Cards: GRID, CTETRA (4/10), CPENTA (6), CHEXA (8), CQUAD4, CTRIA3 (read; shells are
-//! refused at assembly), CBAR, CBEAM, PSOLID, PSHELL, PBAR, PBEAM (constant section), MAT1,
+//! Cards: GRID, CTETRA (4/10), CPENTA (6), CHEXA (8), CQUAD4, CTRIA3 (4- and 3-node
+//! MITC shells), CBAR, CBEAM, PSOLID, PSHELL, PBAR, PBEAM (constant section), PBARL and
+//! PBEAML (ROD, TUBE, BAR, BOX), MAT1,
 //! RBE2, RBE3, CONM2, SPC1, SPC, SET1, SET3 (GRID). PARAM, EIGRL and EIGR steer an analysis
 //! and are listed as ignored; any other card is refused with its line.
 
@@ -653,6 +654,70 @@ pub fn parse(bytes: &[u8], label: &str, resolver: &Resolver<'_>) -> Result<MeshM
                     .real(m, 2, "T")?
                     .ok_or_else(|| c.err(m, "no thickness T"))?;
                 props.insert(pid, (Prop::Shell { mid, t }, c.at, c.id()));
+            }
+            "PBARL" | "PBEAML" => {
+                // Library sections: ROD (radius), TUBE (outer, inner radius), BAR (width
+                // along y, height along z), BOX (width, height, equal walls); DIM1 is the
+                // first field of the continuation (field 10 of the card).
+                let pid = c.id_at(m, 0, "PID")?;
+                let mid = c.id_at(m, 1, "MID")?;
+                let group = c.field(2).trim().to_ascii_uppercase();
+                if !(group.is_empty() || group == "MSCBML0") {
+                    return Err(c.err(m, format!("GROUP {group}: only the standard MSCBML0 library is supported")));
+                }
+                let ty = c.field(3).trim().to_ascii_uppercase();
+                let ndim = match ty.as_str() {
+                    "ROD" => 1,
+                    "TUBE" | "BAR" => 2,
+                    "BOX" => 4,
+                    _ => {
+                        return Err(c.err(
+                            m,
+                            format!("section type {ty:?}: only ROD, TUBE, BAR and BOX are supported"),
+                        ));
+                    }
+                };
+                let mut dim = [0.0; 4];
+                for (k, d) in dim.iter_mut().enumerate().take(ndim) {
+                    let v = c.real(m, 8 + k, &format!("DIM{}", k + 1))?;
+                    *d = match v {
+                        Some(v) if v.is_finite() && v > 0.0 => v,
+                        _ => {
+                            return Err(c.err(
+                                m,
+                                format!("{ty}: DIM{} must be a dimension > 0", k + 1),
+                            ));
+                        }
+                    };
+                }
+                // NSM follows the dimensions; a PBEAML's later stations would taper it.
+                if let Some(k) = (8 + ndim..c.fields.len()).find(|&k| {
+                    let v = c.field(k).trim();
+                    !(v.is_empty() || (k == 8 + ndim
+                            && (matches!(value(v), Val::Int(0))
+                                || matches!(value(v), Val::Real(x) if x == 0.0))))
+                }) {
+                    return Err(c.err(
+                        m,
+                        format!("field {}: non-structural mass and tapered stations are not supported", k + 2),
+                    ));
+                }
+                let section = match ty.as_str() {
+                    "ROD" => BeamSection::tube(2.0 * dim[0], dim[0]),
+                    "TUBE" if dim[1] < dim[0] => BeamSection::tube(2.0 * dim[0], dim[0] - dim[1]),
+                    "BAR" => BeamSection::rectangle(dim[0], dim[1]),
+                    "BOX" if dim[2] == dim[3] && 2.0 * dim[2] < dim[0].min(dim[1]) => {
+                        BeamSection::box_section(dim[0], dim[1], dim[2])
+                    }
+                    "TUBE" => return Err(c.err(m, "TUBE: inner radius DIM2 must be below the outer DIM1")),
+                    _ => {
+                        return Err(c.err(
+                            m,
+                            "BOX: only equal walls (DIM3 = DIM4) thinner than half the width and height are supported",
+                        ));
+                    }
+                };
+                props.insert(pid, (Prop::Bar { mid, section }, c.at, c.id()));
             }
             "PBAR" | "PBEAM" => {
                 let pid = c.id_at(m, 0, "PID")?;

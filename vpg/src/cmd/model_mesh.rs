@@ -1,5 +1,5 @@
-//! `vpg model mesh FILE [--fix NSET] --modes N`: read a user's mesh (Nastran bulk data or
-//! Abaqus input), check it (unknown cards, missing properties, empty sets and inverted or
+//! `vpg model mesh FILE [--fix NSET] --modes N`: read a user's mesh (Nastran bulk data,
+//! Abaqus input or Gmsh .msh), check it (unknown cards, missing properties, empty sets and inverted or
 //! flat elements are refused, exit 2, naming file, line and card), and report its element
 //! counts, mass and lowest modes, so that a mesh is known to be sound before it becomes a
 //! component of a car.
@@ -14,14 +14,19 @@ use crate::cli::{CliError, GlobalArgs, print_json};
 
 #[derive(Args)]
 pub struct MeshArgs {
-    /// Mesh file: Nastran bulk data (`.bdf`, `.dat`, `.nas`) or Abaqus input (`.inp`);
-    /// other names are sniffed from the content. Units must be SI (m, kg, Pa).
+    /// Mesh file: Nastran bulk data (`.bdf`, `.dat`, `.nas`), Abaqus input (`.inp`) or
+    /// Gmsh MSH 4.1 (`.msh`, steel); other names are sniffed from the content. Units must
+    /// be SI (m, kg, Pa).
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
-    /// Node set held fixed (all components): an Abaqus NSET name, or a Nastran SET1/SET3
-    /// or case-control SET id. The file's own SPC1/SPC/GRID PS and *BOUNDARY always apply.
+    /// Node set held fixed (all components): an Abaqus NSET name, a Gmsh physical group,
+    /// or a Nastran SET1/SET3 or case-control SET id. The file's own SPC1/SPC/GRID PS and *BOUNDARY always apply.
     #[arg(long, value_name = "NSET")]
     pub fix: Option<String>,
+    /// Shell thickness (mm) of a Gmsh surface mesh, which holds none (Nastran and Abaqus
+    /// shells carry theirs in PSHELL / *SHELL SECTION).
+    #[arg(long, value_name = "MM")]
+    pub thickness_mm: Option<f64>,
     /// Number of modes to compute (lowest first; a free part's 6 rigid modes included).
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub modes: usize,
@@ -32,7 +37,18 @@ pub fn run(a: MeshArgs, g: &GlobalArgs) -> Result<(), CliError> {
         return Err(CliError::Usage("--modes must be at least 1".into()));
     }
     let input = |e: mesh_io::MeshIoError| CliError::Input(e.to_string());
-    let model = mesh_io::read(&a.file).map_err(input)?;
+    if let Some(t) = a.thickness_mm
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(CliError::Input(format!(
+            "--thickness-mm {t}: expected a thickness > 0"
+        )));
+    }
+    let msh = mesh_io::gmsh::GmshOptions {
+        shell_thickness_m: a.thickness_mm.map(|t| t * 1e-3),
+        ..Default::default()
+    };
+    let model = mesh_io::read_with(&a.file, &msh).map_err(input)?;
     let fe = model.to_fe().map_err(input)?;
     // Abaqus names are case-insensitive (kept upper-case); Nastran set ids are numbers.
     let fix = a.fix.as_ref().map(|s| {
