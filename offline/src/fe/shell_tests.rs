@@ -350,7 +350,7 @@ fn ss_plate_centre(kind: ShellKind, n: usize, a: f64, t: f64, q: f64) -> f64 {
 #[test]
 fn thin_plates_do_not_lock_mitc4_and_mitc3() {
     let (a, q) = (1.0, 1e3);
-    for (kind, n, tol) in [(ShellKind::Quad4, 16, 0.01), (ShellKind::Tri3, 16, 0.02)] {
+    for (kind, n, tol) in [(ShellKind::Quad4, 16, 0.01), (ShellKind::Tri3, 24, 0.015)] {
         for slender in [100.0, 1000.0] {
             let t = a / slender;
             let w = ss_plate_centre(kind, n, a, t, q);
