@@ -98,7 +98,7 @@ fn write_seed_corpus() {
 /// materials, boundary conditions and a step.
 fn seeds_meshes(put: Put) {
     use offline::fe::{self, Material};
-    use offline::mesh_io::{abaqus, nastran};
+    use offline::mesh_io::{abaqus, gmsh, nastran};
     let steel = Material::STEEL;
     let mut tet10 = fe::Mesh::default();
     fe::add_tet_block(
@@ -123,11 +123,40 @@ fn seeds_meshes(put: Put) {
             nastran::write_solids(m, &steel, &[(1, root.clone())]).as_bytes(),
         );
         put(
+            "gmsh",
+            &format!("written_{name}.msh"),
+            gmsh::write(m, &[("ROOT", root.clone())]).as_bytes(),
+        );
+        put(
             "abaqus",
             &format!("{name}.inp"),
             abaqus::write_solids(m, &steel, &[("ROOT", root)]).as_bytes(),
         );
     }
+    // A 3 × 2 plate of MITC4 shells with one triangle pair, as a Gmsh surface mesh.
+    let mut plate = fe::Mesh::default();
+    for j in 0..3 {
+        for i in 0..4 {
+            plate.add_node([0.1 * i as f64, 0.1 * j as f64, 0.0]);
+        }
+    }
+    for j in 0..2 {
+        for i in 0..3 {
+            let q = [i + 4 * j, i + 1 + 4 * j, i + 5 + 4 * j, i + 4 + 4 * j];
+            if i == 2 && j == 1 {
+                for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+                    plate.shells.push(fe::Shell::new(fe::ShellKind::Tri3, &t, steel, 0.002).unwrap());
+                }
+            } else {
+                plate.shells.push(fe::Shell::new(fe::ShellKind::Quad4, &q, steel, 0.002).unwrap());
+            }
+        }
+    }
+    put(
+        "gmsh",
+        "written_plate.msh",
+        gmsh::write(&plate, &[("EDGE", vec![0, 4, 8])]).as_bytes(),
+    );
     // Small field, built so the 8-column fields line up.
     let sf = |f: &[&str]| -> String {
         let mut l = format!("{:<8}", f[0]);
