@@ -1144,7 +1144,10 @@ pub fn gmsh(data: &[u8]) {
         Err(e) => {
             names_problem(what, &e);
             let msg = e.to_string();
-            assert!(msg.contains(label), "{what}: error {msg:?} does not name the file");
+            assert!(
+                msg.contains(label),
+                "{what}: error {msg:?} does not name the file"
+            );
             if let MeshIoError::Card { line, .. } = e {
                 assert!(line >= 1, "{what}: line 0 in {msg:?}");
             }
@@ -1153,7 +1156,9 @@ pub fn gmsh(data: &[u8]) {
     };
     let m = &fe.mesh;
     let solids = !m.solids.is_empty() || !m.hexes.is_empty();
-    if solids == !m.shells.is_empty() {
+    let shells = !m.shells.is_empty();
+    // Mixed (or empty) meshes are not written back: the writer holds one dimension.
+    if solids == shells {
         return;
     }
     let text = gmsh::write(m, &[]);

@@ -145,10 +145,14 @@ fn seeds_meshes(put: Put) {
             let q = [i + 4 * j, i + 1 + 4 * j, i + 5 + 4 * j, i + 4 + 4 * j];
             if i == 2 && j == 1 {
                 for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
-                    plate.shells.push(fe::Shell::new(fe::ShellKind::Tri3, &t, steel, 0.002).unwrap());
+                    plate
+                        .shells
+                        .push(fe::Shell::new(fe::ShellKind::Tri3, &t, steel, 0.002).unwrap());
                 }
             } else {
-                plate.shells.push(fe::Shell::new(fe::ShellKind::Quad4, &q, steel, 0.002).unwrap());
+                plate
+                    .shells
+                    .push(fe::Shell::new(fe::ShellKind::Quad4, &q, steel, 0.002).unwrap());
             }
         }
     }

@@ -413,7 +413,10 @@ fn shell_plate_as_bdf_inp_and_msh_gives_the_same_modes() {
         assert_eq!(v["nodes"], 81, "{v}");
         assert_eq!(v["rigid_modes"], 6, "{v}");
         let m = v["mass_kg"].as_f64().unwrap();
-        assert!((m / (STEEL.density_kgm3 * a * a * t) - 1.0).abs() < 1e-9, "{v}");
+        assert!(
+            (m / (STEEL.density_kgm3 * a * a * t) - 1.0).abs() < 1e-9,
+            "{v}"
+        );
         all.push(hz(&v));
     }
     for f in &all[1..] {
@@ -460,19 +463,30 @@ fn tet10_cantilever_msh_with_physical_group_matches_bdf() {
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let free = |p: &Path| {
-            let (code, out, err) =
-                tests::run_vpg(&["model", "mesh", p.to_str().unwrap(), "--modes", "8", "--json"]);
+            let (code, out, err) = tests::run_vpg(&[
+                "model",
+                "mesh",
+                p.to_str().unwrap(),
+                "--modes",
+                "8",
+                "--json",
+            ]);
             assert_eq!(code, 0, "{}: {err}", p.display());
             hz(&serde_json::from_str(&out).unwrap())
         };
         let (fa, fb) = (free(&other), free(&bdf));
         for (x, y) in fa[6..].iter().zip(&fb[6..]) {
-            assert!((x / y - 1.0).abs() < 1e-9, "meshio .msh {fa:?} vs bdf {fb:?}");
+            assert!(
+                (x / y - 1.0).abs() < 1e-9,
+                "meshio .msh {fa:?} vs bdf {fb:?}"
+            );
         }
     }
     // A physical group that is not there is named with the ones that are.
-    let (code, _, err) =
-        tests::run_vpg(&["model", "mesh", msh.to_str().unwrap(), "--fix", "TIP"]);
+    let (code, _, err) = tests::run_vpg(&["model", "mesh", msh.to_str().unwrap(), "--fix", "TIP"]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("--fix TIP: no node set of that name") && err.contains("ROOT"), "{err}");
+    assert!(
+        err.contains("--fix TIP: no node set of that name") && err.contains("ROOT"),
+        "{err}"
+    );
 }

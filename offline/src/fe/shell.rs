@@ -167,10 +167,16 @@ pub const DEGENERATE_RATIO: f64 = 1e-6;
 pub enum ShellFault {
     RepeatedNode(usize),
     /// Zero or vanishing area (collinear nodes, collapsed edge).
-    Degenerate { ratio: f64 },
+    Degenerate {
+        ratio: f64,
+    },
     /// det J ≤ 0 at a corner: a concave or bow-tie quad.
-    Inverted { det_j: f64 },
-    Warped { ratio: f64 },
+    Inverted {
+        det_j: f64,
+    },
+    Warped {
+        ratio: f64,
+    },
     Thickness(f64),
 }
 
@@ -241,10 +247,7 @@ fn frame(kind: ShellKind, nodes: &[usize], x: &[[f64; 3]], t: f64) -> Result<Fra
     let area = 0.5 * norm(n_raw);
     let mut h2: f64 = 0.0;
     for a in 0..nn {
-        h2 = h2.max(dot(
-            sub(x[(a + 1) % nn], x[a]),
-            sub(x[(a + 1) % nn], x[a]),
-        ));
+        h2 = h2.max(dot(sub(x[(a + 1) % nn], x[a]), sub(x[(a + 1) % nn], x[a])));
     }
     let ratio = area / h2;
     if ratio.is_nan() || ratio < DEGENERATE_RATIO {
@@ -286,9 +289,7 @@ fn frame(kind: ShellKind, nodes: &[usize], x: &[[f64; 3]], t: f64) -> Result<Fra
                 return Err(ShellFault::Inverted { det_j: det });
             }
             if det / mean < DEGENERATE_RATIO {
-                return Err(ShellFault::Degenerate {
-                    ratio: det / mean,
-                });
+                return Err(ShellFault::Degenerate { ratio: det / mean });
             }
         }
     }
@@ -300,13 +301,12 @@ pub fn check(kind: ShellKind, nodes: &[usize], x: &[[f64; 3]], t: f64) -> Result
     frame(kind, nodes, x, t).map(|_| ())
 }
 
+/// J (rows ∂(x, y)/∂ξ, ∂(x, y)/∂η), det J, N, and ∂N/∂(x, y) at a point.
+type Jac = ([[f64; 2]; 2], f64, [f64; 4], [[f64; 2]; 4]);
+
 /// In-plane Jacobian J (rows ∂(x, y)/∂ξ, ∂(x, y)/∂η), det J and the shape-function
 /// gradients in the element plane.
-fn jacobian(
-    kind: ShellKind,
-    xy: &[[f64; 2]; 4],
-    xi: [f64; 2],
-) -> ([[f64; 2]; 2], f64, [f64; 4], [[f64; 2]; 4]) {
+fn jacobian(kind: ShellKind, xy: &[[f64; 2]; 4], xi: [f64; 2]) -> Jac {
     let (n, d) = kind.shape(xi);
     let mut j = [[0.0; 2]; 2];
     for a in 0..kind.n_nodes() {
@@ -470,7 +470,17 @@ fn plane_stress(mat: &Material) -> DMatrix<f64> {
     DMatrix::from_row_slice(
         3,
         3,
-        &[c, c * nu, 0.0, c * nu, c, 0.0, 0.0, 0.0, c * 0.5 * (1.0 - nu)],
+        &[
+            c,
+            c * nu,
+            0.0,
+            c * nu,
+            c,
+            0.0,
+            0.0,
+            0.0,
+            c * 0.5 * (1.0 - nu),
+        ],
     )
 }
 
@@ -523,9 +533,7 @@ fn local_matrices(kind: ShellKind, f: &Frame, mat: &Material, t: f64) -> LocalMa
     let mut recover = None;
     if kind == ShellKind::Quad4 {
         // Static condensation of the internal modes: K ← K − Kuaᵀ Kaa⁻¹ Kau.
-        let inv = kaa
-            .try_inverse()
-            .unwrap_or_else(|| DMatrix::zeros(4, 4));
+        let inv = kaa.try_inverse().unwrap_or_else(|| DMatrix::zeros(4, 4));
         let r = -(&inv * &kau);
         k += kau.transpose() * &r;
         recover = Some(r);

@@ -109,9 +109,7 @@ fn patch_solve(
     let mut rhs = vec![0.0; n];
     sparse::matvec_add(&asm.k, &u, &mut rhs, -1.0);
     let ui = solve_clamped(&asm.k, &rhs, &fixed).unwrap();
-    let scale = (0..4)
-        .flat_map(|a| exact(a))
-        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let scale = (0..4).flat_map(&exact).fold(0.0f64, |m, v| m.max(v.abs()));
     for a in 4..8 {
         let f = asm.dofs.node_first[a].unwrap();
         let v = exact(a);
@@ -275,8 +273,9 @@ fn free_square_plate_matches_leissa() {
     };
     let modes = lowest_modes(&asm.k, &asm.m, 11, &opts).unwrap();
     let hz = modes.hz();
-    let to_lambda =
-        |f: f64| 2.0 * std::f64::consts::PI * f * a * a * (STEEL.density_kgm3 * t / rigidity(t)).sqrt();
+    let to_lambda = |f: f64| {
+        2.0 * std::f64::consts::PI * f * a * a * (STEEL.density_kgm3 * t / rigidity(t)).sqrt()
+    };
     // Six rigid modes (a free plate), then the elastic ones.
     assert!(hz[5] < 0.5, "rigid modes: {:?}", &hz[..6]);
     let lambda: Vec<f64> = hz[6..11].iter().map(|&f| to_lambda(f)).collect();
@@ -304,7 +303,11 @@ fn navier_centre(q: f64, a: f64, d: f64) -> f64 {
     let mut s = 0.0;
     for m in (1..400).step_by(2) {
         for n in (1..400).step_by(2) {
-            let sign = if ((m + n) / 2 - 1) % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if ((m + n) / 2 - 1) % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            };
             let (m, n) = (m as f64, n as f64);
             s += sign / (m * n * (m * m + n * n).powi(2));
         }
@@ -393,7 +396,12 @@ fn plate_mass_and_rotary_inertia() {
 
 #[test]
 fn bad_shells_are_refused() {
-    let sq = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let sq = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
     let ok = shell::check(ShellKind::Quad4, &[0, 1, 2, 3], &sq, 0.01);
     assert_eq!(ok, Ok(()));
     // Warped: one corner dz up puts each node about dz/4 off the mean plane; the limit is
@@ -402,7 +410,11 @@ fn bad_shells_are_refused() {
         let mut w = sq;
         w[2][2] = dz;
         let r = shell::check(ShellKind::Quad4, &[0, 1, 2, 3], &w, 0.01);
-        assert_eq!(matches!(r, Err(ShellFault::Warped { .. })), refused, "{dz}: {r:?}");
+        assert_eq!(
+            matches!(r, Err(ShellFault::Warped { .. })),
+            refused,
+            "{dz}: {r:?}"
+        );
     }
     // Bow-tie (nodes 3 and 4 swapped): inverted.
     let bow = [sq[0], sq[1], sq[3], sq[2]];
@@ -436,5 +448,8 @@ fn bad_shells_are_refused() {
     let mut mesh = plate(ShellKind::Quad4, 2, 1.0, 0.01);
     mesh.nodes_m[4] = [0.5, 0.5, 0.3];
     let e = assemble(&mesh).unwrap_err().to_string();
-    assert!(e.contains("quad4 shell element 0") && e.contains("warped"), "{e}");
+    assert!(
+        e.contains("quad4 shell element 0") && e.contains("warped"),
+        "{e}"
+    );
 }

@@ -95,8 +95,11 @@ pub fn nodal_surface_stress(
                     for (s, target) in [&mut top, &mut bottom].into_iter().enumerate() {
                         for c in 0..6 {
                             let r = (6 * (2 * a + s) + c) * nc;
-                            target[node][c] +=
-                                op[r..r + nc].iter().zip(&ue).map(|(s, u)| s * u).sum::<f64>();
+                            target[node][c] += op[r..r + nc]
+                                .iter()
+                                .zip(&ue)
+                                .map(|(s, u)| s * u)
+                                .sum::<f64>();
                         }
                     }
                 }

@@ -18,8 +18,8 @@
 //! format is a few hundred lines to read. Binary files are refused with a hint to save as
 //! ASCII.
 
-use super::model::{ElementType, Loc, MeshElement, MeshModel, NodeSet, Property};
 use super::MeshIoError;
+use super::model::{ElementType, Loc, MeshElement, MeshModel, NodeSet, Property};
 use crate::fe::Material;
 use std::collections::BTreeMap;
 
@@ -76,7 +76,10 @@ struct Tokens<'a> {
 
 impl<'a> Tokens<'a> {
     fn line(&self) -> usize {
-        self.toks.get(self.pos).map(|t| t.1).unwrap_or(self.end_line)
+        self.toks
+            .get(self.pos)
+            .map(|t| t.1)
+            .unwrap_or(self.end_line)
     }
     fn next(&mut self, m: &MeshModel, what: &str) -> Result<(&'a str, usize), MeshIoError> {
         let t = self.toks.get(self.pos).copied().ok_or_else(|| {
@@ -139,6 +142,9 @@ impl<'a> Tokens<'a> {
     }
 }
 
+/// A section: name, line of its `$Name`, data lines with their numbers.
+type Section<'a> = (String, usize, Vec<(usize, &'a str)>);
+
 /// Parses a .msh file. `label` names it in messages.
 pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel, MeshIoError> {
     let mut m = MeshModel {
@@ -154,7 +160,7 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
     })?;
     // Sections: name, first data line, data lines.
     let lines: Vec<&str> = text.lines().collect();
-    let mut sections: Vec<(String, usize, Vec<(usize, &str)>)> = Vec::new();
+    let mut sections: Vec<Section<'_>> = Vec::new();
     let mut i = 0;
     while i < lines.len() {
         let l = lines[i].trim();
@@ -203,10 +209,7 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
             msg: "no $MeshFormat section: not a Gmsh .msh file".into(),
         });
     };
-    let words: Vec<&str> = fmt
-        .iter()
-        .flat_map(|(_, l)| l.split_whitespace())
-        .collect();
+    let words: Vec<&str> = fmt.iter().flat_map(|(_, l)| l.split_whitespace()).collect();
     let at_fmt = Loc {
         file: 0,
         line: fmt.first().map(|d| d.0).unwrap_or(*fmt_line),
@@ -214,7 +217,11 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
     match words.as_slice() {
         ["4.1", "0", _] => {}
         ["4.1", "1", ..] => {
-            return Err(m.err(at_fmt, "$MeshFormat", "binary .msh files are not read; save the mesh as ASCII (Gmsh: Mesh.Binary = 0)"));
+            return Err(m.err(
+                at_fmt,
+                "$MeshFormat",
+                "binary .msh files are not read; save the mesh as ASCII (Gmsh: Mesh.Binary = 0)",
+            ));
         }
         [v, ..] => {
             return Err(m.err(
@@ -344,7 +351,9 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
                 return Err(m.err(
                     Loc { file: 0, line },
                     "$Nodes",
-                    format!("entity dimension {dim}, parametric {parametric}: expected 0..3 and 0 or 1"),
+                    format!(
+                        "entity dimension {dim}, parametric {parametric}: expected 0..3 and 0 or 1"
+                    ),
                 ));
             }
             let mut tags = Vec::with_capacity(n);
@@ -353,11 +362,7 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
             }
             let extra = if parametric == 1 { dim as usize } else { 0 };
             for &(line, tag) in &tags {
-                let x = [
-                    t.real(&m, "x")?,
-                    t.real(&m, "y")?,
-                    t.real(&m, "z")?,
-                ];
+                let x = [t.real(&m, "x")?, t.real(&m, "y")?, t.real(&m, "z")?];
                 for _ in 0..extra {
                     t.real(&m, "parametric coordinate")?;
                 }
@@ -439,11 +444,7 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
         return Err(MeshIoError::Unsupported { cards: unsupported });
     }
     // The structure: elements of the mesh's highest dimension (3: solids; 2: shells).
-    let top = raws
-        .iter()
-        .filter(|r| r.ty.is_some())
-        .map(|r| r.dim)
-        .max();
+    let top = raws.iter().filter(|r| r.ty.is_some()).map(|r| r.dim).max();
     let Some(top) = top else {
         return Err(MeshIoError::Content {
             path: label.into(),
@@ -454,7 +455,11 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
         Property::Solid(opts.material)
     } else {
         let Some(t) = opts.shell_thickness_m else {
-            let first = raws.iter().find(|r| r.dim == 2).map(|r| r.at.line).unwrap_or(0);
+            let first = raws
+                .iter()
+                .find(|r| r.dim == 2)
+                .map(|r| r.at.line)
+                .unwrap_or(0);
             return Err(MeshIoError::Content {
                 path: label.into(),
                 msg: format!(
@@ -500,7 +505,9 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
         if let Some(ph) = entity_phys.get(&(0, etag)) {
             for &p in ph {
                 let at = m.nodes.first().map(|n| n.2).unwrap_or_default();
-                let g = groups.entry(group_name(0, p)).or_insert_with(|| (Vec::new(), at));
+                let g = groups
+                    .entry(group_name(0, p))
+                    .or_insert_with(|| (Vec::new(), at));
                 g.0.extend(nodes);
             }
         }
@@ -521,7 +528,10 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
         m.node_sets.insert(
             name,
             NodeSet {
-                ids: super::IdList { ids, ranges: vec![] },
+                ids: super::IdList {
+                    ids,
+                    ranges: vec![],
+                },
                 sets: vec![],
                 at,
             },
@@ -606,7 +616,15 @@ pub fn write(mesh: &crate::fe::Mesh, groups: &[(&str, Vec<usize>)]) -> String {
     let _ = writeln!(s, "{} {n} 1 {n}", point_blocks.len() + 1);
     for &(k, node) in &point_blocks {
         let p = mesh.nodes_m[node];
-        let _ = writeln!(s, "0 {} 0 1\n{}\n{:e} {:e} {:e}", k + 1, node + 1, p[0], p[1], p[2]);
+        let _ = writeln!(
+            s,
+            "0 {} 0 1\n{}\n{:e} {:e} {:e}",
+            k + 1,
+            node + 1,
+            p[0],
+            p[1],
+            p[2]
+        );
     }
     let _ = writeln!(s, "{dim} 1 0 {}", body.len());
     for &a in &body {

@@ -327,9 +327,8 @@ impl MeshModel {
                         ));
                     };
                     check_mat(material)?;
-                    shell::check(kind, &nodes, &x, *thickness_m).map_err(|f| {
-                        self.err(e.at, card.clone(), f.to_string())
-                    })?;
+                    shell::check(kind, &nodes, &x, *thickness_m)
+                        .map_err(|f| self.err(e.at, card.clone(), f.to_string()))?;
                     mesh.shells.push(
                         Shell::new(kind, &nodes, *material, *thickness_m)
                             .expect("node count checked"),

@@ -663,7 +663,10 @@ pub fn parse(bytes: &[u8], label: &str, resolver: &Resolver<'_>) -> Result<MeshM
                 let mid = c.id_at(m, 1, "MID")?;
                 let group = c.field(2).trim().to_ascii_uppercase();
                 if !(group.is_empty() || group == "MSCBML0") {
-                    return Err(c.err(m, format!("GROUP {group}: only the standard MSCBML0 library is supported")));
+                    return Err(c.err(
+                        m,
+                        format!("GROUP {group}: only the standard MSCBML0 library is supported"),
+                    ));
                 }
                 let ty = c.field(3).trim().to_ascii_uppercase();
                 let ndim = match ty.as_str() {
@@ -673,7 +676,9 @@ pub fn parse(bytes: &[u8], label: &str, resolver: &Resolver<'_>) -> Result<MeshM
                     _ => {
                         return Err(c.err(
                             m,
-                            format!("section type {ty:?}: only ROD, TUBE, BAR and BOX are supported"),
+                            format!(
+                                "section type {ty:?}: only ROD, TUBE, BAR and BOX are supported"
+                            ),
                         ));
                     }
                 };
@@ -683,23 +688,26 @@ pub fn parse(bytes: &[u8], label: &str, resolver: &Resolver<'_>) -> Result<MeshM
                     *d = match v {
                         Some(v) if v.is_finite() && v > 0.0 => v,
                         _ => {
-                            return Err(c.err(
-                                m,
-                                format!("{ty}: DIM{} must be a dimension > 0", k + 1),
-                            ));
+                            return Err(
+                                c.err(m, format!("{ty}: DIM{} must be a dimension > 0", k + 1))
+                            );
                         }
                     };
                 }
                 // NSM follows the dimensions; a PBEAML's later stations would taper it.
                 if let Some(k) = (8 + ndim..c.fields.len()).find(|&k| {
                     let v = c.field(k).trim();
-                    !(v.is_empty() || (k == 8 + ndim
+                    !(v.is_empty()
+                        || (k == 8 + ndim
                             && (matches!(value(v), Val::Int(0))
                                 || matches!(value(v), Val::Real(x) if x == 0.0))))
                 }) {
                     return Err(c.err(
                         m,
-                        format!("field {}: non-structural mass and tapered stations are not supported", k + 2),
+                        format!(
+                            "field {}: non-structural mass and tapered stations are not supported",
+                            k + 2
+                        ),
                     ));
                 }
                 let section = match ty.as_str() {
@@ -709,7 +717,11 @@ pub fn parse(bytes: &[u8], label: &str, resolver: &Resolver<'_>) -> Result<MeshM
                     "BOX" if dim[2] == dim[3] && 2.0 * dim[2] < dim[0].min(dim[1]) => {
                         BeamSection::box_section(dim[0], dim[1], dim[2])
                     }
-                    "TUBE" => return Err(c.err(m, "TUBE: inner radius DIM2 must be below the outer DIM1")),
+                    "TUBE" => {
+                        return Err(
+                            c.err(m, "TUBE: inner radius DIM2 must be below the outer DIM1")
+                        );
+                    }
                     _ => {
                         return Err(c.err(
                             m,

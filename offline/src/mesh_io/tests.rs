@@ -533,10 +533,19 @@ fn nastran_library_sections_pbarl_pbeaml() {
     let deck = |elem: &str, prop: &str| {
         let mut d = String::from("BEGIN BULK\n");
         for k in 0..=n {
-            d.push_str(&format!("GRID,{},,{},0.,0.\n", k + 1, l * k as f64 / n as f64));
+            d.push_str(&format!(
+                "GRID,{},,{},0.,0.\n",
+                k + 1,
+                l * k as f64 / n as f64
+            ));
         }
         for k in 0..n {
-            d.push_str(&format!("{elem},{},7,{},{},0.,1.,0.\n", k + 1, k + 1, k + 2));
+            d.push_str(&format!(
+                "{elem},{},7,{},{},0.,1.,0.\n",
+                k + 1,
+                k + 1,
+                k + 2
+            ));
         }
         d.push_str(prop);
         d.push_str("MAT1,1,2.1e11,,0.3,7850.\nSPC1,1,123456,1\n");
@@ -552,17 +561,35 @@ fn nastran_library_sections_pbarl_pbeaml() {
         .to_fe()
         .unwrap();
     let (_, m) = modes(&fe_model, None, 2).unwrap();
-    let (fy, fz) = (f(h * b.powi(3) / 12.0, b * h), f(b * h.powi(3) / 12.0, b * h));
-    assert!((m.frequencies_hz[0] / fy - 1.0).abs() < 3e-3, "{:?} vs {fy}", m.frequencies_hz);
-    assert!((m.frequencies_hz[1] / fz - 1.0).abs() < 3e-3, "{:?} vs {fz}", m.frequencies_hz);
+    let (fy, fz) = (
+        f(h * b.powi(3) / 12.0, b * h),
+        f(b * h.powi(3) / 12.0, b * h),
+    );
+    assert!(
+        (m.frequencies_hz[0] / fy - 1.0).abs() < 3e-3,
+        "{:?} vs {fy}",
+        m.frequencies_hz
+    );
+    assert!(
+        (m.frequencies_hz[1] / fz - 1.0).abs() < 3e-3,
+        "{:?} vs {fz}",
+        m.frequencies_hz
+    );
     let r = 0.01f64;
     let fe_model = nas(&deck("CBEAM", "PBEAML,7,1,,ROD\n,0.01\n"))
         .unwrap()
         .to_fe()
         .unwrap();
     let (_, m) = modes(&fe_model, None, 1).unwrap();
-    let fr = f(std::f64::consts::PI * r.powi(4) / 4.0, std::f64::consts::PI * r * r);
-    assert!((m.frequencies_hz[0] / fr - 1.0).abs() < 3e-3, "{:?} vs {fr}", m.frequencies_hz);
+    let fr = f(
+        std::f64::consts::PI * r.powi(4) / 4.0,
+        std::f64::consts::PI * r * r,
+    );
+    assert!(
+        (m.frequencies_hz[0] / fr - 1.0).abs() < 3e-3,
+        "{:?} vs {fr}",
+        m.frequencies_hz
+    );
     let e = nas(&deck("CBAR", "PBARL,7,1,,HAT\n,0.01,0.02,0.001,0.01\n"))
         .unwrap_err()
         .to_string();
@@ -570,7 +597,10 @@ fn nastran_library_sections_pbarl_pbeaml() {
     let e = nas(&deck("CBAR", "PBARL,7,1,,BAR\n,0.01,-0.02\n"))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("PBARL 7: BAR: DIM2 must be a dimension > 0"), "{e}");
+    assert!(
+        e.contains("PBARL 7: BAR: DIM2 must be a dimension > 0"),
+        "{e}"
+    );
 }
 
 /// Gmsh MSH 4.1: physical groups (named and by tag, points and curves) as node sets; the
@@ -586,43 +616,90 @@ fn gmsh_reader_sets_types_and_errors() {
     let fe = m.to_fe().unwrap();
     assert_eq!(fe.element_counts["tet4"], 2);
     // The point group "tip" is node 4; the volume group "body part" all five nodes.
-    assert_eq!(fe.node_sets["tip"].iter().map(|&i| fe.node_ids[i]).collect::<Vec<_>>(), [4]);
+    assert_eq!(
+        fe.node_sets["tip"]
+            .iter()
+            .map(|&i| fe.node_ids[i])
+            .collect::<Vec<_>>(),
+        [4]
+    );
     assert_eq!(fe.node_sets["body part"].len(), 5);
     // tet10 with Gmsh's numbering: a unit corner tet of volume 1/6.
-    let fe = parse(&read("tet10.msh"), "tet10.msh", &opts).unwrap().to_fe().unwrap();
+    let fe = parse(&read("tet10.msh"), "tet10.msh", &opts)
+        .unwrap()
+        .to_fe()
+        .unwrap();
     let s = fe.mesh.solids[0];
     let x: Vec<[f64; 3]> = s.nodes().iter().map(|&a| fe.mesh.nodes_m[a]).collect();
     assert!((crate::fe::solid::volume(s.kind, &x) - 1.0 / 6.0).abs() < 1e-14);
     assert_eq!(x[8], [0.5, 0.0, 0.5], "mid-node of edge 1-3");
     // A surface mesh: shells with the given thickness; the lines only give the group.
-    let e = parse(&read("shell.msh"), "shell.msh", &opts).unwrap_err().to_string();
-    assert!(e.contains("shell.msh: a surface mesh (shells, first at line 35) needs a thickness"), "{e}");
-    let thick = GmshOptions { shell_thickness_m: Some(0.002), ..opts.clone() };
-    let fe = parse(&read("shell.msh"), "shell.msh", &thick).unwrap().to_fe().unwrap();
+    let e = parse(&read("shell.msh"), "shell.msh", &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("shell.msh: a surface mesh (shells, first at line 35) needs a thickness"),
+        "{e}"
+    );
+    let thick = GmshOptions {
+        shell_thickness_m: Some(0.002),
+        ..opts.clone()
+    };
+    let fe = parse(&read("shell.msh"), "shell.msh", &thick)
+        .unwrap()
+        .to_fe()
+        .unwrap();
     assert_eq!(fe.element_counts["quad4"], 1);
     assert_eq!(fe.element_counts["tri3"], 2);
     assert_eq!(fe.node_sets["edge"].len(), 3);
     // Errors with lines.
     let text = String::from_utf8(read("tet4.msh")).unwrap();
     let bad = text.replace("1 0 0\n", "1 zero 0\n");
-    let e = parse(bad.as_bytes(), "b.msh", &opts).unwrap_err().to_string();
-    assert!(e.contains("b.msh:25: $Nodes: y: expected a finite number, found \"zero\""), "{e}");
+    let e = parse(bad.as_bytes(), "b.msh", &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("b.msh:25: $Nodes: y: expected a finite number, found \"zero\""),
+        "{e}"
+    );
     let bad = text.replace("4.1 0 8", "2.2 0 8");
-    let e = parse(bad.as_bytes(), "b.msh", &opts).unwrap_err().to_string();
+    let e = parse(bad.as_bytes(), "b.msh", &opts)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("b.msh:2: $MeshFormat: version 2.2"), "{e}");
     let bad = text.replace("4.1 0 8", "4.1 1 8");
-    let e = parse(bad.as_bytes(), "b.msh", &opts).unwrap_err().to_string();
+    let e = parse(bad.as_bytes(), "b.msh", &opts)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("binary .msh files are not read"), "{e}");
-    let bad = text.replace("$EndElements\n", "$EndElements\n$Periodic\n0\n$EndPeriodic\n$Foo\n$EndFoo\n");
-    let e = parse(bad.as_bytes(), "b.msh", &opts).unwrap_err().to_string();
-    assert!(e.contains("b.msh:40: $Foo") && !e.contains("Periodic"), "{e}");
+    let bad = text.replace(
+        "$EndElements\n",
+        "$EndElements\n$Periodic\n0\n$EndPeriodic\n$Foo\n$EndFoo\n",
+    );
+    let e = parse(bad.as_bytes(), "b.msh", &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("b.msh:40: $Foo") && !e.contains("Periodic"),
+        "{e}"
+    );
     let bad = text.replace("2 1 2 3 4\n", "2 1 2 3 9\n");
-    let e = parse(bad.as_bytes(), "b.msh", &opts).unwrap().to_fe().unwrap_err().to_string();
+    let e = parse(bad.as_bytes(), "b.msh", &opts)
+        .unwrap()
+        .to_fe()
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("b.msh:34: tet4 2: node 9 is not defined"), "{e}");
     let bad = text.replace("2 1 2 3 4\n", "2 1 3 2 4\n");
-    let e = parse(bad.as_bytes(), "b.msh", &opts).unwrap().to_fe().unwrap_err().to_string();
+    let e = parse(bad.as_bytes(), "b.msh", &opts)
+        .unwrap()
+        .to_fe()
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("b.msh:34: tet4 2: inverted"), "{e}");
     let bad = text.replace("$EndNodes", "");
-    let e = parse(bad.as_bytes(), "b.msh", &opts).unwrap_err().to_string();
+    let e = parse(bad.as_bytes(), "b.msh", &opts)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("b.msh:14: $Nodes: no $EndNodes"), "{e}");
 }
