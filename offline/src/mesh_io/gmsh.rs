@@ -56,6 +56,12 @@ fn element_type(code: u64) -> Option<(Option<ElementType>, usize, u8)> {
     Some(match code {
         1 => (None, 2, 1),
         15 => (None, 1, 0),
+        // Quadratic lines, triangles and quadrangles: the boundary of a tet10 mesh, which
+        // Gmsh saves for a physical surface; sets only (refused as shells below).
+        8 => (None, 3, 1),
+        9 => (None, 6, 2),
+        16 => (None, 8, 2),
+        10 => (None, 9, 2),
         2 => (Some(ElementType::Tri3), 3, 2),
         3 => (Some(ElementType::Quad4), 4, 2),
         4 => (Some(ElementType::Tet4), 4, 3),
@@ -400,7 +406,7 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
                 unsupported.push((
                     label.to_string(),
                     line,
-                    format!("$Elements type {code} (only 1, 2, 3, 4, 5, 6, 11 and 15: lines, tri3, quad4, tet4, hex8, prism6, tet10, points)"),
+                    format!("$Elements type {code} (only 2, 3, 4, 5, 6, 11: tri3, quad4, tet4, hex8, prism6, tet10; lines, points and quadratic faces of a volume mesh for sets)"),
                 ));
                 // The block's size is unknown without the type: stop reading elements.
                 break;
@@ -445,6 +451,20 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
     }
     // The structure: elements of the mesh's highest dimension (3: solids; 2: shells).
     let top = raws.iter().filter(|r| r.ty.is_some()).map(|r| r.dim).max();
+    if top.is_none_or(|t| t == 2)
+        && let Some(r) = raws.iter().find(|r| r.ty.is_none() && r.dim == 2)
+    {
+        return Err(MeshIoError::Unsupported {
+            cards: vec![(
+                label.to_string(),
+                r.at.line,
+                format!(
+                    "$Elements: a quadratic ({}-node) shell element (only 3- and 4-node shells)",
+                    r.nodes.len()
+                ),
+            )],
+        });
+    }
     let Some(top) = top else {
         return Err(MeshIoError::Content {
             path: label.into(),

@@ -609,6 +609,10 @@ fn nastran_library_sections_pbarl_pbeaml() {
 #[test]
 fn gmsh_reader_sets_types_and_errors() {
     use super::gmsh::{GmshOptions, parse};
+    let thick_opts = || GmshOptions {
+        shell_thickness_m: Some(0.002),
+        ..Default::default()
+    };
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../fuzz/corpus/gmsh/");
     let read = |f: &str| std::fs::read(format!("{root}{f}")).unwrap();
     let opts = GmshOptions::default();
@@ -633,6 +637,29 @@ fn gmsh_reader_sets_types_and_errors() {
     let x: Vec<[f64; 3]> = s.nodes().iter().map(|&a| fe.mesh.nodes_m[a]).collect();
     assert!((crate::fe::solid::volume(s.kind, &x) - 1.0 / 6.0).abs() < 1e-14);
     assert_eq!(x[8], [0.5, 0.0, 0.5], "mid-node of edge 1-3");
+    // A quadratic face on it (Gmsh saves those for a physical surface) only marks nodes;
+    // alone, as a quadratic shell, it is refused.
+    let t10 = String::from_utf8(read("tet10.msh")).unwrap();
+    let with_face = t10.replace(
+        "1 1 1 1\n3 1 11 1\n",
+        "2 2 1 2\n2 1 9 1\n2 1 2 3 5 6 7\n3 1 11 1\n",
+    );
+    let fe = parse(with_face.as_bytes(), "f.msh", &opts)
+        .unwrap()
+        .to_fe()
+        .unwrap();
+    assert_eq!(fe.element_counts.len(), 1, "{:?}", fe.element_counts);
+    let only_face = t10.replace(
+        "1 1 1 1\n3 1 11 1\n1 1 2 3 4 5 6 7 8 9 10\n",
+        "1 1 1 1\n2 1 9 1\n2 1 2 3 5 6 7\n",
+    );
+    let e = parse(only_face.as_bytes(), "f.msh", &thick_opts())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("f.msh:31: $Elements: a quadratic (6-node) shell"),
+        "{e}"
+    );
     // A surface mesh: shells with the given thickness; the lines only give the group.
     let e = parse(&read("shell.msh"), "shell.msh", &opts)
         .unwrap_err()
