@@ -1,7 +1,8 @@
 //! Checks of the MITC4 and MITC3 shells against independent references: membrane and
 //! bending patch tests on distorted, inclined patches; Leissa's free square plate; the
 //! Navier series for a simply supported plate at a/h = 100 and 1000 (shear locking would
-//! stiffen the thin one by orders of magnitude); mass and rotary inertia of a plate;
+//! stiffen the thin one by orders of magnitude); a box beam of shells meeting at right angles
+//! against beam theory; mass and rotary inertia of a plate;
 //! refusal of bad geometry.
 
 use super::assembly::assemble;
@@ -452,4 +453,69 @@ fn bad_shells_are_refused() {
         e.contains("quad4 shell element 0") && e.contains("warped"),
         "{e}"
     );
+}
+
+/// A clamped square box beam of MITC4 walls (side b on the wall mid-lines, wall t, length
+/// L = 20 b): walls meet at right angles, so each wall's drilling rotation is its
+/// neighbour's bending rotation. First bending frequency against Euler–Bernoulli with the
+/// thin-walled I = (2/3) t b³, A = 4 b t; Timoshenko's shear correction (shear carried by
+/// the two webs) lowers it by about ½·1.875²·EI/(G·2bt·L²) ≈ 0.4 %.
+#[test]
+fn box_beam_of_shells_bends_as_beam_theory() {
+    let (b, t, l) = (0.1, 0.002, 2.0);
+    let (nw, nl) = (4, 40);
+    let mut mesh = Mesh::default();
+    // Ring of 4 nw points around the section at each station.
+    let ring: Vec<[f64; 2]> = (0..4 * nw)
+        .map(|k| {
+            let (side, s) = (k / nw, (k % nw) as f64 / nw as f64 * b);
+            match side {
+                0 => [-b / 2.0 + s, -b / 2.0],
+                1 => [b / 2.0, -b / 2.0 + s],
+                2 => [b / 2.0 - s, b / 2.0],
+                _ => [-b / 2.0, b / 2.0 - s],
+            }
+        })
+        .collect();
+    let nr = ring.len();
+    for i in 0..=nl {
+        for p in &ring {
+            mesh.add_node([l * i as f64 / nl as f64, p[0], p[1]]);
+        }
+    }
+    for i in 0..nl {
+        for k in 0..nr {
+            let (a, c) = (i * nr + k, i * nr + (k + 1) % nr);
+            let q = [a, a + nr, c + nr, c];
+            mesh.shells
+                .push(Shell::new(ShellKind::Quad4, &q, STEEL, t).unwrap());
+        }
+    }
+    let asm = assemble(&mesh).unwrap();
+    let n = asm.dofs.n_dof();
+    let mut map = vec![None; n];
+    let mut free = 0;
+    for (node, p) in mesh.nodes_m.iter().enumerate() {
+        let f0 = asm.dofs.node_first[node].unwrap();
+        if p[0] > 1e-12 {
+            for c in 0..6 {
+                map[f0 + c] = Some(free);
+                free += 1;
+            }
+        }
+    }
+    let kf = sparse::extract(&asm.k, &map, &map, free, free);
+    let mf = sparse::extract(&asm.m, &map, &map, free, free);
+    let opts = LanczosOptions {
+        sigma: 0.0,
+        ..Default::default()
+    };
+    let hz = lowest_modes(&kf, &mf, 2, &opts).unwrap().hz();
+    let (i, a) = (2.0 / 3.0 * t * b.powi(3), 4.0 * b * t);
+    let eb = 1.875_104_f64.powi(2) / (2.0 * std::f64::consts::PI * l * l)
+        * (STEEL.youngs_pa * i / (STEEL.density_kgm3 * a)).sqrt();
+    eprintln!("box beam of shells: {hz:.3?} Hz, Euler-Bernoulli {eb:.3} Hz");
+    // The two bending modes (y and z) are equal by symmetry.
+    assert!((hz[1] / hz[0] - 1.0).abs() < 1e-6, "{hz:?}");
+    assert!((hz[0] / eb - 1.0).abs() < 0.01, "{hz:?} vs {eb}");
 }
