@@ -4,11 +4,13 @@
 meshio (not our code) reads the input; scikit-fem (not our code) assembles linear
 elasticity with quadratic (P2) vector elements on the tetrahedra's corner nodes (the same
 space as straight-edged 10-node tets) and the consistent mass, clamps every node of the
-node set given (all its DOFs), and SciPy's ARPACK solves K x = w^2 M x by shift-invert
-about 0. Prints one JSON object: {"frequencies_hz": [...], "nodes": ..., "dofs": ...}.
+node set given (all its DOFs; without --fix the part is free and its six rigid-body modes
+come first), and SciPy's ARPACK solves K x = w^2 M x by shift-invert about 0 (about a
+small negative shift for a free part, whose K is singular). Prints one JSON object: {"frequencies_hz": [...], "nodes": ..., "dofs": ...}.
 Exit 0 on success, 1 on a bad input, 3 when a package is missing (the caller skips).
 
     python3 scripts/check_tet10.py beam.inp --fix ROOT --modes 8 --E 210e9 --nu 0.3 --rho 7850
+    python3 scripts/check_tet10.py vehicles/meshes/lca_forged.inp --modes 12 --E 210e9 --nu 0.3 --rho 7850
 """
 
 import argparse
@@ -31,7 +33,7 @@ except ImportError as e:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("inp")
-    ap.add_argument("--fix", required=True, help="node set name (*NSET) to clamp")
+    ap.add_argument("--fix", help="node set name (*NSET) to clamp (default: free)")
     ap.add_argument("--modes", type=int, default=8)
     ap.add_argument("--E", type=float, required=True)
     ap.add_argument("--nu", type=float, required=True)
@@ -44,10 +46,9 @@ def main():
         print("check_tet10: no C3D10 elements", file=sys.stderr)
         sys.exit(1)
     sets = {k.upper(): v for k, v in m.point_sets.items()}
-    if a.fix.upper() not in sets:
+    if a.fix is not None and a.fix.upper() not in sets:
         print(f"check_tet10: no node set {a.fix} (have {sorted(sets)})", file=sys.stderr)
         sys.exit(1)
-    clamp_points = m.points[sets[a.fix.upper()]]
 
     # Corner nodes only, renumbered: scikit-fem makes its own edge DOFs for P2.
     corners = np.unique(tets[:, :4])
@@ -64,6 +65,26 @@ def main():
 
     M = mass.assemble(basis)
 
+    if a.fix is None:
+        # Free: K is singular (six rigid-body modes); shift below zero, at -(2 pi 1 Hz)^2.
+        w2, _ = eigsh(K, k=a.modes, M=M, sigma=-(2 * np.pi) ** 2, which="LM")
+        f = np.sqrt(np.maximum(np.sort(w2), 0.0)) / (2 * np.pi)
+        # Mass: the rigid translation along x through M.
+        ux = basis.project(lambda x: np.stack([np.ones_like(x[0]), 0 * x[0], 0 * x[0]]))
+        print(
+            json.dumps(
+                {
+                    "frequencies_hz": [float(x) for x in f],
+                    "nodes": int(len(m.points)),
+                    "dofs": int(basis.N),
+                    "fixed_dofs": 0,
+                    "mass_kg": float(ux @ (M @ ux)),
+                    "scikit_fem": skfem.__version__,
+                }
+            )
+        )
+        return
+    clamp_points = m.points[sets[a.fix.upper()]]
     # Clamp every DOF whose location (vertex or edge midpoint) is a node of the set.
     tol = 1e-9 * np.ptp(m.points, axis=0).max()
     locs = basis.doflocs  # (3, ndofs)

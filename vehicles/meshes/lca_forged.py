@@ -17,7 +17,8 @@ edges stay sharp (a real forging rounds them by 2-3 mm; OpenCASCADE's fillet of 
 against the cylinders fails here, and the hot spots are at the junction fillets anyway).
 
 Node sets written: FRONT_EYE, REAR_EYE, BALL_JOINT (the nodes on each bore: the RBE2 spiders
-of the vehicle TOML tie them to the hard points) and SURFACE (every node on the outside).
+of the vehicle TOML tie them to the hard points) and SURFACE (every node on the outside but
+the bores': the fatigue surface).
 
 Run: python3 vehicles/meshes/lca_forged.py [--size M] [-o vehicles/meshes/lca_forged.inp]
 """
@@ -150,7 +151,10 @@ def run(size_m, fine_m, output):
     gmsh.option.setNumber("Mesh.MeshSizeMin", fine_m)
     gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 8)
     gmsh.option.setNumber("Mesh.ElementOrder", 2)
-    gmsh.option.setNumber("Mesh.HighOrderOptimize", 1)
+    # Straight-sided 10-node tets (mid-edge nodes at the middle of the edges, not snapped to
+    # the CAD): the element vpg integrates exactly, and the one scikit-fem's P2 reproduces
+    # in scripts/check_tet10.py.
+    gmsh.option.setNumber("Mesh.SecondOrderLinear", 1)
     gmsh.option.setNumber("Mesh.Algorithm3D", 1)
     gmsh.option.setNumber("Mesh.Optimize", 1)
     gmsh.model.mesh.generate(3)
@@ -183,11 +187,14 @@ def write_inp(path, vol, groups):
             nt, _, _ = gmsh.model.mesh.getNodes(2, f, includeBoundary=True)
             s.update(int(t) for t in nt)
         sets[name] = sorted(renum[t] for t in s)
-    sets["SURFACE"] = sorted(renum[t] for t in surf if t in renum)
+    # The fatigue surface: the outside but the bores, where the RBE2 spiders (rigid
+    # sleeves) make the stress an artefact of the connection.
+    bore = set(v for name in groups for v in sets[name])
+    sets["SURFACE"] = sorted(renum[t] for t in surf if t in renum and renum[t] not in bore)
     with open(path, "w") as out:
         out.write("** Forged lower control arm, left side, of vehicles/c_segment_sedan.toml (vpg default car).\n")
         out.write("** Written by vehicles/meshes/lca_forged.py (Gmsh %s, OpenCASCADE); SI units (m, kg, Pa).\n" % gmsh.__version__)
-        out.write("** 10-node tetrahedra; node sets FRONT_EYE, REAR_EYE, BALL_JOINT (bores), SURFACE.\n")
+        out.write("** 10-node tetrahedra; node sets FRONT_EYE, REAR_EYE, BALL_JOINT (bores), SURFACE (outside but the bores).\n")
         out.write("*HEADING\nvpg default LCA (forged, tet10)\n*NODE\n")
         for t in used:
             x = coords[index[int(t)]]
