@@ -51,6 +51,8 @@ pub struct Superelement {
     /// hexahedra in VTK/CHEXA order and 2-node beams; empty for imported matrices.
     pub hex8: Vec<[usize; 8]>,
     pub beam2: Vec<[usize; 2]>,
+    /// The outer surface of its tetrahedra and wedges as triangles (pictures only).
+    pub tri3: Vec<[usize; 3]>,
     /// Mass (kg), centre of gravity (m) and inertia about the CG (kg·m²) of the component.
     pub mass_kg: f64,
     pub cg_m: [f64; 3],

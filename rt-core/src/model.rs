@@ -26,7 +26,7 @@ use crate::contact::envelope::CamParams;
 /// First bytes of every model file.
 pub const MAGIC: [u8; 8] = *b"VPGMODEL";
 /// Version of the payload layout; bump on any change of the structs below.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER_LEN: usize = 8 + 4 + 8 + 4;
 
 /// Direction of a mode-shape row at an attachment (vehicle frame: x forward, y left, z up).
@@ -348,8 +348,12 @@ pub struct ComponentMesh {
     pub hex8: Vec<u32>,
     /// 2-node beams, `2·n_beam` node indices.
     pub beam2: Vec<u32>,
-    /// Surface nodes, strictly ascending: nodes of hexahedron faces that belong to exactly
-    /// one element, and every beam node. Empty: unknown (every node is a candidate).
+    /// Surface triangles, `3·n_tri` node indices: the outer faces of tetrahedra and wedges
+    /// (a 10-node tetrahedron's face as four triangles through its mid-edge nodes).
+    pub tri3: Vec<u32>,
+    /// Surface nodes, strictly ascending: nodes of element faces that belong to exactly
+    /// one element (hexahedra, tetrahedra, wedges), every beam node, or a surface node set
+    /// given with an imported mesh. Empty: unknown (every node is a candidate).
     pub surface_nodes: Vec<u32>,
 }
 
@@ -744,7 +748,11 @@ impl Model {
                 );
             }
             let mesh = &c.mesh;
-            for (list, per, what) in [(&mesh.hex8, 8, "hex8"), (&mesh.beam2, 2, "beam2")] {
+            for (list, per, what) in [
+                (&mesh.hex8, 8, "hex8"),
+                (&mesh.beam2, 2, "beam2"),
+                (&mesh.tri3, 3, "tri3"),
+            ] {
                 if list.len() % per != 0 {
                     return inv(
                         format!("components[{i}] ({}).mesh.{what}", c.name),
@@ -758,6 +766,7 @@ impl Model {
             for (list, what) in [
                 (&mesh.hex8, "hex8"),
                 (&mesh.beam2, "beam2"),
+                (&mesh.tri3, "tri3"),
                 (&mesh.surface_nodes, "surface_nodes"),
             ] {
                 if let Some(k) = list.iter().position(|&a| a as usize >= nn) {
@@ -941,6 +950,7 @@ mod tests {
                 mesh: ComponentMesh {
                     hex8: vec![],
                     beam2: vec![0, 1],
+                    tri3: vec![],
                     surface_nodes: vec![0, 1],
                 },
             }],

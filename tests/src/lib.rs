@@ -160,6 +160,7 @@ pub fn add_arm(model: &mut rt_core::model::Model) {
         mesh: rt_core::model::ComponentMesh {
             hex8: vec![],
             beam2: vec![0, 1, 1, 2, 2, 3, 3, 4],
+            tri3: vec![],
             surface_nodes: (0..n_nodes as u32).collect(),
         },
     });

@@ -309,3 +309,178 @@ fn bad_meshes_exit_2_naming_file_line_and_card() {
     assert_eq!(code, 2);
     assert!(err.contains("nope.inp: cannot read"), "{err}");
 }
+
+/// The default car's forged LCA (vehicles/meshes/lca_forged.inp, Gmsh tet10), free-free:
+/// `vpg model mesh` against scikit-fem's P2 tetrahedra (scripts/check_tet10.py), the
+/// first eight elastic frequencies within 0.5 % and the mass to 0.01 %.
+#[test]
+fn default_lca_mesh_free_free_matches_scikit_fem() {
+    let test = "default_lca_mesh_free_free_matches_scikit_fem";
+    let inp = repo_root().join("vehicles/meshes/lca_forged.inp");
+    let nm = 14;
+    let (code, out, err) = tests::run_vpg(&[
+        "model",
+        "mesh",
+        inp.to_str().unwrap(),
+        "--modes",
+        &nm.to_string(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["rigid_modes"], 6, "{v}");
+    assert_eq!(v["elements"]["tet10"], 2076, "{v}");
+    let ours = hz(&v);
+    if !tests::python_peer(test, "skfem") || !tests::python_peer(test, "meshio") {
+        return;
+    }
+    let o = std::process::Command::new("python3")
+        .arg(repo_root().join("scripts/check_tet10.py"))
+        .arg(&inp)
+        .args(["--modes", &nm.to_string()])
+        .args(["--E", &STEEL.youngs_pa.to_string()])
+        .args(["--nu", &STEEL.poisson.to_string()])
+        .args(["--rho", &STEEL.density_kgm3.to_string()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let theirs: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (m_ours, m_theirs) = (
+        v["mass_kg"].as_f64().unwrap(),
+        theirs["mass_kg"].as_f64().unwrap(),
+    );
+    assert!((m_ours / m_theirs - 1.0).abs() < 1e-4, "{m_ours} vs {m_theirs} kg");
+    let theirs = hz(&theirs);
+    for k in 6..nm {
+        let err = (ours[k] - theirs[k]) / theirs[k];
+        eprintln!(
+            "LCA mode {}: vpg {:.3} Hz, scikit-fem {:.3} Hz, {err:+.2e}",
+            k + 1,
+            ours[k],
+            theirs[k]
+        );
+        assert!(err.abs() < 0.005, "mode {}: {} vs {}", k + 1, ours[k], theirs[k]);
+    }
+}
+
+/// A copy of the default LCA mesh with a node set of all three bores, in `d`.
+fn lca_with_hard_set(d: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(repo_root().join("vehicles/meshes/lca_forged.inp")).unwrap();
+    let dir = d.join("meshes");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("lca_forged.inp");
+    std::fs::write(
+        &p,
+        format!("{text}*NSET, NSET=HARD\nFRONT_EYE, REAR_EYE, BALL_JOINT\n"),
+    )
+    .unwrap();
+    p
+}
+
+/// The LCA as the vehicle TOML builds it from the mesh (RBE2 spiders from the hard points to
+/// the bores, Craig-Bampton with 24 fixed-interface modes) has the fixed-interface
+/// frequencies of the same mesh through `vpg model mesh --fix` at the bores (the spiders
+/// held = their bores held).
+#[test]
+fn lca_from_the_toml_has_the_fixed_interface_modes_of_vpg_model_mesh() {
+    let d = tests::scratch_dir("mesh", "toml-cb");
+    let inp = lca_with_hard_set(&d);
+    let v = mesh_json(&inp, "HARD", 24);
+    let fixed = hz(&v);
+    let cfg = offline::vehicle::VehicleConfig::default_car();
+    let f = &cfg.front;
+    let part = offline::components::mesh_part::MeshPart {
+        source: offline::components::mesh_part::MeshSource::File(inp.clone()),
+        material: f.lca.material,
+        hard_points: &f.lca.hard_points,
+        surface_set: f.lca.surface_set.as_deref(),
+    };
+    let se = offline::components::mesh_part::superelement_from_mesh(
+        "lca",
+        &[
+            ("lca_front", f.lca_front_m),
+            ("lca_rear", f.lca_rear_m),
+            ("ball_joint", f.ball_joint_m),
+        ],
+        f.lca.modes,
+        &part,
+    )
+    .unwrap();
+    assert_eq!(se.n_interior_modes, 24);
+    // Fixed-interface modes: M_qq = I, K_qq = diag(ω²) in the Craig-Bampton coordinates.
+    let nb = 6 * se.boundary.len();
+    for k in 0..24 {
+        let cb = se.k_cb[(nb + k, nb + k)].sqrt() / (2.0 * PI);
+        let err = (cb - fixed[k]) / fixed[k];
+        eprintln!(
+            "fixed-interface mode {}: TOML part {cb:.3} Hz, vpg model mesh {:.3} Hz, {err:+.1e}",
+            k + 1,
+            fixed[k]
+        );
+        assert!(err.abs() < 1e-6, "mode {}: {cb} vs {}", k + 1, fixed[k]);
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The default car read from a file in another folder, its LCA mesh next to it; and a
+/// missing mesh file, a node set the mesh does not have and a hard point moved away from
+/// its bore refused, exit 2, naming the problem (before any reduction).
+#[test]
+fn vehicle_toml_mesh_components_from_disk_and_their_errors() {
+    let d = tests::scratch_dir("mesh", "toml-err");
+    lca_with_hard_set(&d);
+    let toml = offline::vehicle::DEFAULT_TOML;
+    let write = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let build = |p: &Path| {
+        tests::run_vpg(&[
+            "model",
+            "build",
+            p.to_str().unwrap(),
+            "-o",
+            d.join("car.vpgm").to_str().unwrap(),
+            "--json",
+        ])
+    };
+    let cases = [
+        (
+            "missing.toml",
+            toml.replace("meshes/lca_forged.inp", "meshes/lca_cast.inp"),
+            "lca_cast.inp: cannot read",
+        ),
+        (
+            "noset.toml",
+            toml.replace("set = \"REAR_EYE\"", "set = \"REAR_BUSH\""),
+            "hard_points.lca_rear.set: node set \"REAR_BUSH\" is not in",
+        ),
+        (
+            "far.toml",
+            toml.replace(
+                "ball_joint_m = [0.0, 0.720, 0.160]",
+                "ball_joint_m = [0.0, 0.760, 0.160]",
+            ),
+            "hard_points.ball_joint: the hard point [0.0, 0.76, 0.16] is 0.0400 m from the centroid",
+        ),
+    ];
+    for (name, text, want) in cases {
+        assert_ne!(text, toml, "{name}: the replacement must change the file");
+        let (code, out, err) = build(&write(name, &text));
+        assert_eq!(code, 2, "{name}: {out}{err}");
+        assert!(err.contains(want) || out.contains(want), "{name}: {out}{err}");
+        assert!(err.contains("front.lca") || out.contains("front.lca"), "{name}: {out}{err}");
+    }
+    let (code, out, err) = build(&write("car.toml", toml));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let lca = v["components"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "lca_L")
+        .unwrap_or_else(|| panic!("{v}"));
+    assert_eq!(lca["modes"], 36, "{lca}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -93,13 +93,83 @@ pub fn boundary_faces(hexes: &[[usize; 8]]) -> Vec<[usize; 4]> {
     out
 }
 
-/// Nodes on the outer surface: nodes of hexahedron faces that belong to one element only,
-/// plus every beam node (a beam's reported fibre is on its surface).
+/// The outer surface of the tetrahedra and wedges as triangles: faces (told by their
+/// corner nodes) that belong to one element only. A 10-node tetrahedron's face is drawn as
+/// its four sub-triangles through the mid-edge nodes (so every surface node is a vertex),
+/// a wedge's quadrilateral face as two triangles. Each triangle counter-clockwise seen
+/// from outside for elements of positive volume; in element order.
+pub fn solid_surface_triangles(mesh: &Mesh) -> Vec<[usize; 3]> {
+    use crate::fe::SolidKind;
+    // Faces per kind: corner indices (outward for a positive volume), and for the tet10
+    // the mid-edge node index of each face edge (a-b, b-c, c-a).
+    const TET_FACES: [[usize; 3]; 4] = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
+    const WEDGE_TRIS: [[usize; 3]; 2] = [[0, 2, 1], [3, 4, 5]];
+    const WEDGE_QUADS: [[usize; 4]; 3] = [[0, 1, 4, 3], [1, 2, 5, 4], [2, 0, 3, 5]];
+    let mid = |a: usize, b: usize| -> usize {
+        let e = crate::fe::tet10::EDGES
+            .iter()
+            .position(|e| (e[0] == a && e[1] == b) || (e[0] == b && e[1] == a))
+            .expect("every tet face edge is an element edge");
+        4 + e
+    };
+    let faces_of = |kind: SolidKind| -> Vec<Vec<usize>> {
+        match kind {
+            SolidKind::Tet4 | SolidKind::Tet10 => TET_FACES.iter().map(|f| f.to_vec()).collect(),
+            SolidKind::Wedge6 => WEDGE_TRIS
+                .iter()
+                .map(|f| f.to_vec())
+                .chain(WEDGE_QUADS.iter().map(|f| f.to_vec()))
+                .collect(),
+        }
+    };
+    let key = |nodes: &[usize], f: &[usize]| -> Vec<usize> {
+        let mut k: Vec<usize> = f.iter().map(|&i| nodes[i]).collect();
+        k.sort_unstable();
+        k
+    };
+    let mut count: HashMap<Vec<usize>, u32> = HashMap::new();
+    for e in &mesh.solids {
+        for f in faces_of(e.kind) {
+            *count.entry(key(e.nodes(), &f)).or_insert(0) += 1;
+        }
+    }
+    let mut out = Vec::new();
+    for e in &mesh.solids {
+        let n = e.nodes();
+        for f in faces_of(e.kind) {
+            if count.get(&key(n, &f)) != Some(&1) {
+                continue;
+            }
+            match (e.kind, f.len()) {
+                (SolidKind::Tet10, _) => {
+                    let (a, b, c) = (f[0], f[1], f[2]);
+                    let (ab, bc, ca) = (n[mid(a, b)], n[mid(b, c)], n[mid(c, a)]);
+                    out.extend([
+                        [n[a], ab, ca],
+                        [ab, n[b], bc],
+                        [ca, bc, n[c]],
+                        [ab, bc, ca],
+                    ]);
+                }
+                (_, 3) => out.push([n[f[0]], n[f[1]], n[f[2]]]),
+                _ => out.extend([[n[f[0]], n[f[1]], n[f[2]]], [n[f[0]], n[f[2]], n[f[3]]]]),
+            }
+        }
+    }
+    out
+}
+
+/// Nodes on the outer surface: nodes of hexahedron, tetrahedron and wedge faces that
+/// belong to one element only (a 10-node tet's mid-edge nodes included), plus every beam
+/// node (a beam's reported fibre is on its surface).
 pub fn surface_nodes(mesh: &Mesh) -> Vec<usize> {
     let hexes: Vec<[usize; 8]> = mesh.hexes.iter().map(|h| h.nodes).collect();
     let mut on = vec![false; mesh.nodes_m.len()];
     for f in boundary_faces(&hexes) {
         f.iter().for_each(|&a| on[a] = true);
+    }
+    for t in solid_surface_triangles(mesh) {
+        t.iter().for_each(|&a| on[a] = true);
     }
     for b in &mesh.beams {
         b.nodes.iter().for_each(|&a| on[a] = true);
@@ -156,6 +226,7 @@ pub fn reduce_component(
         stress_shapes,
         surface_nodes: surface_nodes(&c.mesh),
         hex8: c.mesh.hexes.iter().map(|h| h.nodes).collect(),
+        tri3: solid_surface_triangles(&c.mesh),
         beam2: c.mesh.beams.iter().map(|b| b.nodes).collect(),
         mass_kg: mp.mass_kg,
         cg_m: mp.cg_m,

@@ -450,6 +450,7 @@ pub fn write_mode_vtu<W: std::io::Write>(w: &mut W, v: &Variant) -> std::io::Res
         Cells {
             hex8: &hex8,
             line2: &line2,
+            tri3: &[],
         },
         &fields,
     )

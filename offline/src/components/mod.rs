@@ -27,6 +27,7 @@ pub mod biw;
 pub mod biw_study;
 pub mod carried_mass;
 pub mod lca;
+pub mod mesh_part;
 pub mod subframe;
 pub mod twist_beam;
 

@@ -4,6 +4,11 @@
 //! linear combination of its master's 6 DOFs (u_s = u_m + θ_m × r, θ_s = θ_m), so element
 //! matrices are assembled straight into the independent DOFs (K_r = Tᵀ K T without forming
 //! T). This keeps K positive semi-definite and adds no Lagrange multipliers.
+//!
+//! RBE3 connections are eliminated the same way, the other way round (Nastran's m-set): the
+//! reference node keeps its 6 DOFs, and six translation DOFs of its patch, chosen by
+//! column pivoting on the transfer map T (u_ref = T_m u_m + T_r u_r), become dependent,
+//! u_m = T_m⁻¹ (u_ref − T_r u_r). The structure is only re-parametrized, never stiffened.
 
 use super::mesh::{Mesh, MeshError};
 use super::sparse::Csc;
@@ -15,8 +20,12 @@ use rayon::prelude::*;
 pub struct DofMap {
     /// DOFs per node: 0 (unused), 3 (solid node) or 6 (beam node / spider master).
     pub node_ndof: Vec<u8>,
-    /// First independent DOF of a node that is not a slave (None for slaves, unused nodes).
+    /// First independent DOF of a node whose DOFs are all independent and consecutive
+    /// (None for spider slaves, RBE3 patch nodes with an eliminated DOF, unused nodes).
     pub node_first: Vec<Option<usize>>,
+    /// The independent DOF of each node component (6 per node), None where it is dependent
+    /// or does not exist.
+    dof_index: Vec<Option<usize>>,
     n_dof: usize,
     exp_start: Vec<usize>,
     exp: Vec<(usize, f64)>,
@@ -69,6 +78,54 @@ impl DofMap {
                 });
             }
         }
+        // RBE3: the reference node is a 6-DOF model node that no element, spider or other
+        // RBE3 uses otherwise; its patch's nodes are independent solid/beam nodes.
+        let elem_ndof = ndof.clone();
+        let mut in_patch: Vec<Option<usize>> = vec![None; nn];
+        for (i, r) in mesh.rbe3s.iter().enumerate() {
+            let bad = |what: String| MeshError::BadRbe3Link { index: i, what };
+            if elem_ndof[r.reference] > 0 || master_of[r.reference].is_some() {
+                return Err(bad(format!(
+                    "reference node {} belongs to an element or spider (give the RBE3 a node of its own)",
+                    r.reference
+                )));
+            }
+            if ndof[r.reference] == 6 {
+                return Err(bad(format!(
+                    "reference node {} is the reference of another RBE3",
+                    r.reference
+                )));
+            }
+            ndof[r.reference] = 6;
+            for &a in &r.nodes {
+                let what = if elem_ndof[a] == 0 {
+                    Some("belongs to no element")
+                } else if master_of[a].is_some() {
+                    Some("is a dependent node of an RBE2 spider")
+                } else if mesh.spiders.iter().any(|sp| sp.master == a) {
+                    Some("is an RBE2 spider's master")
+                } else if in_patch[a].is_some_and(|k| k != i) {
+                    Some("is in the patch of another RBE3")
+                } else {
+                    None
+                };
+                if let Some(what) = what {
+                    return Err(bad(format!("independent node {a} {what}")));
+                }
+                in_patch[a] = Some(i);
+            }
+        }
+        for r in &mesh.rbe3s {
+            if in_patch[r.reference].is_some() {
+                return Err(MeshError::BadRbe3Link {
+                    index: in_patch[r.reference].unwrap_or(0),
+                    what: format!(
+                        "independent node {} is another RBE3's reference node",
+                        r.reference
+                    ),
+                });
+            }
+        }
         for (i, pm) in mesh.point_masses.iter().enumerate() {
             let rotary = pm.inertia_kgm2.iter().flatten().any(|v| *v != 0.0);
             let what = match ndof[pm.node] {
@@ -94,13 +151,98 @@ impl DofMap {
                 });
             }
         }
+        // The dependent DOFs of each RBE3: six columns of T by column pivoting
+        // (Gram-Schmidt, the largest remaining column first), so T_m is well conditioned.
+        let mut dependent: Vec<Option<(usize, usize)>> = vec![None; 6 * nn];
+        let mut rbe3_t: Vec<(Vec<f64>, Vec<usize>)> = Vec::with_capacity(mesh.rbe3s.len());
+        for (i, r) in mesh.rbe3s.iter().enumerate() {
+            let t = r
+                .transfer(&mesh.nodes_m)
+                .ok_or_else(|| MeshError::BadRbe3Link {
+                    index: i,
+                    what: "degenerate (checked by validate)".into(),
+                })?;
+            let nc = 3 * r.nodes.len();
+            let col = |j: usize| -> [f64; 6] { std::array::from_fn(|p| t[p * nc + j]) };
+            let mut basis: Vec<[f64; 6]> = Vec::with_capacity(6);
+            let mut chosen = Vec::with_capacity(6);
+            let scale = (0..nc)
+                .map(|j| col(j).iter().map(|v| v * v).sum::<f64>())
+                .fold(0.0, f64::max)
+                .sqrt();
+            for _ in 0..6 {
+                let mut best = (0.0, usize::MAX, [0.0; 6]);
+                for j in (0..nc).filter(|j| !chosen.contains(j)) {
+                    let mut v = col(j);
+                    for q in &basis {
+                        let d: f64 = (0..6).map(|p| v[p] * q[p]).sum();
+                        (0..6).for_each(|p| v[p] -= d * q[p]);
+                    }
+                    let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    if norm > best.0 {
+                        best = (norm, j, v);
+                    }
+                }
+                if best.1 == usize::MAX || best.0 <= 1e-9 * scale {
+                    return Err(MeshError::BadRbe3Link {
+                        index: i,
+                        what: "its transfer map has rank below 6 (nodes on one line?)".into(),
+                    });
+                }
+                basis.push(best.2.map(|x| x / best.0));
+                chosen.push(best.1);
+            }
+            for (k, &j) in chosen.iter().enumerate() {
+                dependent[6 * r.nodes[j / 3] + j % 3] = Some((i, k));
+            }
+            rbe3_t.push((t, chosen));
+        }
         let mut node_first = vec![None; nn];
+        let mut dof_index = vec![None; 6 * nn];
         let mut n_dof = 0;
         for a in 0..nn {
-            if master_of[a].is_none() && ndof[a] > 0 {
-                node_first[a] = Some(n_dof);
-                n_dof += ndof[a] as usize;
+            if master_of[a].is_some() || ndof[a] == 0 {
+                continue;
             }
+            let all = (0..ndof[a] as usize).all(|c| dependent[6 * a + c].is_none());
+            if all {
+                node_first[a] = Some(n_dof);
+            }
+            for c in 0..ndof[a] as usize {
+                if dependent[6 * a + c].is_none() {
+                    dof_index[6 * a + c] = Some(n_dof);
+                    n_dof += 1;
+                }
+            }
+        }
+        // u_m = T_m⁻¹ u_ref − T_m⁻¹ T_r u_r for each RBE3, as rows over independent DOFs.
+        let mut rbe3_rows: Vec<Vec<Vec<(usize, f64)>>> = Vec::with_capacity(rbe3_t.len());
+        for (r, (t, chosen)) in mesh.rbe3s.iter().zip(&rbe3_t) {
+            let nc = 3 * r.nodes.len();
+            let tm = nalgebra::Matrix6::from_fn(|p, k| t[p * nc + chosen[k]]);
+            let inv = tm.try_inverse().ok_or_else(|| MeshError::BadRbe3Link {
+                index: rbe3_rows.len(),
+                what: "singular pivot block".into(),
+            })?;
+            let reference: [usize; 6] = std::array::from_fn(|c| {
+                dof_index[6 * r.reference + c].expect("reference DOFs are independent")
+            });
+            let rows = (0..6)
+                .map(|k| {
+                    let mut row: Vec<(usize, f64)> =
+                        (0..6).map(|c| (reference[c], inv[(k, c)])).collect();
+                    for j in (0..nc).filter(|j| !chosen.contains(j)) {
+                        let w: f64 = -(0..6).map(|p| inv[(k, p)] * t[p * nc + j]).sum::<f64>();
+                        if w != 0.0 {
+                            let d = dof_index[6 * r.nodes[j / 3] + j % 3]
+                                .expect("patch DOFs other than the pivots are independent");
+                            row.push((d, w));
+                        }
+                    }
+                    row
+                })
+                .collect();
+            rbe3_rows.push(rows);
         }
         let mut exp_start = Vec::with_capacity(6 * nn + 1);
         let mut exp = Vec::with_capacity(6 * nn);
@@ -110,8 +252,10 @@ impl DofMap {
                 if (c as u8) >= ndof[a] {
                     continue;
                 }
-                if let Some(f) = node_first[a] {
-                    exp.push((f + c, 1.0));
+                if let Some(d) = dof_index[6 * a + c] {
+                    exp.push((d, 1.0));
+                } else if let Some((i, k)) = dependent[6 * a + c] {
+                    exp.extend_from_slice(&rbe3_rows[i][k]);
                 } else if let Some(m) = master_of[a] {
                     let fm = node_first[m].expect("master is independent");
                     let r = [
@@ -133,6 +277,7 @@ impl DofMap {
         Ok(DofMap {
             node_ndof: ndof,
             node_first,
+            dof_index,
             n_dof,
             exp_start,
             exp,
@@ -142,6 +287,12 @@ impl DofMap {
     /// Number of independent DOFs.
     pub fn n_dof(&self) -> usize {
         self.n_dof
+    }
+
+    /// The independent DOF of a node component, None where it is dependent (spider slave,
+    /// RBE3 pivot) or does not exist.
+    pub fn dof(&self, node: usize, comp: usize) -> Option<usize> {
+        self.dof_index[6 * node + comp]
     }
 
     /// Independent DOFs a node component depends on, with coefficients.

@@ -22,13 +22,11 @@ pub struct MassProperties {
 pub fn rigid_fields(asm: &Assembled, nodes_m: &[[f64; 3]]) -> [Vec<f64>; 6] {
     let n = asm.dofs.n_dof();
     let mut f: [Vec<f64>; 6] = std::array::from_fn(|_| vec![0.0; n]);
+    // Per independent component (RBE3 patch nodes may have some of theirs eliminated;
+    // the eliminated ones follow exactly, since an RBE3 reproduces rigid motion).
     for (a, p) in nodes_m.iter().enumerate() {
-        let Some(first) = asm.dofs.node_first[a] else {
-            continue;
-        };
         let nd = asm.dofs.node_ndof[a] as usize;
         for k in 0..3 {
-            f[k][first + k] = 1.0;
             // e_k × x
             let mut e = [0.0; 3];
             e[k] = 1.0;
@@ -37,9 +35,16 @@ pub fn rigid_fields(asm: &Assembled, nodes_m: &[[f64; 3]]) -> [Vec<f64>; 6] {
                 e[2] * p[0] - e[0] * p[2],
                 e[0] * p[1] - e[1] * p[0],
             ];
-            f[3 + k][first..first + 3].copy_from_slice(&r);
-            if nd == 6 {
-                f[3 + k][first + 3 + k] = 1.0;
+            for c in 0..nd.min(3) {
+                if let Some(d) = asm.dofs.dof(a, c) {
+                    f[k][d] = if c == k { 1.0 } else { 0.0 };
+                    f[3 + k][d] = r[c];
+                }
+            }
+            if nd == 6
+                && let Some(d) = asm.dofs.dof(a, 3 + k)
+            {
+                f[3 + k][d] = 1.0;
             }
         }
     }

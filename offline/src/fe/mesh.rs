@@ -33,6 +33,8 @@ pub enum MeshError {
     BadSpider { spider: usize, what: String },
     #[error("material: {0}")]
     BadMaterial(String),
+    #[error("RBE3 {index}: {what}")]
+    BadRbe3Link { index: usize, what: String },
     #[error("RBE3 mass {index}: {what}")]
     BadRbe3 { index: usize, what: String },
     #[error("point mass {index} on node {node}: {what}")]
@@ -100,22 +102,58 @@ pub struct Rbe3Mass {
 
 impl Rbe3Mass {
     /// The 6 × 3n map from the independent nodes' translations to the reference point's
-    /// (u, θ): T = (Aᵀ W A)⁻¹ Aᵀ W with A_i = [I, −[r_i]×], r_i = x_i − x_ref. Row-major.
-    /// None when the nodes do not determine a rigid motion (fewer than 3, or collinear).
+    /// (u, θ), see [`rbe3_transfer`].
     pub fn transfer(&self, nodes_m: &[[f64; 3]]) -> Option<Vec<f64>> {
-        let n = self.nodes.len();
-        if n < 3 || self.weights.len() != n {
+        rbe3_transfer(self.ref_m, &self.nodes, &self.weights, nodes_m)
+    }
+}
+
+/// RBE3 interpolation connection (Nastran RBE3, REFC = 123456, independent translations):
+/// the reference node's 6 DOFs are the weighted least-squares rigid motion of the
+/// independent nodes' translations ([`rbe3_transfer`]). The reference node is a full 6-DOF
+/// node of the model (a Craig-Bampton interface node, a bushing's attachment): a force or
+/// moment on it reaches the patch as the weighted nodal forces of the same resultant, and
+/// the patch deforms freely under it, so the connection adds no stiffness (unlike an
+/// [`Rbe2`], which makes the patch rigid). Assembly eliminates six translation DOFs of the
+/// patch in its favour (Nastran's m-set), see [`super::assembly::DofMap`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rbe3 {
+    /// The dependent reference node (its position is the reference point).
+    pub reference: usize,
+    /// Independent nodes (their translations) and their weights (> 0).
+    pub nodes: Vec<usize>,
+    pub weights: Vec<f64>,
+}
+
+impl Rbe3 {
+    /// The 6 × 3n map `[u; θ]_ref = T u_nodes`, row-major; None when degenerate.
+    pub fn transfer(&self, nodes_m: &[[f64; 3]]) -> Option<Vec<f64>> {
+        rbe3_transfer(nodes_m[self.reference], &self.nodes, &self.weights, nodes_m)
+    }
+}
+
+/// The 6 × 3n map from independent nodes' translations to a reference point's (u, θ):
+/// T = (Aᵀ W A)⁻¹ Aᵀ W with A_i = [I, −[r_i]×], r_i = x_i − x_ref. Row-major. None when
+/// the nodes do not determine a rigid motion (fewer than 3, or collinear), or the weights
+/// do not match the nodes.
+pub fn rbe3_transfer(
+    ref_m: [f64; 3],
+    nodes: &[usize],
+    weights: &[f64],
+    nodes_m: &[[f64; 3]],
+) -> Option<Vec<f64>> {
+        let n = nodes.len();
+        if n < 3 || weights.len() != n {
             return None;
         }
-        let r: Vec<[f64; 3]> = self
-            .nodes
+        let r: Vec<[f64; 3]> = nodes
             .iter()
             .map(|&a| {
                 let p = nodes_m[a];
                 [
-                    p[0] - self.ref_m[0],
-                    p[1] - self.ref_m[1],
-                    p[2] - self.ref_m[2],
+                    p[0] - ref_m[0],
+                    p[1] - ref_m[1],
+                    p[2] - ref_m[2],
                 ]
             })
             .collect();
@@ -133,7 +171,7 @@ impl Rbe3Mass {
             .map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
             .sum::<f64>()
             / n as f64;
-        for (ri, &w) in r.iter().zip(&self.weights) {
+        for (ri, &w) in r.iter().zip(weights) {
             let a = a_i(*ri);
             for p in 0..6 {
                 for q in 0..6 {
@@ -143,7 +181,7 @@ impl Rbe3Mass {
         }
         // Collinear nodes leave the rotation about their line undetermined: the smallest
         // eigenvalue of the rotational block (a second moment, m²·weight) vanishes.
-        let wsum: f64 = self.weights.iter().sum();
+        let wsum: f64 = weights.iter().sum();
         let eig = ata.symmetric_eigen().eigenvalues;
         let min = eig.iter().cloned().fold(f64::INFINITY, f64::min);
         if min.is_nan() || min <= 1e-6 * wsum * scale.clamp(1e-12, 1.0) {
@@ -151,7 +189,7 @@ impl Rbe3Mass {
         }
         let inv = ata.try_inverse()?;
         let mut t = vec![0.0; 6 * 3 * n];
-        for (i, (ri, &w)) in r.iter().zip(&self.weights).enumerate() {
+        for (i, (ri, &w)) in r.iter().zip(weights).enumerate() {
             let a = a_i(*ri);
             for p in 0..6 {
                 for k in 0..3 {
@@ -162,7 +200,6 @@ impl Rbe3Mass {
             }
         }
         Some(t)
-    }
 }
 
 /// A complete FE mesh.
@@ -177,6 +214,8 @@ pub struct Mesh {
     pub point_masses: Vec<PointMass>,
     /// Non-structural masses on distributed (RBE3-like) connections.
     pub rbe3_masses: Vec<Rbe3Mass>,
+    /// RBE3 interpolation connections whose reference node is a model node.
+    pub rbe3s: Vec<Rbe3>,
 }
 
 impl Mesh {
@@ -237,6 +276,34 @@ impl Mesh {
                     spider: s,
                     what: "no slave nodes".into(),
                 });
+            }
+        }
+        for (i, r) in self.rbe3s.iter().enumerate() {
+            check("RBE3", i, r.reference)?;
+            for &a in &r.nodes {
+                check("RBE3", i, a)?;
+            }
+            let bad = |what: String| MeshError::BadRbe3Link { index: i, what };
+            if r.nodes.contains(&r.reference) {
+                return Err(bad(format!(
+                    "reference node {} is also one of its independent nodes",
+                    r.reference
+                )));
+            }
+            if r.weights.len() != r.nodes.len()
+                || r.weights.iter().any(|w| !(w.is_finite() && *w > 0.0))
+            {
+                return Err(bad(format!(
+                    "{} weights for {} nodes: expected one finite weight > 0 per node",
+                    r.weights.len(),
+                    r.nodes.len()
+                )));
+            }
+            if r.transfer(&self.nodes_m).is_none() {
+                return Err(bad(format!(
+                    "its {} independent nodes lie on one line (or are fewer than 3): they do not determine the reference node's rotation",
+                    r.nodes.len()
+                )));
             }
         }
         for (i, pm) in self.point_masses.iter().enumerate() {

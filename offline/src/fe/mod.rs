@@ -5,11 +5,13 @@
 //! (bubble) modes so coarse solid meshes bend correctly, 4- and 10-node tetrahedra and
 //! 6-node wedges for imported meshes ([`solid`]), 3D Timoshenko beams, consistent
 //! mass, lumped non-structural masses (CONM2-like) and masses on RBE3-like distributed
-//! connections (mass without stiffness), RBE2-like rigid spiders that tie an interface node to a patch of nodes, sparse
-//! assembly, mass properties and nodal stress recovery for any displacement field.
+//! connections (mass without stiffness), RBE2-like rigid spiders that tie an interface node
+//! to a patch of nodes, RBE3 interpolation connections whose reference node is a model node
+//! (an interface node that adds no stiffness, [`Rbe3`]), sparse assembly, mass properties
+//! and nodal stress recovery for any displacement field.
 //!
 //! Units are SI throughout (m, kg, N, Pa). DOFs per node: ux, uy, uz (m) and, for nodes
-//! that carry beams or are spider masters, rx, ry, rz (rad).
+//! that carry beams or are spider masters or RBE3 reference nodes, rx, ry, rz (rad).
 
 pub mod assembly;
 pub mod beam;
@@ -27,9 +29,14 @@ pub mod wedge6;
 
 pub use assembly::{Assembled, DofMap};
 pub use beam::BeamSection;
-pub use mesh::{Beam, Hex8, Mesh, MeshError, PointMass, Rbe2, Rbe3Mass, add_block, add_tet_block};
+pub use mesh::{
+    Beam, Hex8, Mesh, MeshError, PointMass, Rbe2, Rbe3, Rbe3Mass, add_block, add_tet_block,
+    rbe3_transfer,
+};
 pub use solid::{Solid, SolidKind};
 
+#[cfg(test)]
+mod rbe_tests;
 #[cfg(test)]
 mod solid_tests;
 #[cfg(test)]

@@ -196,6 +196,7 @@ fn render_component(
     let faces = crate::cb::component::boundary_faces(&hexes);
     enum Prim {
         Face([usize; 4]),
+        Tri([usize; 3]),
         Line([usize; 2]),
         Point(usize),
     }
@@ -203,6 +204,11 @@ fn render_component(
     for f in faces {
         let d = f.iter().map(|&a| view.depth(points[a])).sum::<f64>() / 4.0;
         prims.push((d, Prim::Face(f)));
+    }
+    for t in cells.tri3.chunks_exact(3) {
+        let t = [t[0] as usize, t[1] as usize, t[2] as usize];
+        let d = t.iter().map(|&a| view.depth(points[a])).sum::<f64>() / 3.0;
+        prims.push((d, Prim::Tri(t)));
     }
     for l in cells.line2.chunks_exact(2) {
         let l = [l[0] as usize, l[1] as usize];
@@ -255,6 +261,20 @@ fn render_component(
                     area.draw(&PathElement::new(ring, shade(c, 0.6).stroke_width(1)))
                         .map_err(|e| err(&e))?;
                 }
+            }
+            Prim::Tri(t) => {
+                let q = t.map(|a| points[a]);
+                let n = cross(sub(q[1], q[0]), sub(q[2], q[0]));
+                let nn = dot(n, n).sqrt();
+                let lambert = if nn > 0.0 {
+                    dot(n, light).abs() / nn
+                } else {
+                    1.0
+                };
+                let c = shade(heat_colour(mean_t(t)), 0.55 + 0.45 * lambert);
+                let poly: Vec<(i32, i32)> = q.iter().map(|&x| view.px(x)).collect();
+                area.draw(&Polygon::new(poly, c.filled()))
+                    .map_err(|e| err(&e))?;
             }
             Prim::Line(l) => {
                 let c = heat_colour(mean_t(l));
@@ -332,10 +352,12 @@ pub fn draw_damage_png(
     let n = points.len();
     if !cells.hex8.len().is_multiple_of(8)
         || !cells.line2.len().is_multiple_of(2)
+        || !cells.tri3.len().is_multiple_of(3)
         || cells
             .hex8
             .iter()
             .chain(cells.line2)
+            .chain(cells.tri3)
             .any(|&a| a as usize >= n)
         || hot_spots.iter().any(|&k| k >= n)
     {
@@ -468,6 +490,7 @@ mod tests {
             let cells = Cells {
                 hex8: &hex,
                 line2: &[],
+                tri3: &[],
             };
             let v = render_component(&root, &pts, cells, &dmg, &[], LogScale::of(&dmg)).unwrap();
             root.present().unwrap();
@@ -498,6 +521,7 @@ mod tests {
         let cells = Cells {
             hex8: &hex,
             line2: &line,
+            tri3: &[],
         };
         draw_damage_png(&p, "LCA damage", &pts, cells, &dmg, &[pts.len() - 1, 3]).unwrap();
         let bytes = std::fs::read(&p).unwrap();
@@ -512,6 +536,7 @@ mod tests {
         let bad_cells = Cells {
             hex8: &[],
             line2: &bad,
+            tri3: &[],
         };
         assert!(draw_damage_png(&x, "t", &pts, bad_cells, &dmg, &[]).is_err());
         assert!(!x.exists());

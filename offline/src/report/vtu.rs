@@ -18,6 +18,7 @@ pub struct PointField<'a> {
 pub const VTK_VERTEX: u8 = 1;
 pub const VTK_LINE: u8 = 3;
 pub const VTK_HEXAHEDRON: u8 = 12;
+pub const VTK_TRIANGLE: u8 = 5;
 
 /// Cells of the grid, node indices into the points.
 #[derive(Clone, Copy, Debug, Default)]
@@ -26,6 +27,8 @@ pub struct Cells<'a> {
     pub hex8: &'a [u32],
     /// `2·n` indices.
     pub line2: &'a [u32],
+    /// `3·n` indices: surface triangles (of tetrahedra and wedges).
+    pub tri3: &'a [u32],
 }
 
 /// Writes an ASCII VTU file of `points` with the given point data. Every field must have
@@ -38,26 +41,36 @@ pub fn write_vtu<W: Write>(
 ) -> std::io::Result<()> {
     let n = points.len();
     let invalid = |m: String| std::io::Error::new(std::io::ErrorKind::InvalidInput, m);
-    if !cells.hex8.len().is_multiple_of(8) || !cells.line2.len().is_multiple_of(2) {
+    if !cells.hex8.len().is_multiple_of(8)
+        || !cells.line2.len().is_multiple_of(2)
+        || !cells.tri3.len().is_multiple_of(3)
+    {
         return Err(invalid(format!(
-            "VTU cells: {} hexahedron and {} line indices are not multiples of 8 and 2",
+            "VTU cells: {} hexahedron, {} line and {} triangle indices are not multiples of 8, 2 and 3",
             cells.hex8.len(),
-            cells.line2.len()
+            cells.line2.len(),
+            cells.tri3.len()
         )));
     }
     if let Some(&a) = cells
         .hex8
         .iter()
         .chain(cells.line2)
+        .chain(cells.tri3)
         .find(|&&a| a as usize >= n)
     {
         return Err(invalid(format!(
             "VTU cells: node index {a} out of range ({n} points)"
         )));
     }
-    // Connectivity, offsets (end of each cell) and types, hexahedra first.
-    let (n_hex, n_line) = (cells.hex8.len() / 8, cells.line2.len() / 2);
-    let (conn, offsets, types): (Vec<u64>, Vec<u64>, Vec<u8>) = if n_hex + n_line == 0 {
+    // Connectivity, offsets (end of each cell) and types: hexahedra, lines, triangles.
+    let (n_hex, n_line, n_tri) = (
+        cells.hex8.len() / 8,
+        cells.line2.len() / 2,
+        cells.tri3.len() / 3,
+    );
+    let (conn, offsets, types): (Vec<u64>, Vec<u64>, Vec<u8>) = if n_hex + n_line + n_tri == 0
+    {
         (
             (0..n as u64).collect(),
             (1..=n as u64).collect(),
@@ -69,16 +82,22 @@ pub fn write_vtu<W: Write>(
                 .hex8
                 .iter()
                 .chain(cells.line2)
+                .chain(cells.tri3)
                 .map(|&a| a as u64)
                 .collect(),
             (1..=n_hex as u64)
                 .map(|c| 8 * c)
                 .chain((1..=n_line as u64).map(|c| 8 * n_hex as u64 + 2 * c))
+                .chain(
+                    (1..=n_tri as u64)
+                        .map(|c| 8 * n_hex as u64 + 2 * n_line as u64 + 3 * c),
+                )
                 .collect(),
             [VTK_HEXAHEDRON]
                 .repeat(n_hex)
                 .into_iter()
                 .chain([VTK_LINE].repeat(n_line))
+                .chain([VTK_TRIANGLE].repeat(n_tri))
                 .collect(),
         )
     };
@@ -290,6 +309,7 @@ mod tests {
         let cells = Cells {
             hex8: &hex8,
             line2: &line2,
+            tri3: &[],
         };
         write_vtu(
             &mut buf,
@@ -314,7 +334,7 @@ mod tests {
         assert_eq!(array(&xml, "surface"), flag);
         // Cells pointing past the points, or a torn cell, are refused.
         for (h, l) in [(&hex8[..7], &line2[..]), (&hex8[..], &[12, 13][..])] {
-            let bad = write_vtu(&mut Vec::new(), &pts, Cells { hex8: h, line2: l }, &[]);
+            let bad = write_vtu(&mut Vec::new(), &pts, Cells { hex8: h, line2: l, tri3: &[] }, &[]);
             assert!(bad.is_err());
         }
     }

@@ -56,6 +56,10 @@ pub struct VehicleConfig {
     /// carries their mode-shape rows. The four tire contact points are always included.
     #[serde(default)]
     pub attachments: Vec<AttachmentConfig>,
+    /// The folder of the TOML file, against which `mesh` files are resolved; None for a
+    /// config given as text (the embedded default car), whose meshes are embedded too.
+    #[serde(skip)]
+    pub mesh_dir: Option<std::path::PathBuf>,
 }
 
 fn default_gravity() -> f64 {
@@ -130,9 +134,24 @@ pub struct PartConfig {
     /// Fixed-interface normal modes kept when flexible (default from the FE library).
     #[serde(default)]
     pub modes: Option<usize>,
-    /// FE mesh density preset when flexible: "coarse", "standard" (default) or "thesis".
+    /// When flexible: the FE mesh density preset of the built-in part, "coarse",
+    /// "standard" (default) or "thesis"; or a mesh file (Abaqus `.inp`, Nastran `.bdf`,
+    /// `.dat`, `.nas`; path relative to this TOML; in the vehicle frame, left side, SI) to
+    /// build the part from ([`crate::components::mesh_part`]), with the keys below.
     #[serde(default)]
     pub mesh: Option<String>,
+    /// Mesh file only: material keys (`youngs_pa`, `poisson`, `density_kgm3`) that override
+    /// every element's.
+    #[serde(default)]
+    pub material: Option<crate::components::mesh_part::MaterialOverride>,
+    /// Mesh file only: how each of the part's hard points ties to the mesh, by hard-point
+    /// name (`lca_front`, `lca_rear`, `ball_joint` for the LCA): `set = "NSET"` or
+    /// `radius_m`, `connection = "rbe2"` (default) or `"rbe3"`, `max_offset_m` (0.01).
+    #[serde(default)]
+    pub hard_points: std::collections::BTreeMap<String, crate::components::mesh_part::HardPointConfig>,
+    /// Mesh file only: node set of the fatigue surface (default: the mesh's free faces).
+    #[serde(default)]
+    pub surface_set: Option<String>,
 }
 
 /// A linear 6-DOF bushing (or a joint modelled as a stiff bushing): diagonal stiffness in
@@ -659,6 +678,39 @@ impl Validator {
                 &format!("{field}.inertia_kgm2"),
                 format!("principal moments {:?} violate the triangle inequality (no real body has them)", p.inertia_kgm2),
             );
+        }
+        let file = p
+            .mesh
+            .as_deref()
+            .is_some_and(crate::components::mesh_part::is_mesh_file);
+        if !file
+            && (p.material.is_some() || !p.hard_points.is_empty() || p.surface_set.is_some())
+        {
+            self.fail(
+                &format!("{field}.mesh"),
+                "material, hard_points and surface_set belong to a part built from a mesh file (mesh = \"part.inp\" or .bdf)".into(),
+            );
+        }
+        if let Some(m) = &p.material {
+            for (k, v) in [
+                ("youngs_pa", m.youngs_pa),
+                ("poisson", m.poisson),
+                ("density_kgm3", m.density_kgm3),
+            ] {
+                if let Some(v) = v {
+                    let ok = match k {
+                        "youngs_pa" => v.is_finite() && v > 0.0,
+                        "poisson" => v.is_finite() && v > -1.0 && v < 0.5,
+                        _ => v.is_finite() && v >= 0.0,
+                    };
+                    if !ok {
+                        self.fail(
+                            &format!("{field}.material.{k}"),
+                            format!("{v}: expected E > 0, -1 < nu < 0.5, rho >= 0"),
+                        );
+                    }
+                }
+            }
         }
         if p.model == ComponentModel::Flexible && p.modes == Some(0) {
             self.fail(

@@ -42,6 +42,8 @@ pub struct ComponentRequest<'a> {
     pub hard_points: Vec<(&'static str, [f64; 3])>,
     pub modes: Option<usize>,
     pub mesh: Option<&'a str>,
+    /// The part is built from this mesh file instead of the built-in generator.
+    pub mesh_part: Option<crate::components::mesh_part::MeshPart<'a>>,
     /// Mass properties the whole component must have in the car (body, subframe, rear
     /// axle: the config's, carried as non-structural mass); `None` = steel only.
     pub mass: Option<MassTarget>,
@@ -59,6 +61,24 @@ pub struct BuiltinComponents;
 
 impl ComponentLibrary for BuiltinComponents {
     fn superelement(&self, request: &ComponentRequest<'_>) -> Result<Superelement, LibraryError> {
+        if let Some(part) = &request.mesh_part {
+            if request.mass.is_some()
+                || request.wheel_end.is_some()
+                || request.beam_torsion_nmprad.is_some()
+            {
+                return Err(LibraryError::Other(format!(
+                    "`{}` from a mesh file: this part carries the config's mass properties (or wheel ends, or a beam torsion rate) on its FE structure, which mesh parts do not do yet; mesh files are for parts that weigh what their mesh does (lca, tie_rod, strut_rod)",
+                    request.kind
+                )));
+            }
+            return crate::components::mesh_part::superelement_from_mesh(
+                request.kind,
+                &request.hard_points,
+                request.modes,
+                part,
+            )
+            .map_err(LibraryError::Other);
+        }
         crate::components::superelement_at_with(
             request.kind,
             &request.hard_points,
@@ -277,6 +297,8 @@ struct Builder<'a> {
     /// Left-side superelements by config field, mirrored for the right side instead of
     /// being reduced twice.
     cache: std::collections::HashMap<String, Superelement>,
+    /// Where the config's mesh files are (None: embedded meshes only).
+    mesh_dir: Option<&'a std::path::Path>,
 }
 
 impl Builder<'_> {
@@ -325,11 +347,29 @@ impl Builder<'_> {
                 let left = match self.cache.get(field) {
                     Some(se) => se.clone(),
                     None => {
+                        let mesh_part = match cfg.mesh.as_deref() {
+                            Some(m) if crate::components::mesh_part::is_mesh_file(m) => {
+                                let source =
+                                    crate::components::mesh_part::resolve(m, self.mesh_dir)
+                                        .map_err(|message| LayoutError::Component {
+                                            field: format!("{field}.mesh"),
+                                            message,
+                                        })?;
+                                Some(crate::components::mesh_part::MeshPart {
+                                    source,
+                                    material: cfg.material,
+                                    hard_points: &cfg.hard_points,
+                                    surface_set: cfg.surface_set.as_deref(),
+                                })
+                            }
+                            _ => None,
+                        };
                         let req = ComponentRequest {
                             kind,
                             hard_points,
                             modes: cfg.modes,
                             mesh: cfg.mesh.as_deref(),
+                            mesh_part,
                             mass: carried.mass,
                             wheel_end: carried.wheel_end,
                             beam_torsion_nmprad: carried.beam_torsion_nmprad,
@@ -443,6 +483,7 @@ pub fn build_layout(
         flexible: Vec::new(),
         points: Vec::new(),
         cache: Default::default(),
+        mesh_dir: cfg.mesh_dir.as_deref(),
     };
     let f = &cfg.front;
     let r = &cfg.rear;

@@ -546,6 +546,7 @@ fn to_model(cfg: &VehicleConfig, b: &Built, tire: &rtm::TireParams) -> rtm::Mode
             mesh: rtm::ComponentMesh {
                 hex8: se.hex8.iter().flatten().map(|&a| a as u32).collect(),
                 beam2: se.beam2.iter().flatten().map(|&a| a as u32).collect(),
+                tri3: se.tri3.iter().flatten().map(|&a| a as u32).collect(),
                 surface_nodes: se.surface_nodes.iter().map(|&a| a as u32).collect(),
             },
         });

@@ -343,6 +343,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let cells = offline::report::vtu::Cells {
         hex8: &comp.mesh.hex8,
         line2: &comp.mesh.beam2,
+        tri3: &comp.mesh.tri3,
     };
     write_atomic_with(&a.output.join("stress.vtu"), |w| {
         offline::report::vtu::write_vtu(w, &points, cells, &fields)
