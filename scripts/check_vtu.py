@@ -2,8 +2,9 @@
 """Independent check of a `vpg stress` output folder with meshio (pip install meshio).
 
 Reads DIR/stress.vtu with meshio (not our code) and DIR/summary.json, and checks that the
-cells are what ParaView needs (hexahedra and lines, every hexahedron the right way out:
-positive volume), that the point data is there with one value per point, and that the
+cells are what ParaView needs (hexahedra, lines and surface triangles, every hexahedron
+the right way out: positive volume; the triangles a closed surface facing outwards:
+positive enclosed volume), that the point data is there with one value per point, and that the
 numbers agree with the summary (node and cell counts, surface nodes, maximum damage and
 von Mises, hot spots on the surface at their coordinates). Exit 0 when all hold, 1 with
 the failed checks listed, 3 when meshio is not installed (the caller skips).
@@ -44,9 +45,17 @@ def main(folder):
     blocks = {b.type: b.data for b in mesh.cells}
     n_hex = len(blocks.get("hexahedron", []))
     n_line = len(blocks.get("line", []))
+    n_tri = len(blocks.get("triangle", []))
     want = summary.get("cells", {})
-    if n_hex != want.get("hex8", 0) or n_line != want.get("beam2", 0):
-        fails.append(f"cells: {n_hex} hexahedra, {n_line} lines; summary {want}")
+    if n_hex != want.get("hex8", 0) or n_line != want.get("beam2", 0) or n_tri != want.get("tri3", 0):
+        fails.append(f"cells: {n_hex} hexahedra, {n_line} lines, {n_tri} triangles; summary {want}")
+    if n_tri:
+        p = np.asarray(mesh.points)[np.asarray(blocks["triangle"])]  # (n, 3, 3)
+        # Divergence theorem: a closed outward surface encloses sum a.(b x c)/6 > 0.
+        vol = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0
+        if vol <= 0:
+            fails.append(f"surface triangles enclose {vol} m^3 (inside out or not closed)")
+        print(f"triangles: {n_tri}, enclosed volume {vol:.6e} m^3")
     if n_hex:
         vol = hex_volumes(np.asarray(mesh.points), np.asarray(blocks["hexahedron"]))
         if (vol <= 0).any():

@@ -117,6 +117,16 @@ pub fn scratch_dir(group: &str, name: &str) -> std::path::PathBuf {
     d
 }
 
+/// Writes the mesh files the default car names (`meshes/lca_forged.inp`) into `dir`, so
+/// that a copy of vehicles/c_segment_sedan.toml written there builds.
+pub fn write_default_car_meshes(dir: &std::path::Path) {
+    for (name, text) in offline::components::mesh_part::EMBEDDED_MESHES {
+        let p = dir.join(name);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, text).unwrap();
+    }
+}
+
 /// Writes the small reference car the rig tests share (the 7-DOF car with 24 synthetic
 /// flexible modes) as `car.vpgm` in `d`.
 pub fn write_small_car(d: &std::path::Path) -> std::path::PathBuf {

@@ -268,6 +268,7 @@ fn free_decay_after_a_bump_has_the_reported_body_damping() {
     let d = tests::scratch_dir("halfcar", "decay");
     let config = d.join("symmetric.toml");
     std::fs::write(&config, symmetric_damper_config()).unwrap();
+    tests::write_default_car_meshes(&d);
     let model = d.join("car.vpgm");
     let (code, _, err) = vpg(&["model", "build", &s(&config), "-o", &s(&model)]);
     assert_eq!(code, 0, "{err}");

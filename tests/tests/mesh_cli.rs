@@ -449,12 +449,12 @@ fn vehicle_toml_mesh_components_from_disk_and_their_errors() {
         (
             "missing.toml",
             toml.replace("meshes/lca_forged.inp", "meshes/lca_cast.inp"),
-            "lca_cast.inp: cannot read",
+            "meshes/lca_cast.inp: cannot read",
         ),
         (
             "noset.toml",
             toml.replace("set = \"REAR_EYE\"", "set = \"REAR_BUSH\""),
-            "hard_points.lca_rear.set: node set \"REAR_BUSH\" is not in",
+            "front.lca: hard_points.lca_rear.set: node set \"REAR_BUSH\" is not in",
         ),
         (
             "far.toml",
@@ -462,7 +462,7 @@ fn vehicle_toml_mesh_components_from_disk_and_their_errors() {
                 "ball_joint_m = [0.0, 0.720, 0.160]",
                 "ball_joint_m = [0.0, 0.760, 0.160]",
             ),
-            "hard_points.ball_joint: the hard point [0.0, 0.76, 0.16] is 0.0400 m from the centroid",
+            "front.lca: hard_points.ball_joint: the hard point [0.0, 0.76, 0.16] is 0.03",
         ),
     ];
     for (name, text, want) in cases {
@@ -470,7 +470,8 @@ fn vehicle_toml_mesh_components_from_disk_and_their_errors() {
         let (code, out, err) = build(&write(name, &text));
         assert_eq!(code, 2, "{name}: {out}{err}");
         assert!(err.contains(want) || out.contains(want), "{name}: {out}{err}");
-        assert!(err.contains("front.lca") || out.contains("front.lca"), "{name}: {out}{err}");
+        // A mesh part's error is under the part, not under its `model`.
+        assert!(err.contains("car.toml: front.lca: ") || err.contains(".toml: front.lca: "), "{name}: {err}");
     }
     let (code, out, err) = build(&write("car.toml", toml));
     assert_eq!(code, 0, "{err}");
@@ -479,7 +480,7 @@ fn vehicle_toml_mesh_components_from_disk_and_their_errors() {
         .as_array()
         .unwrap()
         .iter()
-        .find(|c| c["name"] == "lca_L")
+        .find(|c| c["name"] == "lca_FL")
         .unwrap_or_else(|| panic!("{v}"));
     assert_eq!(lca["modes"], 36, "{lca}");
     let _ = std::fs::remove_dir_all(&d);

@@ -241,6 +241,7 @@ fn bad_inputs_exit_2_and_leave_no_file() {
     let from = "model = \"rigid\"\nmass_kg = 28.0";
     assert!(text.contains(from));
     let light = tmp("light.toml");
+    tests::write_default_car_meshes(light.parent().unwrap());
     std::fs::write(
         &light,
         text.replace(

@@ -238,49 +238,52 @@ fn vtu_array(xml: &str, name: &str) -> Vec<f64> {
         .collect()
 }
 
-/// Signed volume of a hexahedron's corner tetrahedron at node 0 (> 0: right way out).
-fn corner_volume(p: &[f64], h: &[u32]) -> f64 {
-    let x = |k: usize| {
-        let a = h[k] as usize;
+/// The volume a closed surface of triangles encloses, Σ (x_c · n) A / 3 (divergence
+/// theorem): positive when every triangle faces outwards.
+fn enclosed_volume(p: &[f64], tri: &[u32]) -> f64 {
+    let x = |a: u32| {
+        let a = a as usize;
         [p[3 * a], p[3 * a + 1], p[3 * a + 2]]
     };
-    let d = |k: usize| {
-        let (a, o) = (x(k), x(0));
-        [a[0] - o[0], a[1] - o[1], a[2] - o[2]]
-    };
-    let (a, b, c) = (d(1), d(3), d(4));
-    (a[1] * b[2] - a[2] * b[1]) * c[0]
-        + (a[2] * b[0] - a[0] * b[2]) * c[1]
-        + (a[0] * b[1] - a[1] * b[0]) * c[2]
+    tri.chunks(3)
+        .map(|t| {
+            let (a, b, c) = (x(t[0]), x(t[1]), x(t[2]));
+            // a · (b × c) / 6 is the signed volume of the tetrahedron (0, a, b, c).
+            (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                + a[2] * (b[0] * c[1] - b[1] * c[0]))
+                / 6.0
+        })
+        .sum()
 }
 
 #[test]
 fn flexible_lca_solid_cells_and_surface_fatigue() {
     let d = tests::scratch_dir("stress", "lca");
-    // The default car has flexible front LCAs (built-in FE solids, Craig-Bampton reduced).
+    // The default car has flexible front LCAs (the forged tet10 arm, Craig-Bampton reduced).
     let m = d.join("car.vpgm");
     let (code, _, err) = tests::run_vpg(&["model", "build", "--default", "-o", s(&m)]);
     assert_eq!(code, 0, "{err}");
     let model = rt_core::model::Model::decode(&std::fs::read(&m).unwrap()).unwrap();
-    // Both LCAs carry their hexahedra (the mirrored right one still right way out) and a
+    // Both LCAs carry their surface triangles (closed, facing outwards on the mirrored
+    // right one too: they enclose the arm's volume, 5.036 kg of steel) and a fatigue
     // surface that leaves the interior nodes out.
     assert!(model.components.len() >= 2);
     for c in &model.components {
         let n_nodes = c.nodes_m.len() / 3;
         let mesh = &c.mesh;
+        assert!(mesh.hex8.is_empty(), "{}", c.name);
         assert!(
-            mesh.hex8.len() >= 8 * 100,
-            "{}: {} hex",
+            mesh.tri3.len() >= 3 * 1000,
+            "{}: {} triangles",
             c.name,
-            mesh.hex8.len() / 8
+            mesh.tri3.len() / 3
         );
-        for h in mesh.hex8.chunks(8) {
-            assert!(
-                corner_volume(&c.nodes_m, h) > 0.0,
-                "{}: inside-out cell {h:?}",
-                c.name
-            );
-        }
+        let v = enclosed_volume(&c.nodes_m, &mesh.tri3);
+        assert!(
+            (v * 7850.0 / 5.036 - 1.0).abs() < 1e-3,
+            "{}: the surface encloses {v} m^3",
+            c.name
+        );
         let ns = mesh.surface_nodes.len();
         assert!(
             ns > n_nodes / 2 && ns < n_nodes,
@@ -325,9 +328,10 @@ fn flexible_lca_solid_cells_and_surface_fatigue() {
     ]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
-    let n_hex = lca.mesh.hex8.len() / 8;
+    let n_tri = lca.mesh.tri3.len() / 3;
     assert_eq!(v["surface_nodes"], surface.len());
-    assert_eq!(v["cells"]["hex8"], n_hex);
+    assert_eq!(v["cells"]["hex8"], 0);
+    assert_eq!(v["cells"]["tri3"], n_tri);
     for h in v["hot_spots"].as_array().unwrap() {
         let k = h["node"].as_u64().unwrap() as usize;
         assert!(
@@ -336,21 +340,21 @@ fn flexible_lca_solid_cells_and_surface_fatigue() {
         );
     }
 
-    // The VTU: real hexahedra (type 12) with the model's connectivity, point data per node,
-    // damage only where fatigue was evaluated.
+    // The VTU: the surface triangles (type 5) with the model's connectivity, point data
+    // per node, damage only where fatigue was evaluated.
     let xml = std::fs::read_to_string(out.join("stress.vtu")).unwrap();
     let n_nodes = lca.nodes_m.len() / 3;
     assert!(xml.contains(&format!(
-        r#"NumberOfPoints="{n_nodes}" NumberOfCells="{n_hex}""#
+        r#"NumberOfPoints="{n_nodes}" NumberOfCells="{n_tri}""#
     )));
-    assert_eq!(vtu_array(&xml, "types"), vec![12.0; n_hex]);
-    let offsets: Vec<f64> = (1..=n_hex).map(|c| 8.0 * c as f64).collect();
+    assert_eq!(vtu_array(&xml, "types"), vec![5.0; n_tri]);
+    let offsets: Vec<f64> = (1..=n_tri).map(|c| 3.0 * c as f64).collect();
     assert_eq!(vtu_array(&xml, "offsets"), offsets);
     let conn: Vec<u32> = vtu_array(&xml, "connectivity")
         .iter()
         .map(|&x| x as u32)
         .collect();
-    assert_eq!(conn, lca.mesh.hex8);
+    assert_eq!(conn, lca.mesh.tri3);
     let flag = vtu_array(&xml, "surface");
     let damage = vtu_array(&xml, "damage");
     assert_eq!(flag.len(), n_nodes);

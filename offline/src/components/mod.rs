@@ -21,6 +21,12 @@
 //! than steel (the BiW's trim, powertrain and occupants; a rear axle's wheel ends) take a
 //! [`MassTarget`] or [`LumpedMass`]: the component's mass, CG and inertia then equal the
 //! config's exactly. `Superelement::fe_dof` is the full model's DOF count (6 per beam node).
+//!
+//! ## From a mesh file
+//! A part can also come from the analyst's own mesh (Abaqus `.inp`, Nastran `.bdf`):
+//! [`mesh_part`] ties each hard point to a node set by an RBE2 or RBE3 spider and reduces it
+//! the same way. The default car's LCA is such a part: a forged arm of 10-node tetrahedra
+//! meshed by Gmsh (`vehicles/meshes/lca_forged.py`), embedded in the binary.
 
 pub mod beams;
 pub mod biw;
@@ -184,6 +190,10 @@ pub enum LibraryError {
         /// The mass the component must have (kg).
         target_kg: f64,
     },
+    /// A part from a mesh file cannot be built: the message names the file or the key
+    /// (`hard_points.x`, `surface_set`) at fault.
+    #[error("{0}")]
+    Mesh(String),
     /// Any other failure (geometry, reduction), described.
     #[error("{0}")]
     Other(String),

@@ -12,7 +12,10 @@
 //! or `model = "flexible"` (a Craig-Bampton superelement from the FE component library, fitted
 //! to the hard points; the LCA, strut rod and tie rod weigh what their steel does, the body
 //! (BiW), subframe and twist-beam axle carry this file's mass properties, the difference to
-//! their FE structure (and the axle's lumped wheel ends) as distributed non-structural mass). The documented default is the embedded
+//! their FE structure (and the axle's lumped wheel ends) as distributed non-structural mass),
+//! or, with `mesh = "part.inp"` (or `.bdf`), built from the analyst's own mesh with its hard
+//! points tied to node sets by RBE2/RBE3 spiders ([`crate::components::mesh_part`]; the
+//! default car's LCA is one). The documented default is the embedded
 //! `vehicles/c_segment_sedan.toml` ([`DEFAULT_TOML`]).
 
 use rt_core::model::TireParams;

@@ -77,7 +77,7 @@ impl ComponentLibrary for BuiltinComponents {
                 request.modes,
                 part,
             )
-            .map_err(LibraryError::Other);
+            .map_err(LibraryError::Mesh);
         }
         crate::components::superelement_at_with(
             request.kind,
@@ -390,6 +390,12 @@ impl Builder<'_> {
                             }),
                             LibraryError::Other(message) => LayoutError::Component {
                                 field: format!("{field}.model"),
+                                message,
+                            },
+                            // A mesh part's error names its key itself (`hard_points.x`,
+                            // the file): under the part, not under its `model`.
+                            LibraryError::Mesh(message) => LayoutError::Component {
+                                field: field.to_string(),
                                 message,
                             },
                         })?;

@@ -516,6 +516,10 @@ pub fn mirror_superelement(se: &Superelement, name: &str) -> Superelement {
     for h in &mut out.hex8 {
         *h = [h[0], h[3], h[2], h[1], h[4], h[7], h[6], h[5]];
     }
+    // Surface triangles likewise keep facing outwards.
+    for t in &mut out.tri3 {
+        *t = [t[0], t[2], t[1]];
+    }
     for mode in &mut out.stress_shapes {
         for st in mode.iter_mut() {
             st[3] = -st[3];

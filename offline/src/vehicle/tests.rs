@@ -9,13 +9,32 @@ fn default_built() -> Built {
     build(&VehicleConfig::default_car(), &BuiltinComponents, "default").expect("default car builds")
 }
 
-/// The default car's flexible LCA as written in the embedded config.
-const FLEX_LCA: &str = "lca = { model = \"flexible\", mesh = \"coarse\", modes = 24, mass_kg";
+/// The default car's flexible LCA as written in the embedded config: the keys that make it
+/// the meshed forged arm (the rest of `[front.lca]` are its rigid mass properties).
+const FLEX_LCA: [&str; 5] = [
+    "model = \"flexible\"\n",
+    "mesh = \"meshes/lca_forged.inp\"\n",
+    "modes = 24\n",
+    "hard_points = { lca_front = { set = \"FRONT_EYE\" }, lca_rear = { set = \"REAR_EYE\" }, ball_joint = { set = \"BALL_JOINT\" } }\n",
+    "surface_set = \"SURFACE\"\n",
+];
 
 /// The default car with every part rigid (the LCAs with the config's rigid mass properties).
 fn rigid_toml() -> String {
-    assert!(DEFAULT_TOML.contains(FLEX_LCA));
-    DEFAULT_TOML.replace(FLEX_LCA, "lca = { mass_kg")
+    with_lca(DEFAULT_TOML, "")
+}
+
+/// `toml` (the default car, changed elsewhere) with the LCA's flexible keys replaced by
+/// `keys` (TOML lines in `[front.lca]`).
+fn with_lca(toml: &str, keys: &str) -> String {
+    let lca = toml.find("[front.lca]\n").expect("the LCA's table");
+    let split = lca + "[front.lca]\n".len();
+    let (head, mut tail) = (toml[..split].to_string(), toml[split..].to_string());
+    for key in FLEX_LCA {
+        assert!(tail.contains(key), "{key}");
+        tail = tail.replacen(key, "", 1);
+    }
+    head + keys + &tail
 }
 
 fn rigid_built() -> Built {
@@ -963,7 +982,10 @@ fn thesis_scale_config_parses() {
     let d = VehicleConfig::default_car();
     assert_eq!(cfg.body.mass_kg, d.body.mass_kg);
     assert_eq!(cfg.subframe.part.mass_kg, d.subframe.part.mass_kg);
-    assert_eq!(cfg.front.lca.mass_kg, d.front.lca.mass_kg);
+    // (The LCA differs: the thesis-scale car keeps the built-in hexahedral arm, meshed
+    // finely enough for Table 2.1's 318 modes, with its own mass properties; the default
+    // car's is the forged tet10 arm.)
+    assert_eq!(d.front.lca.mesh.as_deref(), Some("meshes/lca_forged.inp"));
     assert_eq!(cfg.front.spring_rate_npm, d.front.spring_rate_npm);
     let e = build(&cfg, &RigidOnly, "thesis_scale.toml")
         .unwrap_err()
@@ -1086,10 +1108,14 @@ fn flexible_body_subframe_and_twist_beam_assemble() {
 /// mode from round-off (the thesis-scale build once printed a 0.6 Hz one).
 #[test]
 fn wide_spectrum_car_keeps_its_ride_modes() {
-    let t = DEFAULT_TOML
-        .replace("max_frequency_hz = 400.0", "max_frequency_hz = 1.0e9")
-        .replace(FLEX_LCA, "lca = { model = \"flexible\", mesh = \"coarse\", modes = 60, mass_kg")
-        .replace(
+    // The built-in hexahedral arm (coarse): its spider masters are the stiff end of the
+    // spectrum this test is about, and it reduces in a fraction of the meshed arm's time.
+    let t = with_lca(
+        DEFAULT_TOML,
+        "model = \"flexible\"\nmesh = \"coarse\"\nmodes = 60\n",
+    )
+    .replace("max_frequency_hz = 400.0", "max_frequency_hz = 1.0e9")
+    .replace(
             "strut_rod = { mass_kg",
             "strut_rod = { model = \"flexible\", mesh = \"coarse\", modes = 30, mass_kg",
         )

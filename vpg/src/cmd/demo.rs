@@ -219,6 +219,16 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let model = out.join("car.vpgm");
     let config = out.join("car.toml");
     write_atomic(&config, DEMO_CAR_TOML.as_bytes())?;
+    // The meshes it names, next to it, so that the folder rebuilds on its own.
+    for (name, text) in offline::components::mesh_part::EMBEDDED_MESHES {
+        let path = out.join(name);
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                CliError::Failed(format!("{}: cannot create: {e}", dir.display()))
+            })?;
+        }
+        write_atomic(&path, text.as_bytes())?;
+    }
     vpg(
         &[
             "model",

@@ -383,7 +383,11 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         "component": comp.name,
         "nodes": points.len(),
         "surface_nodes": candidates.len(),
-        "cells": {"hex8": comp.mesh.hex8.len() / 8, "beam2": comp.mesh.beam2.len() / 2},
+        "cells": {
+            "hex8": comp.mesh.hex8.len() / 8,
+            "beam2": comp.mesh.beam2.len() / 2,
+            "tri3": comp.mesh.tri3.len() / 3,
+        },
         "modes": comp.modes,
         "samples": history.n_samples(),
         "duration_s": duration_s,
