@@ -212,17 +212,23 @@ impl Poly {
     }
 }
 
-/// The surface the camera sees: the boundary faces of the hexahedra.
+/// The surface the camera sees: the boundary faces of the hexahedra and the surface
+/// triangles (of tetrahedra, wedges and shells) the cells carry.
 fn surface_polys(cells: Cells) -> Vec<Poly> {
     let hexes: Vec<[usize; 8]> = cells
         .hex8
         .chunks_exact(8)
         .map(|c| std::array::from_fn(|i| c[i] as usize))
         .collect();
-    crate::cb::component::boundary_faces(&hexes)
+    let mut polys: Vec<Poly> = crate::cb::component::boundary_faces(&hexes)
         .into_iter()
         .map(|f| Poly { nodes: f, n: 4 })
-        .collect()
+        .collect();
+    polys.extend(cells.tri3.chunks_exact(3).map(|t| Poly {
+        nodes: [t[0] as usize, t[1] as usize, t[2] as usize, 0],
+        n: 3,
+    }));
+    polys
 }
 
 fn point_in_polygon(p: (f64, f64), poly: &[(f64, f64)]) -> bool {
@@ -633,10 +639,12 @@ pub fn draw_damage_png(
     let n = points.len();
     if !cells.hex8.len().is_multiple_of(8)
         || !cells.line2.len().is_multiple_of(2)
+        || !cells.tri3.len().is_multiple_of(3)
         || cells
             .hex8
             .iter()
             .chain(cells.line2)
+            .chain(cells.tri3)
             .any(|&a| a as usize >= n)
         || hot_spots.iter().any(|&k| k >= n)
     {
@@ -868,6 +876,7 @@ mod tests {
             let cells = Cells {
                 hex8: &hex,
                 line2: &[],
+                tri3: &[],
             };
             let v = render_component(
                 &root,
@@ -908,6 +917,7 @@ mod tests {
         let cells = Cells {
             hex8: &hex,
             line2: &line,
+            tri3: &[],
         };
         draw_damage_png(
             &p,
@@ -931,6 +941,7 @@ mod tests {
         let bad_cells = Cells {
             hex8: &[],
             line2: &bad,
+            tri3: &[],
         };
         assert!(draw_damage_png(&x, "t", &[], &pts, bad_cells, &dmg, &[]).is_err());
         assert!(!x.exists());
