@@ -79,6 +79,7 @@ fn plant_for(model: &Model, tire: TireKind, road: &RoadGrid) -> Plant {
         channels,
         substeps: 1,
         driven: Default::default(),
+        dynamic_below_hz: None,
     };
     Plant::new(model, &cfg, road).unwrap()
 }
@@ -152,6 +153,7 @@ fn exec_run(
         modes: model.n_modes() as u32,
         components: vec![],
         planned_cycles: 0,
+        residual: None,
     };
     let (logger, sink) = Logger::start(std::io::sink(), header, 1 << 20).unwrap();
     let mut bus = FollowerActuator::new(4, 50.0, DT_S);

@@ -120,6 +120,44 @@ pub struct RunReport {
     pub events: Vec<LogEvent>,
     /// Events missing from `events` (beyond [`REPORT_EVENTS`], or lost by the supervisor).
     pub events_lost: u64,
+    /// Where the cycles went, stage by stage (the plant's own step among them).
+    pub stages: StageTimes,
+    /// The plant's step alone, per cycle (1 µs bins), measured in the same cycles as
+    /// `step_us` (the whole cycle): the difference is the loop's overhead.
+    pub plant_us: Percentiles,
+}
+
+/// Total time (ns) per stage of the loop over a run, read from the monotonic clock around
+/// each stage (a clock read costs some 20–50 ns; six per cycle).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimes {
+    /// `RigBus::read`: feedback from the rig (the loopback rig's drives, actuators and
+    /// specimens step here or in `write`).
+    pub bus_read_ns: u64,
+    /// `Plant::step`: tires, elements, modes.
+    pub plant_ns: u64,
+    /// Fault poll, divergence check and the supervisor (limits, watchdogs, ramp).
+    pub supervisor_ns: u64,
+    /// `RigBus::write`: setpoints to the rig.
+    pub bus_write_ns: u64,
+    /// Log channels and modal values into the queue.
+    pub log_ns: u64,
+    /// Cycles these totals are over.
+    pub cycles: u64,
+}
+
+impl StageTimes {
+    /// Mean per cycle (µs) of each stage, in loop order, with its name.
+    pub fn mean_us(&self) -> [(&'static str, f64); 5] {
+        let c = self.cycles.max(1) as f64 * 1e3;
+        [
+            ("bus_read", self.bus_read_ns as f64 / c),
+            ("plant", self.plant_ns as f64 / c),
+            ("supervisor", self.supervisor_ns as f64 / c),
+            ("bus_write", self.bus_write_ns as f64 / c),
+            ("log", self.log_ns as f64 / c),
+        ]
+    }
 }
 
 /// Most events a [`RunReport`] lists (the log keeps every one).
@@ -288,6 +326,8 @@ fn failed_report(why: &str) -> RunReport {
         thread_name: String::new(),
         events: Vec::new(),
         events_lost: 0,
+        stages: StageTimes::default(),
+        plant_us: Percentiles::default(),
     }
 }
 
@@ -325,6 +365,8 @@ fn rt_thread(
     // Configure-time allocation of everything the loop touches.
     let mut lat = Histogram::new();
     let mut step = Histogram::new();
+    let mut plant_hist = Histogram::new();
+    let mut stages = StageTimes::default();
     let mut chan = vec![0.0; n_log_channels];
     let n_ch = bus_channels(plant);
     let mut fb = Feedback::new(n_ch);
@@ -375,8 +417,14 @@ fn rt_thread(
         if cycle >= cfg.cycles {
             stop_requested = true;
         }
+        let ta = rtos::monotonic_ns();
         bus.read(cycle, &mut fb);
+        let tb = rtos::monotonic_ns();
         plant.step(road, &fb, &mut sp);
+        let tc = rtos::monotonic_ns();
+        plant_hist.record_ns(tc - tb);
+        stages.bus_read_ns += tb - ta;
+        stages.plant_ns += tc - tb;
         let mut bus_fault = bus.poll_fault();
         if !plant.is_finite() && bus_fault.is_none() {
             bus_fault = Some(Fault {
@@ -406,13 +454,23 @@ fn rt_thread(
                 _ => ev.event(LogEvent::from_supervisor(&e)),
             }
         }
+        let td = rtos::monotonic_ns();
+        stages.supervisor_ns += td - tc;
         bus.write(cycle, &sp);
+        let te = rtos::monotonic_ns();
+        stages.bus_write_ns += te - td;
         fill_channels(plant, &sp, &fb, &mut chan);
         sink.channels(cycle, &chan);
         if cfg.log_modes {
-            sink.modal(cycle, plant.q());
+            if plant.has_residual() {
+                sink.modal_with_forces(cycle, plant.q(), plant.row_forces());
+            } else {
+                sink.modal(cycle, plant.q());
+            }
         }
         let t1 = rtos::monotonic_ns();
+        stages.log_ns += t1 - te;
+        stages.cycles += 1;
         last_step_ns = t1 - t0;
         step.record_ns(last_step_ns);
         lat.record_ns(latency_ns);
@@ -488,6 +546,8 @@ fn rt_thread(
         thread_name,
         events_lost: ev.not_kept + lost,
         events: ev.kept,
+        stages,
+        plant_us: plant_hist.percentiles(),
     }
 }
 
@@ -558,6 +618,7 @@ mod tests {
             channels,
             substeps: 1,
             driven: Default::default(),
+            dynamic_below_hz: None,
         };
         let mut plant = Plant::new(&model, &cfg, &road).unwrap();
         let names = channel_names(&model, 4);
@@ -574,6 +635,7 @@ mod tests {
             modes: model.n_modes() as u32,
             components: alloc::vec![],
             planned_cycles: 0,
+            residual: None,
         };
         let (logger, sink) = Logger::start(alloc::vec::Vec::new(), header, 1 << 16).unwrap();
         let mut bus = FollowerActuator::new(4, 50.0, DT_S);
@@ -687,6 +749,7 @@ mod tests {
             channels,
             substeps: 1,
             driven: Default::default(),
+            dynamic_below_hz: None,
         };
         let mut plant = Plant::new(&model, &cfg, &road).unwrap();
         let names = channel_names(&model, 4);
@@ -703,6 +766,7 @@ mod tests {
             modes: 0,
             components: alloc::vec![],
             planned_cycles: 0,
+            residual: None,
         };
         let (logger, sink) = Logger::start(alloc::vec::Vec::new(), header, 1 << 16).unwrap();
         let lim = ChannelLimits {

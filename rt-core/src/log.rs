@@ -35,8 +35,10 @@ pub const MAGIC: [u8; 8] = *b"VPGLOG\0\0";
 /// component name, mode count and data checksum). Version 3: clock anchors
 /// ([`Record::Clock`]) in realtime runs. Version 4: the header says how many cycles the run
 /// was set to ([`LogHeader::planned_cycles`]), so a reader of a torn log can say how many
-/// it lost. Version 3 logs are still read (their plan is unknown, 0).
-pub const FORMAT_VERSION: u32 = 4;
+/// it lost. Version 5: [`LogHeader::residual`], the layout of a run whose plant integrates
+/// only the modes below its cutoff (dynamic coordinates, then the row forces). Version 3
+/// and 4 logs are still read (their plan is unknown, 0; every mode logged).
+pub const FORMAT_VERSION: u32 = 5;
 /// The oldest format version this build reads.
 pub const OLDEST_READ_VERSION: u32 = 3;
 /// Channel values per message.
@@ -135,6 +137,15 @@ pub enum ModelMismatch {
     },
     #[error("the log holds {log} system modal coordinates per cycle, the model has {model} modes")]
     Modes { log: u32, model: u32 },
+    #[error(
+        "the log's residual layout ({dynamic} integrated modes, {rows} rows, {values} values per cycle) does not fit the model's {model} modes and attachments"
+    )]
+    Residual {
+        dynamic: u32,
+        rows: u32,
+        values: u32,
+        model: u32,
+    },
 }
 
 /// Codes of [`Record::Event`]s: below 0x100 a fault ([`fault_code`], in [`FaultKind`] order);
@@ -269,6 +280,81 @@ pub struct LogHeader {
     /// Cycles the run was set to (its duration, without the ramp-down after it); 0 when
     /// unknown (a version 3 log, or a writer without a plan).
     pub planned_cycles: u64,
+    /// `None`: every system mode is logged, `modes` values per cycle. `Some`: the plant
+    /// integrated only some modes; each cycle then logs their coordinates and the forces its
+    /// rows held ([`crate::plant::Plant::row_forces`]), `modes = dynamic + rows` values.
+    pub residual: Option<ResidualLayout>,
+}
+
+/// What a cycle's modal values are when the plant represents the high modes by residual
+/// flexibility: `q` of the modes `dynamic` (model indices, ascending), then one force (N)
+/// per row, each row the mode shape of an (attachment index, direction).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ResidualLayout {
+    pub dynamic_below_hz: f64,
+    pub dynamic: Vec<u32>,
+    pub rows: Vec<(u32, crate::model::Direction)>,
+}
+
+impl ResidualLayout {
+    /// The layout a plant logs, `None` when it integrates every mode.
+    pub fn of_plant(plant: &crate::plant::Plant) -> Option<Self> {
+        plant.has_residual().then(|| Self {
+            dynamic_below_hz: plant.dynamic_below_hz(),
+            dynamic: plant.dynamic_modes().iter().map(|&j| j as u32).collect(),
+            rows: plant
+                .row_keys()
+                .iter()
+                .map(|&(a, d)| (a as u32, d))
+                .collect(),
+        })
+    }
+    /// Modal values per cycle.
+    pub fn values(&self) -> usize {
+        self.dynamic.len() + self.rows.len()
+    }
+}
+
+/// The version 4 header: [`LogHeader`] without `residual`.
+#[derive(Deserialize)]
+struct LogHeaderV4 {
+    model: String,
+    model_crc32: u32,
+    model_format_version: u32,
+    tire: String,
+    clock: String,
+    seed: u64,
+    dt_s: f64,
+    speed_mps: f64,
+    channels: Vec<String>,
+    modes: u32,
+    components: Vec<ComponentIdentity>,
+    planned_cycles: u64,
+}
+
+#[derive(Deserialize)]
+enum RecordV4 {
+    Header(LogHeaderV4),
+}
+
+impl From<LogHeaderV4> for LogHeader {
+    fn from(h: LogHeaderV4) -> Self {
+        LogHeader {
+            model: h.model,
+            model_crc32: h.model_crc32,
+            model_format_version: h.model_format_version,
+            tire: h.tire,
+            clock: h.clock,
+            seed: h.seed,
+            dt_s: h.dt_s,
+            speed_mps: h.speed_mps,
+            channels: h.channels,
+            modes: h.modes,
+            components: h.components,
+            planned_cycles: h.planned_cycles,
+            residual: None,
+        }
+    }
 }
 
 /// The version 3 header: [`LogHeader`] without `planned_cycles` (postcard is not
@@ -309,6 +395,7 @@ impl From<LogHeaderV3> for LogHeader {
             modes: h.modes,
             components: h.components,
             planned_cycles: 0,
+            residual: None,
         }
     }
 }
@@ -339,11 +426,37 @@ impl LogHeader {
                 model: crate::model::FORMAT_VERSION,
             });
         }
-        if self.modes != 0 && self.modes as usize != model.n_modes() {
-            return Err(ModelMismatch::Modes {
-                log: self.modes,
-                model: model.n_modes() as u32,
-            });
+        match &self.residual {
+            None if self.modes != 0 && self.modes as usize != model.n_modes() => {
+                return Err(ModelMismatch::Modes {
+                    log: self.modes,
+                    model: model.n_modes() as u32,
+                });
+            }
+            None => {}
+            Some(r) => {
+                let n = model.n_modes() as u32;
+                let ascending = r.dynamic.windows(2).all(|w| w[0] < w[1]);
+                let bad_row = r.rows.iter().find(|&&(a, d)| {
+                    model
+                        .attachments
+                        .get(a as usize)
+                        .and_then(|att| att.row(d, model.n_modes()))
+                        .is_none()
+                });
+                if r.dynamic.last().is_some_and(|&j| j >= n)
+                    || !ascending
+                    || self.modes as usize != r.dynamic.len() + r.rows.len()
+                    || bad_row.is_some()
+                {
+                    return Err(ModelMismatch::Residual {
+                        dynamic: r.dynamic.len() as u32,
+                        rows: r.rows.len() as u32,
+                        values: self.modes,
+                        model: n,
+                    });
+                }
+            }
         }
         if let Some(name) = component {
             let Some(l) = self.components.iter().find(|c| c.name == name) else {
@@ -530,6 +643,8 @@ pub fn parse(bytes: &[u8]) -> Result<ParsedLog, LogError> {
     while off < bytes.len() {
         let frame = if off == 12 && version == 3 {
             frame_at_with(bytes, off, decode_v3_header)
+        } else if off == 12 && version == 4 {
+            frame_at_with(bytes, off, decode_v4_header)
         } else {
             frame_at_with(bytes, off, decode_record)
         };
@@ -581,6 +696,10 @@ pub fn parse(bytes: &[u8]) -> Result<ParsedLog, LogError> {
 
 fn decode_record(payload: &[u8]) -> postcard::Result<Record> {
     postcard::from_bytes(payload)
+}
+
+fn decode_v4_header(payload: &[u8]) -> postcard::Result<Record> {
+    postcard::from_bytes::<RecordV4>(payload).map(|RecordV4::Header(h)| Record::Header(h.into()))
 }
 
 fn decode_v3_header(payload: &[u8]) -> postcard::Result<Record> {
@@ -799,6 +918,65 @@ impl ParsedLog {
         out
     }
 
+    /// The coordinates of every system mode of `model` per completely logged cycle: as
+    /// logged for a log of every mode; for a residual layout the integrated coordinates as
+    /// logged and, for every other mode, its quasi-static coordinate `q_r = φ_rᵀF / ω_r²`
+    /// from the row forces `F` of the cycle (the static response the plant added at its
+    /// rows, so stress recovery sees the high modes too). The caller has checked the model
+    /// ([`LogHeader::check_model`]).
+    pub fn system_modal_rows(&self, model: &Model) -> ModalRows {
+        let raw = self.modal_rows();
+        let Some(r) = &self.header.residual else {
+            return raw;
+        };
+        let n = model.n_modes();
+        let nd = r.dynamic.len();
+        let mut is_dyn = alloc::vec![false; n];
+        for &j in &r.dynamic {
+            if let Some(x) = is_dyn.get_mut(j as usize) {
+                *x = true;
+            }
+        }
+        // Per high mode its shape at the rows divided by ω², as (mode, row, φ/ω²).
+        let mut terms: Vec<(usize, usize, f64)> = Vec::new();
+        for (k, &(a, d)) in r.rows.iter().enumerate() {
+            let Some(row) = model
+                .attachments
+                .get(a as usize)
+                .and_then(|att| att.row(d, n))
+            else {
+                continue;
+            };
+            for j in (0..n).filter(|&j| !is_dyn[j]) {
+                let w = 2.0 * core::f64::consts::PI * model.modes[j].frequency_hz;
+                if row[j] != 0.0 && w > 0.0 {
+                    terms.push((j, k, row[j] / (w * w)));
+                }
+            }
+        }
+        let mut out = ModalRows {
+            n_modes: n,
+            cycles: Vec::with_capacity(raw.len()),
+            q: Vec::with_capacity(raw.len() * n),
+        };
+        let mut qf = alloc::vec![0.0f64; n];
+        for (cycle, v) in raw.iter() {
+            qf.fill(0.0);
+            for (&j, &x) in r.dynamic.iter().zip(&v[..nd.min(v.len())]) {
+                qf[j as usize] = x as f64;
+            }
+            let f = &v[nd.min(v.len())..];
+            for &(j, k, c) in &terms {
+                if let Some(&fk) = f.get(k) {
+                    qf[j] += c * fk as f64;
+                }
+            }
+            out.q.extend(qf.iter().map(|&x| x as f32));
+            out.cycles.push(cycle);
+        }
+        out
+    }
+
     /// Complete cycles as rows: `(cycle, channel values)`; cycles with a dropped chunk
     /// are left out. A row is made only for a cycle whose chunks hold every channel.
     pub fn rows(&self) -> Vec<(u64, Vec<f64>)> {
@@ -941,6 +1119,28 @@ mod sink {
                     n: chunk.len() as u8,
                     vals: a,
                 });
+            }
+        }
+        /// The modal values of a cycle in the residual layout ([`ResidualLayout`]): the
+        /// integrated coordinates `q`, then the row forces `f`, chunked as one vector.
+        #[inline]
+        pub fn modal_with_forces(&self, cycle: u64, q: &[f64], f: &[f64]) {
+            let total = q.len() + f.len();
+            let mut src = q.iter().chain(f);
+            let mut offset = 0;
+            while offset < total {
+                let n = MODAL_CHUNK.min(total - offset);
+                let mut a = [0.0f32; MODAL_CHUNK];
+                for d in a[..n].iter_mut() {
+                    *d = src.next().copied().unwrap_or(0.0) as f32;
+                }
+                self.push(LogMsg::Modal {
+                    cycle,
+                    offset: offset as u32,
+                    n: n as u8,
+                    vals: a,
+                });
+                offset += n;
             }
         }
         /// Modal coordinates of a cycle, chunked, as f32.
@@ -1094,6 +1294,7 @@ mod tests {
             modes: 3,
             components: vec![],
             planned_cycles: 0,
+            residual: None,
         }
     }
 

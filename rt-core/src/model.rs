@@ -26,7 +26,8 @@ use crate::contact::envelope::CamParams;
 /// First bytes of every model file.
 pub const MAGIC: [u8; 8] = *b"VPGMODEL";
 /// Version of the payload layout; bump on any change of the structs below.
-pub const FORMAT_VERSION: u32 = 3;
+/// Version 4: [`Model::dynamic_below_hz`] (the residual-flexibility cutoff).
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER_LEN: usize = 8 + 4 + 8 + 4;
 
 /// Direction of a mode-shape row at an attachment (vehicle frame: x forward, y left, z up).
@@ -365,6 +366,11 @@ pub struct Model {
     pub stops: Vec<Stop>,
     pub rig_points: Vec<RigPoint>,
     pub components: Vec<Component>,
+    /// Modes at or above this frequency (Hz) are not integrated in the loop: the plant adds
+    /// their static response at its attachment rows (residual flexibility, see
+    /// [`crate::plant`]) and `vpg stress` their quasi-static coordinates from the logged
+    /// row forces. `f64::INFINITY`: every mode integrated (the exact reference).
+    pub dynamic_below_hz: f64,
 }
 
 /// Why a model file or model is refused.
@@ -515,6 +521,15 @@ impl Model {
                     format!("0 ≤ ζ < 1 expected, got {}", m.damping_ratio),
                 );
             }
+        }
+        if !(self.dynamic_below_hz > 0.0) {
+            return inv(
+                "dynamic_below_hz".into(),
+                format!(
+                    "> 0 Hz expected (inf: every mode integrated), got {}",
+                    self.dynamic_below_hz
+                ),
+            );
         }
         let v = &self.vehicle;
         for (name, x) in [
@@ -944,6 +959,7 @@ mod tests {
                     surface_nodes: vec![0, 1],
                 },
             }],
+            dynamic_below_hz: f64::INFINITY,
         }
     }
 

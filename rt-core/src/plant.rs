@@ -71,6 +71,10 @@ use crate::tire::{RimMotion, Tire, TireKind, TireOutput, TreadRoad};
 
 /// The fixed loop period (s): one cycle, [`PlantConfig::substeps`] plant steps.
 pub const DT_S: f64 = 1e-3;
+/// The default residual-flexibility cutoff (Hz): half the loop rate. A mode above the
+/// loop's Nyquist rate cannot respond dynamically to forces sampled at 1 kHz; integrated, it
+/// gives its static deflection plus aliased ringing.
+pub const DEFAULT_DYNAMIC_BELOW_HZ: f64 = 0.5 / DT_S;
 /// Most plant sub-steps per cycle.
 pub const MAX_SUBSTEPS: usize = 16;
 /// Bandwidth of the speed hold's return to the prescribed position (rad/s); it only acts
@@ -186,6 +190,10 @@ pub struct PlantConfig {
     pub substeps: usize,
     /// Wheels that carry the speed hold's traction force.
     pub driven: DrivenAxle,
+    /// The residual-flexibility cutoff (Hz): modes at or above it are represented by their
+    /// static response (module docs). `None`: the model's [`Model::dynamic_below_hz`];
+    /// `Some(f64::INFINITY)`: every mode integrated (the exact reference).
+    pub dynamic_below_hz: Option<f64>,
 }
 
 impl PlantConfig {
@@ -199,6 +207,7 @@ impl PlantConfig {
             channels: heapless::Vec::new(),
             substeps: 1,
             driven: DrivenAxle::Front,
+            dynamic_below_hz: None,
         }
     }
 }
@@ -211,6 +220,9 @@ struct Driver {
     rigid: Vec<(usize, f64)>,
     /// Generalized force of a unit traction force: the mean of the driven hubs' x rows.
     gd: Vec<f64>,
+    /// Those rows (each carries `force_n / len` at the attachments, for the residual
+    /// flexibility).
+    rows: Vec<usize>,
     beta1: f64,
     beta2: f64,
     force_n: f64,
@@ -315,6 +327,8 @@ pub struct Plant {
     /// Indices of rows with a nonzero entry (an all-zero row, e.g. a direction a reduced
     /// model does not excite, costs nothing per step).
     live_rows: Vec<usize>,
+    /// The other rows.
+    dead_rows: Vec<usize>,
     y: Vec<f64>,
     yd: Vec<f64>,
     row_f: Vec<f64>,
@@ -335,6 +349,19 @@ pub struct Plant {
     driver: Option<Driver>,
     /// Mean traction force of the last cycle (N, forward).
     traction_n: f64,
+    /// Model indices of the integrated modes, ascending; `q[k]` is mode `dynamic[k]`.
+    dynamic: Vec<usize>,
+    /// The cutoff in use (Hz; infinite: every mode integrated).
+    dynamic_below_hz: f64,
+    /// Residual flexibility of the modes not integrated, `n_rows × n_rows` row-major
+    /// (`G = Σ_high φ φᵀ / ω²` on the plant's rows); empty when every mode is integrated.
+    g_res: Vec<f64>,
+    /// One (attachment, direction) per row, naming its mode-shape row for the log.
+    row_keys: Vec<(usize, Direction)>,
+    /// Every force the last step held at the rows (elements, dampers, traction; deviations
+    /// from the static preloads), and the static deflection `G·F` it leaves at them.
+    res_f: Vec<f64>,
+    y_res: Vec<f64>,
 }
 
 impl Plant {
@@ -349,6 +376,25 @@ impl Plant {
             )));
         }
         let h_s = DT_S / cfg.substeps as f64;
+        let cutoff_hz = cfg.dynamic_below_hz.unwrap_or(model.dynamic_below_hz);
+        if !(cutoff_hz > 0.0) {
+            return Err(PlantError::Config(alloc::format!(
+                "dynamic_below_hz {cutoff_hz}: > 0 Hz expected (inf: every mode integrated)"
+            )));
+        }
+        // Rigid modes (0 Hz) are always below a positive cutoff: the residual set is
+        // elastic, so its flexibility Σ φφᵀ/ω² exists also for a free-floating car.
+        let dynamic: Vec<usize> = (0..model.n_modes())
+            .filter(|&j| model.modes[j].frequency_hz < cutoff_hz)
+            .collect();
+        if dynamic.is_empty() {
+            return Err(PlantError::Config(alloc::format!(
+                "dynamic_below_hz {cutoff_hz}: no mode of the model lies below it (lowest {} Hz)",
+                model.modes[0].frequency_hz
+            )));
+        }
+        // Rows are laid out over every mode first (rows are shared only if equal on all of
+        // them), then split into the integrated columns and the residual flexibility.
         let n = model.n_modes();
         if model.wheels.len() > MAX_WHEELS {
             return Err(PlantError::Config(alloc::format!(
@@ -454,11 +500,44 @@ impl Plant {
             }
         }
         let n_rows = rows.len() / n.max(1);
+        let mut row_keys = vec![(0, Direction::X); n_rows];
+        for (k, &i) in keys.iter().zip(&idx_of) {
+            row_keys[i] = *k;
+        }
+        let rows_full = rows;
+        let omega2 = |j: usize| (2.0 * core::f64::consts::PI * model.modes[j].frequency_hz).powi(2);
+        let mut g_res = Vec::new();
+        if dynamic.len() < n {
+            g_res = vec![0.0; n_rows * n_rows];
+            let mut is_dyn = vec![false; n];
+            for &j in &dynamic {
+                is_dyn[j] = true;
+            }
+            for j in (0..n).filter(|&j| !is_dyn[j]) {
+                let inv_w2 = 1.0 / omega2(j);
+                for r in 0..n_rows {
+                    let a = rows_full[r * n + j] * inv_w2;
+                    if a != 0.0 {
+                        for c in 0..n_rows {
+                            g_res[r * n_rows + c] += a * rows_full[c * n + j];
+                        }
+                    }
+                }
+            }
+        }
+        // The integrated columns, each row contiguous in mode order (the loop streams them).
+        let n = dynamic.len();
+        let mut rows = Vec::with_capacity(n_rows * n);
+        for r in 0..n_rows {
+            rows.extend(dynamic.iter().map(|&j| rows_full[r * model.n_modes() + j]));
+        }
         let live_rows: Vec<usize> = (0..n_rows)
             .filter(|&r| rows[r * n..(r + 1) * n].iter().any(|x| *x != 0.0))
             .collect();
+        let dead_rows: Vec<usize> = (0..n_rows).filter(|r| !live_rows.contains(r)).collect();
         let stepper = ModalStepper::new(
-            model.modes.iter().map(|m| {
+            dynamic.iter().map(|&j| {
+                let m = &model.modes[j];
                 (
                     2.0 * core::f64::consts::PI * m.frequency_hz,
                     m.damping_ratio,
@@ -477,7 +556,7 @@ impl Plant {
             d.compliance = stepper.mean_rate_compliance(&g);
             d.g = g;
         }
-        let driver = Self::driver(model, &wheels, &rows, n, &stepper);
+        let driver = Self::driver(model, &dynamic, &wheels, &rows, n, &stepper);
         let mut p = Self {
             n,
             stepper,
@@ -487,6 +566,7 @@ impl Plant {
             n_rows,
             rows,
             live_rows,
+            dead_rows,
             y: vec![0.0; n_rows],
             yd: vec![0.0; n_rows],
             row_f: vec![0.0; n_rows],
@@ -505,8 +585,15 @@ impl Plant {
             h_s,
             driver,
             traction_n: 0.0,
+            dynamic,
+            dynamic_below_hz: cutoff_hz,
+            g_res,
+            row_keys,
+            res_f: vec![0.0; n_rows],
+            y_res: vec![0.0; n_rows],
         };
-        p.solve_static_equilibrium(model, road);
+        p.check_residual_coupling(model)?;
+        p.solve_static_equilibrium(model, &rows_full, road);
         if let Some(d) = p.driver.as_mut() {
             d.c_ref = d.rigid.iter().map(|&(j, g)| g * p.q[j]).sum();
         }
@@ -517,6 +604,7 @@ impl Plant {
     /// longitudinal translation (a model held in x, or one without x rows).
     fn driver(
         model: &Model,
+        dynamic: &[usize],
         wheels: &[WheelEl],
         rows: &[f64],
         n: usize,
@@ -532,13 +620,15 @@ impl Plant {
                 *g += rows[w.row_x * n + j] / driven.len() as f64;
             }
         }
+        // Rigid modes as plant indices (`k`) and as model indices (`dynamic[k]`).
         let rigid_modes: Vec<usize> = (0..n)
-            .filter(|&j| {
-                let w = 2.0 * core::f64::consts::PI * model.modes[j].frequency_hz;
+            .filter(|&k| {
+                let w = 2.0 * core::f64::consts::PI * model.modes[dynamic[k]].frequency_hz;
                 w * w < 1e-6
             })
             .collect();
-        let alpha = unit_translation_x(model, &rigid_modes)?;
+        let rigid_model: Vec<usize> = rigid_modes.iter().map(|&k| dynamic[k]).collect();
+        let alpha = unit_translation_x(model, &rigid_model)?;
         let mass_kg: f64 = alpha.iter().map(|a| a * a).sum();
         let scale = alpha.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         let rigid: Vec<(usize, f64)> = rigid_modes
@@ -559,6 +649,7 @@ impl Plant {
         Some(Driver {
             rigid,
             gd,
+            rows: driven.iter().map(|w| w.row_x).collect(),
             beta1,
             beta2,
             force_n: 0.0,
@@ -570,7 +661,10 @@ impl Plant {
     /// tire force deviations `u` and rigid-body coordinates satisfy
     /// `y_w = h_w − u_w/k_w` with `y = Σ_flex R R^T u / ω² + R_rig q_rig` and no net force
     /// on the rigid modes. A flat road at z = 0 gives exactly q = 0.
-    fn solve_static_equilibrium(&mut self, model: &Model, road: &RoadGrid) {
+    ///
+    /// `rows_full` are the plant's rows over every mode of the model: the modes not
+    /// integrated take their share as the residual deflection `G·u` of the tire forces.
+    fn solve_static_equilibrium(&mut self, model: &Model, rows_full: &[f64], road: &RoadGrid) {
         let nw = self.wheels.len();
         let heights: Vec<f64> = self
             .wheels
@@ -581,7 +675,7 @@ impl Plant {
             self.settle_tires(road);
             return;
         }
-        let n = self.n;
+        let n = model.n_modes();
         let omega2: Vec<f64> = model
             .modes
             .iter()
@@ -596,16 +690,16 @@ impl Plant {
                     && self
                         .wheels
                         .iter()
-                        .any(|w| self.rows[w.row_z * n + j].abs() > 1e-12)
+                        .any(|w| rows_full[w.row_z * n + j].abs() > 1e-12)
             })
             .collect();
         let m = nw + rigid.len();
         let mut a = vec![0.0; m * m];
         let mut b = vec![0.0; m];
         for wi in 0..nw {
-            let rw = &self.rows[self.wheels[wi].row_z * n..][..n];
+            let rw = &rows_full[self.wheels[wi].row_z * n..][..n];
             for vi in 0..nw {
-                let rv = &self.rows[self.wheels[vi].row_z * n..][..n];
+                let rv = &rows_full[self.wheels[vi].row_z * n..][..n];
                 let mut s = 0.0;
                 for j in 0..n {
                     if omega2[j] >= 1e-6 {
@@ -622,17 +716,27 @@ impl Plant {
             b[wi] = heights[wi];
         }
         let x = solve_dense(&mut a, &mut b, m);
-        for j in 0..n {
-            let mut s = 0.0;
+        // Integrated modes take their static coordinates; the others are the residual
+        // deflection of the tire force deviations `u`, held as the first step's forces.
+        let mut q = vec![0.0; n];
+        for (j, qj) in q.iter_mut().enumerate() {
             if omega2[j] >= 1e-6 {
                 for wi in 0..nw {
-                    s += self.rows[self.wheels[wi].row_z * n + j] * x[wi] / omega2[j];
+                    *qj += rows_full[self.wheels[wi].row_z * n + j] * x[wi] / omega2[j];
                 }
             }
-            self.q[j] = s;
         }
         for (r, &j) in rigid.iter().enumerate() {
-            self.q[j] = x[nw + r];
+            q[j] = x[nw + r];
+        }
+        for (k, &j) in self.dynamic.iter().enumerate() {
+            self.q[k] = q[j];
+        }
+        if !self.g_res.is_empty() {
+            for wi in 0..nw {
+                self.res_f[self.wheels[wi].row_z] += x[wi];
+            }
+            self.update_residual();
         }
         self.settle_tires(road);
     }
@@ -650,20 +754,87 @@ impl Plant {
         tr.height_m(self.s_m + self.speed_mps * t_rel + w.x_m)
     }
 
-    /// Row displacements at `q + dt_pred·q̇` and row velocities at `q̇`.
+    /// Row displacements at `q + dt_pred·q̇` plus the residual deflection of the last
+    /// step's forces, and row velocities at `q̇` (the residual response is static).
     #[inline]
     fn update_rows(&mut self, dt_pred: f64) {
         let n = self.n;
+        let q = &self.q[..n];
+        let qd = &self.qd[..n];
         for &r in &self.live_rows {
             let row = &self.rows[r * n..(r + 1) * n];
             let (mut s, mut sd) = (0.0, 0.0);
             for j in 0..n {
-                s += row[j] * self.q[j];
-                sd += row[j] * self.qd[j];
+                s += row[j] * q[j];
+                sd += row[j] * qd[j];
             }
-            self.y[r] = s + dt_pred * sd;
+            self.y[r] = s + dt_pred * sd + self.y_res[r];
             self.yd[r] = sd;
         }
+        // Rows without integrated content (all zero on the kept modes) move by the
+        // residual alone.
+        for &r in &self.dead_rows {
+            self.y[r] = self.y_res[r];
+        }
+    }
+
+    /// The static deflection `G·F` of the forces held over the last step at the rows.
+    #[inline]
+    fn update_residual(&mut self) {
+        let m = self.n_rows;
+        for (r, yr) in self.y_res.iter_mut().enumerate() {
+            let g = &self.g_res[r * m..(r + 1) * m];
+            let mut s = 0.0;
+            for c in 0..m {
+                s += g[c] * self.res_f[c];
+            }
+            *yr = s;
+        }
+    }
+
+    /// Configure time: the residual deflection is that of the last step's forces (the
+    /// forces of this step follow from it), a fixed-point lag that converges per step by the
+    /// factor `k·g`, the element's stiffness times the residual flexibility it sees. A
+    /// cutoff that leaves `k·g ≥ 0.5` at a tire or a stop would make that lag the
+    /// dynamics: it is refused, naming the element (integrate more modes).
+    fn check_residual_coupling(&self, model: &Model) -> Result<(), PlantError> {
+        if self.g_res.is_empty() {
+            return Ok(());
+        }
+        let m = self.n_rows;
+        for (w, mw) in self.wheels.iter().zip(&model.wheels) {
+            let g = self.g_res[w.row_z * m + w.row_z];
+            let kg = mw.tire.vertical_stiffness_npm * g;
+            if !(kg < 0.5) {
+                return Err(PlantError::Config(alloc::format!(
+                    "dynamic_below_hz {}: wheel {}: tire stiffness × residual flexibility = {kg:.3} ≥ 0.5; raise the cutoff",
+                    self.dynamic_below_hz,
+                    mw.name
+                )));
+            }
+        }
+        for (st, ms) in self.stops.iter().zip(&model.stops) {
+            let mut g = 0.0;
+            for a in 0..3 {
+                for b in 0..3 {
+                    let (ra, rb) = (st.geo.rows_a[a], st.geo.rows_b[a]);
+                    let (ca, cb) = (st.geo.rows_a[b], st.geo.rows_b[b]);
+                    let gab = self.g_res[ra * m + ca] - self.g_res[ra * m + cb]
+                        - self.g_res[rb * m + ca]
+                        + self.g_res[rb * m + cb];
+                    g += st.geo.axis[a] * st.geo.axis[b] * gab;
+                }
+            }
+            let kg = st.k1 * g;
+            if !(kg < 0.5) {
+                return Err(PlantError::Config(alloc::format!(
+                    "dynamic_below_hz {}: stop {}: stiffness × residual flexibility = {kg:.3} ≥ 0.5; raise the cutoff",
+                    self.dynamic_below_hz,
+                    ms.name
+                )));
+            }
+        }
+        Ok(())
     }
 
     #[inline]
@@ -805,6 +976,16 @@ impl Plant {
                 *fj += d.force_n * gj;
             }
         }
+        let residual = !self.g_res.is_empty();
+        if residual {
+            self.res_f.copy_from_slice(&self.row_f);
+            if let Some(d) = self.driver.as_ref() {
+                let share = d.force_n / d.rows.len() as f64;
+                for &r in &d.rows {
+                    self.res_f[r] += share;
+                }
+            }
+        }
         // Dampers, after every other force is known: the table force at the mean stroke rate
         // it leaves over the step (see the module docs), or the specimen's measured force in
         // the loop. One pass in order: a damper sees the forces of those before it.
@@ -834,14 +1015,43 @@ impl Plant {
             for (fj, gj) in self.f.iter_mut().zip(&d.g) {
                 *fj -= force * gj;
             }
+            if residual {
+                d.geo.apply(-force, &mut self.res_f);
+            }
         }
         self.stepper.step(&mut self.q, &mut self.qd, &self.f);
+        if residual {
+            self.update_residual();
+        }
         self.s_m += self.speed_mps * h;
         self.t_s += h;
     }
 
+    /// Number of integrated modes (the length of [`Plant::q`]).
     pub fn n_modes(&self) -> usize {
         self.n
+    }
+    /// Model indices of the integrated modes, ascending (`q()[k]` is mode `dynamic_modes()[k]`).
+    pub fn dynamic_modes(&self) -> &[usize] {
+        &self.dynamic
+    }
+    /// The residual-flexibility cutoff in use (Hz; infinite: every mode integrated).
+    pub fn dynamic_below_hz(&self) -> f64 {
+        self.dynamic_below_hz
+    }
+    /// Whether modes are represented by residual flexibility (some are not integrated).
+    pub fn has_residual(&self) -> bool {
+        !self.g_res.is_empty()
+    }
+    /// The plant's rows, each named by one (attachment, direction) whose mode-shape row it is.
+    pub fn row_keys(&self) -> &[(usize, Direction)] {
+        &self.row_keys
+    }
+    /// The forces the last step held at the rows (N; deviations from the static preloads),
+    /// zeros when every mode is integrated: with the model's mode shapes at these rows they
+    /// give the quasi-static coordinates of the modes not integrated, `q_r = φ_rᵀF / ω_r²`.
+    pub fn row_forces(&self) -> &[f64] {
+        &self.res_f
     }
     /// Attachment rows laid out for the elements, and how many of them are nonzero
     /// (the per-step cost is about `2 · live · n_modes` multiply-adds).
@@ -926,13 +1136,15 @@ impl Plant {
     }
     /// Component modal coordinates `η = map · q` (for logs or checks; `out` has the
     /// component's mode count).
+    /// The map is over every system mode; the modes not integrated contribute nothing here
+    /// (their quasi-static part follows offline from [`Plant::row_forces`]).
     pub fn component_coordinates(&self, map: &[f64], out: &mut [f64]) {
-        let n = self.n;
+        let n_sys = map.len() / out.len().max(1);
         for (k, o) in out.iter_mut().enumerate() {
-            let row = &map[k * n..(k + 1) * n];
+            let row = &map[k * n_sys..(k + 1) * n_sys];
             let mut s = 0.0;
-            for j in 0..n {
-                s += row[j] * self.q[j];
+            for (j, &m) in self.dynamic.iter().enumerate() {
+                s += row[m] * self.q[j];
             }
             *o = s;
         }
@@ -1187,6 +1399,7 @@ mod tests {
             stops: vec![],
             rig_points: vec![],
             components: vec![],
+            dynamic_below_hz: f64::INFINITY,
         };
         let alpha = unit_translation_x(&model, &[0, 1, 2]).unwrap();
         let mass: f64 = alpha.iter().map(|x| x * x).sum();
@@ -1361,6 +1574,7 @@ mod tests {
             stops: vec![],
             rig_points: vec![],
             components: vec![],
+            dynamic_below_hz: f64::INFINITY,
         }
     }
 

@@ -395,6 +395,7 @@ pub fn full_car(
         stops,
         rig_points,
         components,
+        dynamic_below_hz: f64::INFINITY,
     }
 }
 
@@ -434,6 +435,7 @@ pub fn mass_on_tire(mass_kg: f64, tire: &TireParams, gravity_mps2: f64) -> Model
         stops: vec![],
         rig_points: vec![],
         components: vec![],
+        dynamic_below_hz: f64::INFINITY,
     }
 }
 

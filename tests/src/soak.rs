@@ -274,6 +274,7 @@ pub fn run(cfg: &SoakConfig, hooks: LoopHooks, loop_allocs: fn() -> u64) -> Soak
         channels: channels.clone(),
         substeps: 1,
         driven: Default::default(),
+        dynamic_below_hz: None,
     };
     let mut plant = Plant::new(&model, &pcfg, &road).expect("plant");
     let q = Arc::new(ArrayQueue::new(1 << 16));
@@ -304,6 +305,7 @@ pub fn run(cfg: &SoakConfig, hooks: LoopHooks, loop_allocs: fn() -> u64) -> Soak
         modes: model.n_modes() as u32,
         components: ComponentIdentity::of_model(&model),
         planned_cycles: 0,
+        residual: None,
     };
     let (logger, sink) = Logger::start(std::io::sink(), header, 1 << 16).expect("logger");
     let ops = ArrayQueue::<OperatorCommand>::new(8);

@@ -368,6 +368,7 @@ fn seeds_model_and_log(put: Put) {
             },
         ],
         planned_cycles: 3,
+        residual: None,
     };
     let mut b = log::file_header().to_vec();
     log::encode_frame(&Record::Header(header), &mut b);

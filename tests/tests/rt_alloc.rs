@@ -75,8 +75,6 @@ fn run(model: &Model, tire: TireKind, cycles: u64, sup: &mut dyn Supervisor) -> 
     run_sub(model, tire, 1, cycles, sup).0
 }
 
-/// Allocations of the loop over `cycles` cycles of `substeps` plant steps each, and whether
-/// the plant's speed hold was acting.
 fn run_sub(
     model: &Model,
     tire: TireKind,
@@ -84,6 +82,21 @@ fn run_sub(
     cycles: u64,
     sup: &mut dyn Supervisor,
 ) -> (u64, bool) {
+    let (n, holds, _) = run_cut(model, tire, substeps, None, cycles, sup);
+    (n, holds)
+}
+
+/// Allocations of the loop over `cycles` cycles of `substeps` plant steps each with the
+/// residual-flexibility cutoff `cutoff_hz` (`None`: the model's), whether the plant's speed
+/// hold was acting and whether it represented modes by residual flexibility.
+fn run_cut(
+    model: &Model,
+    tire: TireKind,
+    substeps: usize,
+    cutoff_hz: Option<f64>,
+    cycles: u64,
+    sup: &mut dyn Supervisor,
+) -> (u64, bool, bool) {
     let z: Vec<f32> = (0..200_000)
         .map(|i| (0.01 * ((i as f64) * 0.013).sin()) as f32)
         .collect();
@@ -100,9 +113,13 @@ fn run_sub(
         channels,
         substeps,
         driven: Default::default(),
+        dynamic_below_hz: cutoff_hz,
     };
     let mut plant = Plant::new(model, &cfg, &road).unwrap();
     let holds = plant.holds_speed();
+    // The log takes the residual layout when there is one (integrated coordinates, then
+    // the row forces: the loop's `modal_with_forces` path).
+    let residual = rt_core::log::ResidualLayout::of_plant(&plant);
     let names = exec::channel_names(model, 4);
     let header = LogHeader {
         model: model.name.clone(),
@@ -114,9 +131,12 @@ fn run_sub(
         dt_s: DT_S,
         speed_mps: 13.9,
         channels: names.clone(),
-        modes: model.n_modes() as u32,
+        modes: residual
+            .as_ref()
+            .map_or(model.n_modes(), |r| r.values()) as u32,
         components: vec![],
         planned_cycles: 0,
+        residual: residual.clone(),
     };
     let (logger, sink) = Logger::start(std::io::sink(), header, 1 << 14).unwrap();
     let mut bus = FollowerActuator::new(4, 50.0, DT_S);
@@ -143,7 +163,7 @@ fn run_sub(
         .finish(rep.cycles, rep.overruns, rep.state.as_str())
         .unwrap();
     assert_eq!(rep.cycles, cycles + 1);
-    (n, holds)
+    (n, holds, residual.is_some())
 }
 
 #[test]
@@ -176,6 +196,15 @@ fn thesis_scale_car_with_flex_tires_allocates_nothing() {
         1,
     );
     assert_eq!(run(&car, TireKind::Flex, 2000, &mut PassThrough), 0);
+    // The same car with its modes above 500 Hz as residual flexibility (about a third of
+    // them): the residual deflection, the row forces and their log messages allocate
+    // nothing either, and the control still counts through that path.
+    let (n, _, residual) = run_cut(&car, TireKind::Flex, 1, Some(500.0), 2000, &mut PassThrough);
+    assert!(residual, "no mode above 500 Hz: the residual path did not run");
+    assert_eq!(n, 0, "{n} allocations on the residual-flexibility path");
+    let mut leaky = Leaky(PassThrough, Vec::with_capacity(0));
+    let (n, _, _) = run_cut(&car, TireKind::Point, 1, Some(500.0), 500, &mut leaky);
+    assert!(n >= 501, "counted {n}");
 }
 
 #[test]

@@ -32,6 +32,7 @@ fn fz_fl(tire: TireKind, z: &[f32], steps: usize) -> Vec<f64> {
         channels: heapless::Vec::new(),
         substeps: 1,
         driven: Default::default(),
+        dynamic_below_hz: None,
     };
     let mut p = Plant::new(&model, &cfg, &road).unwrap();
     let (fb, mut sp) = (Feedback::new(0), Setpoints::new(0));

@@ -261,6 +261,7 @@ pub fn build(
             stops: Vec::new(),
             rig_points: Vec::new(),
             components: Vec::new(),
+            dynamic_below_hz: f64::INFINITY,
         },
     };
     built.model = to_model(cfg, &built, &tire);
@@ -565,6 +566,8 @@ fn to_model(cfg: &VehicleConfig, b: &Built, tire: &rtm::TireParams) -> rtm::Mode
         stops,
         rig_points,
         components,
+        // `vpg model build --dynamic-below-hz` sets another cutoff.
+        dynamic_below_hz: rt_core::plant::DEFAULT_DYNAMIC_BELOW_HZ,
     }
 }
 

@@ -262,8 +262,22 @@ fn export(a: ExportArgs, g: &GlobalArgs) -> Result<(), CliError> {
     write_atomic_with(&a.output, |w| {
         let mut head = p.header.channels.join(",");
         if a.modes {
-            for j in 0..n_modes {
-                head.push_str(&format!(",q{j}"));
+            match &p.header.residual {
+                None => {
+                    for j in 0..n_modes {
+                        head.push_str(&format!(",q{j}"));
+                    }
+                }
+                // A residual-flexibility run: the integrated modes by their model index,
+                // then the forces its rows held (attachment index and direction).
+                Some(r) => {
+                    for j in &r.dynamic {
+                        head.push_str(&format!(",q{j}"));
+                    }
+                    for (att, dir) in &r.rows {
+                        head.push_str(&format!(",f_att{att}_{dir:?}_n"));
+                    }
+                }
             }
         }
         writeln!(w, "cycle,{head}")?;

@@ -69,6 +69,11 @@ pub struct BuildArgs {
     /// Output model file (conventionally `.vpgm`).
     #[arg(short = 'o', long = "output", value_name = "MODEL.vpgm")]
     pub output: PathBuf,
+    /// Residual-flexibility cutoff (Hz): the loop integrates the modes below it and adds
+    /// the static response of the others at its attachment rows; `inf` integrates every
+    /// mode. Default: half the 1 kHz loop rate (`tests/tests/residual_flex.rs` checks it).
+    #[arg(long, value_name = "HZ", default_value_t = rt_core::plant::DEFAULT_DYNAMIC_BELOW_HZ)]
+    pub dynamic_below_hz: f64,
 }
 
 #[derive(Args)]
@@ -127,10 +132,17 @@ fn build(a: BuildArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if let Some(config) = &a.config {
         refuse_output_over_input(&[("config", config)], &[("-o", &a.output)])?;
     }
+    if !(a.dynamic_below_hz > 0.0) {
+        return Err(CliError::Usage(format!(
+            "--dynamic-below-hz {}: expected a frequency > 0 Hz (inf: every mode integrated)",
+            a.dynamic_below_hz
+        )));
+    }
     let (cfg, source) = load_config(&a.config)?;
     progress(g, &format!("building {} ...", cfg.name));
-    let built = vehicle::build(&cfg, &offline_components(), &source)
+    let mut built = vehicle::build(&cfg, &offline_components(), &source)
         .map_err(|e| CliError::Input(e.to_string()))?;
+    built.model.dynamic_below_hz = a.dynamic_below_hz;
     let bytes = built
         .model
         .encode()
@@ -153,6 +165,9 @@ fn build(a: BuildArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "mass_kg": m.vehicle.mass_kg,
             "modes": m.n_modes(),
             "rigid_modes": rigid,
+            // JSON has no infinity: null means every mode integrated.
+            "dynamic_below_hz": Some(m.dynamic_below_hz).filter(|x| x.is_finite()),
+            "dynamic_modes": m.modes.iter().filter(|x| x.frequency_hz < m.dynamic_below_hz).count(),
             "frequencies_hz": m.modes.iter().map(|x| x.frequency_hz).collect::<Vec<_>>(),
             "on_tires_hz": ride,
             "wheel_loads_n": m.wheels.iter().map(|w| json!({"name": w.name, "static_load_n": w.static_load_n})).collect::<Vec<_>>(),
@@ -250,6 +265,9 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "name": m.name,
             "modes": m.n_modes(),
             "rigid_modes": rigid,
+            // JSON has no infinity: null means every mode integrated.
+            "dynamic_below_hz": Some(m.dynamic_below_hz).filter(|x| x.is_finite()),
+            "dynamic_modes": m.modes.iter().filter(|x| x.frequency_hz < m.dynamic_below_hz).count(),
             "frequencies_hz": m.modes.iter().map(|x| x.frequency_hz).collect::<Vec<_>>(),
             // ζ of each on-tire mode of `on_tires_hz` (same order): what the car's ride
             // does; the structure's own modal damping per system mode is `modal_damping_ratios`.

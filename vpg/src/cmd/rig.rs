@@ -120,6 +120,11 @@ pub struct RunArgs {
     /// end heights beyond it); reported as a warning. Without it such a run is refused.
     #[arg(long)]
     pub allow_off_road: bool,
+    /// Residual-flexibility cutoff (Hz) instead of the model's (`vpg model build
+    /// --dynamic-below-hz`): modes at or above it enter as their static response at the
+    /// plant's rows; `inf` integrates every mode (the exact reference).
+    #[arg(long, value_name = "HZ")]
+    pub dynamic_below_hz: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -170,6 +175,13 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         return Err(CliError::Usage(format!(
             "--duration {}: expected a positive number of seconds up to 86400",
             a.duration
+        )));
+    }
+    if let Some(hz) = a.dynamic_below_hz
+        && !(hz > 0.0)
+    {
+        return Err(CliError::Usage(format!(
+            "--dynamic-below-hz {hz}: expected a frequency > 0 Hz (inf: every mode integrated)"
         )));
     }
     if !a.start_m.is_finite() {
@@ -229,6 +241,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             DrivenArg::Rear => DrivenAxle::Rear,
             DrivenArg::All => DrivenAxle::All,
         },
+        dynamic_below_hz: a.dynamic_below_hz,
     };
     let mut plant = Plant::new(&model, &pcfg, &road)
         .map_err(|e| CliError::Input(format!("{}: {e}", a.model.display())))?;
@@ -250,6 +263,11 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     };
     let names = exec::channel_names(&model, channels.len());
     let log_modes = !a.no_modes;
+    let residual = rt_core::log::ResidualLayout::of_plant(&plant).filter(|_| log_modes);
+    let modal_values = match &residual {
+        Some(r) => r.values(),
+        None => model.n_modes(),
+    };
     let header = LogHeader {
         model: model.name.clone(),
         // Decode verified it: the checksum of every byte of the model.
@@ -261,9 +279,10 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         dt_s: DT_S,
         speed_mps,
         channels: names.clone(),
-        modes: if log_modes { model.n_modes() as u32 } else { 0 },
+        modes: if log_modes { modal_values as u32 } else { 0 },
         components: ComponentIdentity::of_model(&model),
         planned_cycles: cycles,
+        residual,
     };
     // The log is written in place: it is crash-safe by construction (framed, checksummed,
     // footer last), so a killed run leaves a log that `vpg log info` reports as incomplete.
@@ -272,7 +291,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let w = std::io::BufWriter::with_capacity(1 << 20, file);
     let per_cycle = names.len().div_ceil(rt_core::log::CHANNEL_CHUNK)
         + if log_modes {
-            model.n_modes().div_ceil(rt_core::log::MODAL_CHUNK)
+            modal_values.div_ceil(rt_core::log::MODAL_CHUNK)
         } else {
             0
         };
@@ -369,6 +388,9 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "faults": faults,
             "latency_us": pct(&rep.latency_us),
             "step_us": pct(&rep.step_us),
+            // The plant's own step in the same cycles, and the mean per stage (µs).
+            "plant_step_us": pct(&rep.plant_us),
+            "stages_mean_us": rep.stages.mean_us().iter().map(|(k, v)| ((*k).to_string(), json!(v))).collect::<serde_json::Map<_, _>>(),
             "latency_hist_us": hist(&rep.latency_hist),
             "step_hist_us": hist(&rep.step_hist),
             "log": a.log.display().to_string(),
@@ -376,6 +398,10 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "log_bytes": stats.bytes,
             "tire": tire.as_str(),
             "plant_step_ms": 1e3 * plant.substeps().1,
+            // JSON has no infinity: null means every mode integrated.
+            "dynamic_below_hz": Some(plant.dynamic_below_hz()).filter(|x| x.is_finite()),
+            "dynamic_modes": plant.n_modes(),
+            "model_modes": model.n_modes(),
             "driven": pcfg.driven.as_str(),
             "holds_speed": plant.holds_speed(),
             "clock": clock.as_str(),

@@ -138,7 +138,8 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 a.model.display()
             ))
         })?;
-    if h.modes as usize != model.n_modes() {
+    // A residual layout was checked against the model above (its values per cycle).
+    if h.modes == 0 || (h.residual.is_none() && h.modes as usize != model.n_modes()) {
         return Err(CliError::Input(format!(
             "{}: the log holds {} system modal coordinates per cycle, the model has {} modes{}",
             a.log.display(),
@@ -192,7 +193,9 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
     };
 
     // Component coordinates η = map · q for every logged cycle; cycles must be contiguous.
-    let rows = log.modal_rows();
+    // A residual-flexibility log: the modes not integrated come back as their quasi-static
+    // coordinates from the logged row forces.
+    let rows = log.system_modal_rows(&model);
     if rows.len() < 2 {
         return Err(CliError::Input(format!(
             "{}: {} complete cycles of modal coordinates; stress recovery needs a history",
