@@ -51,6 +51,26 @@
 //! a speed *change* on the body is not applied (straight-line runs at constant speed are the
 //! design case; a profile's acceleration moves the reference frame).
 //!
+//! ## Residual flexibility
+//! A mode far above the loop's Nyquist rate cannot respond dynamically to forces sampled at
+//! 1 kHz: integrated under a force held for 1 ms it gives its static deflection plus aliased
+//! ringing, at the cost of two multiply-adds per row per step. Modes at or above
+//! [`PlantConfig::dynamic_below_hz`] (default the model's, [`DEFAULT_DYNAMIC_BELOW_HZ`]) are
+//! therefore not integrated (mode acceleration / static correction): the rows move by the
+//! integrated modes plus `G·F`, with `G = Σ_high φ φᵀ / ω²` the residual flexibility of the
+//! others on the plant's rows (`rows × rows`, configure time) and `F` every force the last
+//! step held at the rows (tires, stops, dampers, traction; deviations from the preloads).
+//! `G` is a sum over elastic modes only, so it exists for a free-floating car too (its
+//! static flexibility does not; the rigid modes are always integrated). Taking `F` from
+//! the last step makes the coupling explicit: an element of stiffness `k` seeing residual
+//! flexibility `g` converges by the factor `k·g` per step; configure time refuses a cutoff
+//! that leaves `k·g ≥ 0.5` at a tire (vertical stiffness) or a stop (first stiffness), where
+//! the lag would become the dynamics. Velocities are the integrated modes' (the residual
+//! response is static). The log carries the integrated coordinates and `F`
+//! ([`Plant::row_forces`]); stress recovery rebuilds the other modes' quasi-static
+//! coordinates `q_r = φ_rᵀ F / ω_r²` from them (`log::ParsedLog::system_modal_rows`), the
+//! same deflection the plant added, so stresses lose nothing.
+//!
 //! ## State
 //! Modal coordinates are deviations from static equilibrium; the element forces passed to
 //! the modes are deviations from their static preloads. At start the plant solves the

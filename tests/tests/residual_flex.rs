@@ -80,11 +80,12 @@ fn residual_flexibility_matches_the_full_integration_on_curb_pothole_and_class_c
         .expect("a flexible LCA")
         .to_string();
 
-    // Short events: the curb and the pothole over their obstacles, 1.5 s of class C road.
+    // Short events: obstacles from 4 m on (the front wheels reach them after 0.2 s, the
+    // rear ones, 2.64 m behind, after 0.5 s; the second pothole is 5 m on), 1 s of class C road.
     let roads: [(&str, &[&str], &str); 3] = [
-        ("curb", &["curb", "--length", "40"], "1.6"),
-        ("pothole", &["pothole", "--length", "40"], "1.6"),
-        ("rough_c", &["hybrid", "--class", "C", "--length", "40"], "1.5"),
+        ("curb", &["curb", "--length", "30", "--position", "4"], "0.8"),
+        ("pothole", &["pothole", "--length", "30", "--position", "4"], "1.0"),
+        ("rough_c", &["hybrid", "--class", "C", "--length", "30"], "1.0"),
     ];
     for (key, road_args, duration) in roads {
         let road = d.join(format!("{key}.crg"));
@@ -112,6 +113,7 @@ fn residual_flexibility_matches_the_full_integration_on_curb_pothole_and_class_c
         assert_eq!(v_cut["dynamic_modes"].as_u64(), Some(n_dyn));
 
         let (fr, fc) = (dynamic_wheel_loads(&log_ref), dynamic_wheel_loads(&log_cut));
+        let mut worst: f64 = 0.0;
         for (w, (r, c)) in fr.iter().zip(&fc).enumerate() {
             assert_eq!(r.len(), c.len());
             let diff = rms(r.iter().zip(c).map(|(a, b)| a - b));
@@ -120,6 +122,7 @@ fn residual_flexibility_matches_the_full_integration_on_curb_pothole_and_class_c
                 diff <= 0.01 * base,
                 "{key} wheel {w}: tire-force RMS difference {diff:.3} N of RMS {base:.1} N"
             );
+            worst = worst.max(diff / base);
         }
 
         let stress = |log: &Path, tag: &str| -> serde_json::Value {
@@ -158,7 +161,8 @@ fn residual_flexibility_matches_the_full_integration_on_curb_pothole_and_class_c
             "{key}: damage {dmg_c:.4e} vs {dmg_r:.4e}"
         );
         eprintln!(
-            "{key}: von Mises {vm_c:.4e} / {vm_r:.4e} Pa ({:+.3} %), damage {dmg_c:.4e} / {dmg_r:.4e} ({:+.2} %)",
+            "{key}: tire-force RMS difference ≤ {:.3} % of RMS; von Mises {vm_c:.4e} / {vm_r:.4e} Pa ({:+.3} %), damage {dmg_c:.4e} / {dmg_r:.4e} ({:+.2} %)",
+            100.0 * worst,
             100.0 * (vm_c / vm_r - 1.0),
             100.0 * (dmg_c / dmg_r - 1.0)
         );
