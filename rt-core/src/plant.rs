@@ -839,9 +839,9 @@ impl Plant {
                 for b in 0..3 {
                     let (ra, rb) = (st.geo.rows_a[a], st.geo.rows_b[a]);
                     let (ca, cb) = (st.geo.rows_a[b], st.geo.rows_b[b]);
-                    let gab = self.g_res[ra * m + ca] - self.g_res[ra * m + cb]
-                        - self.g_res[rb * m + ca]
-                        + self.g_res[rb * m + cb];
+                    let gab =
+                        self.g_res[ra * m + ca] - self.g_res[ra * m + cb] - self.g_res[rb * m + ca]
+                            + self.g_res[rb * m + cb];
                     g += st.geo.axis[a] * st.geo.axis[b] * gab;
                 }
             }

@@ -52,7 +52,16 @@ fn main() {
     let road = cache.join("rough_c.crg");
     if !road.exists() {
         vpg(&[
-            "road", "generate", "hybrid", "--class", "C", "--length", "700", "--seed", "1", "-o",
+            "road",
+            "generate",
+            "hybrid",
+            "--class",
+            "C",
+            "--length",
+            "700",
+            "--seed",
+            "1",
+            "-o",
             s(&road),
         ]);
     }
@@ -64,8 +73,22 @@ fn main() {
     let run = |model: &Path, clock: &str, duration: f64, extra: &[&str]| {
         let d = format!("{duration}");
         let mut a = vec![
-            "rig", "run", "--model", s(model), "--road", s(&road), "--speed-kmh", "50",
-            "--duration", &d, "--tire", "flex", "--clock", clock, "--log", s(&log),
+            "rig",
+            "run",
+            "--model",
+            s(model),
+            "--road",
+            s(&road),
+            "--speed-kmh",
+            "50",
+            "--duration",
+            &d,
+            "--tire",
+            "flex",
+            "--clock",
+            clock,
+            "--log",
+            s(&log),
         ];
         a.extend_from_slice(extra);
         a.push("--json");
@@ -85,7 +108,11 @@ fn main() {
     let cases: [(&str, &PathBuf, &[&str]); 3] = [
         ("synthetic thesis-size car (3,283 modes)", &synth, &[]),
         ("built thesis car, default cutoff", &thesis, &[]),
-        ("built thesis car, cutoff inf (exact)", &thesis, &["--dynamic-below-hz", "inf"]),
+        (
+            "built thesis car, cutoff inf (exact)",
+            &thesis,
+            &["--dynamic-below-hz", "inf"],
+        ),
     ];
     println!("load before: {}", load().trim());
     for (name, model, extra) in cases {

@@ -83,9 +83,21 @@ fn residual_flexibility_matches_the_full_integration_on_curb_pothole_and_class_c
     // Short events: obstacles from 4 m on (the front wheels reach them after 0.2 s, the
     // rear ones, 2.64 m behind, after 0.5 s; the second pothole is 5 m on), 1 s of class C road.
     let roads: [(&str, &[&str], &str); 3] = [
-        ("curb", &["curb", "--length", "30", "--position", "4"], "0.8"),
-        ("pothole", &["pothole", "--length", "30", "--position", "4"], "1.0"),
-        ("rough_c", &["hybrid", "--class", "C", "--length", "30"], "1.0"),
+        (
+            "curb",
+            &["curb", "--length", "30", "--position", "4"],
+            "0.8",
+        ),
+        (
+            "pothole",
+            &["pothole", "--length", "30", "--position", "4"],
+            "1.0",
+        ),
+        (
+            "rough_c",
+            &["hybrid", "--class", "C", "--length", "30"],
+            "1.0",
+        ),
     ];
     for (key, road_args, duration) in roads {
         let road = d.join(format!("{key}.crg"));
@@ -97,8 +109,21 @@ fn residual_flexibility_matches_the_full_integration_on_curb_pothole_and_class_c
         let run = |tag: &str, extra: &[&str]| -> (PathBuf, serde_json::Value) {
             let log = d.join(format!("{key}_{tag}.vpglog"));
             let mut a = vec![
-                "rig", "run", "--model", s(&model), "--road", s(&road), "--speed-kmh", "50",
-                "--duration", duration, "--tire", "flex", "--clock", "stepped", "--log",
+                "rig",
+                "run",
+                "--model",
+                s(&model),
+                "--road",
+                s(&road),
+                "--speed-kmh",
+                "50",
+                "--duration",
+                duration,
+                "--tire",
+                "flex",
+                "--clock",
+                "stepped",
+                "--log",
             ];
             a.push(s(&log));
             a.extend_from_slice(extra);
@@ -128,8 +153,16 @@ fn residual_flexibility_matches_the_full_integration_on_curb_pothole_and_class_c
         let stress = |log: &Path, tag: &str| -> serde_json::Value {
             let out = d.join(format!("stress_{key}_{tag}"));
             vpg_ok(&[
-                "stress", "--model", s(&model), "--log", s(log), "--component", &lca, "-o",
-                s(&out), "--json",
+                "stress",
+                "--model",
+                s(&model),
+                "--log",
+                s(log),
+                "--component",
+                &lca,
+                "-o",
+                s(&out),
+                "--json",
             ])
         };
         let (sr, sc) = (stress(&log_ref, "exact"), stress(&log_cut, "cut"));
@@ -150,7 +183,10 @@ fn residual_flexibility_matches_the_full_integration_on_curb_pothole_and_class_c
             .map(|h| h["von_mises_pa"].as_f64().unwrap())
             .unwrap_or(sc["max_von_mises_pa"].as_f64().unwrap());
         let (_, _, dmg_c) = hot(&sc);
-        assert!(vm_r > 1e6, "{key}: hot-spot peak {vm_r} Pa: nothing loaded the LCA");
+        assert!(
+            vm_r > 1e6,
+            "{key}: hot-spot peak {vm_r} Pa: nothing loaded the LCA"
+        );
         assert!(
             (vm_c / vm_r - 1.0).abs() <= 0.02,
             "{key}: LCA hot-spot von Mises peak {vm_c:.4e} vs {vm_r:.4e} Pa"

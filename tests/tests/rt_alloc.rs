@@ -49,6 +49,10 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// The count is global and the tests of this file run on parallel threads: one loop at a
+/// time, or a negative control's allocations would land in another run's count.
+static ONE_LOOP: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn enter() {
     IN_LOOP.with(|f| f.set(true));
 }
@@ -131,9 +135,7 @@ fn run_cut(
         dt_s: DT_S,
         speed_mps: 13.9,
         channels: names.clone(),
-        modes: residual
-            .as_ref()
-            .map_or(model.n_modes(), |r| r.values()) as u32,
+        modes: residual.as_ref().map_or(model.n_modes(), |r| r.values()) as u32,
         components: vec![],
         planned_cycles: 0,
         residual: residual.clone(),
@@ -147,6 +149,7 @@ fn run_cut(
         loop_hooks: Some((enter, leave)),
         ..Default::default()
     };
+    let _one = ONE_LOOP.lock().unwrap_or_else(|e| e.into_inner());
     ALLOCS.store(0, Ordering::Relaxed);
     let rep = exec::run(
         &mut plant,
@@ -200,7 +203,10 @@ fn thesis_scale_car_with_flex_tires_allocates_nothing() {
     // them): the residual deflection, the row forces and their log messages allocate
     // nothing either, and the control still counts through that path.
     let (n, _, residual) = run_cut(&car, TireKind::Flex, 1, Some(500.0), 2000, &mut PassThrough);
-    assert!(residual, "no mode above 500 Hz: the residual path did not run");
+    assert!(
+        residual,
+        "no mode above 500 Hz: the residual path did not run"
+    );
     assert_eq!(n, 0, "{n} allocations on the residual-flexibility path");
     let mut leaky = Leaky(PassThrough, Vec::with_capacity(0));
     let (n, _, _) = run_cut(&car, TireKind::Point, 1, Some(500.0), 500, &mut leaky);

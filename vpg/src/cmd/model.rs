@@ -132,7 +132,7 @@ fn build(a: BuildArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if let Some(config) = &a.config {
         refuse_output_over_input(&[("config", config)], &[("-o", &a.output)])?;
     }
-    if !(a.dynamic_below_hz > 0.0) {
+    if a.dynamic_below_hz.is_nan() || a.dynamic_below_hz <= 0.0 {
         return Err(CliError::Usage(format!(
             "--dynamic-below-hz {}: expected a frequency > 0 Hz (inf: every mode integrated)",
             a.dynamic_below_hz

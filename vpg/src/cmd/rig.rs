@@ -178,7 +178,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         )));
     }
     if let Some(hz) = a.dynamic_below_hz
-        && !(hz > 0.0)
+        && (hz.is_nan() || hz <= 0.0)
     {
         return Err(CliError::Usage(format!(
             "--dynamic-below-hz {hz}: expected a frequency > 0 Hz (inf: every mode integrated)"
