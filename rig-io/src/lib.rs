@@ -28,6 +28,7 @@ pub mod master;
 pub mod od;
 pub mod response;
 pub mod rig;
+pub mod run;
 pub mod runtime;
 pub mod sdo;
 pub mod signal;

@@ -50,6 +50,10 @@ enum Command {
     Road(cmd::road::RoadCommand),
     /// Stress and fatigue damage of a flexible component from a run log.
     Stress(cmd::stress::StressArgs),
+    /// Durability campaigns: a schedule of events × speeds × tires × variants as jobs, run
+    /// here (-j N), on Slurm or Kubernetes, resumed, and summed into a damage report.
+    #[command(subcommand)]
+    Campaign(cmd::campaign::CampaignCommand),
 }
 
 /// Every command of the tree accepts negative numbers as values (`--speed-kmh -50` is a
@@ -96,6 +100,7 @@ fn main() {
         Command::Fatigue(c) => cmd::fatigue::run(c, &g),
         Command::Road(c) => cmd::road::run(c, &g),
         Command::Stress(a) => cmd::stress::run(a, &g),
+        Command::Campaign(c) => cmd::campaign::run(c, &g),
     };
     std::process::exit(cli::finish(result, &g));
 }

@@ -1,6 +1,6 @@
 //! Plain charts for reports: line charts (linear or logarithmic axes) of one or more series,
-//! and histograms with counts on a logarithmic axis (latency distributions have long tails
-//! that a linear count axis hides).
+//! histograms with counts on a logarithmic axis (latency distributions have long tails
+//! that a linear count axis hides), and labelled bar charts (shares of a whole).
 
 use super::{PlotError, write_png};
 use plotters::prelude::*;
@@ -186,6 +186,56 @@ pub fn histogram(path: &Path, h: &Histogram) -> Result<(), PlotError> {
                 )
             });
         cc.draw_series(bars).map_err(|e| err(&e))?;
+        Ok(())
+    })
+}
+
+/// A bar chart: one labelled bar per value (e.g. each event's share of the damage).
+#[derive(Clone, Debug)]
+pub struct Bars<'a> {
+    pub title: &'a str,
+    pub y_label: &'a str,
+    pub labels: &'a [String],
+    pub values: &'a [f64],
+}
+
+/// Draws `b` as a 960 × 600 PNG at `path`, bars on a linear axis from 0.
+pub fn bar_chart(path: &Path, b: &Bars) -> Result<(), PlotError> {
+    let what = b.title;
+    if b.labels.len() != b.values.len() || b.values.is_empty() {
+        return Err(PlotError::new(what, "one label per value, at least one value"));
+    }
+    if b.values.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+        return Err(PlotError::new(what, "bar values must be finite and >= 0"));
+    }
+    let top = b.values.iter().copied().fold(0.0, f64::max).max(1e-300) * 1.1;
+    let n = b.values.len();
+    write_png(path, (960, 600), what, |root| {
+        let err = |e: &dyn std::fmt::Display| PlotError::new(what, e);
+        let mut cc = ChartBuilder::on(root)
+            .caption(b.title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(48)
+            .y_label_area_size(80)
+            .build_cartesian_2d((0..n).into_segmented(), 0.0..top)
+            .map_err(|e| err(&e))?;
+        cc.configure_mesh()
+            .disable_x_mesh()
+            .y_desc(b.y_label)
+            .x_label_formatter(&|x| match x {
+                SegmentValue::CenterOf(i) => b.labels.get(*i).cloned().unwrap_or_default(),
+                _ => String::new(),
+            })
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(&e))?;
+        cc.draw_series(b.values.iter().enumerate().map(|(i, v)| {
+            Rectangle::new(
+                [(SegmentValue::Exact(i), 0.0), (SegmentValue::Exact(i + 1), *v)],
+                PALETTE[0].filled(),
+            )
+        }))
+        .map_err(|e| err(&e))?;
         Ok(())
     })
 }

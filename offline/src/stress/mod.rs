@@ -3,6 +3,7 @@
 //! and principal stresses, critical-plane fatigue damage per node, and the quasi-static
 //! comparison that shows the vibration share.
 
+pub mod history;
 pub mod invariants;
 pub mod recovery;
 

@@ -78,6 +78,19 @@ impl ShapeMatrix {
         })
     }
 
+    /// The shapes of nodes `range` only (a shard of a component: recovery of each node
+    /// depends on that node's rows alone, so shards started at a multiple of
+    /// [`RecoveryConfig::block_nodes`] give the very tiles, and bits, of the whole).
+    pub fn node_range(&self, range: std::ops::Range<usize>) -> ShapeMatrix {
+        let (a, b) = (range.start.min(self.n_nodes), range.end.min(self.n_nodes));
+        let b = b.max(a);
+        ShapeMatrix {
+            n_nodes: b - a,
+            n_modes: self.n_modes,
+            phi: self.phi.rows(6 * a, 6 * (b - a)).into_owned(),
+        }
+    }
+
     /// Stress tensor at `node` for one vector of modal coordinates (a reference path).
     pub fn tensor(&self, node: usize, eta: &[f64]) -> [f64; 6] {
         std::array::from_fn(|c| {

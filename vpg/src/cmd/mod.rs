@@ -1,4 +1,5 @@
 //! Command groups of the `vpg` tool, one module each.
+pub mod campaign;
 pub mod demo;
 pub mod fatigue;
 pub mod log;

@@ -6,11 +6,9 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand, ValueEnum};
-use rt_core::exec::{self, ClockKind, ExecConfig, RunState};
-use rt_core::io::{OperatorCommand, Supervisor};
-use rt_core::log::{ComponentIdentity, LogHeader, Logger};
+use rt_core::exec::{ClockKind, RunState};
 use rt_core::model::Model;
-use rt_core::plant::{DT_S, DrivenAxle, Plant, PlantConfig, SpeedProfile};
+use rt_core::plant::{DT_S, DrivenAxle, SpeedProfile};
 use rt_core::road::RoadGrid;
 use rt_core::tire::TireKind;
 use serde_json::json;
@@ -191,12 +189,6 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::Input(format!("{}: {e}", a.road.display())))?;
     let rig = rig_io::rig::RigConfig::load(a.rig.as_deref())
         .map_err(|e| CliError::Input(e.to_string()))?;
-    // Channels: road rigs drive the wheel pans named like the wheels, hil rigs the named
-    // damper with its measured force in the loop (rig-io's runtime maps them).
-    let wheels: Vec<&str> = model.wheels.iter().map(|w| w.name.as_str()).collect();
-    let dampers: Vec<&str> = model.dampers.iter().map(|d| d.name.as_str()).collect();
-    let channels = rig_io::runtime::channel_roles(&rig, &wheels, &dampers)
-        .map_err(|e| CliError::Input(e.to_string()))?;
     let tire = match a.tire {
         TireArg::Point => TireKind::Point,
         TireArg::Ring => TireKind::Ring,
@@ -209,7 +201,13 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     };
     let cycles = (a.duration * 1000.0).round() as u64;
     let mut warnings: Vec<String> = Vec::new();
-    if let Some(why) = off_road(&a, &model, &road, &speed, cycles as f64 * DT_S) {
+    let oa = OffRoadArgs {
+        road: &a.road,
+        start_m: a.start_m,
+        speed_kmh: a.speed_kmh,
+        speed_profile: a.speed_profile.as_deref(),
+    };
+    if let Some(why) = off_road(&oa, &model, &road, &speed, cycles as f64 * DT_S) {
         if !a.allow_off_road {
             return Err(CliError::Usage(format!(
                 "{why}; shorten the run or move --start-m onto the road, or pass --allow-off-road to run on the road held flat beyond its ends"
@@ -217,92 +215,56 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         }
         warnings.push(format!("off road (--allow-off-road): {why}"));
     }
-    let pcfg = PlantConfig {
+    let spec = rig_io::run::RunSpec {
         tire,
         speed,
+        header_speed_mps: speed_mps,
         start_u_m: a.start_m,
-        lateral_offset_m: 0.0,
-        channels: channels.clone(),
         substeps,
         driven: match a.driven {
             DrivenArg::Front => DrivenAxle::Front,
             DrivenArg::Rear => DrivenAxle::Rear,
             DrivenArg::All => DrivenAxle::All,
         },
+        clock: match a.clock {
+            ClockArg::Realtime => ClockKind::Realtime,
+            ClockArg::Stepped => ClockKind::Stepped,
+        },
+        cycles,
+        seed: a.seed,
+        log_modes: !a.no_modes,
     };
-    let mut plant = Plant::new(&model, &pcfg, &road)
-        .map_err(|e| CliError::Input(format!("{}: {e}", a.model.display())))?;
-    let mut supervisor =
-        rig_io::runtime::supervisor_for(&rig).map_err(|e| CliError::Input(e.to_string()))?;
+    let clock = spec.clock;
+    let mut prepared = rig_io::run::prepare(&model, &road, &rig, &spec).map_err(|e| match e {
+        rig_io::run::RunError::Plant(e) => CliError::Input(format!("{}: {e}", a.model.display())),
+        e => CliError::Input(e.to_string()),
+    })?;
     let (mut conn, inject_stats) = crate::cmd::rig_io::open_connection(
         &rig,
         &a.bus,
         a.inject.as_deref(),
         matches!(a.clock, ClockArg::Stepped),
     )?;
-    if let rig_io::runtime::RigConnection::Loopback(l) = &mut conn {
-        // The in-process rig carries the modelled car (as `vpg rig actuators --model`).
-        l.rig.carry_model(&model, &channels);
-    }
-    let clock = match a.clock {
-        ClockArg::Realtime => ClockKind::Realtime,
-        ClockArg::Stepped => ClockKind::Stepped,
-    };
-    let names = exec::channel_names(&model, channels.len());
-    let log_modes = !a.no_modes;
-    let header = LogHeader {
-        model: model.name.clone(),
-        // Decode verified it: the checksum of every byte of the model.
-        model_crc32: rt_core::model::file_crc32(&model_bytes).unwrap_or(0),
-        model_format_version: rt_core::model::FORMAT_VERSION,
-        tire: tire.as_str().into(),
-        clock: clock.as_str().into(),
-        seed: a.seed,
-        dt_s: DT_S,
-        speed_mps,
-        channels: names.clone(),
-        modes: if log_modes { model.n_modes() as u32 } else { 0 },
-        components: ComponentIdentity::of_model(&model),
-        planned_cycles: cycles,
-    };
     // The log is written in place: it is crash-safe by construction (framed, checksummed,
     // footer last), so a killed run leaves a log that `vpg log info` reports as incomplete.
     let file = std::fs::File::create(&a.log)
         .map_err(|e| CliError::Input(format!("{}: cannot create: {e}", a.log.display())))?;
     let w = std::io::BufWriter::with_capacity(1 << 20, file);
-    let per_cycle = names.len().div_ceil(rt_core::log::CHANNEL_CHUNK)
-        + if log_modes {
-            model.n_modes().div_ceil(rt_core::log::MODAL_CHUNK)
-        } else {
-            0
-        };
-    // Two seconds of messages of queue: the logger can stall that long without a loss.
-    let (logger, sink) = Logger::start(w, header, (per_cycle * 2000).clamp(4096, 1 << 22))
-        .map_err(|e| CliError::Input(format!("{}: cannot write: {e}", a.log.display())))?;
-    let ops = crossbeam::queue::ArrayQueue::<OperatorCommand>::new(16);
-    let ecfg = ExecConfig {
-        clock,
-        cycles,
-        log_modes,
-        ..Default::default()
-    };
-    let sup: &mut dyn Supervisor = &mut supervisor;
-    let rep = exec::run(
-        &mut plant,
-        &road,
-        &mut conn,
-        sup,
-        &sink,
-        &ops,
-        names.len(),
-        &ecfg,
-    );
-    // The supervisor has parked every actuator (or the run ended): stop the nodes.
-    conn.stop_nodes();
+    // Decode verified it: the checksum of every byte of the model.
+    let model_crc32 = rt_core::model::file_crc32(&model_bytes).unwrap_or(0);
+    let finished = prepared
+        .run(&road, &mut conn, model_crc32, w)
+        .map_err(|e| {
+            CliError::Failed(format!("{}: writing the log failed: {e}", a.log.display()))
+        })?;
+    let (rep, stats, w) = (finished.report, finished.stats, finished.writer);
+    let supervisor = &prepared.supervisor;
+    let plant = &prepared.plant;
+    let pcfg = &prepared.plant_config;
     let bus_report = crate::cmd::rig_io::connection_report(&conn, &inject_stats);
     let response = crate::cmd::rig_io::response_report(&mut conn);
     let supervisor_events = crate::cmd::rig_io::events_json(&rep.events, rep.events_lost);
-    let limits = limit_report(&supervisor, &rig, &rep.events);
+    let limits = limit_report(supervisor, &rig, &rep.events);
     // The connection's set-up warnings first (they were true before the run began).
     warnings.splice(0..0, conn.master().setup_warnings().iter().cloned());
     warnings.extend(rep.warnings.iter().cloned());
@@ -327,11 +289,6 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 "identity": identity, "virtual_drive": b.virtual_drive, "sdo_writes": b.writes})
         })
         .collect();
-    let (w, stats) = logger
-        .finish(rep.cycles, rep.overruns, rep.state.as_str())
-        .map_err(|e| {
-            CliError::Failed(format!("{}: writing the log failed: {e}", a.log.display()))
-        })?;
     if let Ok(f) = w.into_inner() {
         let _ = f.sync_all();
     }
@@ -561,13 +518,21 @@ fn response_warnings(response: &serde_json::Value, rig: &rig_io::rig::RigConfig)
     out
 }
 
+/// What [`off_road`] reads of a run's arguments.
+pub(crate) struct OffRoadArgs<'a> {
+    pub road: &'a std::path::Path,
+    pub start_m: f64,
+    pub speed_kmh: f64,
+    pub speed_profile: Option<&'a std::path::Path>,
+}
+
 /// Why the run would leave the road, with the numbers, or `None` when it stays on it: the
 /// vehicle reference starts on the road (`--start-m` within its u range) and every wheel
 /// centre is still on it when the run proper ends (start + the distance the speed covers
 /// in the duration, plus the wheel's position ahead of the reference). Beyond its ends the
 /// road is held flat at its edge heights, which would dilute damage and statistics.
-fn off_road(
-    a: &RunArgs,
+pub(crate) fn off_road(
+    a: &OffRoadArgs,
     model: &Model,
     road: &RoadGrid,
     speed: &SpeedProfile,
@@ -610,7 +575,7 @@ fn off_road(
 }
 
 /// Reads a `t_s,v_mps` CSV (optional header, `#` comments) into a speed profile.
-fn read_speed_profile(path: &std::path::Path) -> Result<SpeedProfile, CliError> {
+pub(crate) fn read_speed_profile(path: &std::path::Path) -> Result<SpeedProfile, CliError> {
     let name = path.display();
     let text = String::from_utf8(read_input(path)?)
         .map_err(|_| CliError::Input(format!("{name}: not UTF-8 text")))?;

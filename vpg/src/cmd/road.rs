@@ -26,6 +26,9 @@ pub enum RoadCommand {
     Generate(GenerateArgs),
     /// Displacement PSD of a road's long section, ISO 8608 fit of waviness and level, class.
     Psd(PsdArgs),
+    /// Tune a campaign event's hybrid road (irregularity p) until a component's damage
+    /// matches a target damage index: secant search on log damage, seeds averaged.
+    Calibrate(crate::cmd::campaign::calibrate::CalibrateArgs),
     /// Four-poster drive file (FL FR RL RR wheel-pan displacement, m) from a road.
     ///
     /// The left wheels run at v = +track/2, the right at -track/2; the rear channels are the
@@ -310,6 +313,7 @@ pub fn run(cmd: RoadCommand, g: &GlobalArgs) -> Result<(), CliError> {
     match cmd {
         RoadCommand::Generate(a) => generate(a, g),
         RoadCommand::Psd(a) => psd_cmd(a, g),
+        RoadCommand::Calibrate(a) => crate::cmd::campaign::calibrate::run(a, g),
         RoadCommand::Drive(a) => drive_cmd(a, g),
     }
 }

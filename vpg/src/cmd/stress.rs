@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use offline::fatigue::{self, Material};
-use offline::stress::{self, ModalHistory, RecoveryConfig, ShapeMatrix};
+use offline::stress::{self, RecoveryConfig};
 use serde_json::json;
 
 use crate::cli::{
@@ -54,6 +54,20 @@ fn input_err(path: &Path, e: impl std::fmt::Display) -> CliError {
     CliError::Input(format!("{}: {e}", path.display()))
 }
 
+/// A refused model/log pair as an input error naming the file at fault.
+pub fn history_err(model: &Path, log: &Path, e: stress::history::HistoryError) -> CliError {
+    use stress::history::HistoryError as H;
+    match e {
+        H::Model(m) => input_err(model, m),
+        H::Log(m) => input_err(log, m),
+        H::NotOfModel(m) => CliError::Input(format!(
+            "{}: does not belong to {}: {m}",
+            log.display(),
+            model.display()
+        )),
+    }
+}
+
 /// The files `vpg stress` writes into its output folder.
 pub const OUTPUT_FILES: [&str; 3] = ["stress.vtu", "damage.png", "summary.json"];
 
@@ -89,141 +103,11 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let log = rt_core::log::parse(&read_input(&a.log)?).map_err(|e| input_err(&a.log, e))?;
     let whole = crate::cmd::log::completeness(&a.log, &log);
 
-    let names: Vec<&str> = model.components.iter().map(|c| c.name.as_str()).collect();
-    // Names are matched exactly, else without regard to case (`lca_fl` is `lca_FL`), unless
-    // that is ambiguous.
-    let folded: Vec<_> = model
-        .components
-        .iter()
-        .filter(|c| c.name.eq_ignore_ascii_case(&a.component))
-        .collect();
-    if folded.len() > 1 && !folded.iter().any(|c| c.name == a.component) {
-        return Err(CliError::Input(format!(
-            "{}: component {:?} is ambiguous without regard to case: {}",
-            a.model.display(),
-            a.component,
-            folded
-                .iter()
-                .map(|c| c.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )));
-    }
-    let comp = model
-        .components
-        .iter()
-        .find(|c| c.name == a.component)
-        .or(folded.first().copied())
-        .ok_or_else(|| {
-            CliError::Input(format!(
-                "{}: no flexible component {:?}; the model has {}",
-                a.model.display(),
-                a.component,
-                if names.is_empty() {
-                    "none".to_string()
-                } else {
-                    names.join(", ")
-                }
-            ))
-        })?;
-    // The log must come from this very model file (its checksum), and know this component
-    // with the same modes and data: modal coordinates of another model would give stresses
-    // that look plausible and mean nothing.
-    let h = &log.header;
-    h.check_model(&model, model_crc32, Some(&comp.name))
-        .map_err(|e| {
-            CliError::Input(format!(
-                "{}: does not belong to {}: {e}",
-                a.log.display(),
-                a.model.display()
-            ))
-        })?;
-    if h.modes as usize != model.n_modes() {
-        return Err(CliError::Input(format!(
-            "{}: the log holds {} system modal coordinates per cycle, the model has {} modes{}",
-            a.log.display(),
-            h.modes,
-            model.n_modes(),
-            if h.modes == 0 {
-                " (run was logged with --no-modes)"
-            } else {
-                ""
-            }
-        )));
-    }
-    let n_sys = model.n_modes();
-    if comp.map.len() != comp.modes * n_sys {
-        return Err(input_err(
-            &a.model,
-            format!(
-                "component {}: map has {} values, expected {}",
-                comp.name,
-                comp.map.len(),
-                comp.modes * n_sys
-            ),
-        ));
-    }
-    let shapes = ShapeMatrix::from_flat(&comp.stress_shapes, comp.modes)
-        .map_err(|e| input_err(&a.model, format!("component {}: {e}", comp.name)))?;
-    if comp.nodes_m.len() != 3 * shapes.n_nodes {
-        return Err(input_err(
-            &a.model,
-            format!(
-                "component {}: {} node coordinates for {} stress-shape nodes",
-                comp.name,
-                comp.nodes_m.len() / 3,
-                shapes.n_nodes
-            ),
-        ));
-    }
-    let points: Vec<[f64; 3]> = comp.nodes_m.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
-    // Fatigue cracks start at the surface: the critical-plane search and the hot spots run on
-    // the surface nodes (all nodes when the model does not know its mesh).
-    let surface: Vec<usize> = comp
-        .mesh
-        .surface_nodes
-        .iter()
-        .map(|&k| k as usize)
-        .collect();
-    let candidates: Vec<usize> = if surface.is_empty() {
-        (0..points.len()).collect()
-    } else {
-        surface.clone()
-    };
-
-    // Component coordinates η = map · q for every logged cycle; cycles must be contiguous.
-    let rows = log.modal_rows();
-    if rows.len() < 2 {
-        return Err(CliError::Input(format!(
-            "{}: {} complete cycles of modal coordinates; stress recovery needs a history",
-            a.log.display(),
-            rows.len()
-        )));
-    }
-    // Each cycle must follow the one before: a gap (dropped records) would fake stress
-    // cycles, and a cycle out of order means the log is not one run's.
-    let cycles = || rows.iter().map(|r| r.0);
-    if let Some((p, c)) = cycles().zip(cycles().skip(1)).find(|&(p, c)| c <= p) {
-        return Err(CliError::Input(format!(
-            "{}: cycle {c} follows cycle {p}: the modal records are out of order",
-            a.log.display()
-        )));
-    }
-    if let Some((p, c)) = cycles().zip(cycles().skip(1)).find(|&(p, c)| c != p + 1) {
-        return Err(CliError::Input(format!(
-            "{}: {} cycles of modal coordinates are missing (dropped) after cycle {p}; a gap would fake stress cycles",
-            a.log.display(),
-            c - p - 1
-        )));
-    }
-    let mut eta = Vec::with_capacity(rows.len() * comp.modes);
-    for (_, q) in rows.iter() {
-        for i in 0..comp.modes {
-            let row = &comp.map[i * n_sys..(i + 1) * n_sys];
-            eta.push(row.iter().zip(q).map(|(m, &qv)| m * qv as f64).sum::<f64>());
-        }
-    }
-    let history = ModalHistory::new(comp.modes, h.dt_s, eta).map_err(|e| input_err(&a.log, e))?;
+    let ch = stress::history::component_history(&model, model_crc32, &log, &a.component)
+        .map_err(|e| history_err(&a.model, &a.log, e))?;
+    let (comp, shapes, history, points, surface) =
+        (ch.component, &ch.shapes, &ch.history, &ch.points, &ch.surface);
+    let candidates = ch.candidates();
 
     let cfg = RecoveryConfig {
         block_nodes: a.block_nodes,
@@ -242,14 +126,14 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
             }
         }
     };
-    let rec = stress::recover(&shapes, &history, &cfg, &tick(0))
+    let rec = stress::recover(shapes, history, &cfg, &tick(0))
         .map_err(|e| CliError::Input(e.to_string()))?;
     let qs = if a.quasi_static {
         let qh = history
             .quasi_static(&comp.frequencies_hz, 0.5)
             .map_err(|e| input_err(&a.model, e))?;
         Some(
-            stress::recover(&shapes, &qh, &cfg, &tick(shapes.n_nodes))
+            stress::recover(shapes, &qh, &cfg, &tick(shapes.n_nodes))
                 .map_err(|e| CliError::Input(e.to_string()))?,
         )
     } else {

@@ -1,0 +1,303 @@
+//! `vpg campaign` end to end on the small campaign (`campaigns/small.toml`, the default car):
+//! the plan's ids are stable and follow the inputs; a campaign killed halfway resumes without
+//! redoing a finished job and gives the same report bytes as one uninterrupted run on more
+//! workers; a job with a broken input fails alone and is named; a sharded job equals
+//! `vpg rig run` + `vpg stress` of the same inputs; the Kubernetes manifest is an Indexed Job.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+use tests::{run_vpg, scratch_dir, vpg_bin};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn small() -> PathBuf {
+    repo().join("campaigns/small.toml")
+}
+
+fn json(out: &str) -> Value {
+    serde_json::from_str(out).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"))
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn plan_ids_are_stable_and_follow_the_inputs() {
+    let d = scratch_dir("campaign", "plan");
+    let (code, out, err) = run_vpg(&["campaign", "plan", s(&small()), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let p = json(&out);
+    let jobs = p["jobs"].as_array().unwrap();
+    assert_eq!(jobs.len(), 6, "3 events × 2 speeds");
+    let ids: Vec<&str> = jobs.iter().map(|j| j["id"].as_str().unwrap()).collect();
+    let mut uniq = ids.clone();
+    uniq.sort();
+    uniq.dedup();
+    assert_eq!(uniq.len(), 6, "distinct ids: {ids:?}");
+    // A copy elsewhere with other repeat counts: same ids (repeats are not a job input);
+    // another seed of the rough road: new ids for its two jobs only.
+    let text = std::fs::read_to_string(small()).unwrap();
+    let other = text
+        .replace("repeats = 2000", "repeats = 7")
+        .replace("seed = 1 }", "seed = 2 }");
+    assert_ne!(other, text);
+    let f = d.join("c.toml");
+    std::fs::write(&f, other).unwrap();
+    let (code, out, err) = run_vpg(&["campaign", "plan", s(&f), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let q = json(&out);
+    let ids2: Vec<&str> = q["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j["id"].as_str().unwrap())
+        .collect();
+    assert_ne!(ids2[0], ids[0]);
+    assert_ne!(ids2[1], ids[1]);
+    assert_eq!(ids2[2..], ids[2..]);
+    assert_eq!(q["jobs"][0]["repeats"], 7.0);
+    // Human table names every job; bad campaign files are refused naming the problem.
+    let (code, out, _) = run_vpg(&["campaign", "plan", s(&small())]);
+    assert_eq!(code, 0);
+    assert!(out.contains(ids[5]) && out.contains("pothole"), "{out}");
+    std::fs::write(&f, text.replace("tires = [\"point\"]", "tires = [\"slick\"]")).unwrap();
+    let (code, _, err) = run_vpg(&["campaign", "plan", s(&f)]);
+    assert_eq!(code, 2);
+    assert!(err.contains("tire \"slick\"") && err.contains("c.toml"), "{err}");
+    std::fs::write(&f, text.replace("p = 0.6", "p = 1.6")).unwrap();
+    let (code, _, err) = run_vpg(&["campaign", "plan", s(&f)]);
+    assert_eq!(code, 2);
+    assert!(err.contains("p = 1.6"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+fn record_mtimes(dir: &Path) -> Vec<(String, std::time::SystemTime)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir.join("jobs"))
+        .map(|r| {
+            r.flatten()
+                .filter(|e| !e.file_name().to_string_lossy().starts_with('.'))
+                .map(|e| {
+                    let m = std::fs::metadata(e.path().join("record.json"))
+                        .unwrap()
+                        .modified()
+                        .unwrap();
+                    (e.file_name().to_string_lossy().into_owned(), m)
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+fn report_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir.join("report"))
+        .unwrap()
+        .flatten()
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn killed_campaign_resumes_without_redoing_jobs_and_gives_the_same_report() {
+    let d = scratch_dir("campaign", "resume");
+    let (a, b) = (d.join("a"), d.join("b"));
+    // Killed after two finished tasks (SIGKILL: nothing runs at exit).
+    let mut child = std::process::Command::new(vpg_bin())
+        .args(["campaign", "run", s(&small()), "-j", "1", "--dir", s(&a), "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while record_mtimes(&a).len() < 2 {
+        assert!(t0.elapsed() < Duration::from_secs(240), "no two tasks in 240 s");
+        assert!(child.try_wait().unwrap().is_none(), "the campaign ended before it was killed");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = record_mtimes(&a);
+    assert!((2..6).contains(&before.len()), "{} tasks done when killed", before.len());
+    // A report of a partial campaign says what has not run (exit 1).
+    let (code, out, _) = run_vpg(&["campaign", "report", "--dir", s(&a), "--json"]);
+    assert_eq!(code, 1);
+    assert_eq!(
+        json(&out)["not_run"].as_array().unwrap().len(),
+        6 - before.len()
+    );
+    let (code, out, err) = run_vpg(&["campaign", "run", s(&small()), "-j", "1", "--dir", s(&a), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let r = json(&out);
+    assert_eq!(r["already_done"], before.len() as u64, "{r}");
+    assert_eq!(r["ran"], (6 - before.len()) as u64, "{r}");
+    let after = record_mtimes(&a);
+    assert_eq!(after.len(), 6);
+    for (name, m) in &before {
+        let now = after.iter().find(|(n, _)| n == name).unwrap().1;
+        assert_eq!(*m, now, "task {name} was run again");
+    }
+    // Uninterrupted, two workers, another folder: the same report, byte for byte.
+    let (code, _, err) = run_vpg(&["campaign", "run", s(&small()), "-j", "2", "--dir", s(&b), "--quiet"]);
+    assert_eq!(code, 0, "{err}");
+    for dir in [&a, &b] {
+        let (code, _, err) = run_vpg(&["campaign", "report", "--dir", s(dir), "--json"]);
+        assert_eq!(code, 0, "{err}");
+    }
+    let (ra, rb) = (report_bytes(&a), report_bytes(&b));
+    assert_eq!(ra.len(), 3, "report.json, the VTU and the bar chart");
+    for ((na, ba), (nb, bb)) in ra.iter().zip(&rb) {
+        assert_eq!(na, nb);
+        assert!(ba == bb, "{na} differs between the resumed and the uninterrupted run");
+    }
+    // The sum is Σ repeats × per-pass damage: at the hot spot, each event's rows add up.
+    let rep: Value = serde_json::from_slice(&ra.iter().find(|x| x.0 == "report.json").unwrap().1).unwrap();
+    let c = &rep["groups"][0]["components"][0];
+    let max = c["max_damage"].as_f64().unwrap();
+    assert!(max > 0.0, "{c}");
+    let mut total = 0.0;
+    let mut shares = 0.0;
+    for e in c["events"].as_array().unwrap() {
+        for j in e["jobs"].as_array().unwrap() {
+            total += j["repeats"].as_f64().unwrap() * j["damage_per_pass_at_hot_spot"].as_f64().unwrap();
+        }
+        shares += e["share_at_hot_spot"].as_f64().unwrap();
+    }
+    assert!((total / max - 1.0).abs() < 1e-12, "{total} vs {max}");
+    assert!((shares - 1.0).abs() < 1e-12, "shares sum to {shares}");
+    assert!((c["life_repeats"].as_f64().unwrap() * max - 1.0).abs() < 1e-12);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn broken_job_fails_alone_and_a_sharded_job_equals_rig_run_plus_stress() {
+    let d = scratch_dir("campaign", "broken");
+    let f = d.join("c.toml");
+    std::fs::write(
+        &f,
+        r#"name = "broken"
+[vehicle]
+[[event]]
+name = "rough"
+repeats = 1
+road = { generate = "hybrid", class = "C", length_m = 30.0, seed = 3 }
+speeds_kmh = [50.0]
+duration_s = 1.0
+tires = ["point"]
+[[event]]
+name = "lost_road"
+repeats = 10
+road = "no-such-road.crg"
+speeds_kmh = [50.0]
+duration_s = 1.0
+[fatigue]
+components = ["lca_FL"]
+shards = 2
+block_nodes = 16
+"#,
+    )
+    .unwrap();
+    let dir = d.join("out");
+    let (code, out, err) = run_vpg(&["campaign", "run", s(&f), "-j", "2", "--dir", s(&dir), "--json"]);
+    assert_eq!(code, 1, "{err}");
+    let r = json(&out);
+    assert_eq!(r["ran"], 2, "both shards of the good job ran: {r}");
+    let failed = r["failed"].as_array().unwrap();
+    assert_eq!(failed.len(), 2, "both shards of the broken job: {r}");
+    assert!(err.contains("lost_road") && err.contains("no-such-road.crg"), "{err}");
+    let (code, out, _) = run_vpg(&["campaign", "report", "--dir", s(&dir), "--json"]);
+    assert_eq!(code, 1);
+    let rep = json(&out);
+    assert!(
+        rep["failed"][0]["message"].as_str().unwrap().contains("no-such-road.crg"),
+        "{rep}"
+    );
+    let c = &rep["groups"][0]["components"][0];
+
+    // The same run by hand: the campaign's road (generated alike), `vpg rig run`, `vpg stress`.
+    let road = d.join("road.crg");
+    let (code, _, err) = run_vpg(&[
+        "road", "generate", "hybrid", "--class", "C", "--length", "30", "--dx", "0.02",
+        "--width", "3", "--dv", "0.1", "--seed", "3", "-o", s(&road),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let model = std::fs::read_dir(dir.join("models"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|x| x == "vpgm"))
+        .unwrap();
+    let log = d.join("run.vpglog");
+    let (code, _, err) = run_vpg(&[
+        "rig", "run", "--model", s(&model), "--road", s(&road), "--speed-kmh", "50",
+        "--duration", "1", "--tire", "point", "--clock", "stepped", "--log", s(&log), "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let job_id = rep["groups"][0]["components"][0]["events"][0]["jobs"][0]["job"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let campaign_log = std::fs::read(dir.join("logs").join(format!("{job_id}.vpglog"))).unwrap();
+    assert!(std::fs::read(&log).unwrap() == campaign_log, "the campaign's run log is vpg rig run's");
+    let (code, out, err) = run_vpg(&[
+        "stress", "--model", s(&model), "--log", s(&log), "--component", "lca_FL", "-o",
+        s(&d.join("stress")), "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let st = json(&out);
+    // Two shards of 16-node blocks, merged: the very damage of the whole component.
+    assert_eq!(c["max_damage"], st["max_damage"], "{c} vs {st}");
+    for (h, k) in c["hot_spots"].as_array().unwrap().iter().zip(st["hot_spots"].as_array().unwrap()) {
+        assert_eq!(h["node"], k["node"]);
+        assert_eq!(h["damage"], k["damage"]);
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn kubernetes_manifest_is_an_indexed_job() {
+    if !tests::python_peer("kubernetes_manifest_is_an_indexed_job", "yaml") {
+        return;
+    }
+    let d = scratch_dir("campaign", "k8s");
+    let (code, out, err) = run_vpg(&[
+        "campaign", "submit", s(&small()), "--k8s", "--dir", s(&d), "--max-parallel", "3", "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let manifest = json(&out)["manifest"].as_str().unwrap().to_string();
+    let check = r#"
+import sys, yaml
+docs = [d for d in yaml.safe_load_all(open(sys.argv[1])) if d]
+cm = [d for d in docs if d["kind"] == "ConfigMap"][0]
+job = [d for d in docs if d["kind"] == "Job"][0]
+assert job["apiVersion"] == "batch/v1"
+s = job["spec"]
+assert s["completionMode"] == "Indexed", s
+assert s["completions"] == 6 and s["parallelism"] == 3, s
+c = s["template"]["spec"]["containers"][0]
+cmd = " ".join(c["command"])
+assert "JOB_COMPLETION_INDEX" in cmd and "campaign run-job" in cmd, cmd
+assert 'name = "small"' in cm["data"]["campaign.toml"]
+vols = {v["name"]: v for v in s["template"]["spec"]["volumes"]}
+assert vols["campaign-file"]["configMap"]["name"] == cm["metadata"]["name"]
+print("ok")
+"#;
+    let o = std::process::Command::new("python3")
+        .args(["-c", check, &manifest])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let _ = std::fs::remove_dir_all(&d);
+}

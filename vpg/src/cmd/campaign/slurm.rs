@@ -1,0 +1,359 @@
+//! Cluster engines, which are the cluster's own: Slurm (an sbatch array of `vpg campaign
+//! run-job --index $SLURM_ARRAY_TASK_ID` and a merge job that runs `vpg campaign report`
+//! once the array succeeded, `--dependency=afterok`), and a Kubernetes Indexed Job manifest
+//! (`JOB_COMPLETION_INDEX` as the index). The campaign folder must be on a file system that
+//! every node shares; the tasks write only their own folders there.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use clap::Args;
+use serde_json::json;
+
+use super::{DirArgs, load_plan, report, spec, store_plan};
+use crate::cli::{CliError, GlobalArgs, print_json, write_atomic};
+
+#[derive(Args)]
+pub struct SubmitArgs {
+    /// The campaign file (campaign.toml).
+    pub file: PathBuf,
+    /// Campaign folder on a shared file system.
+    #[arg(long)]
+    pub dir: PathBuf,
+    /// Submit to Slurm with sbatch.
+    #[arg(long, conflicts_with = "k8s", required_unless_present = "k8s")]
+    pub slurm: bool,
+    /// Write a Kubernetes Indexed Job manifest (`DIR/k8s/campaign.yaml`) instead.
+    #[arg(long)]
+    pub k8s: bool,
+    /// Most tasks running at once (`--array=0-N%M`; the Job's `parallelism`).
+    #[arg(long, default_value_t = 8)]
+    pub max_parallel: usize,
+    /// Slurm partition (default: the cluster's default partition).
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Wait until the merge job has ended (Slurm), then say how it ended.
+    #[arg(long)]
+    pub wait: bool,
+    /// Give up waiting after this many seconds.
+    #[arg(long, default_value_t = 86_400.0)]
+    pub wait_timeout_s: f64,
+    /// Container image with `vpg` on its PATH (Kubernetes).
+    #[arg(long, default_value = "vpg:latest")]
+    pub image: String,
+    /// PersistentVolumeClaim holding the campaign folder (Kubernetes).
+    #[arg(long, default_value = "vpg-campaign")]
+    pub claim: String,
+}
+
+/// Single-quotes a string for sh.
+fn sh(s: &str) -> String {
+    format!("'{}'", s.replace('\'', "'\\''"))
+}
+
+fn path_str(p: &Path) -> String {
+    p.display().to_string()
+}
+
+fn abs(p: &Path, flag: &str) -> Result<PathBuf, CliError> {
+    std::path::absolute(p).map_err(|e| CliError::Usage(format!("{flag} {}: {e}", p.display())))
+}
+
+pub fn submit(a: SubmitArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    if a.max_parallel == 0 {
+        return Err(CliError::Usage("--max-parallel: at least 1".into()));
+    }
+    let plan = spec::plan(&a.file)?;
+    let dir = abs(&a.dir, "--dir")?;
+    store_plan(&dir, &plan)?;
+    // Models first, here, once: the array tasks then only read them.
+    for v in &plan.variants {
+        if let Err(e) = super::job::ensure_model(&dir, &plan, &v.name) {
+            return Err(CliError::Input(format!("vehicle variant {:?}: {e}", v.name)));
+        }
+    }
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::Failed(format!("cannot find the vpg executable: {e}")))?;
+    let n = plan.n_tasks();
+    if a.k8s {
+        return k8s(&a, &plan, &dir, g);
+    }
+    let sdir = dir.join("slurm");
+    std::fs::create_dir_all(&sdir)
+        .map_err(|e| CliError::Input(format!("{}: cannot create: {e}", sdir.display())))?;
+    let partition = a
+        .partition
+        .as_ref()
+        .map(|p| format!("#SBATCH --partition={p}\n"))
+        .unwrap_or_default();
+    let array = format!(
+        "#!/bin/sh\n#SBATCH --job-name=vpg-{name}\n#SBATCH --array=0-{last}%{m}\n#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=1\n#SBATCH --output={out}/task-%a.out\n{partition}# One campaign task per array index; finished tasks are found done and not redone.\nexec {exe} campaign run-job {file} --dir {dir} --index \"$SLURM_ARRAY_TASK_ID\" --quiet\n",
+        name = spec_safe(&plan.campaign),
+        last = n - 1,
+        m = a.max_parallel,
+        out = path_str(&sdir),
+        exe = sh(&path_str(&exe)),
+        file = sh(&path_str(&plan.file)),
+        dir = sh(&path_str(&dir)),
+    );
+    let merge = format!(
+        "#!/bin/sh\n#SBATCH --job-name=vpg-{name}-merge\n#SBATCH --ntasks=1\n#SBATCH --output={out}/merge.out\n{partition}# Runs once every array task succeeded (sbatch --dependency=afterok).\nexec {exe} campaign report --dir {dir} --quiet\n",
+        name = spec_safe(&plan.campaign),
+        out = path_str(&sdir),
+        exe = sh(&path_str(&exe)),
+        dir = sh(&path_str(&dir)),
+    );
+    write_atomic(&sdir.join("array.sbatch"), array.as_bytes())?;
+    write_atomic(&sdir.join("merge.sbatch"), merge.as_bytes())?;
+    let array_id = sbatch(&[&path_str(&sdir.join("array.sbatch"))])?;
+    let merge_id = sbatch(&[
+        &format!("--dependency=afterok:{array_id}"),
+        &path_str(&sdir.join("merge.sbatch")),
+    ])?;
+    let ids = json!({"array_job_id": array_id, "merge_job_id": merge_id, "tasks": n});
+    write_atomic(
+        &sdir.join("jobs.json"),
+        serde_json::to_string_pretty(&ids).unwrap_or_default().as_bytes(),
+    )?;
+    if !g.quiet {
+        eprintln!(
+            "vpg campaign: submitted array job {array_id} ({n} tasks, at most {} at once) and merge job {merge_id}",
+            a.max_parallel
+        );
+    }
+    let mut out = json!({"scheduler": "slurm", "array_job_id": array_id, "merge_job_id": merge_id,
+        "tasks": n, "scripts": {"array": sdir.join("array.sbatch"), "merge": sdir.join("merge.sbatch")}});
+    if a.wait {
+        let state = wait_for(&merge_id, &array_id, a.wait_timeout_s, g.quiet)?;
+        out["merge_state"] = json!(state);
+        let ok = state == "COMPLETED" && dir.join("report").join("report.json").exists();
+        if g.json {
+            print_json(&out);
+        } else {
+            println!("merge job {merge_id}: {state}");
+        }
+        if !ok {
+            let t = report::tasks(&dir, &plan);
+            let failed: Vec<String> = t
+                .failed
+                .iter()
+                .map(|f| format!("{} (index {}): {}", f.task, f.index, f.message))
+                .collect();
+            return Err(CliError::Failed(format!(
+                "the campaign's merge job {merge_id} ended {state}; failed tasks: {}",
+                if failed.is_empty() { "none recorded".into() } else { failed.join("; ") }
+            )));
+        }
+        return Ok(());
+    }
+    if g.json {
+        print_json(&out);
+    } else {
+        println!("array job {array_id}, merge job {merge_id}; `vpg campaign status --dir {}`", dir.display());
+    }
+    Ok(())
+}
+
+fn spec_safe(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' })
+        .collect()
+}
+
+/// Runs `sbatch --parsable ARGS` and returns the job id.
+fn sbatch(args: &[&str]) -> Result<String, CliError> {
+    let out = Command::new("sbatch")
+        .arg("--parsable")
+        .args(args)
+        .output()
+        .map_err(|e| {
+            CliError::Input(format!(
+                "cannot run sbatch: {e} (submit from a Slurm login node, or run under scripts/with-slurm)"
+            ))
+        })?;
+    if !out.status.success() {
+        return Err(CliError::Failed(format!(
+            "sbatch {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        )));
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    // `--parsable` prints `id` or `id;cluster`.
+    let id = text.trim().split(';').next().unwrap_or("").to_string();
+    if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
+        return Err(CliError::Failed(format!("sbatch printed no job id: {text:?}")));
+    }
+    Ok(id)
+}
+
+fn run_text(cmd: &str, args: &[&str]) -> Option<String> {
+    let out = Command::new(cmd).args(args).output().ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// A job's state by `scontrol show job` (which knows finished jobs for a while, with no
+/// accounting database), else `sacct`.
+fn job_state(id: &str) -> Option<(String, String)> {
+    if let Some(t) = run_text("scontrol", &["show", "job", id]) {
+        let field = |k: &str| {
+            t.split_whitespace()
+                .find_map(|w| w.strip_prefix(k).map(str::to_string))
+        };
+        if let Some(s) = field("JobState=") {
+            return Some((s, field("Reason=").unwrap_or_default()));
+        }
+    }
+    let t = run_text("sacct", &["-n", "-P", "-X", "-j", id, "-o", "State"])?;
+    t.lines()
+        .next()
+        .map(|l| (l.split_whitespace().next().unwrap_or("").to_string(), String::new()))
+}
+
+/// Waits until the merge job ended; a merge whose dependency can never be met (a task
+/// failed) is cancelled and reported as such.
+fn wait_for(merge: &str, array: &str, timeout_s: f64, quiet: bool) -> Result<String, CliError> {
+    let t0 = std::time::Instant::now();
+    loop {
+        let queued = run_text("squeue", &["-h", "-j", merge, "-o", "%T %r"]).unwrap_or_default();
+        let queued = queued.trim();
+        if queued.is_empty() {
+            return Ok(job_state(merge).map(|s| s.0).unwrap_or_else(|| "UNKNOWN".into()));
+        }
+        if queued.contains("DependencyNeverSatisfied") {
+            let _ = Command::new("scancel").arg(merge).status();
+            return Ok("DEPENDENCY_NEVER_SATISFIED".into());
+        }
+        if t0.elapsed().as_secs_f64() > timeout_s {
+            return Err(CliError::Failed(format!(
+                "--wait-timeout-s {timeout_s}: merge job {merge} still {queued} (array {array})"
+            )));
+        }
+        if !quiet {
+            eprintln!("vpg campaign: merge job {merge} {queued}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1000));
+    }
+}
+
+/// Per task: done / failed (from the folders), else the scheduler's state.
+pub fn status(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    let plan = load_plan(&a.dir)?;
+    let t = report::tasks(&a.dir, &plan);
+    let ids: Option<serde_json::Value> = std::fs::read(a.dir.join("slurm").join("jobs.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok());
+    // squeue lists pending and running array tasks as `ID_INDEX STATE` (pending ranges as
+    // `ID_[a-b%m]`), sacct every task it accounted.
+    let mut sched: std::collections::BTreeMap<usize, String> = Default::default();
+    let mut pending_range: Vec<(usize, usize)> = Vec::new();
+    if let Some(id) = ids.as_ref().and_then(|v| v["array_job_id"].as_str()) {
+        let list = run_text("sacct", &["-n", "-P", "-j", id, "-o", "JobID,State"]).unwrap_or_default();
+        for l in list.lines() {
+            let mut f = l.split('|');
+            if let (Some(j), Some(s)) = (f.next(), f.next())
+                && let Some(i) = j.strip_prefix(&format!("{id}_")).and_then(|x| x.parse().ok())
+            {
+                sched.insert(i, s.to_string());
+            }
+        }
+        let q = run_text("squeue", &["-h", "-r", "-j", id, "-o", "%i %T"]).unwrap_or_default();
+        for l in q.lines() {
+            let mut f = l.split_whitespace();
+            if let (Some(j), Some(s)) = (f.next(), f.next()) {
+                let idx = j.strip_prefix(&format!("{id}_")).unwrap_or("");
+                if let Ok(i) = idx.parse::<usize>() {
+                    sched.insert(i, s.to_string());
+                } else if let Some(r) = idx.strip_prefix('[') {
+                    let r = r.trim_end_matches(']');
+                    let r = r.split('%').next().unwrap_or("");
+                    let mut ab = r.split('-').filter_map(|x| x.parse::<usize>().ok());
+                    if let Some(a0) = ab.next() {
+                        pending_range.push((a0, ab.next().unwrap_or(a0)));
+                    }
+                }
+            }
+        }
+    }
+    let mut rows = Vec::new();
+    for i in 0..plan.n_tasks() {
+        let (j, s) = plan.task(i).expect("in range");
+        let name = plan.task_name(j, s);
+        let state = if t.done.contains(&i) {
+            "done".to_string()
+        } else if let Some(f) = t.failed.iter().find(|f| f.index == i) {
+            format!("failed: {}", f.message)
+        } else if let Some(s) = sched.get(&i) {
+            s.to_lowercase()
+        } else if pending_range.iter().any(|&(a0, b0)| (a0..=b0).contains(&i)) {
+            "pending".into()
+        } else {
+            "not run".into()
+        };
+        rows.push(json!({"index": i, "task": name, "event": j.event, "state": state}));
+    }
+    let merge = ids
+        .as_ref()
+        .and_then(|v| v["merge_job_id"].as_str())
+        .and_then(job_state)
+        .map(|s| s.0);
+    if g.json {
+        print_json(&json!({"campaign": plan.campaign, "tasks": rows, "done": t.done.len(),
+            "failed": t.failed.len(), "slurm": ids, "merge_state": merge}));
+    } else {
+        for r in &rows {
+            println!(
+                "{:>5}  {:28}  {:16}  {}",
+                r["index"],
+                r["task"].as_str().unwrap_or(""),
+                r["event"].as_str().unwrap_or(""),
+                r["state"].as_str().unwrap_or("")
+            );
+        }
+        println!(
+            "{} of {} tasks done, {} failed{}",
+            t.done.len(),
+            plan.n_tasks(),
+            t.failed.len(),
+            merge.map(|m| format!("; merge job {m}")).unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+/// Writes `DIR/k8s/campaign.yaml`: a ConfigMap with the campaign file, and an Indexed Job
+/// whose pods run `vpg campaign run-job --index $JOB_COMPLETION_INDEX` on a shared volume
+/// (the claim holds the campaign folder at `/campaign`, and any input files the campaign
+/// names, at the same relative places next to `campaign.toml`).
+fn k8s(a: &SubmitArgs, plan: &spec::Plan, dir: &Path, g: &GlobalArgs) -> Result<(), CliError> {
+    let text = std::fs::read_to_string(&plan.file)
+        .map_err(|e| CliError::Input(format!("{}: {e}", plan.file.display())))?;
+    let name = format!("vpg-{}", spec_safe(&plan.campaign).to_lowercase().replace('_', "-"));
+    let n = plan.n_tasks();
+    let indented: String = text.lines().map(|l| format!("    {l}\n")).collect();
+    let yaml = format!(
+        "# vpg campaign {campaign}: {n} tasks as a Kubernetes Indexed Job.\n\
+apiVersion: v1\nkind: ConfigMap\nmetadata:\n  name: {name}\ndata:\n  campaign.toml: |\n{indented}---\n\
+apiVersion: batch/v1\nkind: Job\nmetadata:\n  name: {name}\nspec:\n  completions: {n}\n  parallelism: {par}\n  completionMode: Indexed\n  backoffLimit: {n}\n  template:\n    spec:\n      restartPolicy: Never\n      containers:\n        - name: vpg\n          image: {image}\n          command: [\"sh\", \"-c\", \"vpg campaign run-job /campaign/campaign.toml --dir /campaign/out --index \\\"$JOB_COMPLETION_INDEX\\\" --quiet\"]\n          resources:\n            requests:\n              cpu: \"1\"\n          volumeMounts:\n            - name: campaign-file\n              mountPath: /campaign/campaign.toml\n              subPath: campaign.toml\n            - name: campaign-dir\n              mountPath: /campaign\n      volumes:\n        - name: campaign-file\n          configMap:\n            name: {name}\n        - name: campaign-dir\n          persistentVolumeClaim:\n            claimName: {claim}\n",
+        campaign = plan.campaign,
+        par = a.max_parallel.min(n),
+        image = a.image,
+        claim = a.claim,
+    );
+    let kdir = dir.join("k8s");
+    std::fs::create_dir_all(&kdir)
+        .map_err(|e| CliError::Input(format!("{}: cannot create: {e}", kdir.display())))?;
+    let p = kdir.join("campaign.yaml");
+    write_atomic(&p, yaml.as_bytes())?;
+    if g.json {
+        print_json(&json!({"scheduler": "kubernetes", "manifest": p, "tasks": n, "name": name}));
+    } else {
+        println!(
+            "wrote {} ({n} tasks); `kubectl apply -f` it, then `vpg campaign report --dir` on the claim's out/",
+            p.display()
+        );
+    }
+    Ok(())
+}
