@@ -205,7 +205,6 @@ duration_s = 1.0
 [fatigue]
 components = ["lca_FL"]
 shards = 2
-block_nodes = 16
 "#,
     )
     .unwrap();
@@ -257,7 +256,8 @@ block_nodes = 16
     ]);
     assert_eq!(code, 0, "{err}");
     let st = json(&out);
-    // Two shards of 16-node blocks, merged: the very damage of the whole component.
+    // Two shards in whole 32-node blocks (the default of both), merged: the very damage of
+    // the whole component, bit for bit.
     assert_eq!(c["max_damage"], st["max_damage"], "{c} vs {st}");
     for (h, k) in c["hot_spots"].as_array().unwrap().iter().zip(st["hot_spots"].as_array().unwrap()) {
         assert_eq!(h["node"], k["node"]);

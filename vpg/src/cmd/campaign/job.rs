@@ -44,8 +44,27 @@ pub struct ComponentResult {
     pub nodes: usize,
     /// The shard's node range `[start, end)`.
     pub range: [usize; 2],
+    #[serde(with = "f64_bits")]
     pub damage: Vec<f64>,
+    #[serde(with = "f64_bits")]
     pub max_von_mises_pa: Vec<f64>,
+}
+
+/// Numbers stored as their IEEE bit patterns: a decimal round trip through serde_json's
+/// default float parser may move the last bit, and the merge must be exact.
+mod f64_bits {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|x| x.to_bits()))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<u64>::deserialize(d)?
+            .into_iter()
+            .map(f64::from_bits)
+            .collect())
+    }
 }
 
 /// What a finished task's folder says about its run (not part of any report: times vary).
