@@ -11,7 +11,10 @@ use serde_json::Value;
 use tests::{run_vpg, scratch_dir, vpg_bin};
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
 }
 
 fn small() -> PathBuf {
@@ -65,10 +68,17 @@ fn plan_ids_are_stable_and_follow_the_inputs() {
     let (code, out, _) = run_vpg(&["campaign", "plan", s(&small())]);
     assert_eq!(code, 0);
     assert!(out.contains(ids[5]) && out.contains("pothole"), "{out}");
-    std::fs::write(&f, text.replace("tires = [\"point\"]", "tires = [\"slick\"]")).unwrap();
+    std::fs::write(
+        &f,
+        text.replace("tires = [\"point\"]", "tires = [\"slick\"]"),
+    )
+    .unwrap();
     let (code, _, err) = run_vpg(&["campaign", "plan", s(&f)]);
     assert_eq!(code, 2);
-    assert!(err.contains("tire \"slick\"") && err.contains("c.toml"), "{err}");
+    assert!(
+        err.contains("tire \"slick\"") && err.contains("c.toml"),
+        "{err}"
+    );
     std::fs::write(&f, text.replace("p = 0.6", "p = 1.6")).unwrap();
     let (code, _, err) = run_vpg(&["campaign", "plan", s(&f)]);
     assert_eq!(code, 2);
@@ -116,21 +126,40 @@ fn killed_campaign_resumes_without_redoing_jobs_and_gives_the_same_report() {
     let (a, b) = (d.join("a"), d.join("b"));
     // Killed after two finished tasks (SIGKILL: nothing runs at exit).
     let mut child = std::process::Command::new(vpg_bin())
-        .args(["campaign", "run", s(&small()), "-j", "1", "--dir", s(&a), "--quiet"])
+        .args([
+            "campaign",
+            "run",
+            s(&small()),
+            "-j",
+            "1",
+            "--dir",
+            s(&a),
+            "--quiet",
+        ])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
     let t0 = Instant::now();
     while record_mtimes(&a).len() < 2 {
-        assert!(t0.elapsed() < Duration::from_secs(240), "no two tasks in 240 s");
-        assert!(child.try_wait().unwrap().is_none(), "the campaign ended before it was killed");
+        assert!(
+            t0.elapsed() < Duration::from_secs(240),
+            "no two tasks in 240 s"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the campaign ended before it was killed"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     child.kill().unwrap();
     child.wait().unwrap();
     let before = record_mtimes(&a);
-    assert!((2..6).contains(&before.len()), "{} tasks done when killed", before.len());
+    assert!(
+        (2..6).contains(&before.len()),
+        "{} tasks done when killed",
+        before.len()
+    );
     // A report of a partial campaign says what has not run (exit 1).
     let (code, out, _) = run_vpg(&["campaign", "report", "--dir", s(&a), "--json"]);
     assert_eq!(code, 1);
@@ -138,7 +167,16 @@ fn killed_campaign_resumes_without_redoing_jobs_and_gives_the_same_report() {
         json(&out)["not_run"].as_array().unwrap().len(),
         6 - before.len()
     );
-    let (code, out, err) = run_vpg(&["campaign", "run", s(&small()), "-j", "1", "--dir", s(&a), "--json"]);
+    let (code, out, err) = run_vpg(&[
+        "campaign",
+        "run",
+        s(&small()),
+        "-j",
+        "1",
+        "--dir",
+        s(&a),
+        "--json",
+    ]);
     assert_eq!(code, 0, "{err}");
     let r = json(&out);
     assert_eq!(r["already_done"], before.len() as u64, "{r}");
@@ -150,7 +188,16 @@ fn killed_campaign_resumes_without_redoing_jobs_and_gives_the_same_report() {
         assert_eq!(*m, now, "task {name} was run again");
     }
     // Uninterrupted, two workers, another folder: the same report, byte for byte.
-    let (code, _, err) = run_vpg(&["campaign", "run", s(&small()), "-j", "2", "--dir", s(&b), "--quiet"]);
+    let (code, _, err) = run_vpg(&[
+        "campaign",
+        "run",
+        s(&small()),
+        "-j",
+        "2",
+        "--dir",
+        s(&b),
+        "--quiet",
+    ]);
     assert_eq!(code, 0, "{err}");
     for dir in [&a, &b] {
         let (code, _, err) = run_vpg(&["campaign", "report", "--dir", s(dir), "--json"]);
@@ -160,10 +207,14 @@ fn killed_campaign_resumes_without_redoing_jobs_and_gives_the_same_report() {
     assert_eq!(ra.len(), 3, "report.json, the VTU and the bar chart");
     for ((na, ba), (nb, bb)) in ra.iter().zip(&rb) {
         assert_eq!(na, nb);
-        assert!(ba == bb, "{na} differs between the resumed and the uninterrupted run");
+        assert!(
+            ba == bb,
+            "{na} differs between the resumed and the uninterrupted run"
+        );
     }
     // The sum is Σ repeats × per-pass damage: at the hot spot, each event's rows add up.
-    let rep: Value = serde_json::from_slice(&ra.iter().find(|x| x.0 == "report.json").unwrap().1).unwrap();
+    let rep: Value =
+        serde_json::from_slice(&ra.iter().find(|x| x.0 == "report.json").unwrap().1).unwrap();
     let c = &rep["groups"][0]["components"][0];
     let max = c["max_damage"].as_f64().unwrap();
     assert!(max > 0.0, "{c}");
@@ -171,7 +222,8 @@ fn killed_campaign_resumes_without_redoing_jobs_and_gives_the_same_report() {
     let mut shares = 0.0;
     for e in c["events"].as_array().unwrap() {
         for j in e["jobs"].as_array().unwrap() {
-            total += j["repeats"].as_f64().unwrap() * j["damage_per_pass_at_hot_spot"].as_f64().unwrap();
+            total +=
+                j["repeats"].as_f64().unwrap() * j["damage_per_pass_at_hot_spot"].as_f64().unwrap();
         }
         shares += e["share_at_hot_spot"].as_f64().unwrap();
     }
@@ -209,18 +261,33 @@ shards = 2
     )
     .unwrap();
     let dir = d.join("out");
-    let (code, out, err) = run_vpg(&["campaign", "run", s(&f), "-j", "2", "--dir", s(&dir), "--json"]);
+    let (code, out, err) = run_vpg(&[
+        "campaign",
+        "run",
+        s(&f),
+        "-j",
+        "2",
+        "--dir",
+        s(&dir),
+        "--json",
+    ]);
     assert_eq!(code, 1, "{err}");
     let r = json(&out);
     assert_eq!(r["ran"], 2, "both shards of the good job ran: {r}");
     let failed = r["failed"].as_array().unwrap();
     assert_eq!(failed.len(), 2, "both shards of the broken job: {r}");
-    assert!(err.contains("lost_road") && err.contains("no-such-road.crg"), "{err}");
+    assert!(
+        err.contains("lost_road") && err.contains("no-such-road.crg"),
+        "{err}"
+    );
     let (code, out, _) = run_vpg(&["campaign", "report", "--dir", s(&dir), "--json"]);
     assert_eq!(code, 1);
     let rep = json(&out);
     assert!(
-        rep["failed"][0]["message"].as_str().unwrap().contains("no-such-road.crg"),
+        rep["failed"][0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("no-such-road.crg"),
         "{rep}"
     );
     let c = &rep["groups"][0]["components"][0];
@@ -228,8 +295,23 @@ shards = 2
     // The same run by hand: the campaign's road (generated alike), `vpg rig run`, `vpg stress`.
     let road = d.join("road.crg");
     let (code, _, err) = run_vpg(&[
-        "road", "generate", "hybrid", "--class", "C", "--length", "30", "--dx", "0.02",
-        "--width", "3", "--dv", "0.1", "--seed", "3", "-o", s(&road),
+        "road",
+        "generate",
+        "hybrid",
+        "--class",
+        "C",
+        "--length",
+        "30",
+        "--dx",
+        "0.02",
+        "--width",
+        "3",
+        "--dv",
+        "0.1",
+        "--seed",
+        "3",
+        "-o",
+        s(&road),
     ]);
     assert_eq!(code, 0, "{err}");
     let model = std::fs::read_dir(dir.join("models"))
@@ -240,8 +322,23 @@ shards = 2
         .unwrap();
     let log = d.join("run.vpglog");
     let (code, _, err) = run_vpg(&[
-        "rig", "run", "--model", s(&model), "--road", s(&road), "--speed-kmh", "50",
-        "--duration", "1", "--tire", "point", "--clock", "stepped", "--log", s(&log), "--quiet",
+        "rig",
+        "run",
+        "--model",
+        s(&model),
+        "--road",
+        s(&road),
+        "--speed-kmh",
+        "50",
+        "--duration",
+        "1",
+        "--tire",
+        "point",
+        "--clock",
+        "stepped",
+        "--log",
+        s(&log),
+        "--quiet",
     ]);
     assert_eq!(code, 0, "{err}");
     let job_id = rep["groups"][0]["components"][0]["events"][0]["jobs"][0]["job"]
@@ -249,17 +346,33 @@ shards = 2
         .unwrap()
         .to_string();
     let campaign_log = std::fs::read(dir.join("logs").join(format!("{job_id}.vpglog"))).unwrap();
-    assert!(std::fs::read(&log).unwrap() == campaign_log, "the campaign's run log is vpg rig run's");
+    assert!(
+        std::fs::read(&log).unwrap() == campaign_log,
+        "the campaign's run log is vpg rig run's"
+    );
     let (code, out, err) = run_vpg(&[
-        "stress", "--model", s(&model), "--log", s(&log), "--component", "lca_FL", "-o",
-        s(&d.join("stress")), "--json",
+        "stress",
+        "--model",
+        s(&model),
+        "--log",
+        s(&log),
+        "--component",
+        "lca_FL",
+        "-o",
+        s(&d.join("stress")),
+        "--json",
     ]);
     assert_eq!(code, 0, "{err}");
     let st = json(&out);
     // Two shards in whole 32-node blocks (the default of both), merged: the very damage of
     // the whole component, bit for bit.
     assert_eq!(c["max_damage"], st["max_damage"], "{c} vs {st}");
-    for (h, k) in c["hot_spots"].as_array().unwrap().iter().zip(st["hot_spots"].as_array().unwrap()) {
+    for (h, k) in c["hot_spots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(st["hot_spots"].as_array().unwrap())
+    {
         assert_eq!(h["node"], k["node"]);
         assert_eq!(h["damage"], k["damage"]);
     }
@@ -273,7 +386,15 @@ fn kubernetes_manifest_is_an_indexed_job() {
     }
     let d = scratch_dir("campaign", "k8s");
     let (code, out, err) = run_vpg(&[
-        "campaign", "submit", s(&small()), "--k8s", "--dir", s(&d), "--max-parallel", "3", "--json",
+        "campaign",
+        "submit",
+        s(&small()),
+        "--k8s",
+        "--dir",
+        s(&d),
+        "--max-parallel",
+        "3",
+        "--json",
     ]);
     assert_eq!(code, 0, "{err}");
     let manifest = json(&out)["manifest"].as_str().unwrap().to_string();
@@ -299,5 +420,113 @@ print("ok")
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn calibration_finds_the_irregularity_that_made_the_target_damage() {
+    // A class D hybrid road (160 m, 8 s at 60 km/h: long enough that its damage follows p
+    // rather than one irregularity), the left LCA at the node the events load most.
+    let d = scratch_dir("campaign", "calibrate");
+    let f = d.join("c.toml");
+    std::fs::write(
+        &f,
+        r#"name = "calibrate"
+[vehicle]
+[[event]]
+name = "rough"
+repeats = 1
+road = { generate = "hybrid", class = "D", length_m = 160.0, seed = 1 }
+speeds_kmh = [60.0]
+duration_s = 8.0
+tires = ["point"]
+[fatigue]
+components = ["lca_FL"]
+plane_step_deg = 30.0
+"#,
+    )
+    .unwrap();
+    let dir = d.join("out");
+    let common = [
+        "road",
+        "calibrate",
+        "--campaign",
+        s(&f),
+        "--component",
+        "lca_FL",
+        "--node",
+        "742",
+        "--seeds",
+        "3",
+        "-j",
+        "3",
+        "--dir",
+        s(&dir),
+        "--json",
+        "--quiet",
+    ];
+    // The target: the seeds' mean damage of the road made with p = 0.6 (Table 4.1's).
+    let mut args = common.to_vec();
+    args.extend(["--target-damage", "1", "--at-p", "0.6"]);
+    let (code, out, err) = run_vpg(&args);
+    assert_eq!(code, 0, "{err}");
+    let t = json(&out);
+    let target = t["damage"].as_f64().unwrap();
+    let per_seed: Vec<f64> = t["damage_per_seed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(per_seed.len(), 3);
+    assert!((per_seed.iter().sum::<f64>() / 3.0 / target - 1.0).abs() < 1e-12);
+    assert!(target > 0.0);
+    // Found again from p = 0.9.
+    let ts = format!("{target:e}");
+    let mut args = common.to_vec();
+    args.extend(["--target-damage", &ts, "--start-p", "0.9"]);
+    let (code, out, err) = run_vpg(&args);
+    assert_eq!(code, 0, "{err}");
+    let r = json(&out);
+    let p = r["p"].as_f64().unwrap();
+    assert!((p - 0.6).abs() <= 0.05, "p = {p}: {r}");
+    assert!(r["converged"].as_bool().unwrap(), "{r}");
+    assert!(
+        (r["damage"].as_f64().unwrap() / target).ln().abs() < 0.05,
+        "{r}"
+    );
+    assert_eq!(r["evaluations"][0]["p"], 0.9);
+    assert!(
+        r["spread"]["log10_damage_sd"].as_f64().unwrap() > 0.0,
+        "{r}"
+    );
+    // A file road has no p to tune: refused, naming the event.
+    std::fs::write(
+        &f,
+        std::fs::read_to_string(&f).unwrap().replace(
+            r#"{ generate = "hybrid", class = "D", length_m = 160.0, seed = 1 }"#,
+            r#""road.crg""#,
+        ),
+    )
+    .unwrap();
+    let (code, _, err) = run_vpg(&[
+        "road",
+        "calibrate",
+        "--campaign",
+        s(&f),
+        "--component",
+        "lca_FL",
+        "--target-damage",
+        "1e-9",
+        "--event",
+        "rough",
+        "--dir",
+        s(&dir),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("\"rough\"") && err.contains("road file"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

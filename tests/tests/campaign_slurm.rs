@@ -45,8 +45,18 @@ fn slurm_campaign_equals_the_local_engine_byte_for_byte() {
     let d = scratch_dir("campaign", "slurm");
     let (local, slurm) = (d.join("local"), d.join("slurm"));
     let (code, _, err) = run_vpg(&[
-        "campaign", "submit", s(&campaign), "--slurm", "--dir", s(&slurm), "--max-parallel", "2",
-        "--wait", "--wait-timeout-s", "600", "--quiet",
+        "campaign",
+        "submit",
+        s(&campaign),
+        "--slurm",
+        "--dir",
+        s(&slurm),
+        "--max-parallel",
+        "2",
+        "--wait",
+        "--wait-timeout-s",
+        "600",
+        "--quiet",
     ]);
     assert_eq!(code, 0, "submit --wait: {err}");
     let ids: Value =
@@ -54,7 +64,10 @@ fn slurm_campaign_equals_the_local_engine_byte_for_byte() {
     assert!(ids["array_job_id"].as_str().is_some() && ids["merge_job_id"].as_str().is_some());
     let script = std::fs::read_to_string(slurm.join("slurm/array.sbatch")).unwrap();
     assert!(script.contains("#SBATCH --array=0-5%2"), "{script}");
-    assert!(script.contains("--index \"$SLURM_ARRAY_TASK_ID\""), "{script}");
+    assert!(
+        script.contains("--index \"$SLURM_ARRAY_TASK_ID\""),
+        "{script}"
+    );
     // Every task ran under Slurm (its record says which process: not this one's engine).
     let (code, out, err) = run_vpg(&["campaign", "status", "--dir", s(&slurm), "--json"]);
     assert_eq!(code, 0, "{err}");
@@ -62,7 +75,16 @@ fn slurm_campaign_equals_the_local_engine_byte_for_byte() {
     assert_eq!(st["done"], 6, "{st}");
     assert_eq!(st["merge_state"], "COMPLETED", "{st}");
 
-    let (code, _, err) = run_vpg(&["campaign", "run", s(&campaign), "-j", "2", "--dir", s(&local), "--quiet"]);
+    let (code, _, err) = run_vpg(&[
+        "campaign",
+        "run",
+        s(&campaign),
+        "-j",
+        "2",
+        "--dir",
+        s(&local),
+        "--quiet",
+    ]);
     assert_eq!(code, 0, "{err}");
     let (code, _, err) = run_vpg(&["campaign", "report", "--dir", s(&local), "--quiet"]);
     assert_eq!(code, 0, "{err}");
@@ -71,7 +93,10 @@ fn slurm_campaign_equals_the_local_engine_byte_for_byte() {
     assert_eq!(a.len(), b.len());
     for ((na, ba), (nb, bb)) in a.iter().zip(&b) {
         assert_eq!(na, nb);
-        assert!(ba == bb, "{na}: the Slurm merge differs from the local engine's");
+        assert!(
+            ba == bb,
+            "{na}: the Slurm merge differs from the local engine's"
+        );
     }
     let _ = std::fs::remove_dir_all(&d);
 }

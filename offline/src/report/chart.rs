@@ -203,7 +203,10 @@ pub struct Bars<'a> {
 pub fn bar_chart(path: &Path, b: &Bars) -> Result<(), PlotError> {
     let what = b.title;
     if b.labels.len() != b.values.len() || b.values.is_empty() {
-        return Err(PlotError::new(what, "one label per value, at least one value"));
+        return Err(PlotError::new(
+            what,
+            "one label per value, at least one value",
+        ));
     }
     if b.values.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
         return Err(PlotError::new(what, "bar values must be finite and >= 0"));
@@ -231,7 +234,10 @@ pub fn bar_chart(path: &Path, b: &Bars) -> Result<(), PlotError> {
             .map_err(|e| err(&e))?;
         cc.draw_series(b.values.iter().enumerate().map(|(i, v)| {
             Rectangle::new(
-                [(SegmentValue::Exact(i), 0.0), (SegmentValue::Exact(i + 1), *v)],
+                [
+                    (SegmentValue::Exact(i), 0.0),
+                    (SegmentValue::Exact(i + 1), *v),
+                ],
                 PALETTE[0].filled(),
             )
         }))

@@ -165,8 +165,8 @@ pub fn component_history<'m>(
             eta.push(row.iter().zip(q).map(|(m, &qv)| m * qv as f64).sum::<f64>());
         }
     }
-    let history = ModalHistory::new(comp.modes, h.dt_s, eta)
-        .map_err(|e| HistoryError::Log(e.to_string()))?;
+    let history =
+        ModalHistory::new(comp.modes, h.dt_s, eta).map_err(|e| HistoryError::Log(e.to_string()))?;
     Ok(ComponentHistory {
         component: comp,
         shapes,

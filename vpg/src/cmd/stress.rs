@@ -105,8 +105,13 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
 
     let ch = stress::history::component_history(&model, model_crc32, &log, &a.component)
         .map_err(|e| history_err(&a.model, &a.log, e))?;
-    let (comp, shapes, history, points, surface) =
-        (ch.component, &ch.shapes, &ch.history, &ch.points, &ch.surface);
+    let (comp, shapes, history, points, surface) = (
+        ch.component,
+        &ch.shapes,
+        &ch.history,
+        &ch.points,
+        &ch.surface,
+    );
     let candidates = ch.candidates();
 
     let cfg = RecoveryConfig {

@@ -2,7 +2,7 @@
 //! index (the seed's first key finding). The hybrid road's irregularity `p` of one event of a
 //! campaign is searched so that the component's damage (at a node, or its hot spot) equals
 //! the target: a secant search on log damage, kept bracketed once the target is enclosed
-//! (Illinois rule), each evaluation the event's campaign job on `K` road seeds whose log
+//! (Illinois rule), each evaluation the event's campaign job on `K` road seeds whose
 //! damages are averaged, so the search follows the road model and not one realization.
 //! Each evaluation is an ordinary campaign task in the campaign folder (found done when
 //! evaluated again).
@@ -45,8 +45,8 @@ pub struct CalibrateArgs {
     /// Evaluate the damage at this p only (no search): how a target is made.
     #[arg(long, value_name = "P")]
     pub at_p: Option<f64>,
-    /// Stop when p moves less than this.
-    #[arg(long, default_value_t = 0.002)]
+    /// Stop when the bracket around p is narrower than this (or the damage is within 1 %).
+    #[arg(long, default_value_t = 0.005)]
     pub tol_p: f64,
     /// Most evaluations.
     #[arg(long, default_value_t = 16)]
@@ -67,6 +67,8 @@ struct Eval {
 }
 
 const P_MIN: f64 = 0.01;
+/// A match: damage within 1 % of the target (in log damage).
+const MATCH: f64 = 0.01;
 const P_MAX: f64 = 1.0;
 
 pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
@@ -77,16 +79,24 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         )));
     }
     if a.seeds == 0 || a.seeds > 64 {
-        return Err(CliError::Usage(format!("--seeds {}: expected 1..=64", a.seeds)));
+        return Err(CliError::Usage(format!(
+            "--seeds {}: expected 1..=64",
+            a.seeds
+        )));
     }
     if a.workers == 0 || a.workers > 256 {
-        return Err(CliError::Usage(format!("-j {}: expected 1..=256", a.workers)));
+        return Err(CliError::Usage(format!(
+            "-j {}: expected 1..=256",
+            a.workers
+        )));
     }
     for (flag, p) in [("--start-p", a.start_p), ("--at-p", a.at_p)] {
         if let Some(p) = p
             && !(p.is_finite() && (P_MIN..=P_MAX).contains(&p))
         {
-            return Err(CliError::Usage(format!("{flag} {p}: expected {P_MIN}..={P_MAX}")));
+            return Err(CliError::Usage(format!(
+                "{flag} {p}: expected {P_MIN}..={P_MAX}"
+            )));
         }
     }
     if !(a.tol_p.is_finite() && a.tol_p > 0.0) || a.max_evaluations < 2 {
@@ -125,8 +135,10 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     }
     let comp = offline::stress::history::find_component(
         &rt_core::model::Model::decode(
-            &std::fs::read(job::ensure_model(&a.dir, &plan, &base.variant).map_err(CliError::Input)?)
-                .map_err(|e| CliError::Input(e.to_string()))?,
+            &std::fs::read(
+                job::ensure_model(&a.dir, &plan, &base.variant).map_err(CliError::Input)?,
+            )
+            .map_err(|e| CliError::Input(e.to_string()))?,
         )
         .map_err(|e| CliError::Input(e.to_string()))?,
         &a.component,
@@ -137,6 +149,7 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     // The evaluations' plan: the campaign's settings, this component, one shard per job.
     plan.components = vec![comp.clone()];
     plan.shards = 1;
+    plan.only_node = a.node;
     plan.jobs.clear();
 
     let evaluate = |p: f64| -> Result<Eval, CliError> {
@@ -151,6 +164,7 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 h.str(&base.id)
                     .str("calibration")
                     .str(&comp)
+                    .str(&format!("{:?}", a.node))
                     .str(&p.to_bits().to_string())
                     .str(&r.seed.to_string());
                 j.id = h.hex();
@@ -178,10 +192,13 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 i + 1
             )));
         }
-        let log_mean = damage.iter().map(|d| d.ln()).sum::<f64>() / damage.len() as f64;
+        // Miner damage adds up, so the damage expected of the road model is the seeds' mean
+        // (a mean of logs would let a seed whose largest irregularity happens to miss the
+        // wheel path weigh as much as the ones that carry the damage).
+        let log_mean = (damage.iter().sum::<f64>() / damage.len() as f64).ln();
         if !g.quiet {
             eprintln!(
-                "calibrate: p = {p:.4}: damage {:.4e} (log-mean over {} seeds)",
+                "calibrate: p = {p:.4}: damage {:.4e} (mean over {} seeds)",
                 log_mean.exp(),
                 damage.len()
             );
@@ -196,10 +213,16 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if let Some(p) = a.at_p {
         let e = evaluate(p)?;
         if g.json {
-            print_json(&json!({"p": p, "damage": e.log_mean.exp(), "damage_per_seed": e.damage,
-                "seeds": a.seeds, "component": comp, "event": base.event}));
+            print_json(
+                &json!({"p": p, "damage": e.log_mean.exp(), "damage_per_seed": e.damage,
+                "seeds": a.seeds, "component": comp, "event": base.event}),
+            );
         } else {
-            println!("p = {p}: damage {:.6e} (log-mean of {} seeds)", e.log_mean.exp(), a.seeds);
+            println!(
+                "p = {p}: damage {:.6e} (mean of {} seeds)",
+                e.log_mean.exp(),
+                a.seeds
+            );
         }
         return Ok(());
     }
@@ -208,7 +231,11 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let f = |e: &Eval| e.log_mean - target;
     let p0 = a.start_p.or(road.p).unwrap_or(profiles::rough::THESIS_P);
     let mut evals: Vec<Eval> = vec![evaluate(p0)?];
-    let p1 = if p0 - 0.1 >= P_MIN { p0 - 0.1 } else { p0 + 0.1 };
+    let p1 = if p0 - 0.1 >= P_MIN {
+        p0 - 0.1
+    } else {
+        p0 + 0.1
+    };
     evals.push(evaluate(p1)?);
     // Secant on (a, b), the last two iterates, until f changes sign; from then on a and b
     // bracket the root (regula falsi with the Illinois rule: an end kept twice has its
@@ -216,7 +243,7 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let (mut pa, mut fa) = (evals[0].p, f(&evals[0]));
     let (mut pb, mut fb) = (evals[1].p, f(&evals[1]));
     let mut bracketed = fa.signum() != fb.signum();
-    let mut converged = fb.abs() < 1e-4;
+    let mut converged = fb.abs() < MATCH;
     while !converged && evals.len() < a.max_evaluations {
         let slope = (fb - fa) / (pb - pa);
         let mut p = if slope.is_finite() && slope != 0.0 {
@@ -234,7 +261,14 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
             p = p.clamp(pb - 0.3, pb + 0.3);
         }
         p = p.clamp(P_MIN, P_MAX);
-        if (p - pb).abs() < a.tol_p {
+        // Done when the bracket is narrower than the tolerance (outside a bracket: when the
+        // step is).
+        let width = if bracketed {
+            (pa - pb).abs()
+        } else {
+            (p - pb).abs()
+        };
+        if width < a.tol_p {
             converged = true;
             break;
         }
@@ -252,7 +286,7 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
             (pa, fa) = (pb, fb);
         }
         (pb, fb) = (p, fc);
-        converged = fc.abs() < 1e-4;
+        converged = fc.abs() < MATCH;
     }
     // The fit: the evaluation nearest the target; each seed's own p from its local slope.
     let best = evals
@@ -262,18 +296,19 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .map(|(i, _)| i)
         .unwrap_or(0);
     let eb = &evals[best];
-    let other = evals
-        .iter()
-        .enumerate()
-        .filter(|(i, e)| *i != best && (e.p - eb.p).abs() > 1e-9)
-        .min_by(|x, y| (x.1.p - eb.p).abs().total_cmp(&(y.1.p - eb.p).abs()))
-        .map(|(_, e)| e);
+    // Each seed's own p: where that seed's damage alone crosses the target between two
+    // evaluated p (log-linear in between), the crossing nearest the fit; none if it never does.
+    let mut by_p: Vec<&Eval> = evals.iter().collect();
+    by_p.sort_by(|x, y| x.p.total_cmp(&y.p));
     let per_seed_p: Vec<Option<f64>> = (0..a.seeds as usize)
         .map(|s| {
-            let o = other?;
-            let slope = (o.damage[s].ln() - eb.damage[s].ln()) / (o.p - eb.p);
-            (slope.is_finite() && slope != 0.0)
-                .then(|| eb.p + (target - eb.damage[s].ln()) / slope)
+            by_p.windows(2)
+                .filter_map(|w| {
+                    let (g0, g1) = (w[0].damage[s].ln() - target, w[1].damage[s].ln() - target);
+                    (g0.signum() != g1.signum())
+                        .then(|| w[0].p + (w[1].p - w[0].p) * g0 / (g0 - g1))
+                })
+                .min_by(|x, y| (x - eb.p).abs().total_cmp(&(y - eb.p).abs()))
         })
         .collect();
     let ps: Vec<f64> = per_seed_p.iter().flatten().copied().collect();
@@ -312,7 +347,9 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
             base.event,
             eb.p,
             eb.log_mean.exp(),
-            a.node.map(|n| format!("node {n}")).unwrap_or_else(|| "the hot spot".into()),
+            a.node
+                .map(|n| format!("node {n}"))
+                .unwrap_or_else(|| "the hot spot".into()),
             comp,
             a.target_damage,
             evals.len(),
@@ -343,9 +380,15 @@ fn damage_of(a: &CalibrateArgs, plan: &Plan, j: &Job) -> Result<f64, CliError> {
         .first()
         .ok_or_else(|| CliError::Failed("an evaluation without a component".into()))?;
     match a.node {
-        Some(n) => c.damage.get(n).copied().ok_or_else(|| {
-            CliError::Usage(format!("--node {n}: {} has {} nodes", c.name, c.nodes))
-        }),
+        // The job recovered that node alone (its range is [n, n + 1)).
+        Some(n) => c
+            .damage
+            .first()
+            .copied()
+            .filter(|_| c.range[0] == n)
+            .ok_or_else(|| {
+                CliError::Usage(format!("--node {n}: {} has {} nodes", c.name, c.nodes))
+            }),
         None => Ok(c.damage.iter().copied().fold(0.0, f64::max)),
     }
 }

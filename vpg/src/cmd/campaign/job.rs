@@ -122,7 +122,9 @@ pub fn read_result(dir: &Path, task: &str) -> Result<TaskResult, String> {
 pub enum Outcome {
     /// Found finished (never redone).
     AlreadyDone,
-    Ran { elapsed_s: f64 },
+    Ran {
+        elapsed_s: f64,
+    },
 }
 
 /// Runs task `index` unless it is finished. A failure is recorded in `failed/` and returned.
@@ -230,7 +232,8 @@ fn lock(path: &Path) -> Result<std::fs::File, String> {
         .write(true)
         .open(path)
         .map_err(|e| format!("{}: {e}", path.display()))?;
-    f.lock().map_err(|e| format!("{}: cannot lock: {e}", path.display()))?;
+    f.lock()
+        .map_err(|e| format!("{}: cannot lock: {e}", path.display()))?;
     Ok(f)
 }
 
@@ -347,7 +350,8 @@ pub fn material(plan: &Plan) -> Result<Material, String> {
     match &plan.material {
         None => Ok(Material::lca_steel()),
         Some(p) => {
-            let t = std::fs::read_to_string(p).map_err(|e| format!("material {}: {e}", p.display()))?;
+            let t =
+                std::fs::read_to_string(p).map_err(|e| format!("material {}: {e}", p.display()))?;
             Material::from_toml(&t).map_err(|e| format!("material {}: {e}", p.display()))
         }
     }
@@ -375,7 +379,11 @@ fn execute(
         let ch = stress::history::component_history(&model, crc, &log, c)
             .map_err(|e| format!("component {c:?}: {e}"))?;
         let n = ch.points.len();
-        let (a, b) = shard_range(n, plan.block_nodes, shard, plan.shards);
+        let (a, b) = match plan.only_node {
+            Some(k) if k < n => (k, k + 1),
+            Some(k) => return Err(format!("node {k}: component {c} has {n} nodes")),
+            None => shard_range(n, plan.block_nodes, shard, plan.shards),
+        };
         let shapes = ch.shapes.node_range(a..b);
         let fatigue: Vec<usize> = ch
             .candidates()

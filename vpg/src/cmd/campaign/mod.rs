@@ -104,7 +104,7 @@ fn plan_cmd(a: PlanArgs, g: &GlobalArgs) -> Result<(), CliError> {
         use std::fmt::Write as _;
         let mut t = String::new();
         let _ = writeln!(
-                t,
+            t,
             "campaign {}: {} jobs ({} tasks), components {}",
             plan.campaign,
             plan.jobs.len(),
@@ -112,7 +112,7 @@ fn plan_cmd(a: PlanArgs, g: &GlobalArgs) -> Result<(), CliError> {
             plan.components.join(", ")
         );
         let _ = writeln!(
-                t,
+            t,
             "{:>5}  {:16}  {:10}  {:16}  {:>9}  {:5}  {:>8}  {:>10}",
             "index", "id", "variant", "event", "speed", "tire", "time", "repeats"
         );
@@ -175,7 +175,12 @@ pub fn load_plan(dir: &Path) -> Result<Plan, CliError> {
 fn failed_error(plan: &Plan, failed: &[job::Failure]) -> CliError {
     let names: Vec<String> = failed
         .iter()
-        .map(|f| format!("{} (index {}, event {:?}): {}", f.task, f.index, f.event, f.message))
+        .map(|f| {
+            format!(
+                "{} (index {}, event {:?}): {}",
+                f.task, f.index, f.event, f.message
+            )
+        })
         .collect();
     CliError::Failed(format!(
         "{} of {} tasks failed: {}",
@@ -187,7 +192,10 @@ fn failed_error(plan: &Plan, failed: &[job::Failure]) -> CliError {
 
 fn run_cmd(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if a.workers == 0 || a.workers > 256 {
-        return Err(CliError::Usage(format!("-j {}: expected 1..=256", a.workers)));
+        return Err(CliError::Usage(format!(
+            "-j {}: expected 1..=256",
+            a.workers
+        )));
     }
     let plan = spec::plan(&a.file)?;
     store_plan(&a.dir, &plan)?;
@@ -366,7 +374,10 @@ fn report_cmd(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
                         .map(|l| format!("{l:.4e}"))
                         .unwrap_or_else(|| "infinite".into())
                 );
-                println!("  {:20} {:>14} {:>8} {:>8}", "event", "damage at hot", "share", "of sum");
+                println!(
+                    "  {:20} {:>14} {:>8} {:>8}",
+                    "event", "damage at hot", "share", "of sum"
+                );
                 for e in c["events"].as_array().into_iter().flatten() {
                     println!(
                         "  {:20} {:>14.4e} {:>7.1}% {:>7.1}%",
@@ -376,7 +387,13 @@ fn report_cmd(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
                         100.0 * e["share_of_damage_sum"].as_f64().unwrap_or(0.0),
                     );
                 }
-                for (r, h) in c["hot_spots"].as_array().into_iter().flatten().enumerate().take(5) {
+                for (r, h) in c["hot_spots"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .enumerate()
+                    .take(5)
+                {
                     println!(
                         "  hot spot {}: node {} at ({:.4}, {:.4}, {:.4}) m, damage {:.4e}",
                         r + 1,
@@ -390,7 +407,10 @@ fn report_cmd(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
             }
         }
         for f in &t.failed {
-            println!("failed: {} (index {}, event {:?}): {}", f.task, f.index, f.event, f.message);
+            println!(
+                "failed: {} (index {}, event {:?}): {}",
+                f.task, f.index, f.event, f.message
+            );
         }
         println!("wrote {}", a.dir.join("report").display());
     }

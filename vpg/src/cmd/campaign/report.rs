@@ -52,7 +52,12 @@ fn safe(s: &str) -> String {
 }
 
 /// The per-node damage of one job for one component, from its shards.
-fn job_damage(dir: &Path, plan: &Plan, job_index: usize, comp: &str) -> Result<(Vec<f64>, Vec<f64>), String> {
+fn job_damage(
+    dir: &Path,
+    plan: &Plan,
+    job_index: usize,
+    comp: &str,
+) -> Result<(Vec<f64>, Vec<f64>), String> {
     let job = &plan.jobs[job_index];
     let mut damage = Vec::new();
     let mut vm = Vec::new();
@@ -68,8 +73,12 @@ fn job_damage(dir: &Path, plan: &Plan, job_index: usize, comp: &str) -> Result<(
             vm = vec![0.0; c.nodes];
         }
         let [a, b] = c.range;
-        if b > damage.len() || b - a != c.damage.len() || c.max_von_mises_pa.len() != c.damage.len() {
-            return Err(format!("task {}: shard range {a}..{b} does not fit", r.task));
+        if b > damage.len() || b - a != c.damage.len() || c.max_von_mises_pa.len() != c.damage.len()
+        {
+            return Err(format!(
+                "task {}: shard range {a}..{b} does not fit",
+                r.task
+            ));
         }
         damage[a..b].copy_from_slice(&c.damage);
         vm[a..b].copy_from_slice(&c.max_von_mises_pa);
@@ -108,7 +117,8 @@ pub fn build(dir: &Path, plan: &Plan) -> Result<(Value, Tasks), CliError> {
         ));
         let mut comps_json = Vec::new();
         if jobs.is_empty() {
-            groups_json.push(json!({"variant": variant, "tire": tire, "jobs_done": 0, "components": []}));
+            groups_json
+                .push(json!({"variant": variant, "tire": tire, "jobs_done": 0, "components": []}));
             continue;
         }
         let model_bytes = std::fs::read(&model_path)
@@ -171,7 +181,11 @@ pub fn build(dir: &Path, plan: &Plan) -> Result<(Value, Tasks), CliError> {
                         field[k] += r * d[k];
                     }
                 }
-                let share = if max_damage > 0.0 { at_hot / max_damage } else { 0.0 };
+                let share = if max_damage > 0.0 {
+                    at_hot / max_damage
+                } else {
+                    0.0
+                };
                 let sum_share = if total_sum > 0.0 {
                     field.iter().sum::<f64>() / total_sum
                 } else {
@@ -192,7 +206,8 @@ pub fn build(dir: &Path, plan: &Plan) -> Result<(Value, Tasks), CliError> {
                 event_fields.push((format!("damage_{}", safe(e)), field));
             }
             let stem = format!("{}_{}_{}", safe(variant), safe(tire), safe(&comp.name));
-            let points: Vec<[f64; 3]> = comp.nodes_m.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+            let points: Vec<[f64; 3]> =
+                comp.nodes_m.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
             let life: Vec<f64> = sum
                 .iter()
                 .map(|d| offline::fatigue::life_repeats(*d).min(1e30))
@@ -230,7 +245,10 @@ pub fn build(dir: &Path, plan: &Plan) -> Result<(Value, Tasks), CliError> {
                 offline::report::vtu::write_vtu(w, &points, cells, &fields)
             })?;
             let png = format!("{stem}_shares.png");
-            let title = format!("{} ({variant}, {tire} tire): event shares at node {worst}", comp.name);
+            let title = format!(
+                "{} ({variant}, {tire} tire): event shares at node {worst}",
+                comp.name
+            );
             offline::report::chart::bar_chart(
                 &out.join(&png),
                 &offline::report::chart::Bars {
@@ -253,8 +271,10 @@ pub fn build(dir: &Path, plan: &Plan) -> Result<(Value, Tasks), CliError> {
                 "files": {"vtu": vtu, "png": png},
             }));
         }
-        groups_json.push(json!({"variant": variant, "tire": tire, "jobs_done": jobs.len(),
-            "components": comps_json}));
+        groups_json.push(
+            json!({"variant": variant, "tire": tire, "jobs_done": jobs.len(),
+            "components": comps_json}),
+        );
     }
     let report = json!({
         "campaign": plan.campaign,
@@ -269,7 +289,8 @@ pub fn build(dir: &Path, plan: &Plan) -> Result<(Value, Tasks), CliError> {
         }).collect::<Vec<_>>(),
         "groups": groups_json,
     });
-    let text = serde_json::to_string_pretty(&report).map_err(|e| CliError::Failed(e.to_string()))?;
+    let text =
+        serde_json::to_string_pretty(&report).map_err(|e| CliError::Failed(e.to_string()))?;
     write_atomic(&out.join("report.json"), text.as_bytes())?;
     Ok((report, t))
 }

@@ -69,7 +69,10 @@ pub fn submit(a: SubmitArgs, g: &GlobalArgs) -> Result<(), CliError> {
     // Models first, here, once: the array tasks then only read them.
     for v in &plan.variants {
         if let Err(e) = super::job::ensure_model(&dir, &plan, &v.name) {
-            return Err(CliError::Input(format!("vehicle variant {:?}: {e}", v.name)));
+            return Err(CliError::Input(format!(
+                "vehicle variant {:?}: {e}",
+                v.name
+            )));
         }
     }
     let exe = std::env::current_exe()
@@ -113,7 +116,9 @@ pub fn submit(a: SubmitArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let ids = json!({"array_job_id": array_id, "merge_job_id": merge_id, "tasks": n});
     write_atomic(
         &sdir.join("jobs.json"),
-        serde_json::to_string_pretty(&ids).unwrap_or_default().as_bytes(),
+        serde_json::to_string_pretty(&ids)
+            .unwrap_or_default()
+            .as_bytes(),
     )?;
     if !g.quiet {
         eprintln!(
@@ -141,7 +146,11 @@ pub fn submit(a: SubmitArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 .collect();
             return Err(CliError::Failed(format!(
                 "the campaign's merge job {merge_id} ended {state}; failed tasks: {}",
-                if failed.is_empty() { "none recorded".into() } else { failed.join("; ") }
+                if failed.is_empty() {
+                    "none recorded".into()
+                } else {
+                    failed.join("; ")
+                }
             )));
         }
         return Ok(());
@@ -149,14 +158,23 @@ pub fn submit(a: SubmitArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if g.json {
         print_json(&out);
     } else {
-        println!("array job {array_id}, merge job {merge_id}; `vpg campaign status --dir {}`", dir.display());
+        println!(
+            "array job {array_id}, merge job {merge_id}; `vpg campaign status --dir {}`",
+            dir.display()
+        );
     }
     Ok(())
 }
 
 fn spec_safe(s: &str) -> String {
     s.chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect()
 }
 
@@ -182,7 +200,9 @@ fn sbatch(args: &[&str]) -> Result<String, CliError> {
     // `--parsable` prints `id` or `id;cluster`.
     let id = text.trim().split(';').next().unwrap_or("").to_string();
     if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
-        return Err(CliError::Failed(format!("sbatch printed no job id: {text:?}")));
+        return Err(CliError::Failed(format!(
+            "sbatch printed no job id: {text:?}"
+        )));
     }
     Ok(id)
 }
@@ -207,9 +227,12 @@ fn job_state(id: &str) -> Option<(String, String)> {
         }
     }
     let t = run_text("sacct", &["-n", "-P", "-X", "-j", id, "-o", "State"])?;
-    t.lines()
-        .next()
-        .map(|l| (l.split_whitespace().next().unwrap_or("").to_string(), String::new()))
+    t.lines().next().map(|l| {
+        (
+            l.split_whitespace().next().unwrap_or("").to_string(),
+            String::new(),
+        )
+    })
 }
 
 /// Waits until the merge job ended; a merge whose dependency can never be met (a task
@@ -220,7 +243,9 @@ fn wait_for(merge: &str, array: &str, timeout_s: f64, quiet: bool) -> Result<Str
         let queued = run_text("squeue", &["-h", "-j", merge, "-o", "%T %r"]).unwrap_or_default();
         let queued = queued.trim();
         if queued.is_empty() {
-            return Ok(job_state(merge).map(|s| s.0).unwrap_or_else(|| "UNKNOWN".into()));
+            return Ok(job_state(merge)
+                .map(|s| s.0)
+                .unwrap_or_else(|| "UNKNOWN".into()));
         }
         if queued.contains("DependencyNeverSatisfied") {
             let _ = Command::new("scancel").arg(merge).status();
@@ -250,11 +275,14 @@ pub fn status(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let mut sched: std::collections::BTreeMap<usize, String> = Default::default();
     let mut pending_range: Vec<(usize, usize)> = Vec::new();
     if let Some(id) = ids.as_ref().and_then(|v| v["array_job_id"].as_str()) {
-        let list = run_text("sacct", &["-n", "-P", "-j", id, "-o", "JobID,State"]).unwrap_or_default();
+        let list =
+            run_text("sacct", &["-n", "-P", "-j", id, "-o", "JobID,State"]).unwrap_or_default();
         for l in list.lines() {
             let mut f = l.split('|');
             if let (Some(j), Some(s)) = (f.next(), f.next())
-                && let Some(i) = j.strip_prefix(&format!("{id}_")).and_then(|x| x.parse().ok())
+                && let Some(i) = j
+                    .strip_prefix(&format!("{id}_"))
+                    .and_then(|x| x.parse().ok())
             {
                 sched.insert(i, s.to_string());
             }
@@ -300,8 +328,10 @@ pub fn status(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .and_then(job_state)
         .map(|s| s.0);
     if g.json {
-        print_json(&json!({"campaign": plan.campaign, "tasks": rows, "done": t.done.len(),
-            "failed": t.failed.len(), "slurm": ids, "merge_state": merge}));
+        print_json(
+            &json!({"campaign": plan.campaign, "tasks": rows, "done": t.done.len(),
+            "failed": t.failed.len(), "slurm": ids, "merge_state": merge}),
+        );
     } else {
         for r in &rows {
             println!(
@@ -317,7 +347,9 @@ pub fn status(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
             t.done.len(),
             plan.n_tasks(),
             t.failed.len(),
-            merge.map(|m| format!("; merge job {m}")).unwrap_or_default()
+            merge
+                .map(|m| format!("; merge job {m}"))
+                .unwrap_or_default()
         );
     }
     Ok(())
@@ -330,7 +362,10 @@ pub fn status(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
 fn k8s(a: &SubmitArgs, plan: &spec::Plan, dir: &Path, g: &GlobalArgs) -> Result<(), CliError> {
     let text = std::fs::read_to_string(&plan.file)
         .map_err(|e| CliError::Input(format!("{}: {e}", plan.file.display())))?;
-    let name = format!("vpg-{}", spec_safe(&plan.campaign).to_lowercase().replace('_', "-"));
+    let name = format!(
+        "vpg-{}",
+        spec_safe(&plan.campaign).to_lowercase().replace('_', "-")
+    );
     let n = plan.n_tasks();
     let indented: String = text.lines().map(|l| format!("    {l}\n")).collect();
     let yaml = format!(

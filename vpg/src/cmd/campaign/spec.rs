@@ -212,6 +212,10 @@ pub struct Plan {
     pub shards: usize,
     pub block_nodes: usize,
     pub rig: Option<PathBuf>,
+    /// Recover only this node of each component (road calibration at a node): the job's
+    /// result then holds that node alone.
+    #[serde(default)]
+    pub only_node: Option<usize>,
 }
 
 impl Plan {
@@ -283,7 +287,10 @@ pub fn plan(path: &Path) -> Result<Plan, CliError> {
     let text = String::from_utf8(bytes).map_err(|e| {
         usage(
             path,
-            format!("not UTF-8 text (byte offset {})", e.utf8_error().valid_up_to()),
+            format!(
+                "not UTF-8 text (byte offset {})",
+                e.utf8_error().valid_up_to()
+            ),
         )
     })?;
     let f: CampaignFile =
@@ -298,12 +305,18 @@ pub fn plan(path: &Path) -> Result<Plan, CliError> {
     }
     let fat = &f.fatigue;
     if fat.components.is_empty() {
-        return Err(usage(path, "fatigue.components: name at least one component"));
+        return Err(usage(
+            path,
+            "fatigue.components: name at least one component",
+        ));
     }
     if !(fat.plane_step_deg > 0.0 && fat.plane_step_deg <= 90.0) {
         return Err(usage(
             path,
-            format!("fatigue.plane_step_deg = {}: expected (0, 90]", fat.plane_step_deg),
+            format!(
+                "fatigue.plane_step_deg = {}: expected (0, 90]",
+                fat.plane_step_deg
+            ),
         ));
     }
     if !(1..=1024).contains(&fat.shards) || fat.block_nodes == 0 || fat.hot_spots == 0 {
@@ -331,7 +344,10 @@ pub fn plan(path: &Path) -> Result<Plan, CliError> {
     let mut variants = Vec::new();
     for var in &variants_in {
         if variants.iter().any(|x: &VariantPlan| x.name == var.name) {
-            return Err(usage(path, format!("vehicle.variant {:?}: named twice", var.name)));
+            return Err(usage(
+                path,
+                format!("vehicle.variant {:?}: named twice", var.name),
+            ));
         }
         let mut h = Hasher::new();
         h.str(version).str(&var.name);
@@ -354,8 +370,9 @@ pub fn plan(path: &Path) -> Result<Plan, CliError> {
                 let (name, base_text) = match &v.config {
                     Some(c) => {
                         let p = rel(c);
-                        let t = std::fs::read_to_string(&p)
-                            .map_err(|e| usage(path, format!("vehicle.config {}: {e}", p.display())))?;
+                        let t = std::fs::read_to_string(&p).map_err(|e| {
+                            usage(path, format!("vehicle.config {}: {e}", p.display()))
+                        })?;
                         (p.display().to_string(), t)
                     }
                     None => (
@@ -408,12 +425,18 @@ pub fn plan(path: &Path) -> Result<Plan, CliError> {
     for (ei, e) in f.events.iter().enumerate() {
         let at = |what: &str| format!("event {:?} (#{}): {what}", e.name, ei + 1);
         if !(e.repeats.is_finite() && e.repeats >= 0.0) {
-            return Err(usage(path, at(&format!("repeats = {}: expected >= 0", e.repeats))));
+            return Err(usage(
+                path,
+                at(&format!("repeats = {}: expected >= 0", e.repeats)),
+            ));
         }
         if !(e.duration_s.is_finite() && e.duration_s > 0.0 && e.duration_s <= 86_400.0) {
             return Err(usage(
                 path,
-                at(&format!("duration_s = {}: expected (0, 86400]", e.duration_s)),
+                at(&format!(
+                    "duration_s = {}: expected (0, 86400]",
+                    e.duration_s
+                )),
             ));
         }
         if !e.start_m.is_finite() {
@@ -502,6 +525,7 @@ pub fn plan(path: &Path) -> Result<Plan, CliError> {
         shards: fat.shards,
         block_nodes: fat.block_nodes,
         rig,
+        only_node: None,
     })
 }
 
@@ -571,7 +595,9 @@ pub fn road_model(g: &GenerateSpec) -> (profiles::generate::Model, profiles::gen
         .unwrap_or(IsoClass::C);
     let hybrid = |mut r: RoughRoad| {
         r.excitation = Excitation::Hybrid {
-            excess_kurtosis: g.kurtosis.unwrap_or(profiles::rough::THESIS_EXCESS_KURTOSIS),
+            excess_kurtosis: g
+                .kurtosis
+                .unwrap_or(profiles::rough::THESIS_EXCESS_KURTOSIS),
             p: g.p.unwrap_or(profiles::rough::THESIS_P),
         };
         r
