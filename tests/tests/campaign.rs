@@ -291,6 +291,27 @@ shards = 2
         "{rep}"
     );
     let c = &rep["groups"][0]["components"][0];
+    // A model file that is not one (a mismatched model): its jobs fail, each saying so.
+    std::fs::write(d.join("car.vpgm"), b"not a model").unwrap();
+    let g = d.join("g.toml");
+    std::fs::write(
+        &g,
+        std::fs::read_to_string(&f)
+            .unwrap()
+            .replace("[vehicle]", "[vehicle]\nmodel = \"car.vpgm\""),
+    )
+    .unwrap();
+    let (code, out, err) = run_vpg(&["campaign", "run", s(&g), "--dir", s(&d.join("g")), "--json"]);
+    assert_eq!(code, 1, "{err}");
+    let r = json(&out);
+    assert_eq!(r["failed"].as_array().unwrap().len(), 4, "{r}");
+    assert!(
+        r["failed"][0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("car.vpgm"),
+        "{r}"
+    );
 
     // The same run by hand: the campaign's road (generated alike), `vpg rig run`, `vpg stress`.
     let road = d.join("road.crg");

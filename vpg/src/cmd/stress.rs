@@ -234,7 +234,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         line2: &comp.mesh.beam2,
     };
     write_atomic_with(&a.output.join("stress.vtu"), |w| {
-        offline::report::vtu::write_vtu(w, &points, cells, &fields)
+        offline::report::vtu::write_vtu(w, points, cells, &fields)
     })?;
     let title = format!(
         "{}: fatigue damage, {:.1} s event ({} nodes)",
@@ -245,7 +245,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
     offline::report::damage::draw_damage_png(
         &a.output.join("damage.png"),
         &title,
-        &points,
+        points,
         cells,
         &damage,
         &hot,

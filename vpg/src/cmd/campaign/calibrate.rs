@@ -186,7 +186,7 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
             .iter()
             .map(|j| damage_of(&a, &eplan, j))
             .collect::<Result<Vec<f64>, CliError>>()?;
-        if let Some(i) = damage.iter().position(|d| !(*d > 0.0)) {
+        if let Some(i) = damage.iter().position(|d| !d.is_finite() || *d <= 0.0) {
             return Err(CliError::Failed(format!(
                 "evaluation at p = {p}: seed {} gives zero damage at the chosen node; log damage is undefined (choose another node or a rougher road)",
                 i + 1

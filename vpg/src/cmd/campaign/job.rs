@@ -367,8 +367,13 @@ fn execute(
     let model_path = ensure_model(dir, plan, &job.variant)?;
     let model_bytes =
         std::fs::read(&model_path).map_err(|e| format!("{}: {e}", model_path.display()))?;
-    let model = rt_core::model::Model::decode(&model_bytes)
-        .map_err(|e| format!("vehicle model of variant {:?}: {e}", job.variant))?;
+    let model = rt_core::model::Model::decode(&model_bytes).map_err(|e| {
+        let from = match plan.variant(&job.variant).map(|v| &v.source) {
+            Some(VehicleSource::Model { path }) => path.display().to_string(),
+            _ => model_path.display().to_string(),
+        };
+        format!("vehicle model {from} (variant {:?}): {e}", job.variant)
+    })?;
     let rig = rig_io::rig::RigConfig::load(plan.rig.as_deref()).map_err(|e| e.to_string())?;
     let material = material(plan)?;
     let log_bytes = ensure_log(dir, job, &model, &model_bytes, &rig)?;

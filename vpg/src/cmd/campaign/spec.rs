@@ -442,7 +442,7 @@ pub fn plan(path: &Path) -> Result<Plan, CliError> {
         if !e.start_m.is_finite() {
             return Err(usage(path, at("start_m must be finite")));
         }
-        if e.speed_profile.is_some() == !e.speeds_kmh.is_empty() {
+        if e.speed_profile.is_some() != e.speeds_kmh.is_empty() {
             return Err(usage(
                 path,
                 at("give either speeds_kmh (a list) or speed_profile (a CSV file)"),
