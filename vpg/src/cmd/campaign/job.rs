@@ -430,3 +430,30 @@ fn execute(
         components,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::shard_range;
+
+    #[test]
+    fn shards_cover_every_node_once_in_whole_blocks() {
+        for (n, block, shards) in [
+            (948, 32, 2),
+            (948, 32, 7),
+            (10, 32, 3),
+            (64, 32, 2),
+            (1, 1, 1),
+        ] {
+            let mut next = 0;
+            for s in 0..shards {
+                let (a, b) = shard_range(n, block, s, shards);
+                assert_eq!(a, next, "n {n} block {block} shard {s}/{shards}");
+                assert!(a == n || a % block == 0, "shard {s} starts inside a block");
+                next = b;
+            }
+            assert_eq!(next, n);
+        }
+        assert_eq!(shard_range(948, 32, 0, 2), (0, 480));
+        assert_eq!(shard_range(948, 32, 1, 2), (480, 948));
+    }
+}

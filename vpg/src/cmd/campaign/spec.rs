@@ -650,3 +650,19 @@ pub fn road_model(g: &GenerateSpec) -> (profiles::generate::Model, profiles::gen
     };
     (model, grid)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Hasher;
+
+    #[test]
+    fn hash_is_fnv1a_with_lengths_and_stable() {
+        // FNV-1a 64 of the empty input is its offset basis; ids name shared folders, so the
+        // function must never change silently.
+        assert_eq!(Hasher::new().hex(), "cbf29ce484222325");
+        let ab_c = Hasher::new().str("ab").str("c").hex();
+        let a_bc = Hasher::new().str("a").str("bc").hex();
+        assert_ne!(ab_c, a_bc, "lengths separate the fields");
+        assert_eq!(ab_c, Hasher::new().str("ab").str("c").hex());
+    }
+}
