@@ -295,7 +295,14 @@ fn bad_meshes_exit_2_naming_file_line_and_card() {
             "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 3 1 3\n2 1 0 3\n1\n2\n3\n0 0 0\n1 0 0\n0 1 0\n$EndNodes\n\
              $Elements\n1 1 1 1\n2 1 9 1\n1 1 2 3 1 2 3\n$EndElements\n"
                 .to_string(),
-            "tri6.msh:16: $Elements type 9",
+            "tri6.msh:17: $Elements: a quadratic (6-node) shell",
+        ),
+        (
+            "hex20.msh",
+            "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 1 1 1\n3 1 0 1\n1\n0 0 0\n$EndNodes\n\
+             $Elements\n1 1 1 1\n3 1 17 1\n1 1 1 1 1 1 1 1 1 1 1 1 1 1 1 1 1 1 1 1 1\n$EndElements\n"
+                .to_string(),
+            "hex20.msh:12: $Elements type 17",
         ),
         (
             "surface.msh",
