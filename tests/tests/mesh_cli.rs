@@ -496,6 +496,8 @@ fn tet10_cantilever_msh_with_physical_group_matches_bdf() {
         err.contains("--fix TIP: no node set of that name") && err.contains("ROOT"),
         "{err}"
     );
+}
+
 /// The default car's forged LCA (vehicles/meshes/lca_forged.inp, Gmsh tet10), free-free:
 /// `vpg model mesh` against scikit-fem's P2 tetrahedra (scripts/check_tet10.py), the
 /// first eight elastic frequencies within 0.5 % and the mass to 0.01 %.

@@ -954,6 +954,7 @@ mod tests {
         let cells = Cells {
             hex8: &hex,
             line2: &[],
+            tri3: &[],
         };
         let polys = surface_polys(cells);
         let find = |p: [f64; 3]| {
