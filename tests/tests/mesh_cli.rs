@@ -329,7 +329,7 @@ fn default_lca_mesh_free_free_matches_scikit_fem() {
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["rigid_modes"], 6, "{v}");
-    assert_eq!(v["elements"]["tet10"], 2076, "{v}");
+    assert_eq!(v["elements"]["tet10"], 2653, "{v}");
     let ours = hz(&v);
     if !tests::python_peer(test, "skfem") || !tests::python_peer(test, "meshio") {
         return;
@@ -349,7 +349,10 @@ fn default_lca_mesh_free_free_matches_scikit_fem() {
         v["mass_kg"].as_f64().unwrap(),
         theirs["mass_kg"].as_f64().unwrap(),
     );
-    assert!((m_ours / m_theirs - 1.0).abs() < 1e-4, "{m_ours} vs {m_theirs} kg");
+    assert!(
+        (m_ours / m_theirs - 1.0).abs() < 1e-4,
+        "{m_ours} vs {m_theirs} kg"
+    );
     let theirs = hz(&theirs);
     for k in 6..nm {
         let err = (ours[k] - theirs[k]) / theirs[k];
@@ -359,7 +362,13 @@ fn default_lca_mesh_free_free_matches_scikit_fem() {
             ours[k],
             theirs[k]
         );
-        assert!(err.abs() < 0.005, "mode {}: {} vs {}", k + 1, ours[k], theirs[k]);
+        assert!(
+            err.abs() < 0.005,
+            "mode {}: {} vs {}",
+            k + 1,
+            ours[k],
+            theirs[k]
+        );
     }
 }
 
@@ -469,9 +478,15 @@ fn vehicle_toml_mesh_components_from_disk_and_their_errors() {
         assert_ne!(text, toml, "{name}: the replacement must change the file");
         let (code, out, err) = build(&write(name, &text));
         assert_eq!(code, 2, "{name}: {out}{err}");
-        assert!(err.contains(want) || out.contains(want), "{name}: {out}{err}");
+        assert!(
+            err.contains(want) || out.contains(want),
+            "{name}: {out}{err}"
+        );
         // A mesh part's error is under the part, not under its `model`.
-        assert!(err.contains("car.toml: front.lca: ") || err.contains(".toml: front.lca: "), "{name}: {err}");
+        assert!(
+            err.contains("car.toml: front.lca: ") || err.contains(".toml: front.lca: "),
+            "{name}: {err}"
+        );
     }
     let (code, out, err) = build(&write("car.toml", toml));
     assert_eq!(code, 0, "{err}");

@@ -265,7 +265,7 @@ fn flexible_lca_solid_cells_and_surface_fatigue() {
     assert_eq!(code, 0, "{err}");
     let model = rt_core::model::Model::decode(&std::fs::read(&m).unwrap()).unwrap();
     // Both LCAs carry their surface triangles (closed, facing outwards on the mirrored
-    // right one too: they enclose the arm's volume, 5.036 kg of steel) and a fatigue
+    // right one too: they enclose the arm's volume, 5.046 kg of steel) and a fatigue
     // surface that leaves the interior nodes out.
     assert!(model.components.len() >= 2);
     for c in &model.components {
@@ -280,7 +280,7 @@ fn flexible_lca_solid_cells_and_surface_fatigue() {
         );
         let v = enclosed_volume(&c.nodes_m, &mesh.tri3);
         assert!(
-            (v * 7850.0 / 5.036 - 1.0).abs() < 1e-3,
+            (v * 7850.0 / 5.046 - 1.0).abs() < 1e-3,
             "{}: the surface encloses {v} m^3",
             c.name
         );

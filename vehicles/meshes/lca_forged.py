@@ -37,10 +37,10 @@ BALL = np.array([0.0, 0.720, 0.160])
 # Section and eye dimensions (m).
 ARM_WIDTH_M = 0.032      # in the plane of the arm
 ARM_HEIGHT_M = 0.021     # along the plane normal
-FRONT_EYE_R_M = 0.024    # outer radius of the horizontal front eye
+FRONT_EYE_R_M = 0.024    # outer radius of the front eye
 FRONT_BORE_R_M = 0.015   # its bore (bushing outer sleeve)
 FRONT_EYE_LEN_M = 0.036
-REAR_EYE_R_M = 0.030     # vertical rear eye
+REAR_EYE_R_M = 0.030     # rear eye
 REAR_BORE_R_M = 0.019
 REAR_EYE_LEN_M = 0.040
 BOSS_R_M = 0.028         # ball-joint boss
@@ -60,7 +60,6 @@ def frame():
         n = -n
     e2 = np.cross(n, e1)
     return e1, e2, n
-
 
 
 def curves_of(vol):
@@ -98,8 +97,8 @@ def run(size_m, fine_m, output):
     fused, _ = occ.fuse(plate, cyls)
     occ.synchronize()
     vol = fused[0][1]
-    # Fillet edges: the straight edges along z where an arm's side face meets an eye's or
-    # the boss's cylinder (concave corners of the planform).
+    # Fillet edges: the straight edges along z, through the arm height, where an arm's side
+    # face meets an eye's or the boss's outline (the concave corners of the planform).
     junction = []
     for c in curves_of(vol):
         up, down = gmsh.model.getAdjacencies(1, c)
@@ -109,9 +108,15 @@ def run(size_m, fine_m, output):
         x0, y0, z0, x1, y1, z1 = gmsh.model.getBoundingBox(1, c)
         if max(x1 - x0, y1 - y0) > 1e-6 or abs((z1 - z0) - h) > 1e-6:
             continue
-        types = sorted(gmsh.model.getType(2, f) for f in faces)
-        if types == ["Cylinder", "Plane"]:
+        # (The extruded planform's curved faces are surfaces of extrusion, "Unknown" to
+        # Gmsh; two plane faces would meet at a strip's own edge, which has none here.)
+        if any(gmsh.model.getType(2, f) != "Plane" for f in faces):
             junction.append(c)
+    if not junction:
+        raise SystemExit("no arm-to-eye corner found to fillet")
+    vol = occ.fillet([vol], junction, [FILLET_M], removeVolume=True)[0][1]
+    occ.synchronize()
+    print(f"{len(junction)} arm-to-eye corners filleted (R {FILLET_M} m)", file=sys.stderr)
     bores = [
         occ.addCylinder(0, 0, -FRONT_EYE_LEN_M, 0, 0, 2 * FRONT_EYE_LEN_M, FRONT_BORE_R_M),
         occ.addCylinder(span, 0, -REAR_EYE_LEN_M, 0, 0, 2 * REAR_EYE_LEN_M, REAR_BORE_R_M),

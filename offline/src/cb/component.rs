@@ -144,12 +144,7 @@ pub fn solid_surface_triangles(mesh: &Mesh) -> Vec<[usize; 3]> {
                 (SolidKind::Tet10, _) => {
                     let (a, b, c) = (f[0], f[1], f[2]);
                     let (ab, bc, ca) = (n[mid(a, b)], n[mid(b, c)], n[mid(c, a)]);
-                    out.extend([
-                        [n[a], ab, ca],
-                        [ab, n[b], bc],
-                        [ca, bc, n[c]],
-                        [ab, bc, ca],
-                    ]);
+                    out.extend([[n[a], ab, ca], [ab, n[b], bc], [ca, bc, n[c]], [ab, bc, ca]]);
                 }
                 (_, 3) => out.push([n[f[0]], n[f[1]], n[f[2]]]),
                 _ => out.extend([[n[f[0]], n[f[1]], n[f[2]]], [n[f[0]], n[f[2]], n[f[3]]]]),

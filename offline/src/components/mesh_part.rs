@@ -380,7 +380,11 @@ mod tests {
         eprintln!("mesh LCA: {mp:?}");
         assert!((mp.mass_kg - lca.mass_kg).abs() < 5e-4, "{}", mp.mass_kg);
         for k in 0..3 {
-            assert!((mp.cg_m[k] - lca.cg_m[k]).abs() < 1e-5, "cg {k}: {:?}", mp.cg_m);
+            assert!(
+                (mp.cg_m[k] - lca.cg_m[k]).abs() < 1e-5,
+                "cg {k}: {:?}",
+                mp.cg_m
+            );
             assert!(
                 (mp.inertia_kgm2[k][k] - lca.inertia_kgm2[k]).abs() < 1e-5,
                 "I{k}{k} = {}",
@@ -469,7 +473,9 @@ mod tests {
         m.get_mut("a").unwrap().set = Some("EYE".into());
         let e = err(run(&file, &m, &points, None));
         assert!(
-            e.contains("hard_points.a.set") && e.contains("\"EYE\" is not in") && e.contains("END_A, END_B"),
+            e.contains("hard_points.a.set")
+                && e.contains("\"EYE\" is not in")
+                && e.contains("END_A, END_B"),
             "{e}"
         );
         // The hard point 5 cm from its set.
@@ -486,7 +492,10 @@ mod tests {
         let mut m = good.clone();
         m.insert("c".into(), hp(Some("END_A"), None, Connection::Rbe2));
         let e = err(run(&file, &m, &points, None));
-        assert!(e.contains("hard_points.c: `tie_rod` has no hard point"), "{e}");
+        assert!(
+            e.contains("hard_points.c: `tie_rod` has no hard point"),
+            "{e}"
+        );
         let mut m = good.clone();
         m.get_mut("a").unwrap().radius_m = Some(0.01);
         let e = err(run(&file, &m, &points, None));
@@ -500,7 +509,10 @@ mod tests {
         assert!(e.contains("surface_set: node set \"SKIN\""), "{e}");
         let spc = bar(&scratch("spc"), "*BOUNDARY\nEND_A, 1, 3\n");
         let e = err(run(&spc, &good, &points, None));
-        assert!(e.contains("fixes") && e.contains("remove the constraints"), "{e}");
+        assert!(
+            e.contains("fixes") && e.contains("remove the constraints"),
+            "{e}"
+        );
         let e = resolve("mine.inp", None).unwrap_err();
         assert!(e.contains("embedded mesh (meshes/lca_forged.inp)"), "{e}");
         let _ = std::fs::remove_dir_all(&d);

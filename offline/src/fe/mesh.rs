@@ -142,64 +142,59 @@ pub fn rbe3_transfer(
     weights: &[f64],
     nodes_m: &[[f64; 3]],
 ) -> Option<Vec<f64>> {
-        let n = nodes.len();
-        if n < 3 || weights.len() != n {
-            return None;
-        }
-        let r: Vec<[f64; 3]> = nodes
-            .iter()
-            .map(|&a| {
-                let p = nodes_m[a];
-                [
-                    p[0] - ref_m[0],
-                    p[1] - ref_m[1],
-                    p[2] - ref_m[2],
-                ]
-            })
-            .collect();
-        // A_i (3×6): rows k: e_k for u, and (−[r]×)_k for θ, since θ × r = −[r]× θ.
-        let a_i = |ri: [f64; 3]| -> [[f64; 6]; 3] {
-            [
-                [1.0, 0.0, 0.0, 0.0, ri[2], -ri[1]],
-                [0.0, 1.0, 0.0, -ri[2], 0.0, ri[0]],
-                [0.0, 0.0, 1.0, ri[1], -ri[0], 0.0],
-            ]
-        };
-        let mut ata = nalgebra::Matrix6::<f64>::zeros();
-        let scale: f64 = r
-            .iter()
-            .map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-            .sum::<f64>()
-            / n as f64;
-        for (ri, &w) in r.iter().zip(weights) {
-            let a = a_i(*ri);
-            for p in 0..6 {
-                for q in 0..6 {
-                    ata[(p, q)] += w * (0..3).map(|k| a[k][p] * a[k][q]).sum::<f64>();
-                }
+    let n = nodes.len();
+    if n < 3 || weights.len() != n {
+        return None;
+    }
+    let r: Vec<[f64; 3]> = nodes
+        .iter()
+        .map(|&a| {
+            let p = nodes_m[a];
+            [p[0] - ref_m[0], p[1] - ref_m[1], p[2] - ref_m[2]]
+        })
+        .collect();
+    // A_i (3×6): rows k: e_k for u, and (−[r]×)_k for θ, since θ × r = −[r]× θ.
+    let a_i = |ri: [f64; 3]| -> [[f64; 6]; 3] {
+        [
+            [1.0, 0.0, 0.0, 0.0, ri[2], -ri[1]],
+            [0.0, 1.0, 0.0, -ri[2], 0.0, ri[0]],
+            [0.0, 0.0, 1.0, ri[1], -ri[0], 0.0],
+        ]
+    };
+    let mut ata = nalgebra::Matrix6::<f64>::zeros();
+    let scale: f64 = r
+        .iter()
+        .map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        .sum::<f64>()
+        / n as f64;
+    for (ri, &w) in r.iter().zip(weights) {
+        let a = a_i(*ri);
+        for p in 0..6 {
+            for q in 0..6 {
+                ata[(p, q)] += w * (0..3).map(|k| a[k][p] * a[k][q]).sum::<f64>();
             }
         }
-        // Collinear nodes leave the rotation about their line undetermined: the smallest
-        // eigenvalue of the rotational block (a second moment, m²·weight) vanishes.
-        let wsum: f64 = weights.iter().sum();
-        let eig = ata.symmetric_eigen().eigenvalues;
-        let min = eig.iter().cloned().fold(f64::INFINITY, f64::min);
-        if min.is_nan() || min <= 1e-6 * wsum * scale.clamp(1e-12, 1.0) {
-            return None;
-        }
-        let inv = ata.try_inverse()?;
-        let mut t = vec![0.0; 6 * 3 * n];
-        for (i, (ri, &w)) in r.iter().zip(weights).enumerate() {
-            let a = a_i(*ri);
-            for p in 0..6 {
-                for k in 0..3 {
-                    // (Aᵀ W A)⁻¹ A_iᵀ w_i, column 3i + k.
-                    t[p * 3 * n + 3 * i + k] =
-                        w * (0..6).map(|q| inv[(p, q)] * a[k][q]).sum::<f64>();
-                }
+    }
+    // Collinear nodes leave the rotation about their line undetermined: the smallest
+    // eigenvalue of the rotational block (a second moment, m²·weight) vanishes.
+    let wsum: f64 = weights.iter().sum();
+    let eig = ata.symmetric_eigen().eigenvalues;
+    let min = eig.iter().cloned().fold(f64::INFINITY, f64::min);
+    if min.is_nan() || min <= 1e-6 * wsum * scale.clamp(1e-12, 1.0) {
+        return None;
+    }
+    let inv = ata.try_inverse()?;
+    let mut t = vec![0.0; 6 * 3 * n];
+    for (i, (ri, &w)) in r.iter().zip(weights).enumerate() {
+        let a = a_i(*ri);
+        for p in 0..6 {
+            for k in 0..3 {
+                // (Aᵀ W A)⁻¹ A_iᵀ w_i, column 3i + k.
+                t[p * 3 * n + 3 * i + k] = w * (0..6).map(|q| inv[(p, q)] * a[k][q]).sum::<f64>();
             }
         }
-        Some(t)
+    }
+    Some(t)
 }
 
 /// A complete FE mesh.

@@ -215,8 +215,8 @@ fn rbe3_transmits_force_and_moment() {
         .iter()
         .map(|&a| asm.dofs.node_displacement(a, &u)[0])
         .collect();
-    let spread = ux.iter().cloned().fold(f64::MIN, f64::max)
-        - ux.iter().cloned().fold(f64::MAX, f64::min);
+    let spread =
+        ux.iter().cloned().fold(f64::MIN, f64::max) - ux.iter().cloned().fold(f64::MAX, f64::min);
     assert!(spread > 0.0, "{ux:?}");
 }
 
@@ -288,7 +288,11 @@ fn bad_rbe3s_are_refused_naming_the_problem() {
         weights: vec![1.0; line.len()],
         nodes: line,
     });
-    assert!(err(&m).contains("RBE3 0") && err(&m).contains("one line"), "{}", err(&m));
+    assert!(
+        err(&m).contains("RBE3 0") && err(&m).contains("one line"),
+        "{}",
+        err(&m)
+    );
     // A reference node that is an element node.
     let mut m = mesh.clone();
     m.rbe3s.push(Rbe3 {

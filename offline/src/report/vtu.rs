@@ -69,8 +69,7 @@ pub fn write_vtu<W: Write>(
         cells.line2.len() / 2,
         cells.tri3.len() / 3,
     );
-    let (conn, offsets, types): (Vec<u64>, Vec<u64>, Vec<u8>) = if n_hex + n_line + n_tri == 0
-    {
+    let (conn, offsets, types): (Vec<u64>, Vec<u64>, Vec<u8>) = if n_hex + n_line + n_tri == 0 {
         (
             (0..n as u64).collect(),
             (1..=n as u64).collect(),
@@ -88,10 +87,7 @@ pub fn write_vtu<W: Write>(
             (1..=n_hex as u64)
                 .map(|c| 8 * c)
                 .chain((1..=n_line as u64).map(|c| 8 * n_hex as u64 + 2 * c))
-                .chain(
-                    (1..=n_tri as u64)
-                        .map(|c| 8 * n_hex as u64 + 2 * n_line as u64 + 3 * c),
-                )
+                .chain((1..=n_tri as u64).map(|c| 8 * n_hex as u64 + 2 * n_line as u64 + 3 * c))
                 .collect(),
             [VTK_HEXAHEDRON]
                 .repeat(n_hex)
@@ -334,7 +330,16 @@ mod tests {
         assert_eq!(array(&xml, "surface"), flag);
         // Cells pointing past the points, or a torn cell, are refused.
         for (h, l) in [(&hex8[..7], &line2[..]), (&hex8[..], &[12, 13][..])] {
-            let bad = write_vtu(&mut Vec::new(), &pts, Cells { hex8: h, line2: l, tri3: &[] }, &[]);
+            let bad = write_vtu(
+                &mut Vec::new(),
+                &pts,
+                Cells {
+                    hex8: h,
+                    line2: l,
+                    tri3: &[],
+                },
+                &[],
+            );
             assert!(bad.is_err());
         }
     }

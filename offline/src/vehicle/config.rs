@@ -151,7 +151,8 @@ pub struct PartConfig {
     /// name (`lca_front`, `lca_rear`, `ball_joint` for the LCA): `set = "NSET"` or
     /// `radius_m`, `connection = "rbe2"` (default) or `"rbe3"`, `max_offset_m` (0.01).
     #[serde(default)]
-    pub hard_points: std::collections::BTreeMap<String, crate::components::mesh_part::HardPointConfig>,
+    pub hard_points:
+        std::collections::BTreeMap<String, crate::components::mesh_part::HardPointConfig>,
     /// Mesh file only: node set of the fatigue surface (default: the mesh's free faces).
     #[serde(default)]
     pub surface_set: Option<String>,
@@ -686,9 +687,7 @@ impl Validator {
             .mesh
             .as_deref()
             .is_some_and(crate::components::mesh_part::is_mesh_file);
-        if !file
-            && (p.material.is_some() || !p.hard_points.is_empty() || p.surface_set.is_some())
-        {
+        if !file && (p.material.is_some() || !p.hard_points.is_empty() || p.surface_set.is_some()) {
             self.fail(
                 &format!("{field}.mesh"),
                 "material, hard_points and surface_set belong to a part built from a mesh file (mesh = \"part.inp\" or .bdf)".into(),

@@ -223,9 +223,8 @@ pub fn run(a: DemoArgs, g: &GlobalArgs) -> Result<(), CliError> {
     for (name, text) in offline::components::mesh_part::EMBEDDED_MESHES {
         let path = out.join(name);
         if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                CliError::Failed(format!("{}: cannot create: {e}", dir.display()))
-            })?;
+            std::fs::create_dir_all(dir)
+                .map_err(|e| CliError::Failed(format!("{}: cannot create: {e}", dir.display())))?;
         }
         write_atomic(&path, text.as_bytes())?;
     }

@@ -115,11 +115,7 @@ fn load_config(config: &Option<PathBuf>) -> Result<(VehicleConfig, String), CliE
             let mut cfg = VehicleConfig::from_toml(&text, &name)
                 .map_err(|e| CliError::Input(e.to_string()))?;
             // Mesh files named in the config are relative to it.
-            cfg.mesh_dir = Some(
-                path.parent()
-                    .map(|p| p.to_path_buf())
-                    .unwrap_or_default(),
-            );
+            cfg.mesh_dir = Some(path.parent().map(|p| p.to_path_buf()).unwrap_or_default());
             (cfg, name)
         }
         None => (
