@@ -717,9 +717,11 @@ mod tests {
             assert_eq!(crc, want, "{name} log checksum");
         }
     }
-    const GOLDEN_POINT: u32 = 0x6673_5b99;
-    const GOLDEN_RING: u32 = 0x8efe_b86c;
-    const GOLDEN_FLEX: u32 = 0xce13_fcde;
+    // Re-pinned for log format v5 and model format v4 (header bytes); the synthetic car
+    // integrates every mode (cutoff ∞), so the physics of these runs did not change.
+    const GOLDEN_POINT: u32 = 0x54fa_eaaf;
+    const GOLDEN_RING: u32 = 0xbc77_095a;
+    const GOLDEN_FLEX: u32 = 0xfc9a_4de8;
 
     /// The safety supervisor's events reach the log as Event records with their cycles,
     /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the

@@ -476,7 +476,7 @@ plane_step_deg = 30.0
         "--component",
         "lca_FL",
         "--node",
-        "742",
+        "1264",
         "--seeds",
         "3",
         "-j",

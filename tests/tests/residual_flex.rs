@@ -54,6 +54,7 @@ fn residual_flexibility_matches_the_full_integration_on_curb_pothole_and_class_c
     assert!(toml.contains("max_frequency_hz = 1.0e9"));
     let cfg = d.join("car.toml");
     std::fs::write(&cfg, toml).unwrap();
+    tests::write_default_car_meshes(&d);
     let model = d.join("car.vpgm");
     let built = vpg_ok(&["model", "build", s(&cfg), "-o", s(&model), "--json"]);
     let cutoff = rt_core::plant::DEFAULT_DYNAMIC_BELOW_HZ;

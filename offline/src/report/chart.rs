@@ -206,6 +206,9 @@ fn stroke(
     Ok(())
 }
 
+/// A chart's drawing area on the bitmap.
+type Area<'b> = DrawingArea<BitMapBackend<'b>, Shift>;
+
 /// Title (and note) above, legend column to the right: returns the plot area and the legend
 /// area (`None` when there is nothing to name).
 fn frame<'b>(
@@ -214,13 +217,7 @@ fn frame<'b>(
     note: &str,
     legend: bool,
     what: &str,
-) -> Result<
-    (
-        DrawingArea<BitMapBackend<'b>, Shift>,
-        Option<DrawingArea<BitMapBackend<'b>, Shift>>,
-    ),
-    PlotError,
-> {
+) -> Result<(Area<'b>, Option<Area<'b>>), PlotError> {
     let err = |e: &dyn std::fmt::Display| PlotError::new(what, e);
     let head_px = if note.is_empty() { 40 } else { 62 };
     let (head, body) = root.split_vertically(head_px);
@@ -421,7 +418,7 @@ pub fn histogram(path: &Path, h: &Histogram) -> Result<(), PlotError> {
     if h.edges.len() != h.counts.len() + 1 || h.counts.is_empty() {
         return Err(PlotError::new(what, "edges must be one longer than counts"));
     }
-    if h.edges.windows(2).any(|e| !(e[1] > e[0])) || h.edges.iter().any(|e| !e.is_finite()) {
+    if h.edges.iter().any(|e| !e.is_finite()) || h.edges.windows(2).any(|e| e[1] <= e[0]) {
         return Err(PlotError::new(what, "bin edges must increase"));
     }
     if h.log_x && h.edges[0] <= 0.0 {
