@@ -14,14 +14,10 @@ pub fn can_iface(test: &str) -> Option<String> {
     match std::env::var("VPG_CAN_IFACE") {
         Ok(s) if !s.is_empty() => Some(s),
         _ => {
-            // Straight to stderr, past the test harness's output capture, so the skip is
-            // visible in every run.
-            use std::io::Write;
-            let _ = writeln!(
-                std::io::stderr(),
-                "SKIPPED {test}: VPG_CAN_IFACE is not set (run it through scripts/with-vcan, \
+            say_skipped(&format!(
+                "{test}: VPG_CAN_IFACE is not set (run it through scripts/with-vcan, \
                  or set VPG_CAN_IFACE to a CAN interface that is up)"
-            );
+            ));
             None
         }
     }
@@ -219,13 +215,21 @@ pub fn python_peer(test: &str, module: &str) -> bool {
             std::env::var("VPG_REQUIRE_PEERS").as_deref() != Ok("1"),
             "{test}: python3 cannot import {module}, which scripts/test installs from tests/python-peers.txt"
         );
-        use std::io::Write;
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED {test}: python3 cannot import {module} (pip install -r tests/python-peers.txt)"
-        );
+        say_skipped(&format!(
+            "{test}: python3 cannot import {module} (pip install -r tests/python-peers.txt)"
+        ));
     }
     ok
+}
+
+/// Prints `SKIPPED <why>` straight to stderr, past the test harness's output capture, so the
+/// skip is visible in every run, in one write: stderr is unbuffered, and a message written in
+/// pieces interleaves with the harness's "test ... ok" lines, which scripts/test's count of
+/// skips reads line by line.
+pub fn say_skipped(why: &str) {
+    use std::io::Write;
+    let line = format!("SKIPPED {why}\n");
+    let _ = std::io::stderr().lock().write_all(line.as_bytes());
 }
 
 /// A rig file's text with the standard CiA 402 CSP mapping instead of the E2E one (no E2E

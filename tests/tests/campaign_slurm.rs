@@ -30,11 +30,9 @@ fn report_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn slurm_campaign_equals_the_local_engine_byte_for_byte() {
     if std::env::var("VPG_SLURM").as_deref() != Ok("1") {
-        use std::io::Write;
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED slurm_campaign_equals_the_local_engine_byte_for_byte: VPG_SLURM is not set \
-             (run it through scripts/with-slurm, which starts a single-node Slurm)"
+        tests::say_skipped(
+            "slurm_campaign_equals_the_local_engine_byte_for_byte: VPG_SLURM is not set \
+             (run it through scripts/with-slurm, which starts a single-node Slurm)",
         );
         return;
     }

@@ -40,9 +40,9 @@ fn browser_present(test: &str) -> bool {
             std::env::var("VPG_REQUIRE_PEERS").as_deref() != Ok("1"),
             "{test}: chromium or chromedriver missing, which scripts/test installs (apt-get install chromium chromium-driver)"
         );
-        eprintln!(
-            "SKIPPED {test}: chromium or chromedriver missing (apt-get install chromium chromium-driver)"
-        );
+        tests::say_skipped(&format!(
+            "{test}: chromium or chromedriver missing (apt-get install chromium chromium-driver)"
+        ));
     }
     ok
 }
