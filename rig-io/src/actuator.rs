@@ -128,6 +128,13 @@ impl ServoActuator {
 pub enum Specimen {
     Corner(QuarterCar),
     Damper(TestDamper),
+    /// One wheel of a vehicle standing on the pans: the force comes from the vehicle model,
+    /// stepped once per cycle by the rig after every drive has moved
+    /// ([`crate::virtual_rig::VirtualRig::carry_vehicle`]), and is held over the next cycle.
+    Vehicle {
+        force_n: f64,
+        static_force_n: f64,
+    },
 }
 
 impl Specimen {
@@ -135,6 +142,8 @@ impl Specimen {
         match kind {
             SpecimenKind::Corner => Specimen::Corner(QuarterCar::new(QuarterCarParams::default())),
             SpecimenKind::Damper => Specimen::Damper(TestDamper::default()),
+            // Until a vehicle is put on the pans: the default corner.
+            SpecimenKind::Vehicle => Specimen::Corner(QuarterCar::new(QuarterCarParams::default())),
         }
     }
     /// Advances by `dt` with the rod at `x_m`, `v_mps`; returns the load-cell force.
@@ -142,6 +151,7 @@ impl Specimen {
         match self {
             Specimen::Corner(q) => q.step(dt, x_m, v_mps),
             Specimen::Damper(d) => d.force(v_mps),
+            Specimen::Vehicle { force_n, .. } => *force_n,
         }
     }
     /// The force at rest in the starting position.
@@ -149,6 +159,7 @@ impl Specimen {
         match self {
             Specimen::Corner(q) => (q.p.sprung_kg + q.p.unsprung_kg) * G_MPS2,
             Specimen::Damper(d) => d.gas_force_n,
+            Specimen::Vehicle { static_force_n, .. } => *static_force_n,
         }
     }
 }

@@ -166,7 +166,19 @@ pub fn bus_loads(rig: &RigConfig) -> Vec<BusLoad> {
             } else {
                 0
             };
-            let frames_per_cycle = 1 + 2 * nodes as u32;
+            // The DAQ module's frame (crate::daq), once per cycle on its bus.
+            let vehicle: Vec<&ActuatorConfig> = rig
+                .actuators
+                .iter()
+                .filter(|a| a.specimen == crate::rig::SpecimenKind::Vehicle)
+                .collect();
+            let daq = vehicle.first().is_some_and(|a| a.bus == b.name);
+            if daq {
+                let n = crate::daq::frame_len(vehicle.len());
+                busy += cycle_hz * time_s(b, n, true);
+                bits_s += cycle_hz * bits(n, true) as f64;
+            }
+            let frames_per_cycle = 1 + 2 * nodes as u32 + u32::from(daq);
             BusLoad {
                 bus: b.name.clone(),
                 fd: b.fd,

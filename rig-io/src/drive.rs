@@ -259,6 +259,13 @@ impl VirtualDrive {
             .unwrap_or_default()
     }
 
+    /// The vehicle wheel on this drive's pan: its tire force, held over the next period.
+    pub fn set_vehicle_wheel(&mut self, force_n: f64) {
+        if let Specimen::Vehicle { force_n: f, .. } = &mut self.specimen {
+            *f = force_n;
+        }
+    }
+
     /// Replaces the specimen (before the run), at its static force.
     pub fn set_specimen(&mut self, s: Specimen) {
         self.force_n = s.static_force_n();

@@ -20,6 +20,7 @@ pub mod budget;
 pub mod bus;
 pub mod candump;
 pub mod clock_probe;
+pub mod daq;
 pub mod dbc;
 pub mod drive;
 pub mod drive_od;

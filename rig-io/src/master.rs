@@ -51,6 +51,10 @@ pub struct RigStats {
     pub error_passive: u64,
     pub bus_off: u64,
     pub feedback_timeouts: u64,
+    /// Sensor TPDOs of vehicle corners received ([`crate::drive::SENSOR_TPDO`]), and those
+    /// refused (wrong length, a value not finite).
+    pub sensor_frames: u64,
+    pub bad_sensor_frames: u64,
 }
 
 #[derive(Debug, Clone)]
@@ -79,6 +83,8 @@ struct Chan {
     /// resisting extension, the static gas force tared off) instead of the load-cell force.
     damper: bool,
     tare_n: Option<f64>,
+    /// The drive carries a vehicle corner: its slot in the DAQ frame ([`crate::daq`]).
+    sensor_slot: Option<usize>,
 }
 
 /// The controller's end of the rig's CAN buses.
@@ -86,6 +92,9 @@ pub struct CanRig {
     buses: Vec<Box<dyn Bus>>,
     fd: Vec<bool>,
     chans: Vec<Chan>,
+    /// The bus of the rig's DAQ module ([`crate::daq`]) and the corners its frame carries.
+    daq_bus: Option<usize>,
+    daq_corners: usize,
     faults: Deque<Fault, 32>,
     faults_lost: u64,
     pub stats: RigStats,
@@ -149,12 +158,26 @@ impl CanRig {
                 e2e_reported: false,
                 damper: a.specimen == crate::rig::SpecimenKind::Damper,
                 tare_n: None,
+                sensor_slot: None,
             })
-            .collect();
+            .collect::<Vec<Chan>>();
+        // The DAQ frame's slots: the vehicle actuators in rig order, on the first one's bus.
+        let mut chans = chans;
+        let mut daq_bus = None;
+        let mut daq_corners = 0;
+        for (c, a) in chans.iter_mut().zip(&rig.actuators) {
+            if a.specimen == crate::rig::SpecimenKind::Vehicle {
+                daq_bus.get_or_insert(c.bus);
+                c.sensor_slot = Some(daq_corners);
+                daq_corners += 1;
+            }
+        }
         Self {
             fd: rig.buses.iter().map(|b| b.fd).collect(),
             buses,
             chans,
+            daq_bus,
+            daq_corners,
             faults: Deque::new(),
             faults_lost: 0,
             stats: RigStats::default(),
@@ -206,10 +229,15 @@ impl CanRig {
     /// Kernel filter list for a bus: the COB-IDs the controller listens to (TPDO1,
     /// heartbeat, EMCY and SDO responses of each of its nodes).
     pub fn filters_for(rig: &RigConfig, bus: &str) -> Vec<(u16, u16)> {
-        rig.actuators
+        // The DAQ module's frame on the first vehicle actuator's bus.
+        let daq = rig
+            .actuators
             .iter()
+            .find(|a| a.specimen == crate::rig::SpecimenKind::Vehicle)
             .filter(|a| a.bus == bus)
-            .flat_map(|a| {
+            .map(|_| (crate::daq::COB_DAQ, 0x7FF));
+        daq.into_iter()
+            .chain(rig.actuators.iter().filter(|a| a.bus == bus).flat_map(|a| {
                 let n = a.node as u16;
                 [
                     (crate::canopen::COB_TPDO1 + n, 0x7FF),
@@ -218,7 +246,7 @@ impl CanRig {
                     // SDO responses: the boot-up configuration (crate::boot).
                     (0x580 + n, 0x7FF),
                 ]
-            })
+            }))
             .collect()
     }
 
@@ -351,6 +379,23 @@ impl CanRig {
             BusEvent::Frame(f) => f,
         };
         self.stats.frames_rx += 1;
+        if self.daq_bus == Some(bus) && f.id() == crate::daq::COB_DAQ {
+            let n = self.daq_corners.min(crate::daq::MAX_CORNERS);
+            let mut s = [crate::daq::CornerSensors::default(); crate::daq::MAX_CORNERS];
+            match crate::daq::decode(&f, &mut s[..n]) {
+                Ok(()) => {
+                    for c in self.chans.iter_mut() {
+                        if let Some(k) = c.sensor_slot {
+                            c.fb.spindle_az_mps2 = s[k].spindle_az_mps2;
+                            c.fb.damper_stroke_m = s[k].damper_stroke_m;
+                        }
+                    }
+                    self.stats.sensor_frames += 1;
+                }
+                Err(_) => self.stats.bad_sensor_frames += 1,
+            }
+            return;
+        }
         let tpdo_chan = self
             .chans
             .iter()

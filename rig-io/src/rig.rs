@@ -13,6 +13,8 @@ use std::path::Path;
 pub const DEFAULT_ROAD_RIG: &str = include_str!("../../rigs/road-4poster.toml");
 /// The embedded damper-in-the-loop rig (hil mode).
 pub const DEFAULT_HIL_RIG: &str = include_str!("../../rigs/hil-damper.toml");
+/// The 4-poster with the whole vehicle as its specimen (drive playback and iteration).
+pub const VEHICLE_RIG: &str = include_str!("../../rigs/vehicle-4poster.toml");
 /// A 4-poster of off-the-shelf CiA 402 drives: standard CSP mapping, two classic buses.
 pub const CSP_4POSTER_RIG: &str = include_str!("../../rigs/csp-4poster.toml");
 
@@ -33,6 +35,11 @@ pub enum SpecimenKind {
     Corner,
     /// A physical damper between the actuator and a fixed crosshead.
     Damper,
+    /// The whole modal car standing on the wheel pans (the model file given to the run or
+    /// to `vpg rig actuators --model`): the rt-core plant with its tires on pans. Its
+    /// drives also send the corner's sensors (spindle acceleration, damper stroke) in
+    /// TPDO2 ([`crate::drive::SENSOR_TPDO`]).
+    Vehicle,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -576,6 +583,24 @@ impl RigConfig {
                 return Err(bad(
                     format!("actuator[{i}] ({}).force", a.name),
                     "a damper in the loop needs its measured force: map a force object",
+                ));
+            }
+            if a.specimen == SpecimenKind::Vehicle
+                && self
+                    .buses
+                    .iter()
+                    .find(|b| b.name == a.bus)
+                    .is_some_and(|b| !b.fd)
+            {
+                return Err(bad(
+                    format!("actuator[{i}] ({}).specimen", a.name),
+                    "a vehicle's sensors come in one CAN FD frame of the rig's DAQ module: put its actuators on an FD bus (fd = true)",
+                ));
+            }
+            if self.rig.mode == RigMode::Hil && a.specimen == SpecimenKind::Vehicle {
+                return Err(bad(
+                    format!("actuator[{i}] ({}).specimen", a.name),
+                    "a vehicle stands on the pans of a road rig: use mode = \"road\"",
                 ));
             }
         }

@@ -41,6 +41,72 @@ pub struct RunSpec {
     pub dynamic_below_hz: Option<f64>,
 }
 
+/// A drive file played to the rig ([`play`]).
+#[derive(Clone, Debug)]
+pub struct PlaySpec {
+    /// Per actuator, in the rig's actuator order: positions (m) at the rig's rate.
+    pub drive: Vec<Vec<f64>>,
+    pub repeats: u32,
+    /// Ramp-in and ramp-out time (s).
+    pub ramp_s: f64,
+    pub clock: ClockKind,
+    /// The tires of the vehicle on the pans (loopback; the actuator process has its own).
+    pub tire: TireKind,
+    pub seed: u64,
+}
+
+/// Where a drive breaks a rig limit.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "drive channel {channel} ({actuator}), sample {sample} (t = {t_s:.3} s): {quantity} {value:.4} beyond the rig's limit {limit:.4}"
+)]
+pub struct DriveLimitError {
+    pub channel: usize,
+    pub actuator: String,
+    pub sample: usize,
+    pub t_s: f64,
+    pub quantity: &'static str,
+    pub value: f64,
+    pub limit: f64,
+}
+
+/// Checks a drive (per actuator, at the rig's rate) against the rig's limits: travel about
+/// neutral, velocity and acceleration by differences at the rig's period, as the
+/// supervisor measures its setpoints. The first violation is returned.
+pub fn check_drive_limits(rig: &RigConfig, drive: &[Vec<f64>]) -> Result<(), DriveLimitError> {
+    let dt = rig.dt_s();
+    for (c, (x, a)) in drive.iter().zip(&rig.actuators).enumerate() {
+        let err = |k: usize, quantity, value: f64, limit| DriveLimitError {
+            channel: c,
+            actuator: a.name.clone(),
+            sample: k,
+            t_s: k as f64 * dt,
+            quantity,
+            value,
+            limit,
+        };
+        for k in 0..x.len() {
+            let d = x[k] - a.neutral_m;
+            if !(d.abs() <= a.stroke_m * (1.0 + 1e-9)) {
+                return Err(err(k, "position offset (m)", d, a.stroke_m));
+            }
+            if k >= 1 {
+                let v = (x[k] - x[k - 1]) / dt;
+                if v.abs() > a.max_velocity_mps * (1.0 + 1e-9) {
+                    return Err(err(k, "velocity (m/s)", v, a.max_velocity_mps));
+                }
+            }
+            if k >= 2 {
+                let acc = (x[k] - 2.0 * x[k - 1] + x[k - 2]) / (dt * dt);
+                if acc.abs() > a.max_acceleration_mps2 * (1.0 + 1e-9) {
+                    return Err(err(k, "acceleration (m/s²)", acc, a.max_acceleration_mps2));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Why a run could not be assembled or its log not written.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -53,6 +119,12 @@ pub enum RunError {
     /// The log could not be started or finished.
     #[error("{0}")]
     Log(#[source] std::io::Error),
+    /// The drive cannot be played (shape, values).
+    #[error("drive: {0}")]
+    Drive(#[from] rt_core::playback::PlaybackError),
+    /// The drive breaks a rig limit.
+    #[error(transparent)]
+    DriveLimit(#[from] DriveLimitError),
 }
 
 /// A run ready to start: plant, channels and supervisor built.
@@ -94,6 +166,7 @@ pub fn prepare<'m>(
         substeps: spec.substeps,
         driven: spec.driven,
         dynamic_below_hz: spec.dynamic_below_hz,
+        on_pans: false,
     };
     let plant =
         Plant::new(model, &plant_config, road).map_err(|e| RunError::Plant(e.to_string()))?;
@@ -122,8 +195,15 @@ impl Prepared<'_> {
         let model = self.model;
         let spec = &self.spec;
         if let RigConnection::Loopback(l) = conn {
-            // The in-process rig carries the modelled car (as `vpg rig actuators --model`).
-            l.rig.carry_model(model, &self.channels);
+            // The in-process rig carries the modelled car (as `vpg rig actuators --model`):
+            // the whole car on the pans for vehicle specimens, a corner of it otherwise.
+            if l.rig.carries_vehicle_specimen() {
+                l.rig
+                    .carry_vehicle(model, spec.tire)
+                    .map_err(|e| RunError::Plant(e.to_string()))?;
+            } else {
+                l.rig.carry_model(model, &self.channels);
+            }
         }
         let names = exec::channel_names(model, self.channels.len());
         // With modes above the cutoff, the modal record is the integrated coordinates and
@@ -191,4 +271,90 @@ impl Prepared<'_> {
             writer,
         })
     }
+}
+
+/// Plays `spec.drive` to the rig on `conn` (ramp in, the drive `repeats` times, ramp out to
+/// neutral) under the rig's supervisor, logging every cycle into `w`. `specimen`: the
+/// vehicle standing on the pans of an in-process rig whose actuators carry a vehicle (for
+/// SocketCAN the actuator process carries its own); it also names the log. A drive that
+/// breaks a rig limit is refused before any setpoint is sent. The nodes are stopped at the
+/// end.
+pub fn play<W: std::io::Write + Send + 'static>(
+    rig: &RigConfig,
+    specimen: Option<(&Model, u32)>,
+    spec: &PlaySpec,
+    conn: &mut RigConnection,
+    w: W,
+) -> Result<(Finished<W>, rt_core::playback::DrivePlayer), RunError> {
+    use rt_core::playback::{DrivePlayer, PlaybackError};
+    if spec.drive.len() != rig.actuators.len() {
+        return Err(RunError::Drive(PlaybackError::Channels {
+            got: spec.drive.len(),
+            rig: rig.actuators.len(),
+        }));
+    }
+    let neutral: Vec<f64> = rig.actuators.iter().map(|a| a.neutral_m).collect();
+    let mut player = DrivePlayer::new(&spec.drive, &neutral, spec.repeats, spec.ramp_s)?;
+    check_drive_limits(rig, &spec.drive)?;
+    let mut supervisor = crate::runtime::supervisor_for(rig)?;
+    if let (RigConnection::Loopback(l), Some((model, _))) = (&mut *conn, specimen)
+        && l.rig.carries_vehicle_specimen()
+    {
+        l.rig
+            .carry_vehicle(model, spec.tire)
+            .map_err(|e| RunError::Plant(e.to_string()))?;
+    }
+    let corners: Vec<String> = rig.actuators.iter().map(|a| a.channel.clone()).collect();
+    let names = DrivePlayer::channel_names(&corners);
+    let header = LogHeader {
+        model: specimen.map_or_else(|| "drive playback".into(), |(m, _)| m.name.clone()),
+        model_crc32: specimen.map_or(0, |(_, crc)| crc),
+        model_format_version: rt_core::model::FORMAT_VERSION,
+        tire: spec.tire.as_str().into(),
+        clock: spec.clock.as_str().into(),
+        seed: spec.seed,
+        dt_s: DT_S,
+        speed_mps: 0.0,
+        channels: names.clone(),
+        modes: 0,
+        components: specimen.map_or_else(Vec::new, |(m, _)| ComponentIdentity::of_model(m)),
+        planned_cycles: player.total_cycles(),
+        residual: None,
+    };
+    let per_cycle = names.len().div_ceil(rt_core::log::CHANNEL_CHUNK);
+    let (logger, sink) =
+        Logger::start(w, header, (per_cycle * 2000).clamp(4096, 1 << 22)).map_err(RunError::Log)?;
+    let ops = crossbeam::queue::ArrayQueue::<OperatorCommand>::new(16);
+    let ecfg = ExecConfig {
+        clock: spec.clock,
+        cycles: player.total_cycles(),
+        log_modes: false,
+        ..Default::default()
+    };
+    // The player ignores the road; the executive's signature wants one.
+    let flat = [0.0f32; 2];
+    let road = RoadGrid::track(0.0, 1.0, &flat).map_err(|e| RunError::Plant(e.to_string()))?;
+    let sup: &mut dyn Supervisor = &mut supervisor;
+    let report = exec::run(
+        &mut player,
+        &road,
+        conn,
+        sup,
+        &sink,
+        &ops,
+        names.len(),
+        &ecfg,
+    );
+    conn.stop_nodes();
+    let (writer, stats) = logger
+        .finish(report.cycles, report.overruns, report.state.as_str())
+        .map_err(RunError::Log)?;
+    Ok((
+        Finished {
+            report,
+            stats,
+            writer,
+        },
+        player,
+    ))
 }

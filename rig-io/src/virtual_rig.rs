@@ -30,6 +30,132 @@ pub struct VirtualRig {
     tick_on_sync: bool,
     /// Heartbeats of the controller seen (its producer, node [`MASTER_NODE`]).
     pub master_heartbeats: u64,
+    /// Each drive's channel name (the wheel it stands under, in road rigs).
+    channels: Vec<String>,
+    /// The modal car on the pans, when the rig carries one.
+    vehicle: Option<Box<VehicleOnPans>>,
+    /// The rig's actuators are configured to carry a vehicle.
+    vehicle_specimen: bool,
+}
+
+/// The whole modal car standing on the wheel pans: the rt-core plant (the same modal
+/// vehicle and tire code as a road run) with its tires on flat pans at the actuators'
+/// heights, no rolling. Stepped once per rig period after every drive has moved: the pans'
+/// measured positions and rates in, each tire's contact force out as its drive's load
+/// (held over the next period: the servo's stiff oil column makes its motion nearly
+/// independent of the load within a millisecond), and the corner's sensors out.
+pub struct VehicleOnPans {
+    plant: rt_core::plant::Plant,
+    road_z: [f32; 2],
+    /// Per drive: the wheel on its pan and the corner's damper (by name: `damper_<wheel>`).
+    corners: Vec<Option<(usize, Option<usize>)>>,
+    heights_m: Vec<f64>,
+    rates_mps: Vec<f64>,
+    /// The corners' sensors (one per drive under a wheel, in drive order) for the DAQ frame.
+    sensors: Vec<crate::daq::CornerSensors>,
+    /// The bus the DAQ module sends on: the first vehicle drive's.
+    daq_bus: usize,
+    fb: Feedback,
+    sp: Setpoints,
+    /// Vehicle steps taken (one per rig period once the drives move).
+    pub steps: u64,
+}
+
+/// Why a vehicle cannot stand on this rig.
+#[derive(Debug, thiserror::Error)]
+pub enum VehicleSpecimenError {
+    #[error("no actuator of the rig stands under a wheel of model {model:?} (wheels: {wheels})")]
+    NoWheel { model: String, wheels: String },
+    #[error("the vehicle model cannot be put on the pans: {0}")]
+    Plant(String),
+}
+
+impl VehicleOnPans {
+    /// The car of `model` on the pans of the drives named `channels` (a drive stands under
+    /// the wheel of its name), with tires of `tire`, at rest on the pans at zero.
+    pub fn new(
+        model: &rt_core::model::Model,
+        tire: rt_core::tire::TireKind,
+        channels: &[String],
+    ) -> Result<Self, VehicleSpecimenError> {
+        use rt_core::plant::{PlantConfig, SpeedProfile};
+        let corners: Vec<Option<(usize, Option<usize>)>> = channels
+            .iter()
+            .map(|c| {
+                let w = model.wheels.iter().position(|w| &w.name == c)?;
+                let d = model
+                    .dampers
+                    .iter()
+                    .position(|d| d.name == format!("damper_{c}"));
+                Some((w, d))
+            })
+            .collect();
+        if corners.iter().all(|c| c.is_none()) {
+            return Err(VehicleSpecimenError::NoWheel {
+                model: model.name.clone(),
+                wheels: model
+                    .wheels
+                    .iter()
+                    .map(|w| w.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+        let mut cfg = PlantConfig::new(tire, SpeedProfile::constant(0.0));
+        cfg.on_pans = true;
+        let road_z = [0.0f32; 2];
+        let road = rt_core::road::RoadGrid::track(-1000.0, 2000.0, &road_z)
+            .map_err(|e| VehicleSpecimenError::Plant(e.to_string()))?;
+        let plant = rt_core::plant::Plant::new(model, &cfg, &road)
+            .map_err(|e| VehicleSpecimenError::Plant(e.to_string()))?;
+        let n_w = model.wheels.len();
+        let n_corners = corners.iter().filter(|c| c.is_some()).count();
+        Ok(Self {
+            plant,
+            road_z,
+            corners,
+            heights_m: vec![0.0; n_w],
+            rates_mps: vec![0.0; n_w],
+            sensors: vec![Default::default(); n_corners],
+            daq_bus: 0,
+            fb: Feedback::new(0),
+            sp: Setpoints::new(0),
+            steps: 0,
+        })
+    }
+
+    /// The plant (its wheels, dampers and modes), for inspection.
+    pub fn plant(&self) -> &rt_core::plant::Plant {
+        &self.plant
+    }
+
+    /// One period: the pans' heights and rates from the drives, then the car, then each
+    /// drive's load and sensors.
+    fn step(&mut self, drives: &mut [(usize, VirtualDrive)]) {
+        for (k, (_, d)) in drives.iter().enumerate() {
+            if let Some(Some((w, _))) = self.corners.get(k) {
+                self.heights_m[*w] = d.actuator.x_m - d.cfg.neutral_m;
+                self.rates_mps[*w] = d.actuator.v_mps;
+            }
+        }
+        self.plant.set_pans(&self.heights_m, &self.rates_mps);
+        let Ok(road) = rt_core::road::RoadGrid::track(-1000.0, 2000.0, &self.road_z) else {
+            return;
+        };
+        self.plant.step(&road, &self.fb, &mut self.sp);
+        self.steps += 1;
+        let mut slot = 0;
+        for (k, (_, d)) in drives.iter_mut().enumerate() {
+            if let Some(Some((w, damper))) = self.corners.get(k) {
+                d.set_vehicle_wheel(self.plant.wheel(*w).contact_fz_n);
+                self.sensors[slot] = crate::daq::CornerSensors {
+                    spindle_az_mps2: self.plant.spindle_az_mps2(*w),
+                    damper_stroke_m: damper.map_or(0.0, |i| self.plant.damper(i).1),
+                };
+                slot += 1;
+            }
+        }
+    }
 }
 
 impl VirtualRig {
@@ -53,6 +179,12 @@ impl VirtualRig {
             error_frames: 0,
             tick_on_sync: false,
             master_heartbeats: 0,
+            channels: rig.actuators.iter().map(|a| a.channel.clone()).collect(),
+            vehicle: None,
+            vehicle_specimen: rig
+                .actuators
+                .iter()
+                .any(|a| a.specimen == crate::rig::SpecimenKind::Vehicle),
         }
     }
 
@@ -84,6 +216,9 @@ impl VirtualRig {
 
     /// Hands one frame from bus `bus` to its drives.
     pub fn on_frame(&mut self, bus: usize, f: &Frame) {
+        if f.id() == crate::canopen::COB_SYNC {
+            self.send_daq(bus);
+        }
         for k in 0..self.drives.len() {
             if self.drives[k].0 != bus {
                 continue;
@@ -102,6 +237,9 @@ impl VirtualRig {
                 }
             }
             self.flush(bus);
+        }
+        if self.tick_on_sync && f.id() == crate::canopen::COB_SYNC {
+            self.step_vehicle_when_all_ticked();
         }
         if f.id() == COB_HEARTBEAT + MASTER_NODE as u16 {
             self.master_heartbeats += 1;
@@ -160,7 +298,7 @@ impl VirtualRig {
         }
     }
 
-    /// One period of every drive's own clock.
+    /// One period of every drive's own clock (and of the vehicle on the pans).
     pub fn tick(&mut self) {
         for k in 0..self.drives.len() {
             let b = self.drives[k].0;
@@ -168,6 +306,89 @@ impl VirtualRig {
             self.drives[k].1.tick(&mut |f| out.push(f));
             self.flush(b);
         }
+        self.step_vehicle_when_all_ticked();
+    }
+
+    /// The DAQ module's measurement frame on SYNC ([`crate::daq`]), before the drives
+    /// answer, while any drive is operational.
+    fn send_daq(&mut self, bus: usize) {
+        let Some(v) = self.vehicle.as_ref() else {
+            return;
+        };
+        if v.daq_bus != bus
+            || !self
+                .drives
+                .iter()
+                .any(|(_, d)| d.nmt_state() == NmtState::Operational)
+        {
+            return;
+        }
+        if let Ok(f) = crate::daq::encode(&v.sensors) {
+            self.out.push(f);
+            self.flush(bus);
+        }
+    }
+
+    /// Steps the vehicle once every drive has ticked one more period than the vehicle has
+    /// stepped (in stepped runs the drives of each bus tick on that bus's SYNC).
+    fn step_vehicle_when_all_ticked(&mut self) {
+        let Some(v) = self.vehicle.as_mut() else {
+            return;
+        };
+        let ticks = self
+            .drives
+            .iter()
+            .map(|(_, d)| d.stats.ticks)
+            .min()
+            .unwrap_or(0);
+        if ticks > v.steps {
+            v.step(&mut self.drives);
+        }
+    }
+
+    /// Puts the modal car of `model` on the pans (`specimen = "vehicle"`): each drive under
+    /// a wheel carries that wheel, loaded by the car through its tire of `tire`.
+    pub fn carry_vehicle(
+        &mut self,
+        model: &rt_core::model::Model,
+        tire: rt_core::tire::TireKind,
+    ) -> Result<(), VehicleSpecimenError> {
+        let v = VehicleOnPans::new(model, tire, &self.channels)?;
+        for (k, (_, d)) in self.drives.iter_mut().enumerate() {
+            if let Some(Some((w, _))) = v.corners.get(k) {
+                let f = model.wheels[*w].static_load_n;
+                d.set_specimen(crate::actuator::Specimen::Vehicle {
+                    force_n: f,
+                    static_force_n: f,
+                });
+                d.set_vehicle_wheel(f);
+            }
+        }
+        // The vehicle steps with the drives from their next period on.
+        let mut v = v;
+        v.daq_bus = v
+            .corners
+            .iter()
+            .position(|c| c.is_some())
+            .map_or(0, |k| self.drives[k].0);
+        v.steps = self
+            .drives
+            .iter()
+            .map(|(_, d)| d.stats.ticks)
+            .min()
+            .unwrap_or(0);
+        self.vehicle = Some(Box::new(v));
+        Ok(())
+    }
+
+    /// True when the rig's actuators carry a vehicle (`specimen = "vehicle"`).
+    pub fn carries_vehicle_specimen(&self) -> bool {
+        self.vehicle_specimen
+    }
+
+    /// The vehicle on the pans, if the rig carries one.
+    pub fn vehicle(&self) -> Option<&VehicleOnPans> {
+        self.vehicle.as_deref()
     }
 
     /// Processes everything waiting on every bus. Returns the number of events handled.

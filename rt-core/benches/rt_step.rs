@@ -80,6 +80,7 @@ fn plant_for(model: &Model, tire: TireKind, road: &RoadGrid) -> Plant {
         substeps: 1,
         driven: Default::default(),
         dynamic_below_hz: None,
+        on_pans: false,
     };
     Plant::new(model, &cfg, road).unwrap()
 }

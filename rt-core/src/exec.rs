@@ -193,6 +193,52 @@ impl Events<'_> {
     }
 }
 
+/// What the loop runs between the bus's read and the supervisor (ros2_control's
+/// controller `update`): turns this cycle's feedback into setpoints and names what it logs.
+/// The modal [`Plant`] is one (road mode: the model's wheel pans or damper strokes); a drive
+/// file played to the actuators is another ([`crate::playback::DrivePlayer`]). Called once
+/// per cycle on the RT thread: no allocation, bounded work.
+pub trait Controller: Send {
+    /// Actuator channels it commands.
+    fn n_channels(&self) -> usize;
+    /// This cycle's setpoints from the feedback just read.
+    fn update(&mut self, road: &RoadGrid, fb: &Feedback, sp: &mut Setpoints);
+    /// An operator's speed command (controllers without a speed ignore it).
+    fn set_speed(&mut self, _speed_mps: f64) {}
+    /// False once the state is no longer finite (a diverged model): a safe stop.
+    fn is_finite(&self) -> bool {
+        true
+    }
+    /// This cycle's log channels, in the order of the controller's channel names.
+    fn fill_channels(&self, sp: &Setpoints, fb: &Feedback, out: &mut [f64]);
+    /// This cycle's modal record, if the controller has one: the integrated coordinates and,
+    /// with residual flexibility, the forces at the plant's rows.
+    fn modal(&self) -> Option<(&[f64], Option<&[f64]>)> {
+        None
+    }
+}
+
+impl Controller for Plant {
+    fn n_channels(&self) -> usize {
+        Plant::n_channels(self)
+    }
+    fn update(&mut self, road: &RoadGrid, fb: &Feedback, sp: &mut Setpoints) {
+        self.step(road, fb, sp);
+    }
+    fn set_speed(&mut self, speed_mps: f64) {
+        Plant::set_speed(self, speed_mps);
+    }
+    fn is_finite(&self) -> bool {
+        Plant::is_finite(self)
+    }
+    fn fill_channels(&self, sp: &Setpoints, fb: &Feedback, out: &mut [f64]) {
+        fill_channels(self, sp, fb, out);
+    }
+    fn modal(&self) -> Option<(&[f64], Option<&[f64]>)> {
+        Some((self.q(), self.has_residual().then(|| self.row_forces())))
+    }
+}
+
 /// Names of the per-cycle log channels for a plant built from `model`, in the order
 /// [`fill_channels`] writes them.
 pub fn channel_names(model: &Model, n_channels: usize) -> Vec<String> {
@@ -223,6 +269,10 @@ pub fn channel_names(model: &Model, n_channels: usize) -> Vec<String> {
         for q in ["contact_fz_n", "u_m"] {
             v.push(alloc::format!("{}.{q}", w.name));
         }
+    }
+    // The spindle accelerometers (the targets of drive iteration on a 4-poster).
+    for w in &model.wheels {
+        v.push(alloc::format!("{}.spindle_az_mps2", w.name));
     }
     v
 }
@@ -267,12 +317,15 @@ pub fn fill_channels(p: &Plant, sp: &Setpoints, fb: &Feedback, out: &mut [f64]) 
         put(p.wheel(i).contact_fz_n);
         put(p.wheel_u_m(i));
     }
+    for i in 0..p.n_wheels() {
+        put(p.spindle_az_mps2(i));
+    }
 }
 
 /// Runs the loop on a new thread `vpg-rt` and waits for it. `n_log_channels` is the
 /// length of [`channel_names`].
 pub fn run(
-    plant: &mut Plant,
+    plant: &mut dyn Controller,
     road: &RoadGrid,
     bus: &mut dyn RigBus,
     supervisor: &mut dyn Supervisor,
@@ -332,7 +385,7 @@ fn failed_report(why: &str) -> RunReport {
 }
 
 fn rt_thread(
-    plant: &mut Plant,
+    plant: &mut dyn Controller,
     road: &RoadGrid,
     bus: &mut dyn RigBus,
     supervisor: &mut dyn Supervisor,
@@ -420,7 +473,7 @@ fn rt_thread(
         let ta = rtos::monotonic_ns();
         bus.read(cycle, &mut fb);
         let tb = rtos::monotonic_ns();
-        plant.step(road, &fb, &mut sp);
+        plant.update(road, &fb, &mut sp);
         let tc = rtos::monotonic_ns();
         plant_hist.record_ns(tc - tb);
         stages.bus_read_ns += tb - ta;
@@ -459,13 +512,13 @@ fn rt_thread(
         bus.write(cycle, &sp);
         let te = rtos::monotonic_ns();
         stages.bus_write_ns += te - td;
-        fill_channels(plant, &sp, &fb, &mut chan);
+        plant.fill_channels(&sp, &fb, &mut chan);
         sink.channels(cycle, &chan);
         if cfg.log_modes {
-            if plant.has_residual() {
-                sink.modal_with_forces(cycle, plant.q(), plant.row_forces());
-            } else {
-                sink.modal(cycle, plant.q());
+            match plant.modal() {
+                Some((q, Some(f))) => sink.modal_with_forces(cycle, q, f),
+                Some((q, None)) => sink.modal(cycle, q),
+                None => {}
             }
         }
         let t1 = rtos::monotonic_ns();
@@ -566,7 +619,7 @@ fn anchor(sink: &LogSink, cycle: u64, deadline_ns: u64) {
     });
 }
 
-fn bus_channels(p: &Plant) -> usize {
+fn bus_channels(p: &dyn Controller) -> usize {
     p.n_channels()
 }
 
@@ -619,6 +672,7 @@ mod tests {
             substeps: 1,
             driven: Default::default(),
             dynamic_below_hz: None,
+            on_pans: false,
         };
         let mut plant = Plant::new(&model, &cfg, &road).unwrap();
         let names = channel_names(&model, 4);
@@ -717,11 +771,11 @@ mod tests {
             assert_eq!(crc, want, "{name} log checksum");
         }
     }
-    // Re-pinned for log format v5 and model format v4 (header bytes); the synthetic car
-    // integrates every mode (cutoff ∞), so the physics of these runs did not change.
-    const GOLDEN_POINT: u32 = 0x54fa_eaaf;
-    const GOLDEN_RING: u32 = 0xbc77_095a;
-    const GOLDEN_FLEX: u32 = 0xfc9a_4de8;
+    // Re-pinned for the spindle accelerometer channels appended to the log (one per wheel,
+    // `<wheel>.spindle_az_mps2`); every earlier channel and the modal record are unchanged.
+    const GOLDEN_POINT: u32 = 0x3d3a_9a75;
+    const GOLDEN_RING: u32 = 0xdb67_c45a;
+    const GOLDEN_FLEX: u32 = 0x1465_8bd8;
 
     /// The safety supervisor's events reach the log as Event records with their cycles,
     /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the
@@ -752,6 +806,7 @@ mod tests {
             substeps: 1,
             driven: Default::default(),
             dynamic_below_hz: None,
+            on_pans: false,
         };
         let mut plant = Plant::new(&model, &cfg, &road).unwrap();
         let names = channel_names(&model, 4);

@@ -73,6 +73,11 @@ pub struct ChannelFeedback {
     pub force_n: f64,
     /// True when this value arrived in this cycle (false: the previous value, stale).
     pub fresh: bool,
+    /// The specimen's sensors at this actuator, when it carries a vehicle (0 otherwise):
+    /// the spindle's vertical acceleration (m/s², up) and the corner's damper stroke (m,
+    /// extension positive), as the rig's transducers measure them.
+    pub spindle_az_mps2: f64,
+    pub damper_stroke_m: f64,
 }
 
 /// Feedback of every channel for one cycle.
@@ -93,6 +98,8 @@ impl Feedback {
                 velocity_mps: 0.0,
                 force_n: 0.0,
                 fresh: false,
+                spindle_az_mps2: 0.0,
+                damper_stroke_m: 0.0,
             }; MAX_CHANNELS],
         }
     }

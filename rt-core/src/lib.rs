@@ -23,6 +23,8 @@ pub mod math;
 pub mod modal;
 pub mod model;
 pub mod plant;
+#[cfg(feature = "std")]
+pub mod playback;
 pub mod road;
 #[cfg(feature = "std")]
 pub mod rtos;

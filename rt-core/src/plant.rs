@@ -214,6 +214,11 @@ pub struct PlantConfig {
     /// static response (module docs). `None`: the model's [`Model::dynamic_below_hz`];
     /// `Some(f64::INFINITY)`: every mode integrated (the exact reference).
     pub dynamic_below_hz: Option<f64>,
+    /// The car stands on a rig's wheel pans instead of rolling on the road: each tire
+    /// meets a flat pan at the height [`Plant::set_pans`] gives (the road is then a flat
+    /// reference at z = 0 and the speed should be 0). A flat pan under a tire is the flat
+    /// road shifted by the pan height, so the tire sees the rim's height above its pan.
+    pub on_pans: bool,
 }
 
 impl PlantConfig {
@@ -228,6 +233,7 @@ impl PlantConfig {
             substeps: 1,
             driven: DrivenAxle::Front,
             dynamic_below_hz: None,
+            on_pans: false,
         }
     }
 }
@@ -270,6 +276,13 @@ struct WheelEl {
     /// Road coordinate of the wheel centre with its longitudinal deviation (m).
     u_m: f64,
     driven: bool,
+    /// On a rig ([`PlantConfig::on_pans`]): the pan under this tire, its height (m) and
+    /// rate (m/s) as last measured, and the plant time of that measurement (s).
+    pan_in: (f64, f64, f64),
+    /// Vertical velocity of the wheel centre at the end of the last cycle (m/s), and the
+    /// cycle's mean vertical acceleration (m/s²): the spindle accelerometer.
+    vz_end_mps: f64,
+    az_mps2: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -382,6 +395,8 @@ pub struct Plant {
     /// from the static preloads), and the static deflection `G·F` it leaves at them.
     res_f: Vec<f64>,
     y_res: Vec<f64>,
+    /// The car stands on wheel pans ([`PlantConfig::on_pans`]).
+    on_pans: bool,
 }
 
 impl Plant {
@@ -470,6 +485,9 @@ impl Plant {
                 out: TireOutput::default(),
                 acc: TireOutput::default(),
                 pan_m: 0.0,
+                pan_in: (0.0, 0.0, 0.0),
+                vz_end_mps: 0.0,
+                az_mps2: 0.0,
                 u_m: 0.0,
                 driven: match cfg.driven {
                     DrivenAxle::Front => w.x_m > x_mean,
@@ -611,6 +629,7 @@ impl Plant {
             row_keys,
             res_f: vec![0.0; n_rows],
             y_res: vec![0.0; n_rows],
+            on_pans: cfg.on_pans,
         };
         p.check_residual_coupling(model)?;
         p.solve_static_equilibrium(model, &rows_full, road);
@@ -860,14 +879,37 @@ impl Plant {
     #[inline]
     fn rim_motion(&self, i: usize, t_rel: f64) -> RimMotion {
         let w = &self.wheels[i];
+        // On a rig the tire meets its pan: the rim's motion relative to the pan, which
+        // moves on from its last measurement at its measured rate.
+        let (pan_z, pan_v) = if self.on_pans {
+            let (z, v, t) = w.pan_in;
+            (z + v * (self.t_s + t_rel - t), v)
+        } else {
+            (0.0, 0.0)
+        };
         RimMotion {
             u_m: self.s_m + self.speed_mps * t_rel + w.x_m,
             v_m: self.lateral_offset_m + w.y_m,
             speed_mps: self.speed_mps,
-            z_m: self.y[w.row_z],
-            vz_mps: self.yd[w.row_z],
+            z_m: self.y[w.row_z] - pan_z,
+            vz_mps: self.yd[w.row_z] - pan_v,
             x_m: self.y[w.row_x],
             vx_mps: self.yd[w.row_x],
+        }
+    }
+
+    /// On a rig ([`PlantConfig::on_pans`]): the measured height (m) and rate (m/s) of the
+    /// pan under each wheel, in wheel order, now. Extra entries are ignored, missing ones
+    /// keep their last value. Ignored when the plant rolls on the road.
+    pub fn set_pans(&mut self, heights_m: &[f64], rates_mps: &[f64]) {
+        if !self.on_pans {
+            return;
+        }
+        let t = self.t_s;
+        for (i, w) in self.wheels.iter_mut().enumerate() {
+            if let (Some(&z), Some(&v)) = (heights_m.get(i), rates_mps.get(i)) {
+                w.pan_in = (z, v, t);
+            }
         }
     }
 
@@ -899,6 +941,15 @@ impl Plant {
                 contact_height_m: w.acc.contact_height_m,
                 deflection_m: w.acc.deflection_m,
             };
+        }
+        // The spindle accelerometers: each wheel centre's mean vertical acceleration over
+        // the cycle, from its velocity at the cycle's ends (the integrated modes').
+        let n = self.n;
+        for w in self.wheels.iter_mut() {
+            let row = &self.rows[w.row_z * n..(w.row_z + 1) * n];
+            let vz: f64 = row.iter().zip(&self.qd).map(|(r, v)| r * v).sum();
+            w.az_mps2 = (vz - w.vz_end_mps) / DT_S;
+            w.vz_end_mps = vz;
         }
         self.cycle += 1;
         let h = DT_S;
@@ -948,8 +999,12 @@ impl Plant {
             self.row_f[w.row_z] += o.fz_n - w.static_load_n;
             self.row_f[w.row_x] += o.fx_n;
             if last {
-                let tr = TreadRoad::new(road, rim.v_m, w.width_m, w.lines);
-                w.pan_m = w.cam.at(&|u| tr.height_m(u), rim.u_m).height_m;
+                w.pan_m = if self.on_pans {
+                    w.pan_in.0
+                } else {
+                    let tr = TreadRoad::new(road, rim.v_m, w.width_m, w.lines);
+                    w.cam.at(&|u| tr.height_m(u), rim.u_m).height_m
+                };
             }
         }
         for st in self.stops.iter_mut() {
@@ -1134,6 +1189,14 @@ impl Plant {
         &self.wheels[i].out
     }
     /// Wheel-pan (effective road) height under wheel `i` (m).
+    /// Wheel `i`'s spindle vertical acceleration (m/s², up): the mean over the last cycle.
+    pub fn spindle_az_mps2(&self, i: usize) -> f64 {
+        self.wheels[i].az_mps2
+    }
+    /// True when the car stands on wheel pans ([`PlantConfig::on_pans`]).
+    pub fn on_pans(&self) -> bool {
+        self.on_pans
+    }
     pub fn pan_height_m(&self, i: usize) -> f64 {
         self.wheels[i].pan_m
     }

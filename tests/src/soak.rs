@@ -275,6 +275,7 @@ pub fn run(cfg: &SoakConfig, hooks: LoopHooks, loop_allocs: fn() -> u64) -> Soak
         substeps: 1,
         driven: Default::default(),
         dynamic_below_hz: None,
+        on_pans: false,
     };
     let mut plant = Plant::new(&model, &pcfg, &road).expect("plant");
     let q = Arc::new(ArrayQueue::new(1 << 16));

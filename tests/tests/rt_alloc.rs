@@ -118,6 +118,7 @@ fn run_cut(
         substeps,
         driven: Default::default(),
         dynamic_below_hz: cutoff_hz,
+        on_pans: false,
     };
     let mut plant = Plant::new(model, &cfg, &road).unwrap();
     let holds = plant.holds_speed();

@@ -33,6 +33,7 @@ fn fz_fl(tire: TireKind, z: &[f32], steps: usize) -> Vec<f64> {
         substeps: 1,
         driven: Default::default(),
         dynamic_below_hz: None,
+        on_pans: false,
     };
     let mut p = Plant::new(&model, &cfg, &road).unwrap();
     let (fb, mut sp) = (Feedback::new(0), Setpoints::new(0));

@@ -49,6 +49,10 @@ pub struct ExportArgs {
     /// Also export the system modal coordinates (columns q0, q1, …).
     #[arg(long)]
     pub modes: bool,
+    /// Export only these channels, in this order (comma-separated log channel names, e.g.
+    /// `FL.spindle_az_mps2,FR.spindle_az_mps2`: the targets of `vpg rig iterate`).
+    #[arg(long, value_name = "NAME,...", value_delimiter = ',')]
+    pub channels: Option<Vec<String>>,
 }
 
 pub fn run(cmd: LogCommand, g: &GlobalArgs) -> Result<(), CliError> {
@@ -240,9 +244,33 @@ fn info(a: InfoArgs, g: &GlobalArgs) -> Result<(), CliError> {
 
 fn export(a: ExportArgs, g: &GlobalArgs) -> Result<(), CliError> {
     refuse_output_over_input(&[("log", &a.log)], &[("-o", &a.output)])?;
-    let p = load(&a.log)?;
+    let mut p = load(&a.log)?;
     let whole = completeness(&a.log, &p);
-    let rows = p.rows();
+    let mut rows = p.rows();
+    if let Some(pick) = &a.channels {
+        let have = &p.header.channels;
+        let idx: Vec<usize> = pick
+            .iter()
+            .map(|n| {
+                have.iter().position(|c| c == n.trim()).ok_or_else(|| {
+                    CliError::Input(format!(
+                        "{}: no channel {n:?} in the log (it has: {})",
+                        a.log.display(),
+                        have.join(", ")
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        if idx.is_empty() {
+            return Err(CliError::Usage(
+                "--channels: name at least one channel".into(),
+            ));
+        }
+        p.header.channels = idx.iter().map(|&i| have[i].clone()).collect();
+        for r in rows.iter_mut() {
+            r.1 = idx.iter().map(|&i| r.1[i]).collect();
+        }
+    }
     let modal = if a.modes {
         p.modal_rows()
     } else {
@@ -322,7 +350,9 @@ fn export(a: ExportArgs, g: &GlobalArgs) -> Result<(), CliError> {
 
 /// SI unit of a channel from its name's suffix (`FL.fz_n` → N).
 fn unit_of(name: &str) -> &'static str {
-    if name.ends_with("_mps") {
+    if name.ends_with("_mps2") {
+        "m/s^2"
+    } else if name.ends_with("_mps") {
         "m/s"
     } else if name.ends_with("_n") {
         "N"

@@ -36,6 +36,11 @@ pub enum RigCommand {
     /// Write the EDS (CiA 306) of the virtual drive at node N: every object its SDO server
     /// answers, for python-canopen, CANopen tools and masters.
     Eds(crate::cmd::rig_io::EdsArgs),
+    /// Play a drive file (RPC III or CSV) to the actuators with the vehicle on the pans:
+    /// ramp in, the drive --repeats times, ramp out to neutral, under the supervisor and
+    /// limit detectors; writes the measured responses as an RPC III response file and the
+    /// run's log. Exit status 1 when the run ended in a safe stop (no response written).
+    Play(crate::cmd::rig_play::PlayArgs),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -152,6 +157,15 @@ pub fn substeps_for(ms: f64) -> Result<usize, CliError> {
     Ok(n as usize)
 }
 
+/// The rt-core tire of a `--tire` argument.
+pub fn tire_kind(t: TireArg) -> TireKind {
+    match t {
+        TireArg::Point => TireKind::Point,
+        TireArg::Ring => TireKind::Ring,
+        TireArg::Flex => TireKind::Flex,
+    }
+}
+
 pub fn run(cmd: RigCommand, g: &GlobalArgs) -> Result<(), CliError> {
     match cmd {
         RigCommand::Run(a) => run_rig(a, g),
@@ -159,6 +173,7 @@ pub fn run(cmd: RigCommand, g: &GlobalArgs) -> Result<(), CliError> {
         RigCommand::Budget(a) => crate::cmd::rig_io::budget(a, g),
         RigCommand::Dbc(a) => crate::cmd::rig_io::dbc(a, g),
         RigCommand::Eds(a) => crate::cmd::rig_io::eds(a, g),
+        RigCommand::Play(a) => crate::cmd::rig_play::play(a, g),
     }
 }
 

@@ -309,9 +309,14 @@ pub struct ActuatorsArgs {
     pub controller_timeout_s: f64,
     /// The model of the car standing on the wheel pans (as `vpg rig run --model`): each
     /// road-mode drive carries its corner, as the in-process rig of `--bus loopback` does.
-    /// Without it the drives carry a default corner.
+    /// Without it the drives carry a default corner. A rig whose actuators carry a vehicle
+    /// (`specimen = "vehicle"`, rigs/vehicle-4poster.toml) puts the whole modal car on the
+    /// pans and needs it.
     #[arg(long, value_name = "MODEL")]
     pub model: Option<PathBuf>,
+    /// Tire model of the vehicle on the pans (`specimen = "vehicle"`).
+    #[arg(long, value_enum, default_value = "ring")]
+    pub tire: crate::cmd::rig::TireArg,
 }
 
 /// `vpg rig actuators`: the virtual rig hardware as its own process, until SIGINT/SIGTERM
@@ -356,6 +361,17 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
         ));
     }
     let controller_timeout = Duration::from_secs_f64(a.controller_timeout_s);
+    if a.model.is_none()
+        && rig
+            .actuators
+            .iter()
+            .any(|x| x.specimen == rig_io::rig::SpecimenKind::Vehicle)
+    {
+        return Err(CliError::Usage(format!(
+            "rig {}: its actuators carry a vehicle (specimen = \"vehicle\"): give the car with --model MODEL",
+            rig.rig.name
+        )));
+    }
     // The car on the pans, mapped like the controller maps it.
     let carried = match &a.model {
         None => None,
@@ -412,8 +428,12 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
     rig_io::signal::install()
         .map_err(|e| CliError::Failed(format!("cannot install signal handlers: {e}")))?;
     let mut vr = VirtualRig::new(&rig, buses).tick_on_sync(stepped);
-    if let Some((model, roles)) = &carried {
-        vr.carry_model(model, roles);
+    match &carried {
+        Some((model, _)) if vr.carries_vehicle_specimen() => vr
+            .carry_vehicle(model, crate::cmd::rig::tire_kind(a.tire))
+            .map_err(|e| CliError::Input(e.to_string()))?,
+        Some((model, roles)) => vr.carry_model(model, roles),
+        None => {}
     }
     vr.boot();
     if !g.quiet && !g.json {
