@@ -47,7 +47,8 @@ pub struct VirtualRig {
 pub struct VehicleOnPans {
     plant: rt_core::plant::Plant,
     road_z: [f32; 2],
-    /// Per drive: the wheel on its pan and the corner's damper (by name: `damper_<wheel>`).
+    /// Per drive: the wheel on its pan and the corner's damper (by name: `damper_<wheel>`
+    /// as `vpg model build` names them, or `<wheel>_damper`).
     corners: Vec<Option<(usize, Option<usize>)>>,
     heights_m: Vec<f64>,
     rates_mps: Vec<f64>,
@@ -83,10 +84,9 @@ impl VehicleOnPans {
             .iter()
             .map(|c| {
                 let w = model.wheels.iter().position(|w| &w.name == c)?;
-                let d = model
-                    .dampers
-                    .iter()
-                    .position(|d| d.name == format!("damper_{c}"));
+                let d = model.dampers.iter().position(|d| {
+                    d.name == format!("damper_{c}") || d.name == format!("{c}_damper")
+                });
                 Some((w, d))
             })
             .collect();

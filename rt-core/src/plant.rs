@@ -1546,6 +1546,89 @@ mod tests {
         assert!((1.0 + wh * wh / 2.0f64).powf(50_000.0) > 10.0);
     }
 
+    /// A mass on its tire standing on a rig's pan is a base-excited single-degree-of-freedom
+    /// system with the analytic receptance `a/z = −ω²(k + iωc)/(k − mω² + iωc)`: driven by a
+    /// sinusoidal pan through resonance, the spindle accelerometer's steady-state amplitude
+    /// and phase match it; a pan raised and held lifts the mass by as much, at its static
+    /// load. (A 2π, a sign or a one-cycle lag in the pan coupling would each fail this.)
+    #[test]
+    fn mass_on_a_pan_follows_the_base_excited_oscillator() {
+        // ζ ≈ 0.08, so that 16 s of settling leaves no transient (the default tire's 150
+        // N·s/m would ring for tens of seconds).
+        let tp = TireParams {
+            vertical_damping_nspm: 1500.0,
+            ..Default::default()
+        };
+        let (k, c) = (tp.vertical_stiffness_npm, tp.vertical_damping_nspm);
+        let m_kg = 400.0;
+        let model = synth::mass_on_tire(m_kg, &tp, 9.81);
+        let z = [0.0f32; 2];
+        let road = RoadGrid::track(-1e3, 2e3, &z).unwrap();
+        let mut pcfg = cfg(TireKind::Point, 0.0);
+        pcfg.on_pans = true;
+        let f_n = (k / m_kg).sqrt() / (2.0 * PI);
+        for (f_hz, amp_m) in [(1.0, 0.005), (f_n, 0.0002), (2.5 * f_n, 0.001)] {
+            let mut p = Plant::new(&model, &pcfg, &road).unwrap();
+            let (fb, mut sp) = (Feedback::new(0), Setpoints::new(0));
+            let w = 2.0 * PI * f_hz;
+            // Settle (1/(ζω) ≤ 0.6 s), then fit the last 4 s.
+            let n = 20_000;
+            let (mut ss, mut sc, mut cc, mut ys, mut yc) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for i in 0..n {
+                let t = i as f64 * DT_S;
+                p.set_pans(&[amp_m * (w * t).sin()], &[amp_m * w * (w * t).cos()]);
+                p.step(&road, &fb, &mut sp);
+                if i >= n - 4000 {
+                    // The cycle-mean acceleration over [t, t + h] is centred at t + h/2.
+                    let tm = t + 0.5 * DT_S;
+                    let (s_, c_) = ((w * tm).sin(), (w * tm).cos());
+                    let a = p.spindle_az_mps2(0);
+                    ss += s_ * s_;
+                    sc += s_ * c_;
+                    cc += c_ * c_;
+                    ys += a * s_;
+                    yc += a * c_;
+                }
+            }
+            let det = ss * cc - sc * sc;
+            let (a_s, a_c) = ((ys * cc - yc * sc) / det, (yc * ss - ys * sc) / det);
+            // Analytic: H = −ω²(k + iωc)/(k − mω² + iωc) on z = A sin ωt.
+            let (nr, ni) = (k, w * c);
+            let (dr, di) = (k - m_kg * w * w, w * c);
+            let d2 = dr * dr + di * di;
+            let (hr, hi) = (
+                -w * w * (nr * dr + ni * di) / d2,
+                -w * w * (ni * dr - nr * di) / d2,
+            );
+            // A·Im(H e^{iωt}) = A(hr sin + hi cos); the mean over the cycle of a sinusoid
+            // shrinks it by sinc(ωh/2).
+            let sinc = (0.5 * w * DT_S).sin() / (0.5 * w * DT_S);
+            let (want_s, want_c) = (amp_m * hr * sinc, amp_m * hi * sinc);
+            let mag = (want_s * want_s + want_c * want_c).sqrt();
+            let err = ((a_s - want_s).powi(2) + (a_c - want_c).powi(2)).sqrt() / mag;
+            assert!(
+                err < 0.02,
+                "{f_hz:.2} Hz: got ({a_s:.4}, {a_c:.4}) m/s², analytic ({want_s:.4}, {want_c:.4})"
+            );
+        }
+        // A pan raised by 5 mm and held: the mass rises by 5 mm at its static load.
+        let mut p = Plant::new(&model, &pcfg, &road).unwrap();
+        let (fb, mut sp) = (Feedback::new(0), Setpoints::new(0));
+        for _ in 0..20_000 {
+            p.set_pans(&[0.005], &[0.0]);
+            p.step(&road, &fb, &mut sp);
+        }
+        let y = p.q()[0] / m_kg.sqrt();
+        assert!((y - 0.005).abs() < 1e-5, "mass at {y} m");
+        assert!((p.wheel(0).contact_fz_n - m_kg * 9.81).abs() < 1e-3 * m_kg * 9.81);
+        assert_eq!(p.pan_height_m(0), 0.005);
+        // A rolling plant ignores pans.
+        let mut p = Plant::new(&model, &cfg(TireKind::Point, 0.0), &road).unwrap();
+        p.set_pans(&[0.005], &[0.0]);
+        p.step(&road, &fb, &mut sp);
+        assert!(p.q()[0].abs() < 1e-9);
+    }
+
     #[test]
     fn mass_on_ring_tire_rings_at_the_series_stiffness() {
         let tp = TireParams {
