@@ -483,8 +483,8 @@ fn tire_pictures(out: &Path, key: &str, title: &str, log: &Path) -> Result<TireP
         .iter()
         .map(|(n, p)| offline::report::chart::Series {
             name: n,
-            x: &p.n_cycles_per_m,
-            y: &p.gd_m3,
+            x: &p.freq_hz,
+            y: &p.psd,
         })
         .collect();
     offline::report::chart::line_chart(
@@ -558,33 +558,18 @@ pub(crate) fn tire_forces(log: &Path, quantity: &str) -> Result<TireForces, CliE
     Ok((parsed.header.dt_s, t, wheels))
 }
 
-/// One-sided PSD of a force history (N²/Hz) by Welch's method, the same estimator as the
-/// road PSDs (`profiles::psd::welch`, here over time instead of distance): Hann-windowed
-/// segments of about an eighth of the history (a power of two, 256 to 4096 samples), 50 %
-/// overlap, so even a 4 s event averages over a dozen segments. Returns the spectrum and a
-/// caption naming the estimator.
+/// One-sided PSD of a force history (N²/Hz) by Welch's method (`offline::signal`, the
+/// same estimator as the road PSDs, over time): Hann-windowed segments of about an eighth
+/// of the history (a power of two, 256 to 4096 samples), 50 % overlap, so even a 4 s event
+/// averages over a dozen segments. Returns the spectrum and a caption naming the estimator.
 pub(crate) fn force_spectrum(
     name: &str,
     y: &[f64],
     dt_s: f64,
-) -> Result<(profiles::psd::Psd, String), CliError> {
-    let seg = (y.len() / 8)
-        .next_power_of_two()
-        .clamp(256, 4096)
-        .min(y.len());
-    let mean = y.iter().sum::<f64>() / y.len() as f64;
-    let z: Vec<f64> = y.iter().map(|v| v - mean).collect();
-    let p = profiles::psd::welch(&z, dt_s, seg)
+) -> Result<(offline::signal::Spectrum, String), CliError> {
+    let p = offline::signal::welch_psd_auto(y, dt_s)
         .map_err(|e| CliError::Failed(format!("spectrum of {name}: {e}")))?;
-    let averages = if seg > 0 {
-        (y.len().saturating_sub(seg)) / (seg / 2).max(1) + 1
-    } else {
-        0
-    };
-    let note = format!(
-        "Welch: Hann-windowed {seg}-sample segments (df = {:.3} Hz), 50 % overlap, {averages} averages, mean removed",
-        1.0 / (seg as f64 * dt_s)
-    );
+    let note = p.describe();
     Ok((p, note))
 }
 

@@ -21,6 +21,8 @@ use crate::cli::{
     CliError, GlobalArgs, NamedPath, outputs_in, print_json, refuse_output_over_input,
 };
 use crate::cmd::demo::{force_spectrum, path_str, tire_forces, vpg};
+// Pearson r in time and by road position: the one implementation in `offline::signal`.
+pub use offline::signal::{pearson, pearson_by_position};
 
 #[derive(clap::Subcommand, Debug)]
 pub enum TiresCommand {
@@ -82,24 +84,6 @@ pub fn run(cmd: TiresCommand, g: &GlobalArgs) -> Result<(), CliError> {
     match cmd {
         TiresCommand::Compare(a) => compare(a, g),
     }
-}
-
-/// Pearson's correlation coefficient of two equally long series.
-pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    if n < 2 {
-        return f64::NAN;
-    }
-    let ma = a[..n].iter().sum::<f64>() / n as f64;
-    let mb = b[..n].iter().sum::<f64>() / n as f64;
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for i in 0..n {
-        let (x, y) = (a[i] - ma, b[i] - mb);
-        sab += x * y;
-        saa += x * x;
-        sbb += y * y;
-    }
-    sab / (saa * sbb).sqrt()
 }
 
 fn compare(a: CompareArgs, g: &GlobalArgs) -> Result<(), CliError> {
@@ -255,40 +239,6 @@ fn run_tire(
     })
 }
 
-/// `y` (sampled at the ascending positions `u`) linearly interpolated at `at`.
-fn at_position(u: &[f64], y: &[f64], at: f64) -> f64 {
-    let i = u.partition_point(|x| *x < at).clamp(1, u.len() - 1);
-    let (u0, u1) = (u[i - 1], u[i]);
-    let f = if u1 > u0 { (at - u0) / (u1 - u0) } else { 0.0 };
-    y[i - 1] + f.clamp(0.0, 1.0) * (y[i] - y[i - 1])
-}
-
-/// Pearson r of two runs re-aligned by road position: both forces resampled on a common
-/// grid of the wheel's road coordinate (spacing: the mean travel per cycle), over the
-/// stretch both covered. Time alignment and position alignment agree when both cars are
-/// where the speed says; they differ by how far one lags.
-pub fn pearson_by_position(a: (&[f64], &[f64]), b: (&[f64], &[f64])) -> f64 {
-    let (ua, fa) = a;
-    let (ub, fb) = b;
-    if ua.len() < 2 || ub.len() < 2 {
-        return f64::NAN;
-    }
-    let lo = ua[0].max(ub[0]);
-    let hi = ua[ua.len() - 1].min(ub[ub.len() - 1]);
-    let du = (ua[ua.len() - 1] - ua[0]) / (ua.len() - 1) as f64;
-    if !(hi > lo && du > 0.0) {
-        return f64::NAN;
-    }
-    let n = ((hi - lo) / du) as usize;
-    let (mut xa, mut xb) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    for k in 0..n {
-        let u = lo + k as f64 * du;
-        xa.push(at_position(ua, fa, u));
-        xb.push(at_position(ub, fb, u));
-    }
-    pearson(&xa, &xb)
-}
-
 /// Splits `y` (step `dt_s`) at `f_hz` into a low band (a centred moving average of length
 /// `1/(2 f)` applied twice: zero phase, −6 dB near `f`) and the rest.
 pub fn band_split(y: &[f64], dt_s: f64, f_hz: f64) -> (Vec<f64>, Vec<f64>) {
@@ -421,16 +371,10 @@ fn study(a: &CompareArgs, g: &GlobalArgs, work: &Path, duration_s: f64) -> Resul
         let (p, note) = force_spectrum(tire, fz, dt_s)?;
         estimator = note;
         // Force energy above 80 Hz: where the seed finds the rigid-ring model's validity ends.
-        let above_80: f64 = p
-            .n_cycles_per_m
-            .iter()
-            .zip(&p.gd_m3)
-            .filter(|(f, _)| **f > 80.0)
-            .map(|(_, g)| g * p.dn_cycles_per_m)
-            .sum();
+        let above_80 = p.band_energy(80.0, f64::INFINITY);
         spectra.insert(
             (*tire).into(),
-            json!({"f_hz": p.n_cycles_per_m, "psd_n2_per_hz": p.gd_m3, "energy_above_80hz_n2": above_80}),
+            json!({"f_hz": p.freq_hz, "psd_n2_per_hz": p.psd, "energy_above_80hz_n2": above_80}),
         );
         psds.push((*tire, p));
     }
@@ -475,8 +419,8 @@ fn study(a: &CompareArgs, g: &GlobalArgs, work: &Path, duration_s: f64) -> Resul
             .iter()
             .map(|(n, p)| Series {
                 name: n,
-                x: &p.n_cycles_per_m,
-                y: &p.gd_m3,
+                x: &p.freq_hz,
+                y: &p.psd,
             })
             .collect();
         line_chart(
