@@ -635,3 +635,85 @@ mod tests {
         }
     }
 }
+
+/// Zero-phase band-limiting of a record to `[lo_hz, hi_hz]`: one FFT of the whole record
+/// (mean removed, zero-padded to a fast length), every line weighted by 1 inside the band, 0
+/// outside and a half-cosine over the outer `taper` fraction of each edge's frequency, and the
+/// inverse FFT. What drive iteration compares: the part of a target a rig can be driven to
+/// reproduce, and the same part of its response (the rig's and the road's content beyond the
+/// actuators' band is not a tracking error). No phase shift, so a band-limited response stays
+/// aligned sample for sample with its band-limited target.
+pub fn band_limit(x: &[f64], dt_s: f64, lo_hz: f64, hi_hz: f64, taper: f64) -> Vec<f64> {
+    let n = x.len();
+    if n < 2 {
+        return x.to_vec();
+    }
+    let m = next_fast_len(n);
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let mut buf = vec![0.0; m];
+    for (b, v) in buf.iter_mut().zip(x) {
+        *b = v - mean;
+    }
+    let mut planner = RealFftPlanner::<f64>::new();
+    let fwd = planner.plan_fft_forward(m);
+    let inv = planner.plan_fft_inverse(m);
+    let mut spec = fwd.make_output_vec();
+    if fwd.process(&mut buf, &mut spec).is_err() {
+        return x.to_vec();
+    }
+    let df = 1.0 / (m as f64 * dt_s);
+    let taper = taper.clamp(0.0, 0.5);
+    let weight = |f: f64| -> f64 {
+        if !(f >= lo_hz && f <= hi_hz) {
+            return 0.0;
+        }
+        let lo_w = lo_hz * taper;
+        let hi_w = hi_hz * taper;
+        let mut w = 1.0;
+        if lo_w > 0.0 && f < lo_hz + lo_w {
+            w *= 0.5 - 0.5 * libm::cos(PI * (f - lo_hz) / lo_w);
+        }
+        if hi_w > 0.0 && f > hi_hz - hi_w {
+            w *= 0.5 - 0.5 * libm::cos(PI * (hi_hz - f) / hi_w);
+        }
+        w
+    };
+    for (k, c) in spec.iter_mut().enumerate() {
+        *c *= weight(k as f64 * df) / m as f64;
+    }
+    // The inverse needs real DC and Nyquist lines; they are zero or weighted real here.
+    spec[0].im = 0.0;
+    if m % 2 == 0
+        && let Some(last) = spec.last_mut()
+    {
+        last.im = 0.0;
+    }
+    let mut out = vec![0.0; m];
+    if inv.process(&mut spec, &mut out).is_err() {
+        return x.to_vec();
+    }
+    out.truncate(n);
+    out
+}
+
+#[cfg(test)]
+mod band_limit_tests {
+    use super::*;
+
+    #[test]
+    fn a_band_keeps_the_sines_inside_and_removes_those_outside() {
+        let dt = 1e-3;
+        let n = 8000;
+        let s = |f: f64, k: usize| (2.0 * PI * f * k as f64 * dt).sin();
+        let x: Vec<f64> = (0..n).map(|k| 1.0 + s(10.0, k) + 0.5 * s(200.0, k)).collect();
+        let y = band_limit(&x, dt, 0.5, 100.0, 0.1);
+        let want: Vec<f64> = (0..n).map(|k| s(10.0, k)).collect();
+        // Away from the record's ends (a whole-record FFT wraps its ends into each other).
+        let worst = y[500..n - 500]
+            .iter()
+            .zip(&want[500..n - 500])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 0.02, "{worst}");
+    }
+}

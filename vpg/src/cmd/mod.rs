@@ -8,6 +8,7 @@ pub mod model_mesh;
 pub mod model_reduce;
 pub mod rig;
 pub mod rig_io;
+pub mod rig_iterate;
 pub mod rig_play;
 pub mod road;
 pub mod stress;

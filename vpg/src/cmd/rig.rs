@@ -41,6 +41,12 @@ pub enum RigCommand {
     /// limit detectors; writes the measured responses as an RPC III response file and the
     /// run's log. Exit status 1 when the run ended in a safe stop (no response written).
     Play(crate::cmd::rig_play::PlayArgs),
+    /// Iterate a drive until the vehicle's responses on the rig replicate a target (MTS RPC
+    /// / Siemens TWR): identify the rig-plus-vehicle FRF with random drives (H1, Welch),
+    /// invert it (Tikhonov, band-limited), correct the drive x += β·H⁺·(target − response)
+    /// until the RMS error and pseudo-damage ratio of every channel are within tolerance.
+    /// Writes the final drive, the last response and a report (JSON, HTML, pictures).
+    Iterate(crate::cmd::rig_iterate::IterateArgs),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -174,6 +180,7 @@ pub fn run(cmd: RigCommand, g: &GlobalArgs) -> Result<(), CliError> {
         RigCommand::Dbc(a) => crate::cmd::rig_io::dbc(a, g),
         RigCommand::Eds(a) => crate::cmd::rig_io::eds(a, g),
         RigCommand::Play(a) => crate::cmd::rig_play::play(a, g),
+        RigCommand::Iterate(a) => crate::cmd::rig_iterate::iterate(a, g),
     }
 }
 

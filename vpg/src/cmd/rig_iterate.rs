@@ -1,0 +1,540 @@
+//! `vpg rig iterate`: drive iteration (MTS RPC / Siemens TWR) on the vehicle rig. Each
+//! identification and iteration drive is a `vpg rig play` of the rig (`rig_play`), the
+//! mathematics is `offline::drive_iteration`; this file parses, wires and reports.
+//!
+//! Target and response are compared in the iteration band (`--band-hz`): the part of a
+//! road-load target that the actuators can be driven to reproduce. The report says how much
+//! of the target's RMS lies outside it.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use offline::drive_iteration::{self as di, DriveLimits, IterationOptions};
+use rt_core::model::Model;
+use serde_json::json;
+
+use crate::cli::{
+    CliError, GlobalArgs, NamedPath, print_json, read_input, refuse_output_over_input,
+    write_atomic,
+};
+use crate::cmd::rig::{ClockArg, TireArg};
+use crate::cmd::rig_play::{load_vehicle_rig, play_to_log, read_drive, response_names};
+
+#[derive(Args)]
+pub struct IterateArgs {
+    /// The vehicle standing on the pans (`vpg model build`).
+    #[arg(long, value_name = "MODEL")]
+    pub model: PathBuf,
+    /// Target responses: RPC III at the rig's rate, channels named as the rig measures them
+    /// (`FL.spindle_az_mps2`, `FL.force_n`, `FL.damper_stroke_m`, ...), e.g. from a road run
+    /// with `vpg log export --format rpc3 --channels ...`.
+    #[arg(long, value_name = "TARGET.rsp")]
+    pub target: PathBuf,
+    /// The final drive (RPC III, TIME_TYPE DRIVE, one channel per actuator).
+    #[arg(short = 'o', long = "output", value_name = "DRIVE.rsp")]
+    pub output: PathBuf,
+    /// Report directory: report.json, report.html with its pictures, the last response
+    /// (response.rsp) and the log of every played drive.
+    #[arg(long, value_name = "DIR")]
+    pub report: PathBuf,
+    /// A drive to play first as iteration 0 (e.g. the raw road profile under each wheel,
+    /// `vpg log export --channels FL.pan_m,...` of the road run); band-limited like the
+    /// iterations' drives. Reported for comparison; the iteration starts from H⁺·target.
+    #[arg(long, value_name = "DRIVE")]
+    pub initial_drive: Option<PathBuf>,
+    /// Iteration band (Hz): identification, inverse and comparison, `LO,HI`.
+    #[arg(long, value_name = "LO,HI", default_value = "0.5,100", value_delimiter = ',')]
+    pub band_hz: Vec<f64>,
+    /// Gain β of the correction x += β·H⁺·(target − response).
+    #[arg(long, default_value_t = di::DEFAULT_GAIN)]
+    pub gain: f64,
+    /// Most iterations after identification.
+    #[arg(long, default_value_t = 6)]
+    pub max_iterations: usize,
+    /// Converged when every channel's RMS error (fraction of the target's RMS) is at most this.
+    #[arg(long, default_value_t = 0.05)]
+    pub rms_tolerance: f64,
+    /// … and its relative pseudo-damage (rainflow, Σ n·S^b) within this range, `LO,HI`.
+    #[arg(long, value_name = "LO,HI", default_value = "0.9,1.1", value_delimiter = ',')]
+    pub damage_range: Vec<f64>,
+    /// Basquin exponent b of the pseudo-damage.
+    #[arg(long, default_value_t = 5.0)]
+    pub basquin_exponent: f64,
+    /// RMS of each identification random drive (mm).
+    #[arg(long, default_value_t = 1.0)]
+    pub id_rms_mm: f64,
+    /// Seed of the identification drives.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Rig configuration; default: the embedded vehicle 4-poster.
+    #[arg(long, value_name = "RIG.toml")]
+    pub rig: Option<PathBuf>,
+    #[arg(long, default_value = "loopback")]
+    pub bus: String,
+    /// Drive iteration is deterministic on the stepped clock (the same inputs, the same
+    /// drive bytes).
+    #[arg(long, value_enum, default_value = "stepped")]
+    pub clock: ClockArg,
+    /// Tire model of the vehicle on the pans (loopback).
+    #[arg(long, value_enum, default_value = "ring")]
+    pub tire: TireArg,
+}
+
+fn pair(v: &[f64], flag: &str) -> Result<(f64, f64), CliError> {
+    match v {
+        [a, b] if a.is_finite() && b.is_finite() && a < b => Ok((*a, *b)),
+        _ => Err(CliError::Usage(format!(
+            "{flag}: expected LO,HI with LO < HI, got {v:?}"
+        ))),
+    }
+}
+
+/// `vpg rig iterate`.
+pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
+    let band = pair(&a.band_hz, "--band-hz")?;
+    let damage = pair(&a.damage_range, "--damage-range")?;
+    if !(band.0 > 0.0) {
+        return Err(CliError::Usage("--band-hz: LO must be > 0 Hz".into()));
+    }
+    if !(a.gain.is_finite() && a.gain > 0.0 && a.gain <= 1.0) {
+        return Err(CliError::Usage(format!("--gain {}: expected 0 < β ≤ 1", a.gain)));
+    }
+    if !(1..=50).contains(&a.max_iterations) {
+        return Err(CliError::Usage(format!(
+            "--max-iterations {}: expected 1 to 50",
+            a.max_iterations
+        )));
+    }
+    if !(a.rms_tolerance.is_finite() && a.rms_tolerance > 0.0) {
+        return Err(CliError::Usage("--rms-tolerance: expected a fraction > 0".into()));
+    }
+    if !(a.id_rms_mm.is_finite() && a.id_rms_mm > 0.0) {
+        return Err(CliError::Usage("--id-rms-mm: expected a level > 0 mm".into()));
+    }
+    let mut inputs: Vec<NamedPath> = vec![("--model", &a.model), ("--target", &a.target)];
+    inputs.extend(a.rig.as_deref().map(|p| ("--rig", p)));
+    inputs.extend(a.initial_drive.as_deref().map(|p| ("--initial-drive", p)));
+    refuse_output_over_input(&inputs, &[("-o", &a.output), ("--report", &a.report)])?;
+    let model_bytes = read_input(&a.model)?;
+    let model = Model::decode(&model_bytes)
+        .map_err(|e| CliError::Input(format!("{}: {e}", a.model.display())))?;
+    let crc = rt_core::model::file_crc32(&model_bytes).unwrap_or(0);
+    let rig = load_vehicle_rig(&a.rig)?;
+    let dt = rig.dt_s();
+    if band.1 > 0.45 / dt {
+        return Err(CliError::Usage(format!(
+            "--band-hz: HI {} Hz is beyond 0.45 × the rig's rate ({:.0} Hz)",
+            band.1,
+            0.45 / dt
+        )));
+    }
+
+    // The target: the rig's rate, channels the rig measures, finite.
+    let tbytes = read_input(&a.target)?;
+    let th = profiles::rpc3::read(&tbytes)
+        .map_err(|e| CliError::Input(format!("{}: RPC III: {e}", a.target.display())))?;
+    if (th.dt_s - dt).abs() > 1e-6 * dt {
+        return Err(CliError::Input(format!(
+            "{}: sampled at {:.3} Hz; the rig runs at {:.3} Hz: resample the target to the rig's rate",
+            a.target.display(),
+            1.0 / th.dt_s,
+            1.0 / dt
+        )));
+    }
+    let (measured, _) = response_names(&rig);
+    for n in &th.names {
+        if !measured.contains(n) {
+            return Err(CliError::Input(format!(
+                "{}: target channel {n:?} is not measured by rig {} (it measures: {})",
+                a.target.display(),
+                rig.rig.name,
+                measured.join(", ")
+            )));
+        }
+    }
+    for (c, x) in th.data.iter().enumerate() {
+        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+            return Err(CliError::Input(format!(
+                "{}: target channel {}, sample {k}: not a finite value",
+                a.target.display(),
+                th.names[c]
+            )));
+        }
+    }
+    let n = th.data.first().map_or(0, |c| c.len());
+    let min_len = (8.0 / dt) as usize;
+    if n < min_len {
+        return Err(CliError::Input(format!(
+            "{}: {n} samples; drive iteration needs at least {} s of target",
+            a.target.display(),
+            min_len as f64 * dt
+        )));
+    }
+    let taper = 0.1;
+    let target: Vec<Vec<f64>> = th
+        .data
+        .iter()
+        .map(|x| offline::signal::band_limit(x, dt, band.0, band.1, taper))
+        .collect();
+    let outside: Vec<f64> = th
+        .data
+        .iter()
+        .zip(&target)
+        .map(|(raw, bl)| {
+            let m = raw.iter().sum::<f64>() / raw.len() as f64;
+            let r: Vec<f64> = raw.iter().map(|v| v - m).collect();
+            let out: Vec<f64> = r.iter().zip(bl).map(|(x, y)| x - y).collect();
+            offline::signal::rms(&out) / offline::signal::rms(&r).max(1e-300)
+        })
+        .collect();
+
+    std::fs::create_dir_all(&a.report)
+        .map_err(|e| CliError::Input(format!("{}: cannot create: {e}", a.report.display())))?;
+    let neutral: Vec<f64> = rig.actuators.iter().map(|x| x.neutral_m).collect();
+    let limits: Vec<DriveLimits> = rig
+        .actuators
+        .iter()
+        .map(|x| DriveLimits {
+            stroke_m: x.stroke_m,
+            velocity_mps: x.max_velocity_mps,
+            acceleration_mps2: x.max_acceleration_mps2,
+        })
+        .collect();
+    let mut o = IterationOptions::new(dt, limits);
+    o.drive_names = rig.actuators.iter().map(|x| x.channel.clone()).collect();
+    o.response_names = th.names.clone();
+    o.identification.band_hz = band;
+    o.identification.rms_m = a.id_rms_mm * 1e-3;
+    o.identification.seed = a.seed;
+    o.inverse = di::InverseOptions::new(band);
+    o.gain = a.gain;
+    o.max_iterations = a.max_iterations;
+    o.rms_tolerance = a.rms_tolerance;
+    o.damage_ratio_range = damage;
+    o.basquin_exponent = a.basquin_exponent;
+    if let Some(p) = &a.initial_drive {
+        let d = read_drive(p, &rig)?;
+        if d.channels[0].len() != n {
+            return Err(CliError::Input(format!(
+                "{}: {} samples, the target {n}",
+                p.display(),
+                d.channels[0].len()
+            )));
+        }
+        // Relative to neutral and band-limited like every drive the iteration plays.
+        let x: Vec<Vec<f64>> = d
+            .channels
+            .iter()
+            .zip(&neutral)
+            .map(|(c, n0)| {
+                let rel: Vec<f64> = c.iter().map(|v| v - n0).collect();
+                let mean = rel.iter().sum::<f64>() / rel.len() as f64;
+                offline::signal::band_limit(&rel, dt, band.0, band.1, taper)
+                    .into_iter()
+                    .map(|v| v + mean)
+                    .collect()
+            })
+            .collect();
+        o.initial_drive = Some(x);
+    }
+
+    // Each play: a stepped run of the rig with the car, its log kept in the report folder.
+    let mut plays = 0usize;
+    let names = th.names.clone();
+    let report_dir = a.report.clone();
+    let play = |drive: &[Vec<f64>]| -> Result<Vec<Vec<f64>>, String> {
+        let abs: Vec<Vec<f64>> = drive
+            .iter()
+            .zip(&neutral)
+            .map(|(c, n0)| c.iter().map(|v| v + n0).collect())
+            .collect();
+        let log = report_dir.join(format!("play-{plays:02}.vpglog"));
+        plays += 1;
+        let p = play_to_log(
+            &rig, &model, crc, &abs, 1, 0.5, a.clock, a.tire, a.seed, &a.bus, &log,
+        )
+        .map_err(|e| e.to_string())?;
+        if let Some(stop) = p.stop {
+            return Err(format!("the rig stopped: {stop} (log {})", log.display()));
+        }
+        let y = crate::cmd::rig_play::responses_of(&log, &names).map_err(|e| e.to_string())?;
+        Ok(y.iter()
+            .map(|c| offline::signal::band_limit(c, dt, band.0, band.1, taper))
+            .collect())
+    };
+    let t0 = std::time::Instant::now();
+    let rep = di::iterate(play, &target, &o).map_err(|e| match e {
+        di::IterationError::Play { .. } => CliError::Failed(e.to_string()),
+        e => CliError::Input(format!("{}: {e}", a.target.display())),
+    })?;
+    let wall_s = t0.elapsed().as_secs_f64();
+
+    // Outputs: the final drive (absolute positions), the last response, the report.
+    let drive_th = profiles::rpc3::TimeHistory {
+        dt_s: dt,
+        time_type: "DRIVE".into(),
+        names: rep.drive_names.clone(),
+        units: vec!["m".into(); rep.drive.len()],
+        data: rep
+            .drive
+            .iter()
+            .zip(&neutral)
+            .map(|(c, n0)| c.iter().map(|v| v + n0).collect())
+            .collect(),
+    };
+    let bytes = profiles::rpc3::write(&drive_th, profiles::rpc3::DataType::FloatingPoint)
+        .map_err(|e| CliError::Failed(format!("{}: RPC III: {e}", a.output.display())))?;
+    let resp_th = profiles::rpc3::TimeHistory {
+        dt_s: dt,
+        time_type: "RESPONSE".into(),
+        names: rep.response_names.clone(),
+        units: rep
+            .response_names
+            .iter()
+            .map(|n| unit_of(n).to_string())
+            .collect(),
+        data: rep.response.clone(),
+    };
+    let rbytes = profiles::rpc3::write(&resp_th, profiles::rpc3::DataType::FloatingPoint)
+        .map_err(|e| CliError::Failed(format!("response: RPC III: {e}")))?;
+    write_atomic(&a.report.join("response.rsp"), &rbytes)?;
+    let iterations: Vec<serde_json::Value> = rep
+        .iterations
+        .iter()
+        .map(|it| {
+            json!({
+                "iteration": it.iteration,
+                "source": it.source,
+                "rms_error": it.rms_error,
+                "damage_ratio": it.damage_ratio,
+                "scale": it.scale,
+                "drive_peak_m": it.drive_peak_m,
+                "converged": it.converged,
+            })
+        })
+        .collect();
+    let summary = rep.frf.summary();
+    let min_coh: Vec<f64> = summary
+        .coherence
+        .iter()
+        .map(|c| {
+            c.iter()
+                .zip(&summary.freq_hz)
+                .filter(|(_, f)| **f >= band.0 && **f <= band.1)
+                .map(|(v, _)| *v)
+                .fold(1.0, f64::min)
+        })
+        .collect();
+    let report = json!({
+        "converged": rep.converged,
+        "iterations": iterations,
+        "channels": rep.response_names,
+        "drives": rep.drive_names,
+        "band_hz": [band.0, band.1],
+        "target_rms_outside_band": outside,
+        "gain": a.gain,
+        "rms_tolerance": a.rms_tolerance,
+        "damage_range": [damage.0, damage.1],
+        "basquin_exponent": a.basquin_exponent,
+        "identification": rep.identification,
+        "min_coherence_in_band": min_coh,
+        "frf_df_hz": rep.frf.df_hz,
+        "plays": plays,
+        "wall_s": wall_s,
+        "drive": a.output.display().to_string(),
+        "report": a.report.display().to_string(),
+    });
+    let text = serde_json::to_string_pretty(&report)
+        .map_err(|e| CliError::Failed(format!("report: {e}")))?;
+    write_atomic(&a.report.join("report.json"), text.as_bytes())?;
+    pictures(&a.report, &rep, &target, band).map_err(CliError::Failed)?;
+    // The drive last: a drive file exists only for a finished iteration.
+    write_atomic(&a.output, &bytes)?;
+    if g.json {
+        print_json(&report);
+    } else {
+        println!(
+            "rig iterate: {} after {} iteration(s) ({} plays, {:.1} s)",
+            if rep.converged { "converged" } else { "not converged" },
+            rep.iterations.len(),
+            plays,
+            wall_s
+        );
+        for it in &rep.iterations {
+            let worst = it.rms_error.iter().cloned().fold(0.0, f64::max);
+            let (dlo, dhi) = it
+                .damage_ratio
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(l, h), v| (l.min(*v), h.max(*v)));
+            println!(
+                "  iteration {}: RMS error ≤ {:.1} %, damage ratio {:.2}–{:.2}{}",
+                it.iteration,
+                100.0 * worst,
+                dlo,
+                dhi,
+                it.scale
+                    .as_ref()
+                    .map(|s| format!(" (update scaled ×{:.2}: {} {})", s.factor, s.channel, s.limit))
+                    .unwrap_or_default()
+            );
+        }
+        println!("  drive {}, report {}", a.output.display(), a.report.display());
+    }
+    if !rep.converged {
+        return Err(CliError::Failed(format!(
+            "not converged within {} iterations (see {}/report.json); the drive of the last iteration is written",
+            a.max_iterations,
+            a.report.display()
+        )));
+    }
+    Ok(())
+}
+
+fn unit_of(name: &str) -> &'static str {
+    crate::cmd::rig_play::RESPONSE_QUANTITIES
+        .iter()
+        .find(|(q, _)| name.ends_with(q))
+        .map_or("-", |(_, u)| u)
+}
+
+/// The report's pictures and its HTML page: error and damage ratio per iteration, the
+/// coherence, target vs response in time and in PSD.
+fn pictures(
+    dir: &Path,
+    rep: &di::IterationReport,
+    target: &[Vec<f64>],
+    band: (f64, f64),
+) -> Result<(), String> {
+    use offline::report::chart::{LineChart, Series, line_chart};
+    let its: Vec<f64> = rep.iterations.iter().map(|i| i.iteration as f64).collect();
+    let err: Vec<Vec<f64>> = (0..rep.response_names.len())
+        .map(|c| rep.iterations.iter().map(|i| 100.0 * i.rms_error[c]).collect())
+        .collect();
+    let dam: Vec<Vec<f64>> = (0..rep.response_names.len())
+        .map(|c| rep.iterations.iter().map(|i| i.damage_ratio[c]).collect())
+        .collect();
+    let series = |v: &'_ [Vec<f64>], x: &'_ [f64]| -> Vec<(String, Vec<f64>, Vec<f64>)> {
+        rep.response_names
+            .iter()
+            .zip(v)
+            .map(|(n, y)| (n.clone(), x.to_vec(), y.clone()))
+            .collect()
+    };
+    let draw = |file: &str, title: &str, note: &str, xl: &str, yl: &str, log_x: bool, log_y: bool, s: &[(String, Vec<f64>, Vec<f64>)]| {
+        line_chart(
+            &dir.join(file),
+            &LineChart {
+                title,
+                note,
+                x_label: xl,
+                y_label: yl,
+                log_x,
+                log_y,
+                series: s
+                    .iter()
+                    .map(|(n, x, y)| Series { name: n, x, y })
+                    .collect(),
+            },
+        )
+        .map_err(|e| format!("{file}: {e}"))
+    };
+    draw(
+        "rms_error.png",
+        "RMS error per iteration",
+        "RMS(target − response) / RMS(target), in the iteration band; iteration 0 is the initial drive when given",
+        "iteration",
+        "RMS error (%)",
+        false,
+        false,
+        &series(&err, &its),
+    )?;
+    draw(
+        "damage_ratio.png",
+        "Relative pseudo-damage per iteration",
+        "D(response)/D(target), D = Σ n·S^b over rainflow cycles",
+        "iteration",
+        "damage ratio (-)",
+        false,
+        false,
+        &series(&dam, &its),
+    )?;
+    let s = rep.frf.summary();
+    let coh: Vec<(String, Vec<f64>, Vec<f64>)> = rep
+        .response_names
+        .iter()
+        .zip(&s.coherence)
+        .map(|(n, c)| {
+            let (x, y): (Vec<f64>, Vec<f64>) = s
+                .freq_hz
+                .iter()
+                .zip(c)
+                .filter(|(f, _)| **f >= band.0 && **f <= band.1)
+                .map(|(f, v)| (*f, *v))
+                .unzip();
+            (n.clone(), x, y)
+        })
+        .collect();
+    draw(
+        "coherence.png",
+        "Multiple coherence of the identified FRF",
+        "γ² = G_yx G_xx⁻¹ G_xy / G_yy per response, H1 estimator, Welch averaging",
+        "frequency (Hz)",
+        "coherence (-)",
+        true,
+        false,
+        &coh,
+    )?;
+    let dt = rep.frf.dt_s;
+    let mut html = String::from(
+        "<!doctype html><meta charset=\"utf-8\"><title>vpg rig iterate</title><h1>Drive iteration</h1>\n<p><img src=\"rms_error.png\"> <img src=\"damage_ratio.png\"> <img src=\"coherence.png\"></p>\n",
+    );
+    for (c, name) in rep.response_names.iter().enumerate() {
+        let y = &rep.response[c];
+        let t = &target[c];
+        // Two seconds from the middle of the record.
+        let k0 = (t.len() / 2).saturating_sub(1000);
+        let k1 = (k0 + 2000).min(t.len());
+        let x: Vec<f64> = (k0..k1).map(|k| k as f64 * dt).collect();
+        let file = format!("time_{}.png", name.replace('.', "_"));
+        draw(
+            &file,
+            &format!("{name}: target and response"),
+            "two seconds of the last iteration, band-limited",
+            "time (s)",
+            name,
+            false,
+            false,
+            &[
+                ("target".into(), x.clone(), t[k0..k1].to_vec()),
+                ("response".into(), x, y[k0..k1].to_vec()),
+            ],
+        )?;
+        let pt = offline::signal::welch_psd_auto(t, dt).map_err(|e| e.to_string())?;
+        let py = offline::signal::welch_psd_auto(y, dt).map_err(|e| e.to_string())?;
+        let keep = |s: &offline::signal::Spectrum| -> (Vec<f64>, Vec<f64>) {
+            s.freq_hz
+                .iter()
+                .zip(&s.psd)
+                .filter(|(f, p)| **f >= band.0 && **f <= band.1 && **p > 0.0)
+                .map(|(f, p)| (*f, *p))
+                .unzip()
+        };
+        let (ft, vt) = keep(&pt);
+        let (fy, vy) = keep(&py);
+        let pfile = format!("psd_{}.png", name.replace('.', "_"));
+        draw(
+            &pfile,
+            &format!("{name}: PSD of target and response"),
+            "Welch, Hann, 50 % overlap; the iteration band",
+            "frequency (Hz)",
+            "PSD (unit²/Hz)",
+            true,
+            true,
+            &[("target".into(), ft, vt), ("response".into(), fy, vy)],
+        )?;
+        html.push_str(&format!(
+            "<h2>{name}</h2><p><img src=\"{file}\"> <img src=\"{pfile}\"></p>\n"
+        ));
+    }
+    write_atomic(&dir.join("report.html"), html.as_bytes()).map_err(|e| e.to_string())
+}
