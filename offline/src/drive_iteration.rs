@@ -612,8 +612,13 @@ pub fn invert(
         ));
     }
     let (lo, hi) = options.band_hz;
+    // The lines the inverse acts on with at least half its weight: the outer half of each
+    // edge taper (weight → 0 at the edge) contributes little, and a response whose
+    // coherence only fails there is not singular in the band.
     let in_band: Vec<usize> = (0..frf.freq_hz.len())
-        .filter(|&k| frf.freq_hz[k] >= lo && frf.freq_hz[k] <= hi)
+        .filter(|&k| {
+            frf.freq_hz[k] >= lo && frf.freq_hz[k] <= hi && options.weight(frf.freq_hz[k]) >= 0.5
+        })
         .collect();
     if in_band.len() < 2 {
         return Err(IterationError::TooShort {
@@ -1225,21 +1230,112 @@ impl Judge<'_> {
     }
 }
 
-/// `drive + s·update`, with `s` from [`limit_scale`]; the scaling if one was needed.
+/// Half-width (s) of the window over which an update is scaled down around a sample where
+/// it would break a limit.
+const LOCAL_SCALE_HALF_WIDTH_S: f64 = 0.25;
+/// Rounds of local scaling before the global factor takes what is left.
+const LOCAL_SCALE_ROUNDS: usize = 16;
+
+/// The largest `s_i ∈ [0, 1]` per sample such that `drive + s_i·update` keeps every limit
+/// at sample `i` (every channel), and the channel and limit binding there.
+fn local_rooms(
+    drive: &[Vec<f64>],
+    update: &[Vec<f64>],
+    dt_s: f64,
+    limits: &[DriveLimits],
+) -> (Vec<f64>, Vec<Option<(usize, LimitKind)>>) {
+    let n = drive.first().map_or(0, |x| x.len());
+    let mut room = vec![1.0f64; n];
+    let mut why = vec![None; n];
+    for (c, ((x, u), l)) in drive.iter().zip(update).zip(limits).enumerate() {
+        let a = allowed(l);
+        for i in 0..n {
+            let (kx, ku) = (kinematics(x, i, dt_s), kinematics(u, i, dt_s));
+            for q in 0..3 {
+                if let (Some(av), Some(bv)) = (kx[q], ku[q])
+                    && bv != 0.0
+                {
+                    let r = (a[q] - av * bv.signum()).max(0.0) / bv.abs();
+                    if r < room[i] {
+                        room[i] = r;
+                        why[i] = Some((c, KINDS[q]));
+                    }
+                }
+            }
+        }
+    }
+    (room, why)
+}
+
+/// `drive + g·update` within every limit, the update scaled down only where it must be: a
+/// gain `g(t) = min_i [1 − (1 − s_i)·w(t − t_i)]` over the samples `i` whose room `s_i < 1`,
+/// `w` a raised cosine of half-width [`LOCAL_SCALE_HALF_WIDTH_S`], the same gain on every
+/// channel (so the channels' relative phases stay as the inverse made them). A global
+/// factor would let one isolated event that the rig cannot reproduce (a pothole beyond the
+/// actuators' velocity) freeze every other sample's correction at zero. The gain varies
+/// slowly, so it barely changes the update's rates; what it leaves is checked, and a few
+/// rounds (then one global factor, [`limit_scale`]) make the result exactly admissible. The
+/// scaling reported: the smallest gain, the channel and limit that set it.
 fn step_within_limits(
     drive: &[Vec<f64>],
     update: &[Vec<f64>],
     o: &IterationOptions,
     names: &[String],
 ) -> (Channels, Option<LimitScale>) {
-    let (s, binding) = limit_scale(drive, update, o.dt_s, &o.limits);
+    let n = drive.first().map_or(0, |x| x.len());
+    let half = ((LOCAL_SCALE_HALF_WIDTH_S / o.dt_s).round() as usize).max(1);
+    let mut u: Channels = update.to_vec();
+    let mut worst: Option<(f64, usize, LimitKind)> = None;
+    for _ in 0..LOCAL_SCALE_ROUNDS {
+        let (room, why) = local_rooms(drive, &u, o.dt_s, &o.limits);
+        if room.iter().all(|r| *r >= 1.0) {
+            break;
+        }
+        let mut g = vec![1.0f64; n];
+        for i in 0..n {
+            if room[i] >= 1.0 {
+                continue;
+            }
+            // A hair inside, so that round-off cannot cross the limit.
+            let s_i = room[i] * (1.0 - 1e-9);
+            let (lo, hi) = (i.saturating_sub(half), (i + half).min(n - 1));
+            for (k, gk) in g.iter_mut().enumerate().take(hi + 1).skip(lo) {
+                let d = (k as f64 - i as f64) / half as f64;
+                let w = 0.5 + 0.5 * libm::cos(PI * d);
+                *gk = gk.min(1.0 - (1.0 - s_i) * w);
+            }
+            if worst.is_none_or(|w| s_i < w.0)
+                && let Some((c, kind)) = why[i]
+            {
+                worst = Some((s_i, c, kind));
+            }
+        }
+        for ch in u.iter_mut() {
+            for (v, gk) in ch.iter_mut().zip(&g) {
+                *v *= gk;
+            }
+        }
+    }
+    // Whatever rounding left: one global factor on the locally scaled update.
+    let (s, binding) = limit_scale(drive, &u, o.dt_s, &o.limits);
+    if s < 1.0 {
+        for ch in u.iter_mut() {
+            for v in ch.iter_mut() {
+                *v *= s;
+            }
+        }
+        if let Some((c, kind)) = binding {
+            let f = worst.map_or(s, |w| w.0 * s);
+            worst = Some((f, c, kind));
+        }
+    }
     let next = drive
         .iter()
-        .zip(update)
-        .map(|(x, u)| x.iter().zip(u).map(|(a, b)| a + s * b).collect())
+        .zip(&u)
+        .map(|(x, u)| x.iter().zip(u).map(|(a, b)| a + b).collect())
         .collect();
-    let scale = binding.map(|(c, limit)| LimitScale {
-        factor: s,
+    let scale = worst.map(|(factor, c, limit)| LimitScale {
+        factor,
         channel: names[c].clone(),
         limit,
     });

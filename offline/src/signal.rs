@@ -637,22 +637,33 @@ mod tests {
 }
 
 /// Zero-phase band-limiting of a record to `[lo_hz, hi_hz]`: one FFT of the whole record
-/// (mean removed, zero-padded to a fast length), every line weighted by 1 inside the band, 0
-/// outside and a half-cosine over the outer `taper` fraction of each edge's frequency, and the
-/// inverse FFT. What drive iteration compares: the part of a target a rig can be driven to
-/// reproduce, and the same part of its response (the rig's and the road's content beyond the
-/// actuators' band is not a tracking error). No phase shift, so a band-limited response stays
-/// aligned sample for sample with its band-limited target.
-pub fn band_limit(x: &[f64], dt_s: f64, lo_hz: f64, hi_hz: f64, taper: f64) -> Vec<f64> {
+/// (mean removed, its first and last `fade_s` faded in and out by a half cosine, zero-padded
+/// by at least a second and to a fast length, so that neither end wraps into the other),
+/// every line weighted by 1 inside the band, 0 outside and a half-cosine over the outer
+/// `taper` fraction of each edge's frequency, and the inverse FFT. What drive iteration
+/// compares: the part of a target a rig can be driven to reproduce, and the same part of its
+/// response (content beyond the actuators' band is not a tracking error). No phase shift,
+/// so a band-limited response stays aligned sample for sample with its band-limited target;
+/// the result starts and ends at zero.
+pub fn band_limit(x: &[f64], dt_s: f64, lo_hz: f64, hi_hz: f64, taper: f64, fade_s: f64) -> Vec<f64> {
     let n = x.len();
     if n < 2 {
         return x.to_vec();
     }
-    let m = next_fast_len(n);
+    let pad = (1.0 / dt_s).ceil() as usize;
+    let m = next_fast_len(n + pad);
     let mean = x.iter().sum::<f64>() / n as f64;
+    let fade = ((fade_s / dt_s).round() as usize).min(n / 4);
     let mut buf = vec![0.0; m];
-    for (b, v) in buf.iter_mut().zip(x) {
-        *b = v - mean;
+    for (k, (b, v)) in buf.iter_mut().zip(x).enumerate() {
+        let w = if fade > 0 && k < fade {
+            0.5 - 0.5 * libm::cos(PI * k as f64 / fade as f64)
+        } else if fade > 0 && k >= n - fade {
+            0.5 - 0.5 * libm::cos(PI * (n - 1 - k) as f64 / fade as f64)
+        } else {
+            1.0
+        };
+        *b = (v - mean) * w;
     }
     let mut planner = RealFftPlanner::<f64>::new();
     let fwd = planner.plan_fft_forward(m);
@@ -706,7 +717,7 @@ mod band_limit_tests {
         let n = 8000;
         let s = |f: f64, k: usize| (2.0 * PI * f * k as f64 * dt).sin();
         let x: Vec<f64> = (0..n).map(|k| 1.0 + s(10.0, k) + 0.5 * s(200.0, k)).collect();
-        let y = band_limit(&x, dt, 0.5, 100.0, 0.1);
+        let y = band_limit(&x, dt, 0.5, 100.0, 0.1, 0.25);
         let want: Vec<f64> = (0..n).map(|k| s(10.0, k)).collect();
         // Away from the record's ends (a whole-record FFT wraps its ends into each other).
         let worst = y[500..n - 500]
@@ -715,5 +726,7 @@ mod band_limit_tests {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         assert!(worst < 0.02, "{worst}");
+        // It starts and ends at rest.
+        assert!(y[0].abs() < 1e-3 && y[n - 1].abs() < 1e-3, "{} {}", y[0], y[n - 1]);
     }
 }

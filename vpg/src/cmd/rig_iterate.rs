@@ -20,6 +20,10 @@ use crate::cli::{
 use crate::cmd::rig::{ClockArg, TireArg};
 use crate::cmd::rig_play::{load_vehicle_rig, play_to_log, read_drive, response_names};
 
+/// Target, responses and the initial drive fade in and out over their first and last
+/// half second when band-limited (the rig starts and ends at rest).
+const FADE_S: f64 = 0.5;
+
 #[derive(Args)]
 pub struct IterateArgs {
     /// The vehicle standing on the pans (`vpg model build`).
@@ -174,7 +178,7 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let target: Vec<Vec<f64>> = th
         .data
         .iter()
-        .map(|x| offline::signal::band_limit(x, dt, band.0, band.1, taper))
+        .map(|x| offline::signal::band_limit(x, dt, band.0, band.1, taper, FADE_S))
         .collect();
     let outside: Vec<f64> = th
         .data
@@ -203,7 +207,9 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let mut o = IterationOptions::new(dt, limits);
     o.drive_names = rig.actuators.iter().map(|x| x.channel.clone()).collect();
     o.response_names = th.names.clone();
-    o.identification.band_hz = band;
+    // Identified beyond the inverse band on both sides, so that its edges are excited as
+    // well as its middle (the random drive's own band edges are tapered).
+    o.identification.band_hz = (0.5 * band.0, (1.25 * band.1).min(0.45 / dt));
     o.identification.rms_m = a.id_rms_mm * 1e-3;
     o.identification.seed = a.seed;
     o.inverse = di::InverseOptions::new(band);
@@ -212,6 +218,7 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     o.rms_tolerance = a.rms_tolerance;
     o.damage_ratio_range = damage;
     o.basquin_exponent = a.basquin_exponent;
+    let mut initial_scale: Option<f64> = None;
     if let Some(p) = &a.initial_drive {
         let d = read_drive(p, &rig)?;
         if d.channels[0].len() != n {
@@ -229,13 +236,34 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
             .map(|(c, n0)| {
                 let rel: Vec<f64> = c.iter().map(|v| v - n0).collect();
                 let mean = rel.iter().sum::<f64>() / rel.len() as f64;
-                offline::signal::band_limit(&rel, dt, band.0, band.1, taper)
+                offline::signal::band_limit(&rel, dt, band.0, band.1, taper, FADE_S)
                     .into_iter()
                     .map(|v| v + mean)
                     .collect()
             })
             .collect();
-        o.initial_drive = Some(x);
+        // A raw road profile may ask more of the pans than the rig allows: played scaled
+        // into the limits (the report says by how much), as a rig would have to.
+        let mut factor: f64 = 1.0;
+        for (c, l) in x.iter().zip(&o.limits) {
+            let peak = |f: &dyn Fn(usize) -> f64, from: usize| {
+                (from..c.len()).map(f).fold(0.0f64, |m, v| m.max(v.abs()))
+            };
+            let px = peak(&|k| c[k], 0);
+            let pv = peak(&|k| (c[k] - c[k - 1]) / dt, 1);
+            let pa = peak(&|k| (c[k] - 2.0 * c[k - 1] + c[k - 2]) / (dt * dt), 2);
+            for (p, lim) in [(px, l.stroke_m), (pv, l.velocity_mps), (pa, l.acceleration_mps2)] {
+                if p > lim {
+                    factor = factor.min(0.999 * lim / p);
+                }
+            }
+        }
+        initial_scale = (factor < 1.0).then_some(factor);
+        o.initial_drive = Some(
+            x.into_iter()
+                .map(|c| c.into_iter().map(|v| v * factor).collect())
+                .collect(),
+        );
     }
 
     // Each play: a stepped run of the rig with the car, its log kept in the report folder.
@@ -259,7 +287,7 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         }
         let y = crate::cmd::rig_play::responses_of(&log, &names).map_err(|e| e.to_string())?;
         Ok(y.iter()
-            .map(|c| offline::signal::band_limit(c, dt, band.0, band.1, taper))
+            .map(|c| offline::signal::band_limit(c, dt, band.0, band.1, taper, FADE_S))
             .collect())
     };
     let t0 = std::time::Instant::now();
@@ -332,6 +360,8 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         "drives": rep.drive_names,
         "band_hz": [band.0, band.1],
         "target_rms_outside_band": outside,
+        // The initial drive scaled into the rig's limits (null: played as given).
+        "initial_drive_scale": initial_scale,
         "gain": a.gain,
         "rms_tolerance": a.rms_tolerance,
         "damage_range": [damage.0, damage.1],
