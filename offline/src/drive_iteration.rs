@@ -396,7 +396,8 @@ pub fn estimate_h1<X: AsRef<[f64]>, Y: AsRef<[f64]>>(
     let mut excited = vec![false; lines];
     for k in 0..lines {
         let g = &m.gxx[k];
-        if (0..n_in).any(|i| !(g[(i, i)].re > 1e-9 * peak[i])) {
+        // Inputs are finite, so the auto-spectra are too.
+        if (0..n_in).any(|i| g[(i, i)].re <= 1e-9 * peak[i]) {
             continue;
         }
         let Some(chol) = g.clone().cholesky() else {
@@ -482,7 +483,7 @@ impl InverseOptions {
     /// inside.
     pub fn weight(&self, f_hz: f64) -> f64 {
         let (lo, hi) = self.band_hz;
-        if !(f_hz >= lo && f_hz <= hi) {
+        if !(lo..=hi).contains(&f_hz) {
             return 0.0;
         }
         let t = self.edge_taper;
@@ -1246,12 +1247,59 @@ fn step_within_limits(
     (next, scale)
 }
 
+/// The identification alone (step 1 of [`iterate`]): plays the random drive of
+/// `options.identification` (scaled into the limits if needed; `n_target` sets its default
+/// length) through `play`, which must return `n_out` channels, and estimates the H1 FRF.
+/// For a caller that identifies once and iterates several targets, or plots the FRF first.
+pub fn identify<E: fmt::Display>(
+    mut play: impl FnMut(&[Vec<f64>]) -> Result<Channels, E>,
+    n_out: usize,
+    n_target: usize,
+    options: &IterationOptions,
+) -> Result<(Frf, IdentificationRecord), IterationError> {
+    check_options(options, n_target)?;
+    let names = check_names(
+        "drive_names",
+        "drive",
+        &options.drive_names,
+        options.limits.len(),
+    )?;
+    identify_checked(&mut play, n_out, n_target, options, &names)
+}
+
+fn identify_checked<E: fmt::Display>(
+    play: &mut impl FnMut(&[Vec<f64>]) -> Result<Channels, E>,
+    n_out: usize,
+    n_target: usize,
+    o: &IterationOptions,
+    drive_names: &[String],
+) -> Result<(Frf, IdentificationRecord), IterationError> {
+    let n_in = o.limits.len();
+    let id = &o.identification;
+    let n_id = id.n_samples.unwrap_or(n_target.max(16 * id.segment_len));
+    let raw = random_drive(n_in, n_id, o.dt_s, id.band_hz, id.rms_m, id.fade_s, id.seed)?;
+    let zero = vec![vec![0.0; n_id]; n_in];
+    let (id_drive, id_scale) = step_within_limits(&zero, &raw, o, drive_names);
+    let id_response = play_checked(play, &id_drive, n_out, "the identification drive")?;
+    let frf = estimate_h1(&id_drive, &id_response, o.dt_s, id.segment_len)?;
+    let record = IdentificationRecord {
+        n_samples: n_id,
+        rms_m: id_drive.iter().map(|x| signal::rms(x)).collect(),
+        scale: id_scale,
+        seed: id.seed,
+    };
+    Ok((frf, record))
+}
+
 /// The whole drive iteration (see the module docs): identification through `play`, H1,
 /// the regularized inverse, then played drives until every target channel converges or
 /// `max_iterations`. `target` is `n_out` channels at `options.dt_s`; the drives are
 /// `options.limits.len()` channels as long as the target. Errors: bad targets or options,
 /// an FRF singular in the band, a target beyond the stroke ([`IterationError::Unreachable`],
-/// judged on the unscaled `H⁺·y_target`), or the rig's own error from `play`.
+/// judged on the unscaled `H⁺·y_target`), or the rig's own error from `play`. `play` must
+/// return the measured channels in the target's order (`n_out = target.len()`), as long as
+/// the drive it was given; it is called once for identification, once for the initial
+/// drive if one is given, and once per iteration.
 pub fn iterate<E: fmt::Display>(
     mut play: impl FnMut(&[Vec<f64>]) -> Result<Channels, E>,
     target: &[Vec<f64>],
@@ -1291,19 +1339,7 @@ pub fn iterate<E: fmt::Display>(
     }
 
     // 1. Identification.
-    let id = &o.identification;
-    let n_id = id.n_samples.unwrap_or(n.max(16 * id.segment_len));
-    let raw = random_drive(n_in, n_id, o.dt_s, id.band_hz, id.rms_m, id.fade_s, id.seed)?;
-    let zero = vec![vec![0.0; n_id]; n_in];
-    let (id_drive, id_scale) = step_within_limits(&zero, &raw, o, &drive_names);
-    let id_response = play_checked(&mut play, &id_drive, n_out, "the identification drive")?;
-    let frf = estimate_h1(&id_drive, &id_response, o.dt_s, id.segment_len)?;
-    let identification = IdentificationRecord {
-        n_samples: n_id,
-        rms_m: id_drive.iter().map(|x| signal::rms(x)).collect(),
-        scale: id_scale,
-        seed: id.seed,
-    };
+    let (frf, identification) = identify_checked(&mut play, n_out, n, o, &drive_names)?;
 
     // 2. The inverse, and whether the target is within the stroke at all.
     let inverse = invert(&frf, &o.inverse, &response_names)?;

@@ -575,3 +575,76 @@ fn gain_choice_on_a_nonlinear_specimen() {
     let default = counts.iter().find(|c| c.0 == DEFAULT_GAIN).unwrap().1;
     assert!(default <= 10 && default <= best + 1, "{counts:?}");
 }
+
+/// The size: 60 s at 1 kHz, 4 drives, 8 responses (four coupled corners and four
+/// combinations of them). Run with `--ignored --nocapture` for the times.
+#[test]
+#[ignore = "timing, not a check"]
+fn timing_of_identification_and_inversion_60_s_4_by_8() {
+    use std::time::Instant;
+    let n = 60_000;
+    let ring = |d: f64, o: f64| {
+        DMatrix::from_fn(4, 4, |r, c| {
+            if r == c {
+                d + 2.0 * o
+            } else if (r + 1) % 4 == c || (c + 1) % 4 == r {
+                -o
+            } else {
+                0.0
+            }
+        })
+    };
+    let diag = |d: f64| DMatrix::from_diagonal_element(4, 4, d);
+    let s = Specimen::new(&[M; 4], ring(K, 10e3), ring(C, 500.0), diag(K), diag(C));
+    let play8 = |d: &[Vec<f64>]| {
+        let a = s.play(d);
+        let mut y = a.clone();
+        for j in 0..4 {
+            y.push(
+                a[j].iter()
+                    .zip(&a[(j + 1) % 4])
+                    .map(|(p, q)| p - 0.5 * q)
+                    .collect(),
+            );
+        }
+        y
+    };
+    let x = random_drive(4, n, DT_S, (0.5, 40.0), 0.002, 0.5, 1).unwrap();
+    let y = play8(&x);
+    let t = Instant::now();
+    let frf = estimate_h1(&x, &y, DT_S, 8192).unwrap();
+    let t_h1 = t.elapsed();
+    let t = Instant::now();
+    let mut io = InverseOptions::new((0.5, 40.0));
+    io.min_coherence = 0.0;
+    let inv = invert(&frf, &io, &[]).unwrap();
+    let t_inv = t.elapsed();
+    let t = Instant::now();
+    let d = inv.apply(&y).unwrap();
+    let t_apply = t.elapsed();
+    assert_eq!((d.len(), d[0].len()), (4, n));
+    eprintln!(
+        "60 s, 4 in x 8 out at 1 kHz: H1 {:.3} s, inverse {:.3} s, apply {:.3} s",
+        t_h1.as_secs_f64(),
+        t_inv.as_secs_f64(),
+        t_apply.as_secs_f64()
+    );
+}
+
+#[test]
+fn identify_alone_gives_the_frf_iterate_uses() {
+    let s = Specimen::corner(M, K, C);
+    let target = s.play(&road_drive(1, 20_000, 0.005, 4));
+    let mut o = options(1, 1);
+    o.identification.n_samples = Some(40_000);
+    o.max_iterations = 1;
+    let play = |d: &[Vec<f64>]| Ok::<_, NoErr>(s.play(d));
+    let (frf, rec) = identify(play, 1, target[0].len(), &o).unwrap();
+    let r = iterate(play, &target, &o).unwrap();
+    assert_eq!(frf, r.frf);
+    assert_eq!(rec, r.identification);
+    assert!(rec.scale.is_none());
+    assert!((rec.rms_m[0] / 0.002 - 1.0).abs() < 1e-12);
+    let summary = frf.summary();
+    assert_eq!(summary.magnitude[0][0].len(), frf.freq_hz.len());
+}
