@@ -648,3 +648,67 @@ fn identify_alone_gives_the_frf_iterate_uses() {
     let summary = frf.summary();
     assert_eq!(summary.magnitude[0][0].len(), frf.freq_hz.len());
 }
+
+/// The quarter car: body (350 kg) on the suspension (25 kN/m, 1.8 kN·s/m) on the wheel
+/// (40 kg) on the tire (250 kN/m, 50 N·s/m) on the pan; responses: body and spindle
+/// vertical acceleration. Body mode at 1.2 Hz, wheel hop at 13 Hz.
+fn quarter_car() -> (Specimen, [DMatrix<f64>; 5]) {
+    let (ks, cs, kt, ct) = (K, C, 250e3, 50.0);
+    let k = DMatrix::from_row_slice(2, 2, &[ks, -ks, -ks, ks + kt]);
+    let c = DMatrix::from_row_slice(2, 2, &[cs, -cs, -cs, cs + ct]);
+    let ku = DMatrix::from_row_slice(2, 1, &[0.0, kt]);
+    let cu = DMatrix::from_row_slice(2, 1, &[0.0, ct]);
+    let m = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[M, 40.0]));
+    let s = Specimen::new(&[M, 40.0], k.clone(), c.clone(), ku.clone(), cu.clone());
+    (s, [m, k, c, ku, cu])
+}
+
+/// `H(jω) = −ω²·(K − ω²M + jωC)⁻¹·(Ku + jωCu)`.
+fn mdof_h(mats: &[DMatrix<f64>; 5], f_hz: f64) -> DMatrix<C64> {
+    let w = 2.0 * PI * f_hz;
+    let cx = |a: &DMatrix<f64>| a.map(|v| C64::new(v, 0.0));
+    let [m, k, c, ku, cu] = mats;
+    let j = C64::new(0.0, w);
+    let z = cx(k) - cx(m) * C64::new(w * w, 0.0) + cx(c) * j;
+    let rhs = cx(ku) + cx(cu) * j;
+    z.lu().solve(&rhs).expect("regular off resonance") * C64::new(-w * w, 0.0)
+}
+
+#[test]
+fn quarter_car_frf_and_convergence() {
+    let (s, mats) = quarter_car();
+    // 8 min of random drive in 33 s segments (df = 0.03 Hz, 28 averages): the body mode's
+    // H near 1.1 Hz is the hard part (measured worst error: 1.9 % with 16 s segments and
+    // 4 min, 2.8 % with 16 s and 8 min, 0.9 % with 33 s and 8 min): the leakage bias
+    // falls with the segment length, not with more averages.
+    let x = random_drive(1, 480_000, DT_S, (0.5, 40.0), 0.002, 0.5, 8).unwrap();
+    let y = s.play(&x);
+    let frf = estimate_h1(&x, &y, DT_S, 32768).unwrap();
+    let mut worst = [(0.0f64, 0.0); 2];
+    for (k, &f) in frf.freq_hz.iter().enumerate() {
+        if !(1.0..=35.0).contains(&f) {
+            continue;
+        }
+        let h = mdof_h(&mats, f);
+        for o in 0..2 {
+            let e = (frf.h[k][(o, 0)] - h[(o, 0)]).norm() / h[(o, 0)].norm();
+            if e > worst[o].0 {
+                worst[o] = (e, f);
+            }
+        }
+    }
+    eprintln!(
+        "quarter car FRF 1–35 Hz: worst complex error body {:?}, spindle {:?}",
+        worst[0], worst[1]
+    );
+    assert!(worst.iter().all(|w| w.0 < 0.02), "{worst:?}");
+    // Iterate both responses (body and spindle) from the one pan: a 1-in, 2-out least-squares
+    // inverse; the targets come from one drive, so they are consistent and reachable.
+    let road = road_drive(1, 60_000, 0.005, 13);
+    let target = s.play(&road);
+    let mut o = options(1, 2);
+    o.response_names = vec!["FL.body_az_mps2".into(), "FL.spindle_az_mps2".into()];
+    let r = iterate(|d: &[Vec<f64>]| Ok::<_, NoErr>(s.play(d)), &target, &o).unwrap();
+    eprintln!("quarter car:\n{}", table(&r));
+    assert!(r.converged && r.iterations.len() <= 3, "{}", table(&r));
+}
