@@ -641,6 +641,14 @@ fn identify_alone_gives_the_frf_iterate_uses() {
     let play = |d: &[Vec<f64>]| Ok::<_, NoErr>(s.play(d));
     let (frf, rec) = identify(play, 1, target[0].len(), &o).unwrap();
     let r = iterate(play, &target, &o).unwrap();
+    // Deterministic: the same inputs give the same drive, bit for bit.
+    let again = iterate(play, &target, &o).unwrap();
+    assert!(
+        r.drive[0]
+            .iter()
+            .zip(&again.drive[0])
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    );
     assert_eq!(frf, r.frf);
     assert_eq!(rec, r.identification);
     assert!(rec.scale.is_none());
