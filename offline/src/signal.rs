@@ -645,7 +645,14 @@ mod tests {
 /// response (content beyond the actuators' band is not a tracking error). No phase shift,
 /// so a band-limited response stays aligned sample for sample with its band-limited target;
 /// the result starts and ends at zero.
-pub fn band_limit(x: &[f64], dt_s: f64, lo_hz: f64, hi_hz: f64, taper: f64, fade_s: f64) -> Vec<f64> {
+pub fn band_limit(
+    x: &[f64],
+    dt_s: f64,
+    lo_hz: f64,
+    hi_hz: f64,
+    taper: f64,
+    fade_s: f64,
+) -> Vec<f64> {
     let n = x.len();
     if n < 2 {
         return x.to_vec();
@@ -716,7 +723,9 @@ mod band_limit_tests {
         let dt = 1e-3;
         let n = 8000;
         let s = |f: f64, k: usize| (2.0 * PI * f * k as f64 * dt).sin();
-        let x: Vec<f64> = (0..n).map(|k| 1.0 + s(10.0, k) + 0.5 * s(200.0, k)).collect();
+        let x: Vec<f64> = (0..n)
+            .map(|k| 1.0 + s(10.0, k) + 0.5 * s(200.0, k))
+            .collect();
         let y = band_limit(&x, dt, 0.5, 100.0, 0.1, 0.25);
         let want: Vec<f64> = (0..n).map(|k| s(10.0, k)).collect();
         // Away from the record's ends (a whole-record FFT wraps its ends into each other).
@@ -727,6 +736,11 @@ mod band_limit_tests {
             .fold(0.0, f64::max);
         assert!(worst < 0.02, "{worst}");
         // It starts and ends at rest.
-        assert!(y[0].abs() < 1e-3 && y[n - 1].abs() < 1e-3, "{} {}", y[0], y[n - 1]);
+        assert!(
+            y[0].abs() < 1e-3 && y[n - 1].abs() < 1e-3,
+            "{} {}",
+            y[0],
+            y[n - 1]
+        );
     }
 }

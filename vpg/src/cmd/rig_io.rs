@@ -314,8 +314,9 @@ pub struct ActuatorsArgs {
     /// pans and needs it.
     #[arg(long, value_name = "MODEL")]
     pub model: Option<PathBuf>,
-    /// Tire model of the vehicle on the pans (`specimen = "vehicle"`).
-    #[arg(long, value_enum, default_value = "ring")]
+    /// Tire model of the vehicle on the pans (`specimen = "vehicle"`); the point tire as
+    /// for `vpg rig play` and `vpg rig iterate`.
+    #[arg(long, value_enum, default_value = "point")]
     pub tire: crate::cmd::rig::TireArg,
 }
 

@@ -14,8 +14,7 @@ use rt_core::model::Model;
 use serde_json::json;
 
 use crate::cli::{
-    CliError, GlobalArgs, NamedPath, print_json, read_input, refuse_output_over_input,
-    write_atomic,
+    CliError, GlobalArgs, NamedPath, print_json, read_input, refuse_output_over_input, write_atomic,
 };
 use crate::cmd::rig::{ClockArg, TireArg};
 use crate::cmd::rig_play::{load_vehicle_rig, play_to_log, read_drive, response_names};
@@ -46,8 +45,16 @@ pub struct IterateArgs {
     /// iterations' drives. Reported for comparison; the iteration starts from H⁺·target.
     #[arg(long, value_name = "DRIVE")]
     pub initial_drive: Option<PathBuf>,
-    /// Iteration band (Hz): identification, inverse and comparison, `LO,HI`.
-    #[arg(long, value_name = "LO,HI", default_value = "0.5,100", value_delimiter = ',')]
+    /// Iteration band (Hz): identification, inverse and comparison, `LO,HI`. The default
+    /// is the rig's servo bandwidth (50 Hz) above 2 Hz: below it a spindle acceleration
+    /// target has little content while its inverse (1/ω² to a displacement) is large, and an
+    /// error there walks the drive into its stroke.
+    #[arg(
+        long,
+        value_name = "LO,HI",
+        default_value = "2,50",
+        value_delimiter = ','
+    )]
     pub band_hz: Vec<f64>,
     /// Gain β of the correction x += β·H⁺·(target − response).
     #[arg(long, default_value_t = di::DEFAULT_GAIN)]
@@ -59,7 +66,12 @@ pub struct IterateArgs {
     #[arg(long, default_value_t = 0.05)]
     pub rms_tolerance: f64,
     /// … and its relative pseudo-damage (rainflow, Σ n·S^b) within this range, `LO,HI`.
-    #[arg(long, value_name = "LO,HI", default_value = "0.9,1.1", value_delimiter = ',')]
+    #[arg(
+        long,
+        value_name = "LO,HI",
+        default_value = "0.9,1.1",
+        value_delimiter = ','
+    )]
     pub damage_range: Vec<f64>,
     /// Basquin exponent b of the pseudo-damage.
     #[arg(long, default_value_t = 5.0)]
@@ -79,8 +91,11 @@ pub struct IterateArgs {
     /// drive bytes).
     #[arg(long, value_enum, default_value = "stepped")]
     pub clock: ClockArg,
-    /// Tire model of the vehicle on the pans (loopback).
-    #[arg(long, value_enum, default_value = "ring")]
+    /// Tire model of the vehicle on the pans (loopback). The point tire by default: the
+    /// ring tire's longitudinal model standing still on a pan makes the rig's response
+    /// non-linear near 30 Hz (multiple coherence ≈ 0.1 on the default car), and the FRF
+    /// cannot be inverted there.
+    #[arg(long, value_enum, default_value = "point")]
     pub tire: TireArg,
 }
 
@@ -101,7 +116,10 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         return Err(CliError::Usage("--band-hz: LO must be > 0 Hz".into()));
     }
     if !(a.gain.is_finite() && a.gain > 0.0 && a.gain <= 1.0) {
-        return Err(CliError::Usage(format!("--gain {}: expected 0 < β ≤ 1", a.gain)));
+        return Err(CliError::Usage(format!(
+            "--gain {}: expected 0 < β ≤ 1",
+            a.gain
+        )));
     }
     if !(1..=50).contains(&a.max_iterations) {
         return Err(CliError::Usage(format!(
@@ -110,10 +128,14 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         )));
     }
     if !(a.rms_tolerance.is_finite() && a.rms_tolerance > 0.0) {
-        return Err(CliError::Usage("--rms-tolerance: expected a fraction > 0".into()));
+        return Err(CliError::Usage(
+            "--rms-tolerance: expected a fraction > 0".into(),
+        ));
     }
     if !(a.id_rms_mm.is_finite() && a.id_rms_mm > 0.0) {
-        return Err(CliError::Usage("--id-rms-mm: expected a level > 0 mm".into()));
+        return Err(CliError::Usage(
+            "--id-rms-mm: expected a level > 0 mm".into(),
+        ));
     }
     let mut inputs: Vec<NamedPath> = vec![("--model", &a.model), ("--target", &a.target)];
     inputs.extend(a.rig.as_deref().map(|p| ("--rig", p)));
@@ -252,7 +274,11 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
             let px = peak(&|k| c[k], 0);
             let pv = peak(&|k| (c[k] - c[k - 1]) / dt, 1);
             let pa = peak(&|k| (c[k] - 2.0 * c[k - 1] + c[k - 2]) / (dt * dt), 2);
-            for (p, lim) in [(px, l.stroke_m), (pv, l.velocity_mps), (pa, l.acceleration_mps2)] {
+            for (p, lim) in [
+                (px, l.stroke_m),
+                (pv, l.velocity_mps),
+                (pa, l.acceleration_mps2),
+            ] {
                 if p > lim {
                     factor = factor.min(0.999 * lim / p);
                 }
@@ -385,7 +411,11 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     } else {
         println!(
             "rig iterate: {} after {} iteration(s) ({} plays, {:.1} s)",
-            if rep.converged { "converged" } else { "not converged" },
+            if rep.converged {
+                "converged"
+            } else {
+                "not converged"
+            },
             rep.iterations.len(),
             plays,
             wall_s
@@ -404,11 +434,18 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 dhi,
                 it.scale
                     .as_ref()
-                    .map(|s| format!(" (update scaled ×{:.2}: {} {})", s.factor, s.channel, s.limit))
+                    .map(|s| format!(
+                        " (update scaled ×{:.2}: {} {})",
+                        s.factor, s.channel, s.limit
+                    ))
                     .unwrap_or_default()
             );
         }
-        println!("  drive {}, report {}", a.output.display(), a.report.display());
+        println!(
+            "  drive {}, report {}",
+            a.output.display(),
+            a.report.display()
+        );
     }
     if !rep.converged {
         return Err(CliError::Failed(format!(
@@ -438,7 +475,12 @@ fn pictures(
     use offline::report::chart::{LineChart, Series, line_chart};
     let its: Vec<f64> = rep.iterations.iter().map(|i| i.iteration as f64).collect();
     let err: Vec<Vec<f64>> = (0..rep.response_names.len())
-        .map(|c| rep.iterations.iter().map(|i| 100.0 * i.rms_error[c]).collect())
+        .map(|c| {
+            rep.iterations
+                .iter()
+                .map(|i| 100.0 * i.rms_error[c])
+                .collect()
+        })
         .collect();
     let dam: Vec<Vec<f64>> = (0..rep.response_names.len())
         .map(|c| rep.iterations.iter().map(|i| i.damage_ratio[c]).collect())
@@ -450,7 +492,14 @@ fn pictures(
             .map(|(n, y)| (n.clone(), x.to_vec(), y.clone()))
             .collect()
     };
-    let draw = |file: &str, title: &str, note: &str, xl: &str, yl: &str, log_x: bool, log_y: bool, s: &[(String, Vec<f64>, Vec<f64>)]| {
+    let draw = |file: &str,
+                title: &str,
+                note: &str,
+                xl: &str,
+                yl: &str,
+                log_x: bool,
+                log_y: bool,
+                s: &[(String, Vec<f64>, Vec<f64>)]| {
         line_chart(
             &dir.join(file),
             &LineChart {
@@ -460,10 +509,7 @@ fn pictures(
                 y_label: yl,
                 log_x,
                 log_y,
-                series: s
-                    .iter()
-                    .map(|(n, x, y)| Series { name: n, x, y })
-                    .collect(),
+                series: s.iter().map(|(n, x, y)| Series { name: n, x, y }).collect(),
             },
         )
         .map_err(|e| format!("{file}: {e}"))

@@ -55,8 +55,9 @@ pub struct PlayArgs {
     pub bus: String,
     #[arg(long, value_enum, default_value = "realtime")]
     pub clock: ClockArg,
-    /// Tire model of the vehicle on the pans (loopback).
-    #[arg(long, value_enum, default_value = "ring")]
+    /// Tire model of the vehicle on the pans (loopback); the point tire as for `vpg rig
+    /// iterate`.
+    #[arg(long, value_enum, default_value = "point")]
     pub tire: TireArg,
     /// Ramp-in and ramp-out time (s).
     #[arg(long, default_value_t = 1.0)]
