@@ -1305,6 +1305,14 @@ fn step_within_limits(
                 let w = 0.5 + 0.5 * libm::cos(PI * d);
                 *gk = gk.min(1.0 - (1.0 - s_i) * w);
             }
+            // Where the drive already sits on the limit, the window's smallest non-zero gains
+            // beside the sample still move it: no update at all on the samples its
+            // differences reach.
+            if room[i] < 1e-3 {
+                for gk in g.iter_mut().take((i + 2).min(n - 1) + 1).skip(i.saturating_sub(2)) {
+                    *gk = 0.0;
+                }
+            }
             if worst.is_none_or(|w| s_i < w.0)
                 && let Some((c, kind)) = why[i]
             {
