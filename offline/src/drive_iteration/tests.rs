@@ -358,7 +358,10 @@ fn a_correction_beyond_the_velocity_limit_is_scaled_and_reported() {
     assert_eq!(first.limit, LimitKind::Velocity);
     assert_eq!(first.channel, "FL.pan");
     assert!(first.factor > 0.7 && first.factor < 0.85, "{first:?}");
-    assert!(!r.converged);
+    // The update is scaled only around the samples that need it (a raised-cosine gain of
+    // 0.25 s half-width), so the rest of the record is replicated: one global factor of 0.8
+    // left this target at ~20 % RMS error, unconverged.
+    assert!(r.converged, "{}", table(&r));
     assert!(limit_violation(&r.drive, DT_S, &o.limits).is_none());
     let v = r.drive[0]
         .windows(2)
