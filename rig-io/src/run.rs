@@ -87,7 +87,7 @@ pub fn check_drive_limits(rig: &RigConfig, drive: &[Vec<f64>]) -> Result<(), Dri
         };
         for k in 0..x.len() {
             let d = x[k] - a.neutral_m;
-            if !(d.abs() <= a.stroke_m * (1.0 + 1e-9)) {
+            if d.is_nan() || d.abs() > a.stroke_m * (1.0 + 1e-9) {
                 return Err(err(k, "position offset (m)", d, a.stroke_m));
             }
             if k >= 1 {
