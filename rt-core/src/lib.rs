@@ -13,6 +13,8 @@
 extern crate alloc;
 
 pub mod contact;
+// The file container of model files and logs; its errors surface as theirs.
+mod container;
 pub mod crc32;
 #[cfg(feature = "std")]
 pub mod exec;

@@ -26,6 +26,7 @@ use alloc::string::String;
 use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
 
+use crate::container::{Container, LenWidth, PREAMBLE_LEN, PreambleError};
 use crate::io::{Fault, FaultKind};
 use crate::model::Model;
 use crate::supervisor::{Event as SupervisorEvent, EventKind};
@@ -49,6 +50,14 @@ pub const MODAL_CHUNK: usize = 64;
 pub const FLUSH_INTERVAL_MS: u64 = 20;
 /// Frames larger than this are refused by the reader as corruption.
 const MAX_FRAME: u32 = 64 << 20;
+/// Frames of u32 length until the end of the file.
+const CONTAINER: Container = Container {
+    magic: MAGIC,
+    version: FORMAT_VERSION,
+    oldest_read_version: OLDEST_READ_VERSION,
+    len_width: LenWidth::U32,
+    max_frame_bytes: MAX_FRAME as u64,
+};
 
 /// A fixed-size message from the loop to the logger.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -315,20 +324,12 @@ impl ResidualLayout {
     }
 }
 
-/// The version 4 header: [`LogHeader`] without `residual`.
+/// The version 4 header: [`LogHeader`] without `residual`. Postcard is not
+/// self-describing, so an old layout is decoded by its own type; a nested struct is encoded
+/// as its fields in order, so the version 3 fields are spelled out once, in [`LogHeaderV3`].
 #[derive(Deserialize)]
 struct LogHeaderV4 {
-    model: String,
-    model_crc32: u32,
-    model_format_version: u32,
-    tire: String,
-    clock: String,
-    seed: u64,
-    dt_s: f64,
-    speed_mps: f64,
-    channels: Vec<String>,
-    modes: u32,
-    components: Vec<ComponentIdentity>,
+    v3: LogHeaderV3,
     planned_cycles: u64,
 }
 
@@ -339,26 +340,26 @@ enum RecordV4 {
 
 impl From<LogHeaderV4> for LogHeader {
     fn from(h: LogHeaderV4) -> Self {
+        let LogHeaderV4 { v3, planned_cycles } = h;
         LogHeader {
-            model: h.model,
-            model_crc32: h.model_crc32,
-            model_format_version: h.model_format_version,
-            tire: h.tire,
-            clock: h.clock,
-            seed: h.seed,
-            dt_s: h.dt_s,
-            speed_mps: h.speed_mps,
-            channels: h.channels,
-            modes: h.modes,
-            components: h.components,
-            planned_cycles: h.planned_cycles,
+            model: v3.model,
+            model_crc32: v3.model_crc32,
+            model_format_version: v3.model_format_version,
+            tire: v3.tire,
+            clock: v3.clock,
+            seed: v3.seed,
+            dt_s: v3.dt_s,
+            speed_mps: v3.speed_mps,
+            channels: v3.channels,
+            modes: v3.modes,
+            components: v3.components,
+            planned_cycles,
             residual: None,
         }
     }
 }
 
-/// The version 3 header: [`LogHeader`] without `planned_cycles` (postcard is not
-/// self-describing, so the old layout is decoded by its own type).
+/// The version 3 header: [`LogHeader`] without `planned_cycles` (and `residual`).
 #[derive(Deserialize)]
 struct LogHeaderV3 {
     model: String,
@@ -381,22 +382,13 @@ enum RecordV3 {
 }
 
 impl From<LogHeaderV3> for LogHeader {
-    fn from(h: LogHeaderV3) -> Self {
-        LogHeader {
-            model: h.model,
-            model_crc32: h.model_crc32,
-            model_format_version: h.model_format_version,
-            tire: h.tire,
-            clock: h.clock,
-            seed: h.seed,
-            dt_s: h.dt_s,
-            speed_mps: h.speed_mps,
-            channels: h.channels,
-            modes: h.modes,
-            components: h.components,
+    /// Via version 4, with the plan unknown (0).
+    fn from(v3: LogHeaderV3) -> Self {
+        LogHeaderV4 {
+            v3,
             planned_cycles: 0,
-            residual: None,
         }
+        .into()
     }
 }
 
@@ -577,20 +569,15 @@ impl Record {
 }
 
 /// File header bytes.
-pub fn file_header() -> [u8; 12] {
-    let mut h = [0u8; 12];
-    h[..8].copy_from_slice(&MAGIC);
-    h[8..].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
-    h
+pub fn file_header() -> [u8; PREAMBLE_LEN] {
+    CONTAINER.preamble()
 }
 
 /// Appends one frame for `rec` to `out`.
 pub fn encode_frame(rec: &Record, out: &mut Vec<u8>) {
     // Serializing our own plain types into a Vec cannot fail.
     let payload = postcard::to_allocvec(rec).unwrap_or_default();
-    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-    out.extend_from_slice(&crate::crc32::crc32(&payload).to_le_bytes());
-    out.extend_from_slice(&payload);
+    CONTAINER.push_frame(&payload, out);
 }
 
 /// Why a log cannot be read at all.
@@ -627,23 +614,23 @@ pub struct ParsedLog {
 
 /// Parses a log, keeping every frame before the first bad one.
 pub fn parse(bytes: &[u8]) -> Result<ParsedLog, LogError> {
-    if bytes.len() < 12 || bytes[..8] != MAGIC {
-        return Err(LogError::BadMagic);
-    }
-    let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-    if !(OLDEST_READ_VERSION..=FORMAT_VERSION).contains(&version) {
-        return Err(LogError::Version {
-            found: version,
-            expected: FORMAT_VERSION,
-        });
-    }
-    let mut off = 12;
+    let version = CONTAINER
+        .read_preamble(bytes, PREAMBLE_LEN)
+        .map_err(|e| match e {
+            // A file too short for magic and version is not a log either.
+            PreambleError::TooShort { .. } | PreambleError::BadMagic => LogError::BadMagic,
+            PreambleError::Version { found, newest, .. } => LogError::Version {
+                found,
+                expected: newest,
+            },
+        })?;
+    let mut off = PREAMBLE_LEN;
     let mut records = Vec::new();
     let mut torn_at = None;
     while off < bytes.len() {
-        let frame = if off == 12 && version == 3 {
+        let frame = if off == PREAMBLE_LEN && version == 3 {
             frame_at_with(bytes, off, decode_v3_header)
-        } else if off == 12 && version == 4 {
+        } else if off == PREAMBLE_LEN && version == 4 {
             frame_at_with(bytes, off, decode_v4_header)
         } else {
             frame_at_with(bytes, off, decode_record)
@@ -712,34 +699,11 @@ fn frame_at_with(
     off: usize,
     decode: fn(&[u8]) -> postcard::Result<Record>,
 ) -> Result<(Record, usize), String> {
-    let rest = &bytes[off..];
-    if rest.len() < 8 {
-        return Err(alloc::format!(
-            "frame header cut short ({} of 8 bytes)",
-            rest.len()
-        ));
-    }
-    let len = u32::from_le_bytes([rest[0], rest[1], rest[2], rest[3]]);
-    let crc = u32::from_le_bytes([rest[4], rest[5], rest[6], rest[7]]);
-    if len > MAX_FRAME {
-        return Err(alloc::format!("frame length {len} is implausible"));
-    }
-    let len = len as usize;
-    if rest.len() < 8 + len {
-        return Err(alloc::format!(
-            "frame payload cut short ({} of {len} bytes)",
-            rest.len() - 8
-        ));
-    }
-    let payload = &rest[8..8 + len];
-    let computed = crate::crc32::crc32(payload);
-    if computed != crc {
-        return Err(alloc::format!(
-            "frame checksum mismatch (stored {crc:#010x}, computed {computed:#010x})"
-        ));
-    }
+    let (payload, next) = CONTAINER
+        .frame_at(bytes, off)
+        .map_err(|e| alloc::format!("{e}"))?;
     let rec = decode(payload).map_err(|e| alloc::format!("frame does not decode: {e}"))?;
-    Ok((rec, off + 8 + len))
+    Ok((rec, next))
 }
 
 /// The system modal coordinates of a log ([`ParsedLog::modal_rows`]): one row of
@@ -1377,6 +1341,48 @@ mod tests {
         let p = parse(&bad).unwrap();
         assert!(p.torn_at.is_some());
         assert_eq!(parse(b"not a log at all").unwrap_err(), LogError::BadMagic);
+    }
+
+    /// Versions 3 and 4 are still read. Their header is today's without the trailing
+    /// fields, and postcard writes `residual: None` and `planned_cycles: 0` as one zero byte
+    /// each, so an old header frame is today's frame with its last bytes cut.
+    #[test]
+    fn version_3_and_4_logs_are_read() {
+        let h = LogHeader {
+            planned_cycles: 0,
+            residual: None,
+            ..header()
+        };
+        let mut payload = postcard::to_allocvec(&Record::Header(h.clone())).unwrap();
+        let tail = {
+            let mut b = Vec::new();
+            encode_frame(&Record::Dropped { total: 3 }, &mut b);
+            b
+        };
+        for version in [4u32, 3] {
+            assert_eq!(
+                payload.pop(),
+                Some(0),
+                "version {version}: the dropped field"
+            );
+            let mut b = MAGIC.to_vec();
+            b.extend_from_slice(&version.to_le_bytes());
+            b.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+            b.extend_from_slice(&crate::crc32::crc32(&payload).to_le_bytes());
+            b.extend_from_slice(&payload);
+            b.extend_from_slice(&tail);
+            let p = parse(&b).unwrap();
+            assert_eq!(p.header, h, "version {version}");
+            assert_eq!(p.records, vec![Record::Dropped { total: 3 }]);
+            assert_eq!(p.torn_at, None);
+        }
+        // What is newer than this build, or older than the oldest it reads, is refused.
+        for v in [OLDEST_READ_VERSION - 1, FORMAT_VERSION + 1] {
+            let mut b = file_header().to_vec();
+            b[8..12].copy_from_slice(&v.to_le_bytes());
+            assert!(matches!(parse(&b), Err(LogError::Version { found, .. }) if found == v));
+        }
+        assert_eq!(parse(&MAGIC[..]).unwrap_err(), LogError::BadMagic);
     }
 
     #[test]

@@ -22,6 +22,7 @@ use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
 
 use crate::contact::envelope::CamParams;
+use crate::container::{Container, FrameError, LenWidth, PREAMBLE_LEN, PreambleError};
 
 /// First bytes of every model file.
 pub const MAGIC: [u8; 8] = *b"VPGMODEL";
@@ -29,7 +30,16 @@ pub const MAGIC: [u8; 8] = *b"VPGMODEL";
 /// Version 4: the mesh's surface triangles (`tri3`, for pictures of tetrahedral parts) and
 /// [`Model::dynamic_below_hz`] (the residual-flexibility cutoff).
 pub const FORMAT_VERSION: u32 = 4;
-const HEADER_LEN: usize = 8 + 4 + 8 + 4;
+/// One frame of u64 length; only the current version is read (a model is rebuilt from its
+/// sources, never migrated).
+const CONTAINER: Container = Container {
+    magic: MAGIC,
+    version: FORMAT_VERSION,
+    oldest_read_version: FORMAT_VERSION,
+    len_width: LenWidth::U64,
+    max_frame_bytes: u64::MAX,
+};
+const HEADER_LEN: usize = PREAMBLE_LEN + CONTAINER.frame_header_len();
 
 /// Direction of a mode-shape row at an attachment (vehicle frame: x forward, y left, z up).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -451,45 +461,42 @@ impl Model {
             reason: alloc::format!("{e}"),
         })?;
         let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
-        out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        out.extend_from_slice(&crate::crc32::crc32(&payload).to_le_bytes());
-        out.extend_from_slice(&payload);
+        out.extend_from_slice(&CONTAINER.preamble());
+        CONTAINER.push_frame(&payload, &mut out);
         Ok(out)
     }
 
     /// Parses and validates a model file.
     pub fn decode(bytes: &[u8]) -> Result<Self, ModelError> {
-        if bytes.len() < HEADER_LEN {
-            if bytes.len() >= 8 && bytes[..8] != MAGIC {
-                return Err(ModelError::BadMagic);
-            }
-            return Err(ModelError::TooShort { len: bytes.len() });
-        }
-        if bytes[..8] != MAGIC {
-            return Err(ModelError::BadMagic);
-        }
-        let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap_or_default());
-        if version != FORMAT_VERSION {
-            return Err(ModelError::Version {
-                found: version,
-                expected: FORMAT_VERSION,
-            });
-        }
-        let declared = u64::from_le_bytes(bytes[12..20].try_into().unwrap_or_default());
-        let payload = &bytes[HEADER_LEN..];
-        if declared != payload.len() as u64 {
-            return Err(ModelError::Length {
-                declared,
-                actual: payload.len(),
-            });
-        }
-        let stored = u32::from_le_bytes(bytes[20..24].try_into().unwrap_or_default());
-        let computed = crate::crc32::crc32(payload);
-        if stored != computed {
-            return Err(ModelError::Checksum { stored, computed });
-        }
+        CONTAINER
+            .read_preamble(bytes, HEADER_LEN)
+            .map_err(|e| match e {
+                PreambleError::TooShort { len, .. } => ModelError::TooShort { len },
+                PreambleError::BadMagic => ModelError::BadMagic,
+                PreambleError::Version { found, newest, .. } => ModelError::Version {
+                    found,
+                    expected: newest,
+                },
+            })?;
+        let payload = CONTAINER
+            .last_frame(bytes, PREAMBLE_LEN)
+            .map_err(|e| match e {
+                FrameError::Checksum { stored, computed } => {
+                    ModelError::Checksum { stored, computed }
+                }
+                FrameError::Length { declared, have }
+                | FrameError::PayloadCut { declared, have } => ModelError::Length {
+                    declared,
+                    actual: have,
+                },
+                // Neither happens: the header's length was checked above, and every length
+                // is plausible (u64::MAX) until compared with the file's.
+                FrameError::HeaderCut { .. } => ModelError::TooShort { len: bytes.len() },
+                FrameError::Implausible { declared } => ModelError::Length {
+                    declared,
+                    actual: bytes.len().saturating_sub(HEADER_LEN),
+                },
+            })?;
         let (model, rest): (Model, &[u8]) =
             postcard::take_from_bytes(payload).map_err(|e| ModelError::Decode {
                 offset: HEADER_LEN,
