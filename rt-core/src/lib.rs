@@ -29,5 +29,8 @@ pub mod road;
 #[cfg(feature = "std")]
 pub mod rtos;
 pub mod supervisor;
+// Test cars, not part of the real-time build: rt-core's own tests, and callers that enable
+// the `synth` feature (the tests crate, the rt_step benchmark).
+#[cfg(any(test, feature = "synth"))]
 pub mod synth;
 pub mod tire;

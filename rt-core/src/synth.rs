@@ -64,8 +64,9 @@ impl Default for CarParams {
 }
 
 /// Eigen-decomposition of a symmetric `m × m` matrix (row-major) by cyclic Jacobi:
-/// returns eigenvalues and eigenvectors as columns of `v` (row-major).
-pub fn jacobi_eigen(a: &mut [f64], m: usize) -> (Vec<f64>, Vec<f64>) {
+/// returns eigenvalues and eigenvectors as columns of `v` (row-major). Small and exact
+/// enough for the 7-DOF car; not a general solver (offline has those).
+fn jacobi_eigen(a: &mut [f64], m: usize) -> (Vec<f64>, Vec<f64>) {
     let mut v = vec![0.0; m * m];
     for i in 0..m {
         v[i * m + i] = 1.0;
