@@ -173,6 +173,33 @@ pub struct Fault {
     pub detail: u32,
 }
 
+/// What happened, as a supervisor records it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EventKind {
+    /// A fault was latched (the first one) or seen while already stopping.
+    Fault(Fault),
+    /// The limiter started changing a channel's demand.
+    LimitEngaged,
+    /// The demand is feasible again and passes unchanged.
+    LimitReleased,
+    /// The ramp to neutral began (after a fault or a stop request).
+    RampStarted,
+    /// Every channel reached neutral.
+    NeutralReached,
+    /// The ramp did not finish in time; the run ends anyway.
+    RampTimeout,
+    /// The verdict became `Finished`.
+    Finished,
+}
+
+/// One logged event.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Event {
+    pub cycle: u64,
+    pub channel: Option<u8>,
+    pub kind: EventKind,
+}
+
 /// Timing and health of the current cycle, given to the supervisor.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CycleStatus {
@@ -225,7 +252,7 @@ pub trait Supervisor: Send {
     ) -> Verdict;
     /// The oldest event not yet taken; the executive takes them all after every
     /// [`Supervisor::supervise`] and logs them with their cycle.
-    fn next_event(&mut self) -> Option<crate::supervisor::Event> {
+    fn next_event(&mut self) -> Option<Event> {
         None
     }
     /// Events that did not fit the supervisor's own queue (never hidden: logged at the end).

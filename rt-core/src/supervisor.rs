@@ -42,9 +42,12 @@
 //! and acceleration limits (brake a motion away from neutral, come back, brake again), and
 //! never later than `ramp_timeout_cycles`.
 
+// The event types are the hardware boundary's (its `Supervisor` trait hands them out);
+// re-exported because they are what this supervisor records.
 use crate::io::{
     CycleStatus, Fault, FaultKind, Feedback, MAX_CHANNELS, Setpoints, Supervisor, Verdict,
 };
+pub use crate::io::{Event, EventKind};
 use crate::math::{abs, floor, sqrt};
 use heapless::Deque;
 
@@ -111,25 +114,6 @@ const MAX_OVERRUN_LIMIT: usize = 64;
 /// Capacity of the event queue between drains.
 pub const EVENT_CAPACITY: usize = 256;
 
-/// What happened.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum EventKind {
-    /// A fault was latched (the first one) or seen while already stopping.
-    Fault(Fault),
-    /// The limiter started changing a channel's demand.
-    LimitEngaged,
-    /// The demand is feasible again and passes unchanged.
-    LimitReleased,
-    /// The ramp to neutral began (after a fault or a stop request).
-    RampStarted,
-    /// Every channel reached neutral.
-    NeutralReached,
-    /// The ramp did not finish in time; the run ends anyway.
-    RampTimeout,
-    /// The verdict became `Finished`.
-    Finished,
-}
-
 /// Which limit made the limiter alter a demand in a cycle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LimitKind {
@@ -172,14 +156,6 @@ impl ClipCounts {
     pub fn total(&self) -> u64 {
         self.cycles.iter().sum()
     }
-}
-
-/// One logged event.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Event {
-    pub cycle: u64,
-    pub channel: Option<u8>,
-    pub kind: EventKind,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

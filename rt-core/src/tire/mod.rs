@@ -15,13 +15,14 @@
 //!   (FTire-like, seed Section 3.2).
 
 pub mod flex;
+mod params;
 pub mod point;
 pub mod ring;
 
 use alloc::boxed::Box;
 
-pub use crate::model::TireParams;
 use crate::road::RoadGrid;
+pub use params::{FlexParams, MagicFormulaX, TireParams};
 
 /// Most lines across the tread width used to average a 3D road.
 pub const MAX_TREAD_LINES: usize = 9;
