@@ -124,23 +124,25 @@ pub enum OperatorCommand {
     SetSpeed { speed_mps: f64 },
 }
 
-/// What a fault was.
+/// What a fault was. The values are the fault's event code in run logs
+/// ([`crate::log::fault_code`]): part of the file format, never renumber, only add.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u16)]
 pub enum FaultKind {
-    OperatorEStop,
-    OverrunBurst,
-    StaleFeedback,
-    E2eErrors,
-    HeartbeatTimeout,
-    DriveEmcy,
-    BusOff,
-    LimitViolation,
-    PlantDiverged,
-    Other,
+    OperatorEStop = 0,
+    OverrunBurst = 1,
+    StaleFeedback = 2,
+    E2eErrors = 3,
+    HeartbeatTimeout = 4,
+    DriveEmcy = 5,
+    BusOff = 6,
+    LimitViolation = 7,
+    PlantDiverged = 8,
+    Other = 9,
     /// A rig point's measured response left the model's prediction by more than its
     /// tolerance (rig-io's response check, when configured to fault). Last, so that the
     /// serialized codes of the others stay.
-    TrackingError,
+    TrackingError = 10,
 }
 
 impl FaultKind {

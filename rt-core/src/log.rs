@@ -171,6 +171,7 @@ pub mod event_code {
     pub const EVENTS_LOST: u16 = 0x1FF;
 }
 
+/// Every fault kind, indexed by its code.
 const FAULT_KINDS: [FaultKind; 11] = [
     FaultKind::OperatorEStop,
     FaultKind::OverrunBurst,
@@ -185,9 +186,10 @@ const FAULT_KINDS: [FaultKind; 11] = [
     FaultKind::TrackingError,
 ];
 
-/// The event code of a fault kind (its index in [`FaultKind`]'s declaration order).
+/// The event code of a fault kind: its explicit [`FaultKind`] value (which is also its
+/// index in declaration order, so [`event_name`] can index [`FAULT_KINDS`]).
 pub fn fault_code(k: FaultKind) -> u16 {
-    FAULT_KINDS.iter().position(|&x| x == k).unwrap_or(9) as u16
+    k as u16
 }
 
 /// The name of an event code, as `vpg log info` prints it (`stale_feedback`,
@@ -1341,6 +1343,67 @@ mod tests {
         let p = parse(&bad).unwrap();
         assert!(p.torn_at.is_some());
         assert_eq!(parse(b"not a log at all").unwrap_err(), LogError::BadMagic);
+    }
+
+    /// Event codes are stored in logs (and fault codes shown in reports): pinned here so a
+    /// reordered enum or a renumbered constant fails a test instead of misreading old logs.
+    #[test]
+    fn fault_and_event_codes_are_pinned() {
+        use event_code::*;
+        let faults = [
+            (FaultKind::OperatorEStop, 0, "operator_estop"),
+            (FaultKind::OverrunBurst, 1, "overrun_burst"),
+            (FaultKind::StaleFeedback, 2, "stale_feedback"),
+            (FaultKind::E2eErrors, 3, "e2e_errors"),
+            (FaultKind::HeartbeatTimeout, 4, "heartbeat_timeout"),
+            (FaultKind::DriveEmcy, 5, "drive_emcy"),
+            (FaultKind::BusOff, 6, "bus_off"),
+            (FaultKind::LimitViolation, 7, "limit_violation"),
+            (FaultKind::PlantDiverged, 8, "plant_diverged"),
+            (FaultKind::Other, 9, "other"),
+            (FaultKind::TrackingError, 10, "tracking_error"),
+        ];
+        assert_eq!(faults.len(), FAULT_KINDS.len());
+        for (i, (k, code, name)) in faults.into_iter().enumerate() {
+            assert_eq!(fault_code(k), code);
+            assert_eq!(FAULT_KINDS[i], k);
+            assert_eq!(event_name(code), name);
+        }
+        let supervisor = [
+            (LIMIT_ENGAGED, 0x100, "limit_engaged"),
+            (LIMIT_RELEASED, 0x101, "limit_released"),
+            (RAMP_STARTED, 0x102, "ramp_started"),
+            (NEUTRAL_REACHED, 0x103, "neutral_reached"),
+            (RAMP_TIMEOUT, 0x104, "ramp_timeout"),
+            (FINISHED, 0x105, "finished"),
+            (EVENTS_LOST, 0x1FF, "events_lost"),
+        ];
+        for (c, code, name) in supervisor {
+            assert_eq!((c, event_name(c)), (code, name));
+        }
+        assert_eq!(event_name(11), "unknown");
+        let ev = |kind| SupervisorEvent {
+            cycle: 7,
+            channel: Some(2),
+            kind,
+        };
+        for (kind, code) in [
+            (EventKind::LimitEngaged, LIMIT_ENGAGED),
+            (EventKind::LimitReleased, LIMIT_RELEASED),
+            (EventKind::RampStarted, RAMP_STARTED),
+            (EventKind::NeutralReached, NEUTRAL_REACHED),
+            (EventKind::RampTimeout, RAMP_TIMEOUT),
+            (EventKind::Finished, FINISHED),
+        ] {
+            assert_eq!(LogEvent::from_supervisor(&ev(kind)).code, code);
+        }
+        let f = Fault {
+            kind: FaultKind::BusOff,
+            channel: None,
+            cycle: 7,
+            detail: 1,
+        };
+        assert_eq!(LogEvent::from_supervisor(&ev(EventKind::Fault(f))).code, 6);
     }
 
     /// Versions 3 and 4 are still read. Their header is today's without the trailing

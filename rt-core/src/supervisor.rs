@@ -114,16 +114,17 @@ const MAX_OVERRUN_LIMIT: usize = 64;
 /// Capacity of the event queue between drains.
 pub const EVENT_CAPACITY: usize = 256;
 
-/// Which limit made the limiter alter a demand in a cycle.
+/// Which limit made the limiter alter a demand in a cycle. The values index
+/// [`ClipCounts::cycles`] (and equal the position in [`LimitKind::ALL`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LimitKind {
     /// The demand lies beyond the stroke, or reaching it would need braking harder than
     /// the acceleration limit allows before the stroke end.
-    Stroke,
+    Stroke = 0,
     /// The demand moves faster than the velocity limit.
-    Velocity,
+    Velocity = 1,
     /// The demand changes speed faster than the acceleration limit (or would overshoot).
-    Acceleration,
+    Acceleration = 2,
 }
 
 impl LimitKind {
@@ -692,6 +693,13 @@ mod tests {
     /// within the stroke whose peak speed (1.5 m/s) exceeds the 1.2 m/s limit is a velocity
     /// clip where |cos ωt| > 0.8, i.e. 2·acos(0.8)/π = 41.0 % of the time, and the total is
     /// exactly the number of cycles whose output differs from the demand.
+    #[test]
+    fn limit_kinds_index_clip_counts_in_all_order() {
+        for (i, k) in LimitKind::ALL.into_iter().enumerate() {
+            assert_eq!(k as usize, i, "{}", k.as_str());
+        }
+    }
+
     #[test]
     fn clip_counts_by_limit() {
         let mut s = sup(2);
