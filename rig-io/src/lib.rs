@@ -5,6 +5,9 @@
 //! buses (SocketCAN, in-process loopback, fault injection), the virtual actuators that play
 //! the rig hardware, and the rig runtime that connects `rt-core` to them.
 
+// `unsafe` only where a module says why, on its declaration below.
+#![deny(unsafe_code)]
+
 pub mod canopen;
 pub mod cia402;
 pub mod e2e;
@@ -31,5 +34,8 @@ pub mod rig;
 pub mod run;
 pub mod runtime;
 pub mod sdo;
+// Installing a SIGINT/SIGTERM handler needs libc's sigaction; std has no safe wrapper. The
+// handler only stores into an atomic.
+#[allow(unsafe_code)]
 pub mod signal;
 pub mod virtual_rig;

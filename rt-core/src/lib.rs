@@ -7,6 +7,8 @@
 //! The numerical core builds without `std`; threads, clocks and the logger need the `std`
 //! feature. This crate knows nothing of files, CAN or offline tools.
 #![cfg_attr(not(feature = "std"), no_std)]
+// `unsafe` only where a module says why, on its declaration below.
+#![deny(unsafe_code)]
 // `!(x > 0.0)` is how we reject NaN together with the out-of-range values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
@@ -26,7 +28,10 @@ pub mod modal;
 pub mod model;
 pub mod plant;
 pub mod road;
+// The real-time thread's libc calls (clock, SCHED_FIFO, mlockall, CPU pinning) have no
+// safe wrapper in std; each `unsafe` block there states its invariant.
 #[cfg(feature = "std")]
+#[allow(unsafe_code)]
 pub mod rtos;
 pub mod supervisor;
 // Test cars, not part of the real-time build: rt-core's own tests, and callers that enable

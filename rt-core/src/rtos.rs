@@ -3,8 +3,7 @@
 //! Each function wraps one libc call, checks its return value and turns failure into an
 //! `Err(errno)`; none of them allocates. Callers decide what a failure means (the
 //! executive turns "not permitted" into a warning and carries on without real-time
-//! privileges).
-#![allow(unsafe_code)]
+//! privileges). `unsafe` is allowed for this module on its declaration in `lib.rs`.
 
 /// `errno` of the last failed call.
 fn errno() -> i32 {
