@@ -158,12 +158,41 @@ impl std::str::FromStr for BusSpec {
             return Ok(BusSpec::Loopback);
         }
         match s.strip_prefix("socketcan:") {
-            Some(iface) if !iface.is_empty() && iface.len() < 16 => {
-                Ok(BusSpec::SocketCan(iface.to_string()))
+            // One name per bus, each within IFNAMSIZ (16 bytes with its NUL).
+            Some(ifaces) if ifaces.split(',').all(|i| !i.is_empty() && i.len() < 16) => {
+                Ok(BusSpec::SocketCan(ifaces.to_string()))
             }
             _ => Err(BusError::BadSpec {
                 spec: s.to_string(),
             }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::BusSpec;
+
+    #[test]
+    fn bus_specs_check_each_interface_name() {
+        let ok = |s: &str| s.parse::<BusSpec>().ok();
+        assert_eq!(ok("loopback"), Some(BusSpec::Loopback));
+        assert_eq!(
+            ok("socketcan:vcan0,vcan1,vcan2"),
+            Some(BusSpec::SocketCan("vcan0,vcan1,vcan2".into()))
+        );
+        // 15 bytes is the longest name the kernel takes.
+        let longest = "a".repeat(15);
+        assert!(ok(&format!("socketcan:{longest},{longest}")).is_some());
+        for bad in [
+            "socketcan:",
+            "socketcan:vcan0,",
+            "socketcan:,vcan0",
+            "socketcan:vcan0,,vcan1",
+            "socketcan:vcan0,abcdefghijklmnop",
+            "can0",
+        ] {
+            assert_eq!(ok(bad), None, "{bad}");
         }
     }
 }
