@@ -113,16 +113,38 @@ pub struct DriveFile {
     pub highpass_hz: Option<f64>,
 }
 
-fn positive(name: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() && v > 0.0 {
+/// Why a drive file cannot be built from a road.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DriveError {
+    /// A parameter (`speed`, `FL travel`, …) out of range.
+    #[error("{name} must be finite and > 0, got {value}")]
+    NotPositive { name: String, value: f64 },
+    #[error("taper must be finite and >= 0, got {taper_s}")]
+    Taper { taper_s: f64 },
+    #[error("the road ({road_m:.3} m) must be longer than the wheelbase ({wheelbase_m} m)")]
+    RoadTooShort { road_m: f64, wheelbase_m: f64 },
+    #[error("drive file of {samples} samples is out of range")]
+    Samples { samples: usize },
+    #[error("{side} track has no height at u = {u_m:.3} m (missing data)")]
+    MissingHeight { side: &'static str, u_m: f64 },
+    /// The tire envelope cannot be built or applied (its message names the cam).
+    #[error(transparent)]
+    Envelope(#[from] rt_core::contact::envelope::EnvelopeError),
+}
+
+fn positive(name: &str, value: f64) -> Result<(), DriveError> {
+    if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(format!("{name} must be finite and > 0, got {v}"))
+        Err(DriveError::NotPositive {
+            name: name.into(),
+            value,
+        })
     }
 }
 
 /// Builds the drive file of `surface` for `p`.
-pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
+pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, DriveError> {
     positive("speed", p.speed_mps)?;
     positive("wheelbase", p.wheelbase_m)?;
     positive("track", p.track_m)?;
@@ -133,7 +155,7 @@ pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
         positive(&format!("{c} acceleration limit"), l.acceleration_mps2)?;
     }
     if !(p.taper_s.is_finite() && p.taper_s >= 0.0) {
-        return Err(format!("taper must be finite and >= 0, got {}", p.taper_s));
+        return Err(DriveError::Taper { taper_s: p.taper_s });
     }
     if let Some(h) = p.highpass_hz {
         positive("high-pass frequency", h)?;
@@ -141,16 +163,16 @@ pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
     let du = surface.du_m;
     let road_len = surface.u_end_m() - surface.u0_m;
     if road_len <= p.wheelbase_m {
-        return Err(format!(
-            "the road ({road_len:.3} m) must be longer than the wheelbase ({} m)",
-            p.wheelbase_m
-        ));
+        return Err(DriveError::RoadTooShort {
+            road_m: road_len,
+            wheelbase_m: p.wheelbase_m,
+        });
     }
     let duration = (road_len - p.wheelbase_m) / p.speed_mps;
     let dt = 1.0 / p.rate_hz;
     let n_t = (duration / dt).floor() as usize + 1;
     if !(2..=200_000_000).contains(&n_t) {
-        return Err(format!("drive file of {n_t} samples is out of range"));
+        return Err(DriveError::Samples { samples: n_t });
     }
     let (v_left, v_right) = (0.5 * p.track_m, -0.5 * p.track_m);
     let track = |v: f64| -> Vec<f64> {
@@ -162,20 +184,18 @@ pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
     let mut right = track(v_right);
     for (name, t) in [("left", &left), ("right", &right)] {
         if let Some(i) = t.iter().position(|z| !z.is_finite()) {
-            return Err(format!(
-                "{name} track has no height at u = {:.3} m (missing data)",
-                surface.u0_m + i as f64 * du
-            ));
+            return Err(DriveError::MissingHeight {
+                side: name,
+                u_m: surface.u0_m + i as f64 * du,
+            });
         }
     }
     if let Some(e) = p.envelope {
-        let cam = TandemCam::new(CamParams::for_tire(e.radius_m, e.contact_half_length_m), du)
-            .map_err(|e| e.to_string())?;
+        let cam = TandemCam::new(CamParams::for_tire(e.radius_m, e.contact_half_length_m), du)?;
         for t in [&mut left, &mut right] {
             let mut h = vec![0.0; t.len()];
             let mut s = vec![0.0; t.len()];
-            cam.filter_profile(t, &mut h, &mut s)
-                .map_err(|e| e.to_string())?;
+            cam.filter_profile(t, &mut h, &mut s)?;
             *t = h;
         }
     }
@@ -388,6 +408,24 @@ mod tests {
                 acceleration_mps2: 250.0,
             }; 4],
         }
+    }
+
+    #[test]
+    fn bad_parameters_are_refused_saying_which() {
+        let s = obstacle::generate(&Obstacle::CLEAT, 30.0, 2.0, 0.01, 0.5).unwrap();
+        let mut p = params();
+        p.limits[2].travel_m = f64::NAN;
+        let e = drive(&s, &p).unwrap_err();
+        assert!(matches!(&e, DriveError::NotPositive { name, .. } if name == "RL travel"));
+        assert_eq!(e.to_string(), "RL travel must be finite and > 0, got NaN");
+        let p = DriveParams {
+            wheelbase_m: 40.0,
+            ..params()
+        };
+        assert!(matches!(
+            drive(&s, &p),
+            Err(DriveError::RoadTooShort { wheelbase_m, .. }) if wheelbase_m == 40.0
+        ));
     }
 
     #[test]

@@ -778,7 +778,7 @@ fn drive_cmd(a: DriveArgs, g: &GlobalArgs) -> Result<(), CliError> {
         }),
         limits,
     };
-    let d = drive::drive(&surface, &p).map_err(usage)?;
+    let d = drive::drive(&surface, &p).map_err(|e| usage(e.to_string()))?;
     let samples = d.channels[0].len();
     let write = d.violations.is_empty() || a.allow_violations;
     let report = |written: bool| {
