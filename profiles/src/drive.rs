@@ -113,6 +113,84 @@ pub struct DriveFile {
     pub highpass_hz: Option<f64>,
 }
 
+impl DriveFile {
+    /// Samples per channel.
+    pub fn samples(&self) -> usize {
+        self.channels[0].len()
+    }
+
+    /// The violations as a file written despite them carries them in its header, one line
+    /// each, for whoever loads it on a rig.
+    pub fn violation_flags(&self) -> Vec<String> {
+        self.violations.iter().map(|v| v.to_string()).collect()
+    }
+
+    /// The CSV drive file: `#` lines naming any violations (the note says the file was
+    /// written with vpg's `--allow-violations`, the only way to get one), then the header
+    /// `t_s,FL,FR,RL,RR` and one row per sample (s, m; 6 and 9 decimals).
+    pub fn to_csv(&self) -> String {
+        use std::fmt::Write;
+        let flags = self.violation_flags();
+        let mut s = String::with_capacity(self.samples() * 64);
+        if !flags.is_empty() {
+            let _ = writeln!(
+                s,
+                "# DRIVE LIMITS VIOLATED: {} violation(s), written with --allow-violations",
+                flags.len()
+            );
+            for f in &flags {
+                let _ = writeln!(s, "# violation: {f}");
+            }
+        }
+        s.push_str("t_s,FL,FR,RL,RR\n");
+        for i in 0..self.samples() {
+            let _ = writeln!(
+                s,
+                "{:.6},{:.9},{:.9},{:.9},{:.9}",
+                i as f64 * self.dt_s,
+                self.channels[0][i],
+                self.channels[1][i],
+                self.channels[2][i],
+                self.channels[3][i]
+            );
+        }
+        s
+    }
+
+    /// The RPC III drive file (time type `DRIVE`, channels in [`CHANNELS`] order, metres),
+    /// with any violations as header records `DRIVE_LIMIT_VIOLATIONS` (the count) and
+    /// `DRIVE_LIMIT_VIOLATION_n`.
+    pub fn to_rpc3(
+        &self,
+        data_type: crate::rpc3::DataType,
+    ) -> Result<Vec<u8>, crate::rpc3::Rpc3Error> {
+        use crate::rpc3;
+        let th = rpc3::TimeHistory {
+            dt_s: self.dt_s,
+            time_type: "DRIVE".into(),
+            names: CHANNELS.iter().map(|c| c.to_string()).collect(),
+            units: vec!["m".into(); 4],
+            data: self.channels.to_vec(),
+        };
+        let flags = self.violation_flags();
+        let mut extra = Vec::new();
+        if !flags.is_empty() {
+            extra.push((
+                "DRIVE_LIMIT_VIOLATIONS".to_string(),
+                flags.len().to_string(),
+            ));
+            for (i, f) in flags.iter().enumerate() {
+                // Header values are ASCII (readers decode them as Latin-1); a record's
+                // value holds 96 bytes, the text is at most ~90.
+                let f: String = f.replace('±', "+/-").replace('²', "^2");
+                let f: String = f.chars().filter(|c| c.is_ascii()).take(96).collect();
+                extra.push((format!("DRIVE_LIMIT_VIOLATION_{}", i + 1), f));
+            }
+        }
+        rpc3::write_with_records(&th, data_type, &extra)
+    }
+}
+
 /// Why a drive file cannot be built from a road.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum DriveError {
@@ -408,6 +486,47 @@ mod tests {
                 acceleration_mps2: 250.0,
             }; 4],
         }
+    }
+
+    /// The CSV layout is what rigs and scripts read: pinned to the byte.
+    #[test]
+    fn csv_drive_files_are_written_as_before() {
+        let peaks = Peaks {
+            displacement_m: 0.0,
+            velocity_mps: 0.0,
+            acceleration_mps2: 0.0,
+        };
+        let mut d = DriveFile {
+            dt_s: 0.5,
+            channels: [
+                vec![0.0, 0.001],
+                vec![0.0, -0.002],
+                vec![0.0, 1.0 / 3.0],
+                vec![0.0, 0.0],
+            ],
+            peaks: [peaks; 4],
+            violations: vec![],
+            highpass_hz: None,
+        };
+        assert_eq!(
+            d.to_csv(),
+            "t_s,FL,FR,RL,RR\n0.000000,0.000000000,0.000000000,0.000000000,0.000000000\n\
+             0.500000,0.001000000,-0.002000000,0.333333333,0.000000000\n"
+        );
+        d.violations.push(Violation {
+            channel: "RL".into(),
+            quantity: "displacement".into(),
+            peak: 1.0 / 3.0,
+            limit: 0.1,
+            value: 1.0 / 3.0,
+            sample: 1,
+            time_s: 0.5,
+        });
+        assert!(d.to_csv().starts_with(
+            "# DRIVE LIMITS VIOLATED: 1 violation(s), written with --allow-violations\n\
+             # violation: RL displacement +0.3333 m at t = 0.500 s (sample 1), limit ±0.1000 m\n\
+             t_s,FL,FR,RL,RR\n"
+        ));
     }
 
     #[test]

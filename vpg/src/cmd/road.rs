@@ -779,7 +779,7 @@ fn drive_cmd(a: DriveArgs, g: &GlobalArgs) -> Result<(), CliError> {
         limits,
     };
     let d = drive::drive(&surface, &p).map_err(|e| usage(e.to_string()))?;
-    let samples = d.channels[0].len();
+    let samples = d.samples();
     let write = d.violations.is_empty() || a.allow_violations;
     let report = |written: bool| {
         let peaks: serde_json::Map<String, serde_json::Value> = CHANNELS
@@ -827,58 +827,14 @@ fn drive_cmd(a: DriveArgs, g: &GlobalArgs) -> Result<(), CliError> {
             list.join("\n")
         )));
     }
-    // Violations a written file carries in its header, for whoever loads it on a rig.
-    let flags: Vec<String> = d.violations.iter().map(|v| v.to_string()).collect();
     let bytes = if ext == "csv" {
-        let mut s = String::with_capacity(samples * 64);
-        if !flags.is_empty() {
-            s.push_str(&format!(
-                "# DRIVE LIMITS VIOLATED: {} violation(s), written with --allow-violations\n",
-                flags.len()
-            ));
-            for f in &flags {
-                s.push_str(&format!("# violation: {f}\n"));
-            }
-        }
-        s.push_str("t_s,FL,FR,RL,RR\n");
-        for i in 0..samples {
-            s.push_str(&format!(
-                "{:.6},{:.9},{:.9},{:.9},{:.9}\n",
-                i as f64 * d.dt_s,
-                d.channels[0][i],
-                d.channels[1][i],
-                d.channels[2][i],
-                d.channels[3][i]
-            ));
-        }
-        s.into_bytes()
+        d.to_csv().into_bytes()
     } else {
-        let th = rpc3::TimeHistory {
-            dt_s: d.dt_s,
-            time_type: "DRIVE".into(),
-            names: CHANNELS.iter().map(|c| c.to_string()).collect(),
-            units: vec!["m".into(); 4],
-            data: d.channels.to_vec(),
-        };
         let dtype = match a.rpc_data {
             RpcData::Float => rpc3::DataType::FloatingPoint,
             RpcData::Int16 => rpc3::DataType::ShortInteger,
         };
-        let mut extra = Vec::new();
-        if !flags.is_empty() {
-            extra.push((
-                "DRIVE_LIMIT_VIOLATIONS".to_string(),
-                flags.len().to_string(),
-            ));
-            for (i, f) in flags.iter().enumerate() {
-                // Header values are ASCII (readers decode them as Latin-1); a record's
-                // value holds 96 bytes, the text is at most ~90.
-                let f: String = f.replace('±', "+/-").replace('²', "^2");
-                let f: String = f.chars().filter(|c| c.is_ascii()).take(96).collect();
-                extra.push((format!("DRIVE_LIMIT_VIOLATION_{}", i + 1), f));
-            }
-        }
-        rpc3::write_with_records(&th, dtype, &extra).map_err(|e| usage(e.to_string()))?
+        d.to_rpc3(dtype).map_err(|e| usage(e.to_string()))?
     };
     write_atomic(&a.output, &bytes)?;
     if g.json {
