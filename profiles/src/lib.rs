@@ -21,6 +21,7 @@ pub mod laplace;
 pub mod moving_average;
 pub mod multivariate;
 pub mod obstacle;
+pub mod preset;
 pub mod psd;
 pub mod road_file;
 pub mod rough;

@@ -4,13 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand, ValueEnum};
-use profiles::belgian::BelgianParams;
 use profiles::crg::Encoding;
 use profiles::moving_average::KernelShape;
-use profiles::multivariate::{self, Coherence};
-use profiles::obstacle::Obstacle;
-use profiles::rough::{self, Excitation, RoughRoad};
-use profiles::spectrum::{ISO_BAND_CYCLES_PER_M, IsoClass, Spectrum};
+use profiles::spectrum::{ISO_BAND_CYCLES_PER_M, IsoClass};
 use profiles::{Grid, Model, Surface, psd};
 use serde_json::json;
 
@@ -323,9 +319,9 @@ fn usage(msg: impl Into<String>) -> CliError {
 }
 
 fn model_of(a: &GenerateArgs) -> Result<(Model, Grid), CliError> {
+    use profiles::preset::{LateralCoherence, Preset, PresetParams, SpectrumShape};
     let class = IsoClass::parse(&a.class)
         .ok_or_else(|| usage(format!("--class: expected A..H, got {:?}", a.class)))?;
-    let c = a.roughness_m3.unwrap_or(class.gd_omega0_m3());
     let shape = KernelShape {
         q: a.q,
         l_r: a.lr,
@@ -333,131 +329,57 @@ fn model_of(a: &GenerateArgs) -> Result<(Model, Grid), CliError> {
         omega0_rad_per_m: 1.0,
     };
     shape.validate().map_err(usage)?;
-    let (w1_default, w2_default) = match a.model {
-        RoadModel::Hybrid3d => (multivariate::THESIS_3D_W1, multivariate::THESIS_3D_W2),
-        RoadModel::Belgian => (1.5, 3.0),
-        _ => (rough::THESIS_W1, rough::THESIS_W2),
+    let preset = match a.model {
+        RoadModel::Iso => Preset::Iso,
+        RoadModel::Gaussian => Preset::Gaussian,
+        RoadModel::Lma => Preset::Lma,
+        RoadModel::Hybrid => Preset::Hybrid,
+        RoadModel::Hybrid3d => Preset::Hybrid3d,
+        RoadModel::Belgian => Preset::Belgian,
+        RoadModel::Pothole => Preset::Pothole,
+        RoadModel::Curb => Preset::Curb,
+        RoadModel::Bump => Preset::Bump,
+        RoadModel::Cleat => Preset::Cleat,
+        RoadModel::Washboard => Preset::Washboard,
     };
-    let (w1, w2) = (a.w1.unwrap_or(w1_default), a.w2.unwrap_or(w2_default));
-    let spectrum = match a.spectrum {
-        SpectrumKind::Bsi => Spectrum::bsi(c, w1, w2),
-        SpectrumKind::Mira => Spectrum::mira(c.log10(), w1, w2),
-        SpectrumKind::Matern => Spectrum::matern(c, a.matern_c, w1, w2),
-        SpectrumKind::Iso => Spectrum::one_slope(c, a.waviness),
-    };
-    let p = a.p.unwrap_or(if a.model == RoadModel::Belgian {
-        0.8
-    } else {
-        rough::THESIS_P
-    });
-    let hybrid = Excitation::Hybrid {
-        excess_kurtosis: a.kurtosis,
-        p,
-    };
-    let default_len = match a.model {
-        RoadModel::Iso | RoadModel::Gaussian | RoadModel::Lma | RoadModel::Hybrid => 500.0,
-        RoadModel::Hybrid3d => 200.0,
-        RoadModel::Belgian => 50.0,
-        _ => 30.0,
-    };
-    let grid = Grid {
-        length_m: a.length.unwrap_or(default_len),
+    let params = PresetParams {
+        class,
+        roughness_m3: a.roughness_m3,
+        length_m: a.length,
         width_m: a.width,
         dx_m: a.dx,
-        dv_m: a.dv.unwrap_or(if a.model == RoadModel::Belgian {
-            a.dx
-        } else {
-            0.1
-        }),
-    };
-    let obstacle_len = |d: f64| a.obstacle_length.unwrap_or(d);
-    let model = match a.model {
-        RoadModel::Iso => Model::Rough(RoughRoad {
-            spectrum: Spectrum::one_slope(c, a.waviness),
-            shape: KernelShape::SYMMETRIC,
-            excitation: Excitation::Gaussian,
-        }),
-        RoadModel::Gaussian => Model::Rough(RoughRoad {
-            spectrum,
-            shape,
-            excitation: Excitation::Gaussian,
-        }),
-        RoadModel::Lma => Model::Rough(RoughRoad {
-            spectrum,
-            shape,
-            excitation: Excitation::Laplace {
-                excess_kurtosis: a.kurtosis,
-                block_length_m: a.laplace_block.unwrap_or(a.dx),
-            },
-        }),
-        RoadModel::Hybrid => Model::Rough(RoughRoad {
-            spectrum,
-            shape,
-            excitation: hybrid,
-        }),
-        RoadModel::Hybrid3d => Model::Rough3d {
-            road: RoughRoad {
-                spectrum,
-                shape,
-                excitation: hybrid,
-            },
-            coherence: match a.coherence {
-                CoherenceKind::Isotropic => Coherence::Isotropic,
-                CoherenceKind::Layered => Coherence::thesis_layered(class),
-            },
+        dv_m: a.dv,
+        spectrum: match a.spectrum {
+            SpectrumKind::Bsi => SpectrumShape::Bsi,
+            SpectrumKind::Mira => SpectrumShape::Mira,
+            SpectrumKind::Matern => SpectrumShape::Matern,
+            SpectrumKind::Iso => SpectrumShape::Iso,
         },
-        RoadModel::Belgian => {
-            let mut b = BelgianParams::default();
-            let lateral_c = b.lateral.spectrum;
-            b.longitudinal = RoughRoad {
-                spectrum: Spectrum::bsi(a.roughness_m3.unwrap_or(16e-6), w1, w2),
-                shape,
-                excitation: hybrid,
-            };
-            b.lateral = RoughRoad {
-                spectrum: match lateral_c {
-                    Spectrum::TwoSlope { c_m3, .. } => Spectrum::bsi(c_m3, w1, w2),
-                    other => other,
-                },
-                shape,
-                excitation: hybrid,
-            };
-            if let Some(d) = a.depth {
-                b.gap_depth_m = d;
-            }
-            Model::Belgian(b)
-        }
-        RoadModel::Pothole => Model::Obstacle(Obstacle::Pothole {
-            position_m: a.position,
-            length_m: obstacle_len(0.66),
-            depth_m: a.depth.unwrap_or(0.07),
-            count: a.count,
-            spacing_m: a.spacing,
-        }),
-        RoadModel::Curb => Model::Obstacle(Obstacle::Curb {
-            position_m: a.position,
-            height_m: a.height.unwrap_or(0.09),
-            length_m: a.obstacle_length,
-        }),
-        RoadModel::Bump => Model::Obstacle(Obstacle::Bump {
-            position_m: a.position,
-            height_m: a.height.unwrap_or(0.075),
-            top_length_m: obstacle_len(0.5),
-            ramp_length_m: a.ramp_length,
-        }),
-        RoadModel::Cleat => Model::Obstacle(Obstacle::Cleat {
-            position_m: a.position,
-            height_m: a.height.unwrap_or(0.02),
-            length_m: obstacle_len(0.05),
-        }),
-        RoadModel::Washboard => Model::Obstacle(Obstacle::Washboard {
-            amplitude_m: a.amplitude,
-            wavelength_m: a.wavelength,
-            out_of_phase: a.phase == Phase::Out,
-            phase_shift_rad: a.phase_shift_rad,
-        }),
+        w1: a.w1,
+        w2: a.w2,
+        waviness: a.waviness,
+        matern_c: a.matern_c,
+        shape,
+        excess_kurtosis: a.kurtosis,
+        p: a.p,
+        laplace_block_m: a.laplace_block,
+        coherence: match a.coherence {
+            CoherenceKind::Isotropic => LateralCoherence::Isotropic,
+            CoherenceKind::Layered => LateralCoherence::Layered,
+        },
+        height_m: a.height,
+        depth_m: a.depth,
+        obstacle_length_m: a.obstacle_length,
+        position_m: a.position,
+        count: a.count,
+        spacing_m: a.spacing,
+        ramp_length_m: a.ramp_length,
+        amplitude_m: a.amplitude,
+        wavelength_m: a.wavelength,
+        out_of_phase: a.phase == Phase::Out,
+        phase_shift_rad: a.phase_shift_rad,
     };
-    Ok((model, grid))
+    Ok(profiles::preset::model(preset, &params))
 }
 
 fn encoding(f: CrgFormat) -> Encoding {
