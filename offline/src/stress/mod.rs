@@ -6,10 +6,12 @@
 pub mod history;
 pub mod invariants;
 pub mod recovery;
+mod summary;
 
 pub use recovery::{
     MemoryReport, ModalHistory, NodeResult, Recovery, RecoveryConfig, ShapeMatrix, recover,
 };
+pub use summary::NodeFields;
 
 /// Why stress recovery cannot run on the given data.
 #[derive(Debug, thiserror::Error)]

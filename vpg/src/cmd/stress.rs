@@ -149,86 +149,16 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
     }
     let elapsed_s = t0.elapsed().as_secs_f64();
 
-    let damage: Vec<f64> = rec.nodes.iter().map(|n| n.damage).collect();
-    let vm: Vec<f64> = rec.nodes.iter().map(|n| n.max_von_mises_pa).collect();
-    let mut order = candidates.clone();
-    // Most damaged first; ties by von Mises, then by node index (deterministic).
-    order.sort_by(|&x, &y| {
-        damage[y]
-            .total_cmp(&damage[x])
-            .then(vm[y].total_cmp(&vm[x]))
-            .then(x.cmp(&y))
-    });
-    let hot: Vec<usize> = order.iter().copied().take(a.hot_spots).collect();
-    let max_vm = vm.iter().copied().fold(0.0, f64::max);
-    let max_damage = damage.iter().copied().fold(0.0, f64::max);
+    let hot = rec.hot_spots(&candidates, a.hot_spots);
+    let max_vm = rec.max_von_mises_pa();
+    let max_damage = rec.max_damage();
     let duration_s = history.n_samples() as f64 * history.dt_s;
 
     std::fs::create_dir_all(&a.output)
         .map_err(|e| input_err(&a.output, format!("cannot create: {e}")))?;
-    let normals: Vec<f64> = rec.nodes.iter().flat_map(|n| n.critical_normal).collect();
-    let maxp: Vec<f64> = rec.nodes.iter().map(|n| n.max_principal_pa).collect();
-    let svm: Vec<f64> = rec
-        .nodes
-        .iter()
-        .map(|n| n.peak_signed_von_mises_pa)
-        .collect();
-    let on_surface: Vec<f64> = {
-        let mut f = vec![0.0; points.len()];
-        candidates.iter().for_each(|&k| f[k] = 1.0);
-        f
-    };
-    let life: Vec<f64> = damage
-        .iter()
-        .map(|d| fatigue::life_repeats(*d).min(1e30))
-        .collect();
-    let qs_damage: Option<Vec<f64>> = qs
-        .as_ref()
-        .map(|r| r.nodes.iter().map(|n| n.damage).collect());
-    let mut fields = vec![
-        offline::report::vtu::PointField {
-            name: "max_von_mises_pa",
-            components: 1,
-            values: &vm,
-        },
-        offline::report::vtu::PointField {
-            name: "damage",
-            components: 1,
-            values: &damage,
-        },
-        offline::report::vtu::PointField {
-            name: "critical_plane_normal",
-            components: 3,
-            values: &normals,
-        },
-        offline::report::vtu::PointField {
-            name: "max_principal_pa",
-            components: 1,
-            values: &maxp,
-        },
-        offline::report::vtu::PointField {
-            name: "peak_signed_von_mises_pa",
-            components: 1,
-            values: &svm,
-        },
-        offline::report::vtu::PointField {
-            name: "life_repeats",
-            components: 1,
-            values: &life,
-        },
-        offline::report::vtu::PointField {
-            name: "surface",
-            components: 1,
-            values: &on_surface,
-        },
-    ];
-    if let Some(d) = &qs_damage {
-        fields.push(offline::report::vtu::PointField {
-            name: "damage_quasi_static",
-            components: 1,
-            values: d,
-        });
-    }
+    let nf = stress::NodeFields::new(&rec, qs.as_ref(), &candidates);
+    let fields = nf.point_fields();
+    let (damage, vm) = (&nf.damage, &nf.max_von_mises_pa);
     let cells = offline::report::vtu::Cells {
         hex8: &comp.mesh.hex8,
         line2: &comp.mesh.beam2,
@@ -250,7 +180,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         &caption,
         points,
         cells,
-        &damage,
+        damage,
         &hot,
     )
     .map_err(|e| CliError::Failed(e.to_string()))?;
@@ -265,8 +195,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .collect();
     let life_max = fatigue::life_repeats(max_damage);
     let qs_json = qs.as_ref().map(|r| {
-        let d = r.nodes.iter().map(|n| n.damage).fold(0.0, f64::max);
-        let v = r.nodes.iter().map(|n| n.max_von_mises_pa).fold(0.0, f64::max);
+        let (d, v) = (r.max_damage(), r.max_von_mises_pa());
         json!({"max_von_mises_pa": v, "max_damage": d,
                "dynamic_over_quasi_static_damage": if d > 0.0 { json!(max_damage / d) } else { json!(null) }})
     });
