@@ -18,6 +18,7 @@
 //! road (what a tire strikes) and pointed ends towards the joints along the row, the tip
 //! length `min(W_c, L_c)/4`. Grid points outside every hexagon are joint.
 
+use crate::error::RoadError;
 use crate::moving_average::KernelShape;
 use crate::rough::{Excitation, RoughRoad};
 use crate::spectrum::Spectrum;
@@ -67,12 +68,12 @@ impl Default for BelgianParams {
 }
 
 impl BelgianParams {
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), RoadError> {
         let pos = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!("{name} must be finite and > 0, got {v}"))
+                Err(RoadError::not_positive(name, v))
             }
         };
         pos("length", self.length_m)?;
@@ -82,19 +83,24 @@ impl BelgianParams {
         pos("gap length", self.gap_length_m)?;
         pos("gap width", self.gap_width_m)?;
         if !(self.gap_depth_m.is_finite() && self.gap_depth_m >= 0.0) {
-            return Err(format!(
-                "gap depth must be finite and >= 0, got {}",
-                self.gap_depth_m
+            return Err(RoadError::out_of_range(
+                "gap depth",
+                self.gap_depth_m,
+                "finite and >= 0",
             ));
         }
         if self.block_widths_m.is_empty() {
-            return Err("at least one block width is needed".into());
+            return Err(RoadError::Inconsistent(
+                "at least one block width is needed".into(),
+            ));
         }
         for w in &self.block_widths_m {
             pos("block width", *w)?;
         }
         if self.length_m / self.dx_m > 2e7 || self.width_m / self.dx_m > 1e5 {
-            return Err("Belgian road grid too large for dx".into());
+            return Err(RoadError::TooLarge(
+                "Belgian road grid too large for dx".into(),
+            ));
         }
         Ok(())
     }
@@ -109,7 +115,7 @@ struct Block {
 }
 
 /// Generates the Belgian block surface (u from 0, v centred on 0, spacing dx both ways).
-pub fn generate(p: &BelgianParams, rng: &mut impl Rng) -> Result<Surface, String> {
+pub fn generate(p: &BelgianParams, rng: &mut impl Rng) -> Result<Surface, RoadError> {
     p.validate()?;
     let dx = p.dx_m;
     let nu = (p.length_m / dx).round() as usize + 1;

@@ -5,6 +5,7 @@
 //! any machine.
 
 use crate::belgian::{self, BelgianParams};
+use crate::error::RoadError;
 use crate::multivariate::{self, Coherence};
 use crate::obstacle::{self, Obstacle};
 use crate::rough::RoughRoad;
@@ -24,7 +25,7 @@ pub struct Grid {
 }
 
 impl Grid {
-    fn validate(&self) -> Result<(usize, usize), String> {
+    fn validate(&self) -> Result<(usize, usize), RoadError> {
         for (name, v) in [
             ("length", self.length_m),
             ("width", self.width_m),
@@ -32,13 +33,15 @@ impl Grid {
             ("dv", self.dv_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name} must be finite and > 0, got {v}"));
+                return Err(RoadError::not_positive(name, v));
             }
         }
         let nu = (self.length_m / self.dx_m).round() + 1.0;
         let nv = (self.width_m / self.dv_m).round() + 1.0;
         if nu > 1e8 || nv > 1e5 || nu * nv > 4e8 {
-            return Err(format!("grid of {nu} × {nv} nodes is too large"));
+            return Err(RoadError::TooLarge(format!(
+                "grid of {nu} × {nv} nodes is too large"
+            )));
         }
         Ok((nu as usize, nv as usize))
     }
@@ -62,7 +65,7 @@ pub enum Model {
 }
 
 /// Generates the surface of `model` on `grid` with randomness from `seed`.
-pub fn generate(model: &Model, grid: &Grid, seed: u64) -> Result<Surface, String> {
+pub fn generate(model: &Model, grid: &Grid, seed: u64) -> Result<Surface, RoadError> {
     let (nu, nv) = grid.validate()?;
     let mut rng = ChaCha20Rng::seed_from_u64(seed);
     match model {
@@ -126,6 +129,11 @@ mod tests {
         assert_ne!(a, c);
         assert_eq!((a.nu, a.nv()), (601, 3));
         let bad = Grid { dx_m: 0.0, ..grid };
-        assert!(generate(&m, &bad, 1).unwrap_err().contains("dx"));
+        assert!(
+            generate(&m, &bad, 1)
+                .unwrap_err()
+                .to_string()
+                .contains("dx")
+        );
     }
 }

@@ -29,6 +29,7 @@
 //! Marsaglia's polar method, exponentials by inversion, gammas by Marsaglia & Tsang (2000)
 //! with the `U^{1/k}` boost for shape `k < 1`.
 
+use crate::error::RoadError;
 use rand::{Rng, RngExt};
 
 /// Uniform in the open interval (0, 1): the top 53 bits of one draw, offset by half a step.
@@ -103,17 +104,17 @@ pub fn laplace(
     nu_m: f64,
     block_cells: usize,
     rng: &mut impl Rng,
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, RoadError> {
     if !(nu_m.is_finite() && nu_m > 0.0) {
-        return Err(format!("Laplace nu must be finite and > 0, got {nu_m}"));
+        return Err(RoadError::not_positive("Laplace nu", nu_m));
     }
     let block_cells = block_cells.max(1);
     let l0 = block_cells as f64 * dx_m;
     let (shape, scale) = (l0 / nu_m, nu_m / l0);
     if !(shape.is_finite() && shape > 0.0 && scale.is_finite()) {
-        return Err(format!(
+        return Err(RoadError::Inconsistent(format!(
             "Laplace variance factor: shape L0/nu = {shape} must be finite and > 0"
-        ));
+        )));
     }
     let mut e = Vec::with_capacity(m);
     while e.len() < m {
@@ -146,24 +147,26 @@ pub fn hybrid(
     nu_m: f64,
     p: f64,
     rng: &mut impl Rng,
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, RoadError> {
     if !(0.0..=1.0).contains(&p) {
-        return Err(format!(
-            "irregularity parameter p must be in [0, 1], got {p}"
+        return Err(RoadError::out_of_range(
+            "irregularity parameter p",
+            p,
+            "in [0, 1]",
         ));
     }
     if p == 0.0 {
         return laplace(m, dx_m, nu_m, 1, rng);
     }
     if !(nu_m.is_finite() && nu_m > 0.0) {
-        return Err(format!("Laplace nu must be finite and > 0, got {nu_m}"));
+        return Err(RoadError::not_positive("Laplace nu", nu_m));
     }
     let length = m as f64 * dx_m;
     let n = jump_count(p, length, nu_m);
     if n > MAX_JUMPS {
-        return Err(format!(
+        return Err(RoadError::TooLarge(format!(
             "p = {p} needs {n:.3e} irregularities; use p = 0 (the pure LMA) instead"
-        ));
+        )));
     }
     let mut e = gaussian(m, rng);
     for x in &mut e {

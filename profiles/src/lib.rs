@@ -29,8 +29,10 @@ pub mod special;
 pub mod spectrum;
 pub mod surface;
 
+pub use error::RoadError;
 pub use generate::{Grid, Model, generate};
 pub use road_file::{load_road, read_road};
 pub use surface::Surface;
 pub mod drive;
+pub mod error;
 pub mod rpc3;

@@ -26,6 +26,7 @@
 //! wavelength of the band), and the first `N` samples are returned, so the wrap-around
 //! correlation never reaches inside the returned profile by more than a negligible tail.
 
+use crate::error::RoadError;
 use crate::spectrum::Spectrum;
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
@@ -61,21 +62,18 @@ impl KernelShape {
         omega0_rad_per_m: 1.0,
     };
 
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), RoadError> {
         if !(self.q >= 0.5 && self.q <= 1.0) {
-            return Err(format!("q must be in [0.5, 1], got {}", self.q));
+            return Err(RoadError::out_of_range("q", self.q, "in [0.5, 1]"));
         }
         if self.l_r != 1.0 && self.l_r != -1.0 {
-            return Err(format!("L_r must be 1 or -1, got {}", self.l_r));
+            return Err(RoadError::out_of_range("L_r", self.l_r, "1 or -1"));
         }
         if !(self.c_tilde.is_finite() && self.c_tilde > 0.0) {
-            return Err(format!("c~ must be finite and > 0, got {}", self.c_tilde));
+            return Err(RoadError::not_positive("c~", self.c_tilde));
         }
         if !(self.omega0_rad_per_m.is_finite() && self.omega0_rad_per_m > 0.0) {
-            return Err(format!(
-                "Omega0 must be finite and > 0, got {}",
-                self.omega0_rad_per_m
-            ));
+            return Err(RoadError::not_positive("Omega0", self.omega0_rad_per_m));
         }
         Ok(())
     }
@@ -135,22 +133,24 @@ impl MovingAverage {
         shape: &KernelShape,
         n_out: usize,
         dx_m: f64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, RoadError> {
         spectrum.validate()?;
         shape.validate()?;
         if !(dx_m.is_finite() && dx_m > 0.0) {
-            return Err(format!("dx must be finite and > 0, got {dx_m}"));
+            return Err(RoadError::not_positive("dx", dx_m));
         }
         if n_out < 2 {
-            return Err(format!("a profile needs at least 2 samples, got {n_out}"));
+            return Err(RoadError::Inconsistent(format!(
+                "a profile needs at least 2 samples, got {n_out}"
+            )));
         }
         let lambda_max = 2.0 * PI / spectrum.band().lo_rad_per_m;
         let pad = (4.0 * lambda_max / dx_m).ceil().min(1e9) as usize;
         let m = fft_size(n_out + pad);
         if m > 1 << 30 {
-            return Err(format!(
+            return Err(RoadError::TooLarge(format!(
                 "profile of {n_out} samples is too long to generate"
-            ));
+            )));
         }
         let d_omega = 2.0 * PI / (m as f64 * dx_m);
         let mut transfer = vec![Complex::new(0.0, 0.0); m / 2 + 1];

@@ -21,6 +21,7 @@
 //! `L(Ω)` varies slowly with Ω, so it is factorised at 256 log-spaced frequencies over the
 //! band and each DFT bin uses the nearest one (relative frequency error < 1.5 %).
 
+use crate::error::RoadError;
 use crate::rough::RoughRoad;
 use crate::special::matern_correlation;
 use crate::spectrum::IsoClass;
@@ -105,14 +106,20 @@ pub fn sections(
     n: usize,
     dx_m: f64,
     rng: &mut impl Rng,
-) -> Result<Vec<Vec<f64>>, String> {
+) -> Result<Vec<Vec<f64>>, RoadError> {
     if v_m.is_empty() {
-        return Err("at least one long section is needed".into());
+        return Err(RoadError::Inconsistent(
+            "at least one long section is needed".into(),
+        ));
     }
     if let Coherence::Layered { rho } = coherence
         && !(0.0..=1.0).contains(&rho)
     {
-        return Err(format!("layered coherence must be in [0, 1], got {rho}"));
+        return Err(RoadError::out_of_range(
+            "layered coherence",
+            rho,
+            "in [0, 1]",
+        ));
     }
     let plan = road.plan(n, dx_m)?;
     let nv = v_m.len();

@@ -8,6 +8,7 @@
 //! (v > 0) has `φ` = the phase shift (π/2 in the thesis), the right half `φ = 0`, so two
 //! tracks on either side correlate as `cos(φ)`.
 
+use crate::error::RoadError;
 use crate::surface::{Surface, lateral_positions};
 
 /// A deterministic road feature. Lengths and positions along u (m), heights up (m).
@@ -82,19 +83,19 @@ impl Obstacle {
         phase_shift_rad: std::f64::consts::FRAC_PI_2,
     };
 
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), RoadError> {
         let pos = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!("{name} must be finite and > 0, got {v}"))
+                Err(RoadError::not_positive(name, v))
             }
         };
         let fin = |name: &str, v: f64| {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(format!("{name} must be finite, got {v}"))
+                Err(RoadError::not_finite(name, v))
             }
         };
         match *self {
@@ -109,12 +110,14 @@ impl Obstacle {
                 pos("obstacle length", length_m)?;
                 pos("depth", depth_m)?;
                 if count == 0 {
-                    return Err("pothole count must be at least 1".into());
+                    return Err(RoadError::Inconsistent(
+                        "pothole count must be at least 1".into(),
+                    ));
                 }
                 if count > 1 && !(spacing_m.is_finite() && spacing_m > length_m) {
-                    return Err(format!(
+                    return Err(RoadError::Inconsistent(format!(
                         "pothole spacing must exceed the pothole length {length_m}, got {spacing_m}"
-                    ));
+                    )));
                 }
                 Ok(())
             }
@@ -245,7 +248,7 @@ pub fn generate(
     width_m: f64,
     dx_m: f64,
     dv_m: f64,
-) -> Result<Surface, String> {
+) -> Result<Surface, RoadError> {
     obstacle.validate()?;
     for (name, v) in [
         ("length", length_m),
@@ -254,11 +257,11 @@ pub fn generate(
         ("dv", dv_m),
     ] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(format!("{name} must be finite and > 0, got {v}"));
+            return Err(RoadError::not_positive(name, v));
         }
     }
     if length_m / dx_m > 5e7 || width_m / dv_m > 1e5 {
-        return Err("road grid too large for dx/dv".into());
+        return Err(RoadError::TooLarge("road grid too large for dx/dv".into()));
     }
     let nu = (length_m / dx_m).round() as usize + 1;
     let nv = (width_m / dv_m).round() as usize + 1;
@@ -362,6 +365,7 @@ mod tests {
         assert!(
             generate(&bad, 10.0, 1.0, 0.01, 0.1)
                 .unwrap_err()
+                .to_string()
                 .contains("spacing")
         );
         assert!(generate(&Obstacle::CURB, f64::NAN, 1.0, 0.01, 0.1).is_err());

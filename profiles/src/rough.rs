@@ -10,6 +10,7 @@
 //! eq. 4.21 reads as if both parts had the full variance, which would make the road
 //! `1 + p²` times too rough).
 
+use crate::error::RoadError;
 use crate::laplace;
 use crate::moving_average::{KernelShape, MovingAverage};
 use crate::spectrum::{IsoClass, Spectrum};
@@ -69,12 +70,16 @@ impl RoughRoad {
     }
 
     /// Plans the moving average for `n` samples at `dx_m`.
-    pub fn plan(&self, n: usize, dx_m: f64) -> Result<MovingAverage, String> {
+    pub fn plan(&self, n: usize, dx_m: f64) -> Result<MovingAverage, RoadError> {
         MovingAverage::new(&self.spectrum, &self.shape, n, dx_m)
     }
 
     /// One excitation on the plan's circle.
-    pub fn excitation(&self, plan: &MovingAverage, rng: &mut impl Rng) -> Result<Vec<f64>, String> {
+    pub fn excitation(
+        &self,
+        plan: &MovingAverage,
+        rng: &mut impl Rng,
+    ) -> Result<Vec<f64>, RoadError> {
         let m = plan.circle_len();
         let dx = plan.dx_m();
         if plan.variance_m2() == 0.0 {
@@ -89,9 +94,7 @@ impl RoughRoad {
             } => {
                 check_kurtosis(excess_kurtosis)?;
                 if !(block_length_m.is_finite() && block_length_m > 0.0) {
-                    return Err(format!(
-                        "block length must be finite and > 0, got {block_length_m}"
-                    ));
+                    return Err(RoadError::not_positive("block length", block_length_m));
                 }
                 let nu = plan.nu_for_excess_kurtosis(excess_kurtosis);
                 let cells = (block_length_m / dx).round().max(1.0) as usize;
@@ -106,20 +109,18 @@ impl RoughRoad {
     }
 
     /// A profile of `n` samples at `dx_m` (m).
-    pub fn profile(&self, n: usize, dx_m: f64, rng: &mut impl Rng) -> Result<Vec<f64>, String> {
+    pub fn profile(&self, n: usize, dx_m: f64, rng: &mut impl Rng) -> Result<Vec<f64>, RoadError> {
         let plan = self.plan(n, dx_m)?;
         let mut e = self.excitation(&plan, rng)?;
         Ok(plan.filter(&mut e))
     }
 }
 
-fn check_kurtosis(k: f64) -> Result<(), String> {
+fn check_kurtosis(k: f64) -> Result<(), RoadError> {
     if k.is_finite() && k > 0.0 {
         Ok(())
     } else {
-        Err(format!(
-            "excess kurtosis k_e must be finite and > 0, got {k}"
-        ))
+        Err(RoadError::not_positive("excess kurtosis k_e", k))
     }
 }
 

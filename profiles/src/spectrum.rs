@@ -11,6 +11,7 @@
 //! [`Spectrum::integral`] integrates it exactly (analytically for the power laws), which the
 //! generators use to give each DFT cell exactly the variance the spectrum puts there.
 
+use crate::error::RoadError;
 use std::f64::consts::PI;
 
 /// A spatial frequency band `[lo, hi]` in rad/m.
@@ -224,26 +225,28 @@ impl Spectrum {
     }
 
     /// Checks that every parameter is finite and in range, naming the first bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), RoadError> {
         let pos = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!("{name} must be finite and > 0, got {v}"))
+                Err(RoadError::not_positive(name, v))
             }
         };
         let fin = |name: &str, v: f64| {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(format!("{name} must be finite, got {v}"))
+                Err(RoadError::not_finite(name, v))
             }
         };
         let b = self.band();
         pos("band low", b.lo_rad_per_m)?;
         pos("band high", b.hi_rad_per_m)?;
         if b.hi_rad_per_m <= b.lo_rad_per_m {
-            return Err("band high must exceed band low".into());
+            return Err(RoadError::Inconsistent(
+                "band high must exceed band low".into(),
+            ));
         }
         match *self {
             Spectrum::OneSlope {
@@ -253,8 +256,10 @@ impl Spectrum {
                 ..
             } => {
                 if !(gd_omega0_m3.is_finite() && gd_omega0_m3 >= 0.0) {
-                    return Err(format!(
-                        "roughness C must be finite and >= 0, got {gd_omega0_m3}"
+                    return Err(RoadError::out_of_range(
+                        "roughness C",
+                        gd_omega0_m3,
+                        "finite and >= 0",
                     ));
                 }
                 pos("Omega0", omega0_rad_per_m)?;
@@ -269,7 +274,11 @@ impl Spectrum {
                 ..
             } => {
                 if !(c_m3.is_finite() && c_m3 >= 0.0) {
-                    return Err(format!("roughness C must be finite and >= 0, got {c_m3}"));
+                    return Err(RoadError::out_of_range(
+                        "roughness C",
+                        c_m3,
+                        "finite and >= 0",
+                    ));
                 }
                 pos("Omega0", omega0_rad_per_m)?;
                 pos("break frequency", omega_break_rad_per_m)?;
@@ -285,7 +294,11 @@ impl Spectrum {
                 ..
             } => {
                 if !(c_m3.is_finite() && c_m3 >= 0.0) {
-                    return Err(format!("roughness C must be finite and >= 0, got {c_m3}"));
+                    return Err(RoadError::out_of_range(
+                        "roughness C",
+                        c_m3,
+                        "finite and >= 0",
+                    ));
                 }
                 pos("Matérn corner c", corner)?;
                 pos("Omega0", omega0_rad_per_m)?;

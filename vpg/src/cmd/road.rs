@@ -328,7 +328,7 @@ fn model_of(a: &GenerateArgs) -> Result<(Model, Grid), CliError> {
         c_tilde: a.c_tilde,
         omega0_rad_per_m: 1.0,
     };
-    shape.validate().map_err(usage)?;
+    shape.validate().map_err(|e| usage(e.to_string()))?;
     let preset = match a.model {
         RoadModel::Iso => Preset::Iso,
         RoadModel::Gaussian => Preset::Gaussian,
@@ -399,7 +399,7 @@ fn generate(a: GenerateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         ))
     })?;
     let (model, grid) = model_of(&a)?;
-    let surface = profiles::generate(&model, &grid, a.seed).map_err(usage)?;
+    let surface = profiles::generate(&model, &grid, a.seed).map_err(|e| usage(e.to_string()))?;
     let model_name = a
         .model
         .to_possible_value()
