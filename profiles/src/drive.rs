@@ -113,16 +113,116 @@ pub struct DriveFile {
     pub highpass_hz: Option<f64>,
 }
 
-fn positive(name: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() && v > 0.0 {
+impl DriveFile {
+    /// Samples per channel.
+    pub fn samples(&self) -> usize {
+        self.channels[0].len()
+    }
+
+    /// The violations as a file written despite them carries them in its header, one line
+    /// each, for whoever loads it on a rig.
+    pub fn violation_flags(&self) -> Vec<String> {
+        self.violations.iter().map(|v| v.to_string()).collect()
+    }
+
+    /// The CSV drive file: `#` lines naming any violations (the note says the file was
+    /// written with vpg's `--allow-violations`, the only way to get one), then the header
+    /// `t_s,FL,FR,RL,RR` and one row per sample (s, m; 6 and 9 decimals).
+    pub fn to_csv(&self) -> String {
+        use std::fmt::Write;
+        let flags = self.violation_flags();
+        let mut s = String::with_capacity(self.samples() * 64);
+        if !flags.is_empty() {
+            let _ = writeln!(
+                s,
+                "# DRIVE LIMITS VIOLATED: {} violation(s), written with --allow-violations",
+                flags.len()
+            );
+            for f in &flags {
+                let _ = writeln!(s, "# violation: {f}");
+            }
+        }
+        s.push_str("t_s,FL,FR,RL,RR\n");
+        for i in 0..self.samples() {
+            let _ = writeln!(
+                s,
+                "{:.6},{:.9},{:.9},{:.9},{:.9}",
+                i as f64 * self.dt_s,
+                self.channels[0][i],
+                self.channels[1][i],
+                self.channels[2][i],
+                self.channels[3][i]
+            );
+        }
+        s
+    }
+
+    /// The RPC III drive file (time type `DRIVE`, channels in [`CHANNELS`] order, metres),
+    /// with any violations as header records `DRIVE_LIMIT_VIOLATIONS` (the count) and
+    /// `DRIVE_LIMIT_VIOLATION_n`.
+    pub fn to_rpc3(
+        &self,
+        data_type: crate::rpc3::DataType,
+    ) -> Result<Vec<u8>, crate::rpc3::Rpc3Error> {
+        use crate::rpc3;
+        let th = rpc3::TimeHistory {
+            dt_s: self.dt_s,
+            time_type: "DRIVE".into(),
+            names: CHANNELS.iter().map(|c| c.to_string()).collect(),
+            units: vec!["m".into(); 4],
+            data: self.channels.to_vec(),
+        };
+        let flags = self.violation_flags();
+        let mut extra = Vec::new();
+        if !flags.is_empty() {
+            extra.push((
+                "DRIVE_LIMIT_VIOLATIONS".to_string(),
+                flags.len().to_string(),
+            ));
+            for (i, f) in flags.iter().enumerate() {
+                // Header values are ASCII (readers decode them as Latin-1); a record's
+                // value holds 96 bytes, the text is at most ~90.
+                let f: String = f.replace('±', "+/-").replace('²', "^2");
+                let f: String = f.chars().filter(|c| c.is_ascii()).take(96).collect();
+                extra.push((format!("DRIVE_LIMIT_VIOLATION_{}", i + 1), f));
+            }
+        }
+        rpc3::write_with_records(&th, data_type, &extra)
+    }
+}
+
+/// Why a drive file cannot be built from a road.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DriveError {
+    /// A parameter (`speed`, `FL travel`, …) out of range.
+    #[error("{name} must be finite and > 0, got {value}")]
+    NotPositive { name: String, value: f64 },
+    #[error("taper must be finite and >= 0, got {taper_s}")]
+    Taper { taper_s: f64 },
+    #[error("the road ({road_m:.3} m) must be longer than the wheelbase ({wheelbase_m} m)")]
+    RoadTooShort { road_m: f64, wheelbase_m: f64 },
+    #[error("drive file of {samples} samples is out of range")]
+    Samples { samples: usize },
+    #[error("{side} track has no height at u = {u_m:.3} m (missing data)")]
+    MissingHeight { side: &'static str, u_m: f64 },
+    /// The tire envelope cannot be built or applied (its message names the cam).
+    #[error(transparent)]
+    Envelope(#[from] rt_core::contact::envelope::EnvelopeError),
+}
+
+fn positive(name: &str, value: f64) -> Result<(), DriveError> {
+    if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(format!("{name} must be finite and > 0, got {v}"))
+        Err(DriveError::NotPositive {
+            name: name.into(),
+            value,
+        })
     }
 }
 
 /// Builds the drive file of `surface` for `p`.
-pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
+pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, DriveError> {
     positive("speed", p.speed_mps)?;
     positive("wheelbase", p.wheelbase_m)?;
     positive("track", p.track_m)?;
@@ -133,7 +233,7 @@ pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
         positive(&format!("{c} acceleration limit"), l.acceleration_mps2)?;
     }
     if !(p.taper_s.is_finite() && p.taper_s >= 0.0) {
-        return Err(format!("taper must be finite and >= 0, got {}", p.taper_s));
+        return Err(DriveError::Taper { taper_s: p.taper_s });
     }
     if let Some(h) = p.highpass_hz {
         positive("high-pass frequency", h)?;
@@ -141,16 +241,16 @@ pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
     let du = surface.du_m;
     let road_len = surface.u_end_m() - surface.u0_m;
     if road_len <= p.wheelbase_m {
-        return Err(format!(
-            "the road ({road_len:.3} m) must be longer than the wheelbase ({} m)",
-            p.wheelbase_m
-        ));
+        return Err(DriveError::RoadTooShort {
+            road_m: road_len,
+            wheelbase_m: p.wheelbase_m,
+        });
     }
     let duration = (road_len - p.wheelbase_m) / p.speed_mps;
     let dt = 1.0 / p.rate_hz;
     let n_t = (duration / dt).floor() as usize + 1;
     if !(2..=200_000_000).contains(&n_t) {
-        return Err(format!("drive file of {n_t} samples is out of range"));
+        return Err(DriveError::Samples { samples: n_t });
     }
     let (v_left, v_right) = (0.5 * p.track_m, -0.5 * p.track_m);
     let track = |v: f64| -> Vec<f64> {
@@ -162,20 +262,18 @@ pub fn drive(surface: &Surface, p: &DriveParams) -> Result<DriveFile, String> {
     let mut right = track(v_right);
     for (name, t) in [("left", &left), ("right", &right)] {
         if let Some(i) = t.iter().position(|z| !z.is_finite()) {
-            return Err(format!(
-                "{name} track has no height at u = {:.3} m (missing data)",
-                surface.u0_m + i as f64 * du
-            ));
+            return Err(DriveError::MissingHeight {
+                side: name,
+                u_m: surface.u0_m + i as f64 * du,
+            });
         }
     }
     if let Some(e) = p.envelope {
-        let cam = TandemCam::new(CamParams::for_tire(e.radius_m, e.contact_half_length_m), du)
-            .map_err(|e| e.to_string())?;
+        let cam = TandemCam::new(CamParams::for_tire(e.radius_m, e.contact_half_length_m), du)?;
         for t in [&mut left, &mut right] {
             let mut h = vec![0.0; t.len()];
             let mut s = vec![0.0; t.len()];
-            cam.filter_profile(t, &mut h, &mut s)
-                .map_err(|e| e.to_string())?;
+            cam.filter_profile(t, &mut h, &mut s)?;
             *t = h;
         }
     }
@@ -388,6 +486,65 @@ mod tests {
                 acceleration_mps2: 250.0,
             }; 4],
         }
+    }
+
+    /// The CSV layout is what rigs and scripts read: pinned to the byte.
+    #[test]
+    fn csv_drive_files_are_written_as_before() {
+        let peaks = Peaks {
+            displacement_m: 0.0,
+            velocity_mps: 0.0,
+            acceleration_mps2: 0.0,
+        };
+        let mut d = DriveFile {
+            dt_s: 0.5,
+            channels: [
+                vec![0.0, 0.001],
+                vec![0.0, -0.002],
+                vec![0.0, 1.0 / 3.0],
+                vec![0.0, 0.0],
+            ],
+            peaks: [peaks; 4],
+            violations: vec![],
+            highpass_hz: None,
+        };
+        assert_eq!(
+            d.to_csv(),
+            "t_s,FL,FR,RL,RR\n0.000000,0.000000000,0.000000000,0.000000000,0.000000000\n\
+             0.500000,0.001000000,-0.002000000,0.333333333,0.000000000\n"
+        );
+        d.violations.push(Violation {
+            channel: "RL".into(),
+            quantity: "displacement".into(),
+            peak: 1.0 / 3.0,
+            limit: 0.1,
+            value: 1.0 / 3.0,
+            sample: 1,
+            time_s: 0.5,
+        });
+        assert!(d.to_csv().starts_with(
+            "# DRIVE LIMITS VIOLATED: 1 violation(s), written with --allow-violations\n\
+             # violation: RL displacement +0.3333 m at t = 0.500 s (sample 1), limit ±0.1000 m\n\
+             t_s,FL,FR,RL,RR\n"
+        ));
+    }
+
+    #[test]
+    fn bad_parameters_are_refused_saying_which() {
+        let s = obstacle::generate(&Obstacle::CLEAT, 30.0, 2.0, 0.01, 0.5).unwrap();
+        let mut p = params();
+        p.limits[2].travel_m = f64::NAN;
+        let e = drive(&s, &p).unwrap_err();
+        assert!(matches!(&e, DriveError::NotPositive { name, .. } if name == "RL travel"));
+        assert_eq!(e.to_string(), "RL travel must be finite and > 0, got NaN");
+        let p = DriveParams {
+            wheelbase_m: 40.0,
+            ..params()
+        };
+        assert!(matches!(
+            drive(&s, &p),
+            Err(DriveError::RoadTooShort { wheelbase_m, .. }) if wheelbase_m == 40.0
+        ));
     }
 
     #[test]

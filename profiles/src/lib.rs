@@ -21,6 +21,7 @@ pub mod laplace;
 pub mod moving_average;
 pub mod multivariate;
 pub mod obstacle;
+pub mod preset;
 pub mod psd;
 pub mod road_file;
 pub mod rough;
@@ -28,8 +29,10 @@ pub mod special;
 pub mod spectrum;
 pub mod surface;
 
+pub use error::RoadError;
 pub use generate::{Grid, Model, generate};
 pub use road_file::{load_road, read_road};
 pub use surface::Surface;
 pub mod drive;
+pub mod error;
 pub mod rpc3;

@@ -131,23 +131,25 @@ pub enum OperatorCommand {
     SetSpeed { speed_mps: f64 },
 }
 
-/// What a fault was.
+/// What a fault was. The values are the fault's event code in run logs
+/// ([`crate::log::fault_code`]): part of the file format, never renumber, only add.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u16)]
 pub enum FaultKind {
-    OperatorEStop,
-    OverrunBurst,
-    StaleFeedback,
-    E2eErrors,
-    HeartbeatTimeout,
-    DriveEmcy,
-    BusOff,
-    LimitViolation,
-    PlantDiverged,
-    Other,
+    OperatorEStop = 0,
+    OverrunBurst = 1,
+    StaleFeedback = 2,
+    E2eErrors = 3,
+    HeartbeatTimeout = 4,
+    DriveEmcy = 5,
+    BusOff = 6,
+    LimitViolation = 7,
+    PlantDiverged = 8,
+    Other = 9,
     /// A rig point's measured response left the model's prediction by more than its
     /// tolerance (rig-io's response check, when configured to fault). Last, so that the
     /// serialized codes of the others stay.
-    TrackingError,
+    TrackingError = 10,
 }
 
 impl FaultKind {
@@ -178,6 +180,33 @@ pub struct Fault {
     pub cycle: u64,
     /// Kind-specific code (EMCY error code, error count, …).
     pub detail: u32,
+}
+
+/// What happened, as a supervisor records it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EventKind {
+    /// A fault was latched (the first one) or seen while already stopping.
+    Fault(Fault),
+    /// The limiter started changing a channel's demand.
+    LimitEngaged,
+    /// The demand is feasible again and passes unchanged.
+    LimitReleased,
+    /// The ramp to neutral began (after a fault or a stop request).
+    RampStarted,
+    /// Every channel reached neutral.
+    NeutralReached,
+    /// The ramp did not finish in time; the run ends anyway.
+    RampTimeout,
+    /// The verdict became `Finished`.
+    Finished,
+}
+
+/// One logged event.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Event {
+    pub cycle: u64,
+    pub channel: Option<u8>,
+    pub kind: EventKind,
 }
 
 /// Timing and health of the current cycle, given to the supervisor.
@@ -232,7 +261,7 @@ pub trait Supervisor: Send {
     ) -> Verdict;
     /// The oldest event not yet taken; the executive takes them all after every
     /// [`Supervisor::supervise`] and logs them with their cycle.
-    fn next_event(&mut self) -> Option<crate::supervisor::Event> {
+    fn next_event(&mut self) -> Option<Event> {
         None
     }
     /// Events that did not fit the supervisor's own queue (never hidden: logged at the end).

@@ -42,9 +42,12 @@
 //! and acceleration limits (brake a motion away from neutral, come back, brake again), and
 //! never later than `ramp_timeout_cycles`.
 
+// The event types are the hardware boundary's (its `Supervisor` trait hands them out);
+// re-exported because they are what this supervisor records.
 use crate::io::{
     CycleStatus, Fault, FaultKind, Feedback, MAX_CHANNELS, Setpoints, Supervisor, Verdict,
 };
+pub use crate::io::{Event, EventKind};
 use crate::math::{abs, floor, sqrt};
 use heapless::Deque;
 
@@ -111,35 +114,17 @@ const MAX_OVERRUN_LIMIT: usize = 64;
 /// Capacity of the event queue between drains.
 pub const EVENT_CAPACITY: usize = 256;
 
-/// What happened.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum EventKind {
-    /// A fault was latched (the first one) or seen while already stopping.
-    Fault(Fault),
-    /// The limiter started changing a channel's demand.
-    LimitEngaged,
-    /// The demand is feasible again and passes unchanged.
-    LimitReleased,
-    /// The ramp to neutral began (after a fault or a stop request).
-    RampStarted,
-    /// Every channel reached neutral.
-    NeutralReached,
-    /// The ramp did not finish in time; the run ends anyway.
-    RampTimeout,
-    /// The verdict became `Finished`.
-    Finished,
-}
-
-/// Which limit made the limiter alter a demand in a cycle.
+/// Which limit made the limiter alter a demand in a cycle. The values index
+/// [`ClipCounts::cycles`] (and equal the position in [`LimitKind::ALL`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LimitKind {
     /// The demand lies beyond the stroke, or reaching it would need braking harder than
     /// the acceleration limit allows before the stroke end.
-    Stroke,
+    Stroke = 0,
     /// The demand moves faster than the velocity limit.
-    Velocity,
+    Velocity = 1,
     /// The demand changes speed faster than the acceleration limit (or would overshoot).
-    Acceleration,
+    Acceleration = 2,
 }
 
 impl LimitKind {
@@ -172,14 +157,6 @@ impl ClipCounts {
     pub fn total(&self) -> u64 {
         self.cycles.iter().sum()
     }
-}
-
-/// One logged event.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Event {
-    pub cycle: u64,
-    pub channel: Option<u8>,
-    pub kind: EventKind,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -716,6 +693,13 @@ mod tests {
     /// within the stroke whose peak speed (1.5 m/s) exceeds the 1.2 m/s limit is a velocity
     /// clip where |cos ωt| > 0.8, i.e. 2·acos(0.8)/π = 41.0 % of the time, and the total is
     /// exactly the number of cycles whose output differs from the demand.
+    #[test]
+    fn limit_kinds_index_clip_counts_in_all_order() {
+        for (i, k) in LimitKind::ALL.into_iter().enumerate() {
+            assert_eq!(k as usize, i, "{}", k.as_str());
+        }
+    }
+
     #[test]
     fn clip_counts_by_limit() {
         let mut s = sup(2);
