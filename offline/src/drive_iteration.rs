@@ -1309,7 +1309,11 @@ fn step_within_limits(
             // beside the sample still move it: no update at all on the samples its
             // differences reach.
             if room[i] < 1e-3 {
-                for gk in g.iter_mut().take((i + 2).min(n - 1) + 1).skip(i.saturating_sub(2)) {
+                for gk in g
+                    .iter_mut()
+                    .take((i + 2).min(n - 1) + 1)
+                    .skip(i.saturating_sub(2))
+                {
                     *gk = 0.0;
                 }
             }

@@ -701,7 +701,7 @@ pub fn band_limit(
     }
     // The inverse needs real DC and Nyquist lines; they are zero or weighted real here.
     spec[0].im = 0.0;
-    if m % 2 == 0
+    if m.is_multiple_of(2)
         && let Some(last) = spec.last_mut()
     {
         last.im = 0.0;

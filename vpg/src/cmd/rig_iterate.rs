@@ -112,7 +112,7 @@ fn pair(v: &[f64], flag: &str) -> Result<(f64, f64), CliError> {
 pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let band = pair(&a.band_hz, "--band-hz")?;
     let damage = pair(&a.damage_range, "--damage-range")?;
-    if !(band.0 > 0.0) {
+    if band.0 <= 0.0 {
         return Err(CliError::Usage("--band-hz: LO must be > 0 Hz".into()));
     }
     if !(a.gain.is_finite() && a.gain > 0.0 && a.gain <= 1.0) {

@@ -181,7 +181,8 @@ fn read_csv_drive(bytes: &[u8]) -> Result<profiles::rpc3::TimeHistory, String> {
         return Err("fewer than two samples".into());
     }
     let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
-    if !(dt > 0.0)
+    if dt.is_nan()
+        || dt <= 0.0
         || t.windows(2)
             .any(|w| ((w[1] - w[0]) - dt).abs() > 1e-3 * dt + 1e-9)
     {
