@@ -85,6 +85,7 @@ pub struct IterateArgs {
     /// Rig configuration; default: the embedded vehicle 4-poster.
     #[arg(long, value_name = "RIG.toml")]
     pub rig: Option<PathBuf>,
+    /// `loopback` only, for now (each play's NMT stop ends a `vpg rig actuators` process).
     #[arg(long, default_value = "loopback")]
     pub bus: String,
     /// Drive iteration is deterministic on the stepped clock (the same inputs, the same
@@ -136,6 +137,14 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         return Err(CliError::Usage(
             "--id-rms-mm: expected a level > 0 mm".into(),
         ));
+    }
+    if a.bus != "loopback" {
+        // Every play ends with an NMT stop, which ends `vpg rig actuators`: the next play
+        // would find no drives. Refused up front rather than failing at the second play.
+        return Err(CliError::Usage(format!(
+            "--bus {}: drive iteration runs on the in-process rig (--bus loopback) for now; over SocketCAN, iterate on loopback and play the final drive with `vpg rig play --bus {}`",
+            a.bus, a.bus
+        )));
     }
     let mut inputs: Vec<NamedPath> = vec![("--model", &a.model), ("--target", &a.target)];
     inputs.extend(a.rig.as_deref().map(|p| ("--rig", p)));
