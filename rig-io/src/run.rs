@@ -197,13 +197,9 @@ impl Prepared<'_> {
         if let RigConnection::Loopback(l) = conn {
             // The in-process rig carries the modelled car (as `vpg rig actuators --model`):
             // the whole car on the pans for vehicle specimens, a corner of it otherwise.
-            if l.rig.carries_vehicle_specimen() {
-                l.rig
-                    .carry_vehicle(model, spec.tire)
-                    .map_err(|e| RunError::Plant(e.to_string()))?;
-            } else {
-                l.rig.carry_model(model, &self.channels);
-            }
+            l.rig
+                .carry(model, &self.channels, spec.tire)
+                .map_err(|e| RunError::Plant(e.to_string()))?;
         }
         let names = exec::channel_names(model, self.channels.len());
         // With modes above the cutoff, the modal record is the integrated coordinates and
@@ -239,38 +235,56 @@ impl Prepared<'_> {
             } else {
                 0
             };
-        // Two seconds of messages of queue: the logger can stall that long without a loss.
-        let (logger, sink) = Logger::start(w, header, (per_cycle * 2000).clamp(4096, 1 << 22))
-            .map_err(RunError::Log)?;
-        let ops = crossbeam::queue::ArrayQueue::<OperatorCommand>::new(16);
         let ecfg = ExecConfig {
             clock: spec.clock,
             cycles: spec.cycles,
             log_modes: spec.log_modes,
             ..Default::default()
         };
-        let sup: &mut dyn Supervisor = &mut self.supervisor;
-        let report = exec::run(
+        run_logged(
             &mut self.plant,
             road,
             conn,
-            sup,
-            &sink,
-            &ops,
-            names.len(),
+            &mut self.supervisor,
+            header,
+            per_cycle,
             &ecfg,
-        );
-        // The supervisor has parked every actuator (or the run ended): stop the nodes.
-        conn.stop_nodes();
-        let (writer, stats) = logger
-            .finish(report.cycles, report.overruns, report.state.as_str())
-            .map_err(RunError::Log)?;
-        Ok(Finished {
-            report,
-            stats,
-            writer,
-        })
+            w,
+        )
     }
+}
+
+/// The executive on `conn` with `controller`, logging into `w` under `header`
+/// (`per_cycle`: log messages per cycle, which sizes the queue): starts the logger, runs the
+/// loop, stops the nodes (the supervisor has parked every actuator, or the run ended) and
+/// finishes the log. Every run of this module ends here.
+#[allow(clippy::too_many_arguments)]
+fn run_logged<W: std::io::Write + Send + 'static>(
+    controller: &mut dyn exec::Controller,
+    road: &RoadGrid,
+    conn: &mut RigConnection,
+    supervisor: &mut SafetySupervisor,
+    header: LogHeader,
+    per_cycle: usize,
+    ecfg: &ExecConfig,
+    w: W,
+) -> Result<Finished<W>, RunError> {
+    let n_channels = header.channels.len();
+    // Two seconds of messages of queue: the logger can stall that long without a loss.
+    let (logger, sink) =
+        Logger::start(w, header, (per_cycle * 2000).clamp(4096, 1 << 22)).map_err(RunError::Log)?;
+    let ops = crossbeam::queue::ArrayQueue::<OperatorCommand>::new(16);
+    let sup: &mut dyn Supervisor = supervisor;
+    let report = exec::run(controller, road, conn, sup, &sink, &ops, n_channels, ecfg);
+    conn.stop_nodes();
+    let (writer, stats) = logger
+        .finish(report.cycles, report.overruns, report.state.as_str())
+        .map_err(RunError::Log)?;
+    Ok(Finished {
+        report,
+        stats,
+        writer,
+    })
 }
 
 /// Plays `spec.drive` to the rig on `conn` (ramp in, the drive `repeats` times, ramp out to
@@ -322,9 +336,6 @@ pub fn play<W: std::io::Write + Send + 'static>(
         residual: None,
     };
     let per_cycle = names.len().div_ceil(rt_core::log::CHANNEL_CHUNK);
-    let (logger, sink) =
-        Logger::start(w, header, (per_cycle * 2000).clamp(4096, 1 << 22)).map_err(RunError::Log)?;
-    let ops = crossbeam::queue::ArrayQueue::<OperatorCommand>::new(16);
     let ecfg = ExecConfig {
         clock: spec.clock,
         cycles: player.total_cycles(),
@@ -334,27 +345,15 @@ pub fn play<W: std::io::Write + Send + 'static>(
     // The player ignores the road; the executive's signature wants one.
     let flat = [0.0f32; 2];
     let road = RoadGrid::track(0.0, 1.0, &flat).map_err(|e| RunError::Plant(e.to_string()))?;
-    let sup: &mut dyn Supervisor = &mut supervisor;
-    let report = exec::run(
+    let finished = run_logged(
         &mut player,
         &road,
         conn,
-        sup,
-        &sink,
-        &ops,
-        names.len(),
+        &mut supervisor,
+        header,
+        per_cycle,
         &ecfg,
-    );
-    conn.stop_nodes();
-    let (writer, stats) = logger
-        .finish(report.cycles, report.overruns, report.state.as_str())
-        .map_err(RunError::Log)?;
-    Ok((
-        Finished {
-            report,
-            stats,
-            writer,
-        },
-        player,
-    ))
+        w,
+    )?;
+    Ok((finished, player))
 }

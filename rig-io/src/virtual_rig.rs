@@ -381,6 +381,23 @@ impl VirtualRig {
         Ok(())
     }
 
+    /// Puts the modelled car on the rig as its actuators are configured to carry it: the
+    /// whole car on the pans ([`Self::carry_vehicle`], tires of `tire`) when they carry a
+    /// vehicle, otherwise a corner of it on each road-mode pan ([`Self::carry_model`]).
+    pub fn carry(
+        &mut self,
+        model: &rt_core::model::Model,
+        roles: &[ChannelRole],
+        tire: rt_core::tire::TireKind,
+    ) -> Result<(), VehicleSpecimenError> {
+        if self.vehicle_specimen {
+            self.carry_vehicle(model, tire)
+        } else {
+            self.carry_model(model, roles);
+            Ok(())
+        }
+    }
+
     /// True when the rig's actuators carry a vehicle (`specimen = "vehicle"`).
     pub fn carries_vehicle_specimen(&self) -> bool {
         self.vehicle_specimen

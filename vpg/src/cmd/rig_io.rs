@@ -429,12 +429,9 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
     rig_io::signal::install()
         .map_err(|e| CliError::Failed(format!("cannot install signal handlers: {e}")))?;
     let mut vr = VirtualRig::new(&rig, buses).tick_on_sync(stepped);
-    match &carried {
-        Some((model, _)) if vr.carries_vehicle_specimen() => vr
-            .carry_vehicle(model, crate::cmd::rig::tire_kind(a.tire))
-            .map_err(|e| CliError::Input(e.to_string()))?,
-        Some((model, roles)) => vr.carry_model(model, roles),
-        None => {}
+    if let Some((model, roles)) = &carried {
+        vr.carry(model, roles, crate::cmd::rig::tire_kind(a.tire))
+            .map_err(|e| CliError::Input(e.to_string()))?;
     }
     vr.boot();
     if !g.quiet && !g.json {
