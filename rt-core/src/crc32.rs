@@ -1,37 +1,19 @@
 //! CRC-32 (IEEE 802.3, reflected, poly 0xEDB88320): the checksum of model files and log
-//! records. Table built at compile time; no allocation, usable in the loop.
+//! records. No allocation, usable in the loop.
+//!
+//! The arithmetic is `crc32fast`'s (slice-by-16, or the CPU's carry-less multiply when it
+//! has one): the same checksum at 10-20× the speed of a byte-wise table, which matters for
+//! the thesis-scale model, whose 330 MB are checked on every load (a byte-wise CRC took
+//! about a second of each `vpg rig run`).
 
-const TABLE: [u32; 256] = {
-    let mut t = [0u32; 256];
-    let mut i = 0;
-    while i < 256 {
-        let mut c = i as u32;
-        let mut k = 0;
-        while k < 8 {
-            c = if c & 1 != 0 {
-                0xEDB8_8320 ^ (c >> 1)
-            } else {
-                c >> 1
-            };
-            k += 1;
-        }
-        t[i] = c;
-        i += 1;
-    }
-    t
-};
-
-/// CRC-32 of `data` (check value of "123456789" is 0xCBF43926).
 pub fn crc32(data: &[u8]) -> u32 {
     let mut c = Crc32::new();
     c.update(data);
     c.finish()
 }
 
-/// A CRC-32 computed piece by piece (for data that is not one contiguous byte slice, e.g.
-/// the little-endian bytes of an `f64` array, without copying it).
-#[derive(Clone, Copy, Debug)]
-pub struct Crc32(u32);
+#[derive(Clone, Debug)]
+pub struct Crc32(crc32fast::Hasher);
 
 impl Default for Crc32 {
     fn default() -> Self {
@@ -40,18 +22,36 @@ impl Default for Crc32 {
 }
 
 impl Crc32 {
-    pub const fn new() -> Self {
-        Self(0xFFFF_FFFF)
+    pub fn new() -> Self {
+        Self(crc32fast::Hasher::new())
     }
     pub fn update(&mut self, data: &[u8]) {
-        let mut c = self.0;
-        for &b in data {
-            c = TABLE[((c ^ b as u32) & 0xFF) as usize] ^ (c >> 8);
+        self.0.update(data);
+    }
+    /// Feeds `values` as their little-endian bytes, in order, a block at a time (one
+    /// `update` per value would cost more than the checksum itself).
+    pub fn update_f64s(&mut self, values: impl IntoIterator<Item = f64>) {
+        self.update_le(values.into_iter().map(f64::to_le_bytes));
+    }
+    /// As [`Crc32::update_f64s`], for `f32`.
+    pub fn update_f32s(&mut self, values: impl IntoIterator<Item = f32>) {
+        self.update_le(values.into_iter().map(f32::to_le_bytes));
+    }
+    fn update_le<const N: usize>(&mut self, bytes: impl Iterator<Item = [u8; N]>) {
+        let mut buf = [0u8; 4096];
+        let mut len = 0;
+        for b in bytes {
+            if len + N > buf.len() {
+                self.0.update(&buf[..len]);
+                len = 0;
+            }
+            buf[len..len + N].copy_from_slice(&b);
+            len += N;
         }
-        self.0 = c;
+        self.0.update(&buf[..len]);
     }
     pub fn finish(&self) -> u32 {
-        self.0 ^ 0xFFFF_FFFF
+        self.0.clone().finalize()
     }
 }
 
@@ -65,5 +65,37 @@ mod tests {
         c.update(b"1234");
         c.update(b"56789");
         assert_eq!(c.finish(), 0xCBF4_3926);
+    }
+
+    /// The bit-wise definition (reflected, poly 0xEDB88320), as an independent reference.
+    fn bitwise(data: &[u8]) -> u32 {
+        let mut c = 0xFFFF_FFFFu32;
+        for &b in data {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+
+    #[test]
+    fn blocks_of_values_are_their_bytes_in_order() {
+        // 1,001 values cross the 4 KiB block of `update_le` (512 f64s) twice.
+        let v: alloc::vec::Vec<f64> = (0..1001).map(|i| (i as f64).sin() * 1e3).collect();
+        let bytes: alloc::vec::Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let mut c = super::Crc32::new();
+        c.update_f64s(v.iter().copied());
+        assert_eq!(c.finish(), bitwise(&bytes));
+        assert_eq!(super::crc32(&bytes), bitwise(&bytes));
+        let w: alloc::vec::Vec<f32> = v.iter().map(|&x| x as f32).collect();
+        let bytes: alloc::vec::Vec<u8> = w.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let mut c = super::Crc32::new();
+        c.update_f32s(w.iter().copied());
+        assert_eq!(c.finish(), bitwise(&bytes));
     }
 }

@@ -297,17 +297,14 @@ impl Component {
     /// shapes (f32). Identifies a component independently of the rest of the model.
     pub fn data_crc32(&self) -> u32 {
         let mut c = crate::crc32::Crc32::new();
-        for v in self
-            .frequencies_hz
-            .iter()
-            .chain(&self.map)
-            .chain(&self.nodes_m)
-        {
-            c.update(&v.to_le_bytes());
-        }
-        for v in &self.stress_shapes {
-            c.update(&v.to_le_bytes());
-        }
+        c.update_f64s(
+            self.frequencies_hz
+                .iter()
+                .chain(&self.map)
+                .chain(&self.nodes_m)
+                .copied(),
+        );
+        c.update_f32s(self.stress_shapes.iter().copied());
         c.finish()
     }
 }

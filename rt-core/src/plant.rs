@@ -632,6 +632,9 @@ impl Plant {
             on_pans: cfg.on_pans,
         };
         p.check_residual_coupling(model)?;
+        for w in p.wheels.iter_mut() {
+            w.tire.prepare_road(road, p.lateral_offset_m + w.y_m);
+        }
         p.solve_static_equilibrium(model, &rows_full, road);
         if let Some(d) = p.driver.as_mut() {
             d.c_ref = d.rigid.iter().map(|&(j, g)| g * p.q[j]).sum();

@@ -135,27 +135,96 @@ impl<'a> RoadGrid<'a> {
     /// grid outside it. No allocation; NaN coordinates give the height at the grid origin.
     #[inline]
     pub fn height_m(&self, u_m: f64, v_m: f64) -> f64 {
-        let (iu, fu) = cell(u_m, self.u0_m, self.du_m, self.nu);
+        self.height_on(u_m, &self.lateral_cell(v_m))
+    }
+
+    /// The lateral cell of `v_m` (clamped to the grid), for many lookups along one line.
+    #[inline]
+    pub fn lateral_cell(&self, v_m: f64) -> LateralCell {
         if self.nv == 1 {
-            let z0 = self.z_m[iu] as f64;
-            let z1 = self.z_m[(iu + 1).min(self.nu - 1)] as f64;
-            return z0 + fu * (z1 - z0);
+            return LateralCell {
+                iv: 0,
+                iv1: 0,
+                fv: 0.0,
+            };
         }
         let (iv, fv) = cell(v_m, self.v0_m, self.dv_m, self.nv);
-        let iu1 = (iu + 1).min(self.nu - 1);
-        let iv1 = (iv + 1).min(self.nv - 1);
+        LateralCell {
+            iv,
+            iv1: (iv + 1).min(self.nv - 1),
+            fv,
+        }
+    }
+
+    /// The longitudinal cell of `u_m` (clamped to the grid).
+    #[inline]
+    pub fn longitudinal_cell(&self, u_m: f64) -> LongitudinalCell {
+        let (iu, fu) = cell(u_m, self.u0_m, self.du_m, self.nu);
+        LongitudinalCell {
+            iu,
+            iu1: (iu + 1).min(self.nu - 1),
+            fu,
+        }
+    }
+
+    /// Bilinear height at `u_m` on the line whose lateral cell is `lc`
+    /// ([`RoadGrid::lateral_cell`]): the arithmetic of [`RoadGrid::height_m`], without
+    /// finding the lateral cell again (a tread's lines keep theirs over a whole step).
+    #[inline]
+    pub fn height_on(&self, u_m: f64, lc: &LateralCell) -> f64 {
+        self.height_in(&self.longitudinal_cell(u_m), lc)
+    }
+
+    /// Bilinear height in the cell (`uc`, `lc`): several lines at one `u` share `uc`.
+    #[inline]
+    pub fn height_in(&self, uc: &LongitudinalCell, lc: &LateralCell) -> f64 {
+        let (iu, iu1, fu) = (uc.iu, uc.iu1, uc.fu);
+        if self.nv == 1 {
+            let z0 = self.z_m[iu] as f64;
+            let z1 = self.z_m[iu1] as f64;
+            return z0 + fu * (z1 - z0);
+        }
         let at = |a: usize, b: usize| self.z_m[a * self.nv + b] as f64;
-        let z00 = at(iu, iv);
-        let z01 = at(iu, iv1);
-        let z10 = at(iu1, iv);
-        let z11 = at(iu1, iv1);
-        let z0 = z00 + fv * (z01 - z00);
-        let z1 = z10 + fv * (z11 - z10);
+        let z00 = at(iu, lc.iv);
+        let z01 = at(iu, lc.iv1);
+        let z10 = at(iu1, lc.iv);
+        let z11 = at(iu1, lc.iv1);
+        let z0 = z00 + lc.fv * (z01 - z00);
+        let z1 = z10 + lc.fv * (z11 - z10);
         z0 + fu * (z1 - z0)
     }
 }
 
-/// Cell index and fraction of coordinate `x` on a grid of `n` nodes, clamped.
+/// Where a longitudinal position falls between the grid's rows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LongitudinalCell {
+    iu: usize,
+    iu1: usize,
+    fu: f64,
+}
+
+impl LongitudinalCell {
+    /// The lower of the two grid rows a lookup in this cell reads.
+    pub fn row(&self) -> usize {
+        self.iu
+    }
+}
+
+/// Where a lateral position falls between the grid's lines (see [`RoadGrid::lateral_cell`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LateralCell {
+    iv: usize,
+    iv1: usize,
+    fv: f64,
+}
+
+impl LateralCell {
+    /// The two grid columns a lookup on this line reads.
+    pub fn columns(&self) -> [usize; 2] {
+        [self.iv, self.iv1]
+    }
+}
+
 #[inline]
 fn cell(x: f64, x0: f64, dx: f64, n: usize) -> (usize, f64) {
     let s = (x - x0) / dx;
@@ -167,8 +236,10 @@ fn cell(x: f64, x0: f64, dx: f64, n: usize) -> (usize, f64) {
     if s >= last {
         return (n - 1, 0.0);
     }
-    let i = crate::math::floor(s);
-    (i as usize, s - i)
+    // 0 < s < n − 1 here: truncation is the floor, exactly (and far cheaper than a
+    // general floor, on the hottest path of the tires).
+    let i = s as usize;
+    (i, s - i as f64)
 }
 
 #[cfg(test)]

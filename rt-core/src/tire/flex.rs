@@ -20,7 +20,7 @@
 //! the circumference, its rim force does not drop to zero the moment the contact patch
 //! bridges a pothole, and the belt resolves several hundred Hz.
 
-use super::{RimMotion, TireOutput, TireParams, TreadRoad};
+use super::{RimMotion, StripEnvelope, TireOutput, TireParams, TreadRoad};
 use crate::math;
 use crate::road::RoadGrid;
 use core::f64::consts::PI;
@@ -74,6 +74,8 @@ pub struct FlexTire {
     kappa: [f64; MAX_SEGMENTS],
     fw: [f64; MAX_SEGMENTS],
     fv: [f64; MAX_SEGMENTS],
+    /// The road's upper bound along this wheel's strip ([`FlexTire::prepare_road`]).
+    envelope: Option<StripEnvelope>,
 }
 
 /// Rim force of one sub-step (N, on the rim, global x forward and z up).
@@ -127,6 +129,7 @@ impl FlexTire {
             kappa: [0.0; MAX_SEGMENTS],
             fw: [0.0; MAX_SEGMENTS],
             fv: [0.0; MAX_SEGMENTS],
+            envelope: None,
         };
         t.find_static_equilibrium();
         t
@@ -134,6 +137,18 @@ impl FlexTire {
 
     pub fn params(&self) -> &TireParams {
         &self.p
+    }
+
+    /// Configure time: the road this tire will run on at lateral position `v_m`, so that
+    /// its steps skip the road lookups of tread elements that cannot touch it
+    /// ([`StripEnvelope`]; the results are the same bits with or without).
+    pub fn prepare_road(&mut self, road: &RoadGrid, v_m: f64) {
+        self.envelope = Some(StripEnvelope::new(
+            road,
+            v_m,
+            self.p.width_m,
+            self.p.tread_lines,
+        ));
     }
 
     pub fn segments(&self) -> usize {
@@ -164,7 +179,7 @@ impl FlexTire {
         let mut f = 0.0;
         let tr = TreadRoad::new(&road, 0.0, self.p.width_m, 1);
         for k in 0..steps {
-            let o = self.substep(&tr, 0.0, height_m, 0.0, 0.0, 0.0, 0.0, hs);
+            let o = self.substep(&tr, None, 0.0, height_m, 0.0, 0.0, 0.0, 0.0, hs);
             if k + 200 >= steps {
                 f += o.fz / 200.0;
             }
@@ -230,9 +245,11 @@ impl FlexTire {
 
     /// One sub-step with the rim centre at (`xc`, `zc`) moving at (`vxc`, `vzc`), rim frame
     /// acceleration (`ax`, `az`), and the rim turned by `self.theta`.
+    #[allow(clippy::too_many_arguments)]
     fn substep(
         &mut self,
         tr: &TreadRoad,
+        env: Option<&StripEnvelope>,
         xc: f64,
         zc: f64,
         _vxc: f64,
@@ -295,6 +312,18 @@ impl FlexTire {
                 let r_tip = r + sg.w + d;
                 let x = xc + r_tip * s + sg.v * c;
                 let z = zc - r_tip * c + sg.v * s;
+                if let Some(e) = env
+                    && z > e.max_height_m(tr.road, x)
+                {
+                    // Above every road height it could read: no contact, as the lookup
+                    // would have found (any penetration ≤ 0 is "free" for the next step).
+                    seg.x_tip_prev = x;
+                    seg.pen_prev = -1.0;
+                    seg.bristle = 0.0;
+                    self.fw[i] = fw;
+                    self.fv[i] = fv;
+                    continue;
+                }
                 let hx = tr.height_m(x);
                 let pen = hx - z;
                 let v_slide = (x - seg.x_tip_prev) / hs;
@@ -361,12 +390,18 @@ impl FlexTire {
         self.prev_vz = rim.vz_mps;
         self.prev_vx = rim.vx_mps;
         let (mut fx, mut fz, mut fc, mut cz, mut nc) = (0.0, 0.0, 0.0, 0.0, 0usize);
+        // Moved out and back (no allocation): the sub-steps borrow self mutably.
+        let envelope = self.envelope.take();
+        let env = envelope
+            .as_ref()
+            .filter(|e| e.fits(road, rim.v_m, self.p.width_m, self.p.tread_lines));
         for k in 0..ns {
             let t_rel = (k as f64 + 0.5) * hs - 0.5 * dt_s;
             let zc = self.static_height_m + rim.z_m + rim.vz_mps * t_rel;
             let xc = rim.u_m + rim.x_m + (rim.speed_mps + rim.vx_mps) * t_rel;
             let o = self.substep(
                 &tr,
+                env,
                 xc,
                 zc,
                 rim.speed_mps + rim.vx_mps,
@@ -390,6 +425,7 @@ impl FlexTire {
             cz += o.contact_z_sum;
             nc += o.contacts;
         }
+        self.envelope = envelope;
         let inv = 1.0 / ns as f64;
         let contact = if nc > 0 {
             cz / nc as f64
@@ -443,6 +479,61 @@ mod tests {
         }
         assert!((f - 4000.0).abs() < 0.05 * 4000.0, "rolling mean {f}");
         assert!(fx < 0.0 && fx.abs() < 0.015 * f, "rolling resistance {fx}");
+    }
+
+    /// The strip envelope only skips lookups that could not touch: with and without it the
+    /// tire gives the same bits on a rough 3D road, and an envelope that is too low (the
+    /// negative control) changes the forces, so the skipping path is really taken.
+    #[test]
+    fn the_strip_envelope_skips_lookups_without_changing_a_bit() {
+        let (nu, nv) = (3001, 7);
+        let mut z = alloc::vec![0.0f32; nu * nv];
+        for iu in 0..nu {
+            for iv in 0..nv {
+                let u = iu as f64 * 0.01;
+                let h = 0.012 * math::sin(7.1 * u + 0.3 * iv as f64)
+                    + 0.006 * math::sin(23.7 * u)
+                    + if (iu / 150) % 7 == 3 { 0.03 } else { 0.0 };
+                z[iu * nv + iv] = h as f32;
+            }
+        }
+        let road = RoadGrid::new(-5.0, 0.01, nu, -0.6, 0.2, nv, &z).unwrap();
+        let p = TireParams::default();
+        let plain = FlexTire::new(&p, 4000.0);
+        let mut with = plain.clone();
+        with.prepare_road(&road, 0.13);
+        let mut low = with.clone();
+        if let Some(e) = low.envelope.as_mut() {
+            for m in e.max_m.iter_mut() {
+                *m -= 0.03;
+            }
+        }
+        let run = |mut t: FlexTire| {
+            let mut rim = RimMotion {
+                speed_mps: 13.9,
+                v_m: 0.13,
+                ..Default::default()
+            };
+            t.settle(&road, &rim);
+            let mut out = alloc::vec::Vec::new();
+            for k in 0..1500 {
+                let tk = k as f64 * 1e-3;
+                rim.u_m = 13.9 * tk;
+                rim.z_m = 0.01 * math::sin(40.0 * tk);
+                rim.vz_mps = 0.4 * math::cos(40.0 * tk);
+                let o = t.step(&road, &rim, 1e-3);
+                out.push([o.fz_n, o.fx_n, o.contact_fz_n, o.contact_height_m].map(f64::to_bits));
+            }
+            out
+        };
+        let (a, b) = (run(plain), run(with));
+        assert!(a == b, "the envelope changed a result");
+        let c = run(low);
+        let differ = a.iter().zip(&c).filter(|(x, y)| x != y).count();
+        assert!(
+            differ > 100,
+            "a too-low envelope changed only {differ} steps: is it used?"
+        );
     }
 
     #[test]

@@ -20,8 +20,9 @@ pub mod point;
 pub mod ring;
 
 use alloc::boxed::Box;
+use alloc::vec::Vec;
 
-use crate::road::RoadGrid;
+use crate::road::{LateralCell, RoadGrid};
 pub use params::{FlexParams, MagicFormulaX, TireParams};
 
 /// Most lines across the tread width used to average a 3D road.
@@ -85,7 +86,8 @@ pub struct TireOutput {
 #[derive(Clone, Copy, Debug)]
 pub struct TreadRoad<'r, 'a> {
     pub road: &'r RoadGrid<'a>,
-    v_lines: [f64; MAX_TREAD_LINES],
+    /// The lines' lateral cells, found once: a tread's lines keep them over a step.
+    lines: [LateralCell; MAX_TREAD_LINES],
     n: usize,
 }
 
@@ -100,15 +102,116 @@ impl<'r, 'a> TreadRoad<'r, 'a> {
         }
         // A single track has no lateral variation: one line is exact.
         let n = if road.nv > 1 { n } else { 1 };
-        Self { road, v_lines, n }
+        Self {
+            road,
+            lines: v_lines.map(|v| road.lateral_cell(v)),
+            n,
+        }
     }
     #[inline]
     pub fn height_m(&self, u_m: f64) -> f64 {
+        let uc = self.road.longitudinal_cell(u_m);
         let mut s = 0.0;
-        for i in 0..self.n {
-            s += self.road.height_m(u_m, self.v_lines[i]);
+        for lc in &self.lines[..self.n] {
+            s += self.road.height_in(&uc, lc);
         }
         s / self.n as f64
+    }
+}
+
+impl TreadRoad<'_, '_> {
+    /// The grid columns the tread's lines read.
+    fn columns(&self) -> impl Iterator<Item = usize> + '_ {
+        self.lines[..self.n].iter().flat_map(|lc| lc.columns())
+    }
+}
+
+/// An upper bound of the tread's road height along one wheel's strip, per block of grid
+/// rows: where a tread element is above it, it cannot touch the road, and the tire need
+/// not look the road up (the lookups are most of a flexible tire's work). Built at
+/// configure time for the road and lateral position the wheel runs on; a step on another
+/// road or line does without it. The bound is exact, not a tolerance: a bilinear height and
+/// the mean over lines never exceed the largest node value they read, so skipping a lookup
+/// changes no result.
+#[derive(Clone, Debug)]
+pub struct StripEnvelope {
+    /// Identifies the road and line the envelope was built for.
+    key: EnvelopeKey,
+    rows_per_block: usize,
+    /// `max_m[b]`: the largest height in rows `b·B ..= (b + 1)·B` of the strip's columns
+    /// (one row of overlap: a lookup in row `i` also reads row `i + 1`).
+    max_m: Vec<f64>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct EnvelopeKey {
+    z_ptr: usize,
+    z_len: usize,
+    u0_m: f64,
+    du_m: f64,
+    nv: usize,
+    v0_m: f64,
+    dv_m: f64,
+    v_m: f64,
+    width_m: f64,
+    lines: usize,
+}
+
+impl EnvelopeKey {
+    fn of(road: &RoadGrid, v_m: f64, width_m: f64, lines: usize) -> Self {
+        Self {
+            z_ptr: road.heights().as_ptr() as usize,
+            z_len: road.heights().len(),
+            u0_m: road.u0_m,
+            du_m: road.du_m,
+            nv: road.nv,
+            v0_m: road.v0_m,
+            dv_m: road.dv_m,
+            v_m,
+            width_m,
+            lines,
+        }
+    }
+}
+
+/// Block length of a [`StripEnvelope`] (m): short enough that the bound is close to the
+/// road under the contact patch, long enough to cost little memory.
+const ENVELOPE_BLOCK_M: f64 = 0.02;
+
+impl StripEnvelope {
+    /// The envelope of the strip that `TreadRoad::new(road, v_m, width_m, lines)` reads.
+    pub fn new(road: &RoadGrid, v_m: f64, width_m: f64, lines: usize) -> Self {
+        let tr = TreadRoad::new(road, v_m, width_m, lines);
+        let b = ((ENVELOPE_BLOCK_M / road.du_m) as usize).max(1);
+        let z = road.heights();
+        let n_blocks = road.nu.div_ceil(b);
+        let mut max_m = Vec::with_capacity(n_blocks);
+        for k in 0..n_blocks {
+            let last = ((k + 1) * b).min(road.nu - 1);
+            let mut m = f64::NEG_INFINITY;
+            for row in k * b..=last {
+                for col in tr.columns() {
+                    m = m.max(z[row * road.nv + col] as f64);
+                }
+            }
+            max_m.push(m);
+        }
+        Self {
+            key: EnvelopeKey::of(road, v_m, width_m, lines),
+            rows_per_block: b,
+            max_m,
+        }
+    }
+
+    /// Whether this envelope bounds `TreadRoad::new(road, v_m, width_m, lines)`.
+    pub fn fits(&self, road: &RoadGrid, v_m: f64, width_m: f64, lines: usize) -> bool {
+        self.key == EnvelopeKey::of(road, v_m, width_m, lines)
+    }
+
+    /// An upper bound of the strip's tread height at `u_m` (m).
+    #[inline]
+    pub fn max_height_m(&self, road: &RoadGrid, u_m: f64) -> f64 {
+        self.max_m[road.longitudinal_cell(u_m).row() / self.rows_per_block]
     }
 }
 
@@ -147,6 +250,14 @@ impl Tire {
             Tire::Point(t) => t.step(road, rim, dt_s),
             Tire::Ring(t) => t.step(road, rim, dt_s),
             Tire::Flex(t) => t.step(road, rim, dt_s),
+        }
+    }
+
+    /// Configure time: the road the tire will run on at lateral position `v_m` (the flexible
+    /// tire builds its [`StripEnvelope`] from it; the others need nothing).
+    pub fn prepare_road(&mut self, road: &RoadGrid, v_m: f64) {
+        if let Tire::Flex(t) = self {
+            t.prepare_road(road, v_m);
         }
     }
 
