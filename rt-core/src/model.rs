@@ -291,6 +291,38 @@ pub fn file_crc32(bytes: &[u8]) -> Option<u32> {
     ]))
 }
 
+/// The index of the first value that is not finite. Checked a block at a time without an
+/// early exit (which vectorizes: the thesis-scale model holds 40 million values, checked on
+/// every load), then searched in the block that failed.
+fn first_non_finite<T: Finite>(values: &[T]) -> Option<usize> {
+    const BLOCK: usize = 256;
+    for (b, chunk) in values.chunks(BLOCK).enumerate() {
+        if !chunk.iter().fold(true, |ok, x| ok & x.finite()) {
+            return chunk
+                .iter()
+                .position(|x| !x.finite())
+                .map(|k| b * BLOCK + k);
+        }
+    }
+    None
+}
+
+trait Finite: Copy {
+    fn finite(&self) -> bool;
+}
+impl Finite for f64 {
+    #[inline]
+    fn finite(&self) -> bool {
+        self.is_finite()
+    }
+}
+impl Finite for f32 {
+    #[inline]
+    fn finite(&self) -> bool {
+        self.is_finite()
+    }
+}
+
 impl Component {
     /// CRC-32 of the component's data as little-endian bytes, in this order: mode
     /// frequencies (f64), the map `η = map · q` (f64), node coordinates (f64) and stress
@@ -425,7 +457,7 @@ impl Model {
             }
         }
         for (i, a) in self.attachments.iter().enumerate() {
-            if let Some(k) = a.position_m.iter().position(|x| !x.is_finite()) {
+            if let Some(k) = first_non_finite(&a.position_m) {
                 return inv(
                     format!("attachments[{i}] ({}).position_m[{k}]", a.name),
                     format!("finite expected, got {}", a.position_m[k]),
@@ -442,7 +474,7 @@ impl Model {
                     ),
                 );
             }
-            if let Some(k) = a.shape.iter().position(|x| !x.is_finite()) {
+            if let Some(k) = first_non_finite(&a.shape) {
                 return inv(
                     format!("attachments[{i}] ({}).shape[{k}]", a.name),
                     "not finite".into(),
@@ -604,7 +636,7 @@ impl Model {
                     ),
                 );
             }
-            if let Some(k) = c.map.iter().position(|x| !x.is_finite()) {
+            if let Some(k) = first_non_finite(&c.map) {
                 return inv(
                     format!("components[{i}] ({}).map[{k}]", c.name),
                     "not finite".into(),
@@ -620,13 +652,13 @@ impl Model {
                     format!("finite and ≥ 0 expected, got {}", c.frequencies_hz[k]),
                 );
             }
-            if let Some(k) = c.nodes_m.iter().position(|x| !x.is_finite()) {
+            if let Some(k) = first_non_finite(&c.nodes_m) {
                 return inv(
                     format!("components[{i}] ({}).nodes_m[{k}]", c.name),
                     "not finite".into(),
                 );
             }
-            if let Some(k) = c.stress_shapes.iter().position(|x| !x.is_finite()) {
+            if let Some(k) = first_non_finite(&c.stress_shapes) {
                 return inv(
                     format!("components[{i}] ({}).stress_shapes[{k}]", c.name),
                     "not finite".into(),
@@ -741,6 +773,20 @@ mod tests {
             }],
             dynamic_below_hz: f64::INFINITY,
         }
+    }
+
+    #[test]
+    fn the_first_non_finite_value_is_found_in_any_block() {
+        let mut v = vec![1.0f32; 1000];
+        assert_eq!(super::first_non_finite(&v), None);
+        v[300] = f32::NAN;
+        v[700] = f32::INFINITY;
+        assert_eq!(super::first_non_finite(&v), Some(300));
+        let mut w = vec![0.5f64; 257];
+        w[256] = f64::NEG_INFINITY;
+        assert_eq!(super::first_non_finite(&w), Some(256));
+        w[0] = f64::NAN;
+        assert_eq!(super::first_non_finite(&w), Some(0));
     }
 
     #[test]
