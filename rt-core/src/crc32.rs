@@ -30,25 +30,24 @@ impl Crc32 {
     }
     /// Feeds `values` as their little-endian bytes, in order, a block at a time (one
     /// `update` per value would cost more than the checksum itself).
-    pub fn update_f64s(&mut self, values: impl IntoIterator<Item = f64>) {
-        self.update_le(values.into_iter().map(f64::to_le_bytes));
+    pub fn update_f64s(&mut self, values: &[f64]) {
+        let mut buf = [0u8; 4096];
+        for chunk in values.chunks(buf.len() / 8) {
+            for (b, v) in buf.chunks_exact_mut(8).zip(chunk) {
+                b.copy_from_slice(&v.to_le_bytes());
+            }
+            self.0.update(&buf[..chunk.len() * 8]);
+        }
     }
     /// As [`Crc32::update_f64s`], for `f32`.
-    pub fn update_f32s(&mut self, values: impl IntoIterator<Item = f32>) {
-        self.update_le(values.into_iter().map(f32::to_le_bytes));
-    }
-    fn update_le<const N: usize>(&mut self, bytes: impl Iterator<Item = [u8; N]>) {
+    pub fn update_f32s(&mut self, values: &[f32]) {
         let mut buf = [0u8; 4096];
-        let mut len = 0;
-        for b in bytes {
-            if len + N > buf.len() {
-                self.0.update(&buf[..len]);
-                len = 0;
+        for chunk in values.chunks(buf.len() / 4) {
+            for (b, v) in buf.chunks_exact_mut(4).zip(chunk) {
+                b.copy_from_slice(&v.to_le_bytes());
             }
-            buf[len..len + N].copy_from_slice(&b);
-            len += N;
+            self.0.update(&buf[..chunk.len() * 4]);
         }
-        self.0.update(&buf[..len]);
     }
     pub fn finish(&self) -> u32 {
         self.0.clone().finalize()
@@ -89,13 +88,13 @@ mod tests {
         let v: alloc::vec::Vec<f64> = (0..1001).map(|i| (i as f64).sin() * 1e3).collect();
         let bytes: alloc::vec::Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
         let mut c = super::Crc32::new();
-        c.update_f64s(v.iter().copied());
+        c.update_f64s(&v);
         assert_eq!(c.finish(), bitwise(&bytes));
         assert_eq!(super::crc32(&bytes), bitwise(&bytes));
         let w: alloc::vec::Vec<f32> = v.iter().map(|&x| x as f32).collect();
         let bytes: alloc::vec::Vec<u8> = w.iter().flat_map(|x| x.to_le_bytes()).collect();
         let mut c = super::Crc32::new();
-        c.update_f32s(w.iter().copied());
+        c.update_f32s(&w);
         assert_eq!(c.finish(), bitwise(&bytes));
     }
 }

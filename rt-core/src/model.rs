@@ -329,14 +329,10 @@ impl Component {
     /// shapes (f32). Identifies a component independently of the rest of the model.
     pub fn data_crc32(&self) -> u32 {
         let mut c = crate::crc32::Crc32::new();
-        c.update_f64s(
-            self.frequencies_hz
-                .iter()
-                .chain(&self.map)
-                .chain(&self.nodes_m)
-                .copied(),
-        );
-        c.update_f32s(self.stress_shapes.iter().copied());
+        c.update_f64s(&self.frequencies_hz);
+        c.update_f64s(&self.map);
+        c.update_f64s(&self.nodes_m);
+        c.update_f32s(&self.stress_shapes);
         c.finish()
     }
 }

@@ -178,20 +178,18 @@ impl<'a> RoadGrid<'a> {
     /// Bilinear height in the cell (`uc`, `lc`): several lines at one `u` share `uc`.
     #[inline]
     pub fn height_in(&self, uc: &LongitudinalCell, lc: &LateralCell) -> f64 {
-        let (iu, iu1, fu) = (uc.iu, uc.iu1, uc.fu);
-        if self.nv == 1 {
-            let z0 = self.z_m[iu] as f64;
-            let z1 = self.z_m[iu1] as f64;
-            return z0 + fu * (z1 - z0);
-        }
-        let at = |a: usize, b: usize| self.z_m[a * self.nv + b] as f64;
-        let z00 = at(iu, lc.iv);
-        let z01 = at(iu, lc.iv1);
-        let z10 = at(iu1, lc.iv);
-        let z11 = at(iu1, lc.iv1);
-        let z0 = z00 + lc.fv * (z01 - z00);
-        let z1 = z10 + lc.fv * (z11 - z10);
-        z0 + fu * (z1 - z0)
+        let (r0, r1) = self.rows_of(uc);
+        lc.height_between(r0, r1, uc.fu)
+    }
+
+    /// The two grid rows a lookup in `uc` reads (each `nv` long).
+    #[inline]
+    pub fn rows_of(&self, uc: &LongitudinalCell) -> (&'a [f32], &'a [f32]) {
+        let nv = self.nv;
+        (
+            &self.z_m[uc.iu * nv..(uc.iu + 1) * nv],
+            &self.z_m[uc.iu1 * nv..(uc.iu1 + 1) * nv],
+        )
     }
 }
 
@@ -208,6 +206,11 @@ impl LongitudinalCell {
     pub fn row(&self) -> usize {
         self.iu
     }
+
+    /// Where in the cell (0 ≤ fu < 1).
+    pub fn fraction(&self) -> f64 {
+        self.fu
+    }
 }
 
 /// Where a lateral position falls between the grid's lines (see [`RoadGrid::lateral_cell`]).
@@ -222,6 +225,25 @@ impl LateralCell {
     /// The two grid columns a lookup on this line reads.
     pub fn columns(&self) -> [usize; 2] {
         [self.iv, self.iv1]
+    }
+
+    /// The bilinear height between rows `r0` and `r1` ([`RoadGrid::rows_of`]) at the
+    /// longitudinal fraction `fu`: across first, then along (a single-line grid has one
+    /// column, and `fv = 0` makes it linear along).
+    #[inline]
+    pub fn height_between(&self, r0: &[f32], r1: &[f32], fu: f64) -> f64 {
+        if r0.len() == 1 {
+            let z0 = r0[0] as f64;
+            let z1 = r1[0] as f64;
+            return z0 + fu * (z1 - z0);
+        }
+        let z00 = r0[self.iv] as f64;
+        let z01 = r0[self.iv1] as f64;
+        let z10 = r1[self.iv] as f64;
+        let z11 = r1[self.iv1] as f64;
+        let z0 = z00 + self.fv * (z01 - z00);
+        let z1 = z10 + self.fv * (z11 - z10);
+        z0 + fu * (z1 - z0)
     }
 }
 

@@ -111,9 +111,11 @@ impl<'r, 'a> TreadRoad<'r, 'a> {
     #[inline]
     pub fn height_m(&self, u_m: f64) -> f64 {
         let uc = self.road.longitudinal_cell(u_m);
+        let (r0, r1) = self.road.rows_of(&uc);
+        let fu = uc.fraction();
         let mut s = 0.0;
         for lc in &self.lines[..self.n] {
-            s += self.road.height_in(&uc, lc);
+            s += lc.height_between(r0, r1, fu);
         }
         s / self.n as f64
     }
