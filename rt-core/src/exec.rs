@@ -773,9 +773,12 @@ mod tests {
     }
     // Re-pinned for the spindle accelerometer channels appended to the log (one per wheel,
     // `<wheel>.spindle_az_mps2`); every earlier channel and the modal record are unchanged.
+    // Flex re-pinned again when its segment loops multiplied by reciprocals instead of
+    // dividing (issue 17's cycle budget): the results moved by rounding only, at most
+    // 6e-11 of a channel's RMS over 4 s of the class C hybrid road on the default car.
     const GOLDEN_POINT: u32 = 0x3d3a_9a75;
     const GOLDEN_RING: u32 = 0xdb67_c45a;
-    const GOLDEN_FLEX: u32 = 0x1465_8bd8;
+    const GOLDEN_FLEX: u32 = 0xd8ee_a9b0;
 
     /// The safety supervisor's events reach the log as Event records with their cycles,
     /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the

@@ -38,6 +38,12 @@ pub struct VehicleConfig {
     /// joint modes (ball joints, strut guide) lie far above it; default 400 Hz.
     #[serde(default = "default_max_hz")]
     pub max_frequency_hz: f64,
+    /// Residual-flexibility cutoff of the real-time loop (Hz): modes below it are integrated,
+    /// the others enter as their static response at the attachment rows; `inf` integrates
+    /// every mode. Default: half the 1 kHz loop rate. `vpg model build --dynamic-below-hz`
+    /// overrides it.
+    #[serde(default)]
+    pub dynamic_below_hz: Option<f64>,
     #[serde(default)]
     pub damping: DampingConfig,
     /// The sprung body: body-in-white plus trim, powertrain, occupants (everything above the
@@ -418,6 +424,14 @@ impl VehicleConfig {
         let mut v = Validator::default();
         v.positive("gravity_mps2", self.gravity_mps2);
         v.positive("max_frequency_hz", self.max_frequency_hz);
+        if let Some(hz) = self.dynamic_below_hz
+            && !(hz > 0.0)
+        {
+            v.fail(
+                "dynamic_below_hz",
+                format!("expected a frequency > 0 Hz (inf: every mode integrated), got {hz}"),
+            );
+        }
         v.ratio("damping.bushing_ratio", self.damping.bushing_ratio);
         v.ratio("damping.steel_ratio", self.damping.steel_ratio);
         v.ratio("damping.component_ratio", self.damping.component_ratio);

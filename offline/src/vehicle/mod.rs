@@ -567,8 +567,10 @@ fn to_model(cfg: &VehicleConfig, b: &Built, tire: &rtm::TireParams) -> rtm::Mode
         stops,
         rig_points,
         components,
-        // `vpg model build --dynamic-below-hz` sets another cutoff.
-        dynamic_below_hz: rt_core::plant::DEFAULT_DYNAMIC_BELOW_HZ,
+        // `vpg model build --dynamic-below-hz` overrides it.
+        dynamic_below_hz: cfg
+            .dynamic_below_hz
+            .unwrap_or(rt_core::plant::DEFAULT_DYNAMIC_BELOW_HZ),
     }
 }
 

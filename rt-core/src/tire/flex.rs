@@ -273,15 +273,20 @@ impl FlexTire {
         let c_tread = fp.tread_damping_nspm * ds;
         let k_tt = TANGENTIAL_TREAD_RATIO * k_tread;
         let d = fp.tread_depth_m;
+        // Reciprocals once per sub-step: a division costs several multiplications, and the
+        // segment loops below would otherwise do nine per segment.
+        let (inv_l, inv_r) = (1.0 / l, 1.0 / r);
+        let (inv_l2, inv_r2, half_inv_r) = (1.0 / (l * l), 1.0 / (r * r), 0.5 / r);
+        let (inv_hs, hs_per_m) = (1.0 / hs, hs / m);
         // Membrane tension and curvature change (ring closes on itself).
         for i in 0..n {
             let j = if i + 1 == n { 0 } else { i + 1 };
-            let eps =
-                (self.seg[j].v - self.seg[i].v) / l + 0.5 * (self.seg[i].w + self.seg[j].w) / r;
+            let eps = (self.seg[j].v - self.seg[i].v) * inv_l
+                + 0.5 * (self.seg[i].w + self.seg[j].w) * inv_r;
             self.tension[i] = ea * eps;
             let h = if i == 0 { n - 1 } else { i - 1 };
-            self.kappa[i] = (self.seg[h].w - 2.0 * self.seg[i].w + self.seg[j].w) / (l * l)
-                + self.seg[i].w / (r * r);
+            self.kappa[i] = (self.seg[h].w - 2.0 * self.seg[i].w + self.seg[j].w) * inv_l2
+                + self.seg[i].w * inv_r2;
         }
         let mut out = SubOut::default();
         for i in 0..n {
@@ -294,10 +299,10 @@ impl FlexTire {
             let found_w = kr * sg.w + cr * sg.wd;
             let found_v = kt * sg.v + ctd * sg.vd;
             let mut fw = -found_w
-                - l * (self.tension[i] + self.tension[h]) / (2.0 * r)
+                - l * (self.tension[i] + self.tension[h]) * half_inv_r
                 - ei * l
-                    * ((self.kappa[h] - 2.0 * self.kappa[i] + self.kappa[j]) / (l * l)
-                        + self.kappa[i] / (r * r));
+                    * ((self.kappa[h] - 2.0 * self.kappa[i] + self.kappa[j]) * inv_l2
+                        + self.kappa[i] * inv_r2);
             let mut fv = -found_v + self.tension[i] - self.tension[h];
             // Inertial force of the rim frame: −m a projected on e_r = (s, −c), e_t = (c, s).
             fw -= m * (ax * s - az * c);
@@ -326,7 +331,7 @@ impl FlexTire {
                 }
                 let hx = tr.height_m(x);
                 let pen = hx - z;
-                let v_slide = (x - seg.x_tip_prev) / hs;
+                let v_slide = (x - seg.x_tip_prev) * inv_hs;
                 seg.x_tip_prev = x;
                 if pen > 0.0 {
                     let mut fnorm = k_tread * pen;
@@ -334,7 +339,7 @@ impl FlexTire {
                         fnorm += (BOTTOMING_FACTOR - 1.0) * k_tread * (pen - d);
                     }
                     if seg.pen_prev > 0.0 {
-                        fnorm += c_tread * (pen - seg.pen_prev) / hs;
+                        fnorm += c_tread * (pen - seg.pen_prev) * inv_hs;
                     }
                     if fnorm < 0.0 {
                         fnorm = 0.0;
@@ -370,8 +375,8 @@ impl FlexTire {
         }
         for i in 0..n {
             let sg = &mut self.seg[i];
-            sg.wd += hs * self.fw[i] / m;
-            sg.vd += hs * self.fv[i] / m;
+            sg.wd += hs_per_m * self.fw[i];
+            sg.vd += hs_per_m * self.fv[i];
             sg.w += hs * sg.wd;
             sg.v += hs * sg.vd;
         }

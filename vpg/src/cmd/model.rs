@@ -71,9 +71,10 @@ pub struct BuildArgs {
     pub output: PathBuf,
     /// Residual-flexibility cutoff (Hz): the loop integrates the modes below it and adds
     /// the static response of the others at its attachment rows; `inf` integrates every
-    /// mode. Default: half the 1 kHz loop rate (`tests/tests/residual_flex.rs` checks it).
-    #[arg(long, value_name = "HZ", default_value_t = rt_core::plant::DEFAULT_DYNAMIC_BELOW_HZ)]
-    pub dynamic_below_hz: f64,
+    /// mode. Default: the config's `dynamic_below_hz`, else half the 1 kHz loop rate
+    /// (500 Hz; `tests/tests/residual_flex.rs` checks it).
+    #[arg(long, value_name = "HZ")]
+    pub dynamic_below_hz: Option<f64>,
 }
 
 #[derive(Args)]
@@ -134,17 +135,20 @@ fn build(a: BuildArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if let Some(config) = &a.config {
         refuse_output_over_input(&[("config", config)], &[("-o", &a.output)])?;
     }
-    if a.dynamic_below_hz.is_nan() || a.dynamic_below_hz <= 0.0 {
+    if let Some(hz) = a.dynamic_below_hz
+        && !(hz > 0.0)
+    {
         return Err(CliError::Usage(format!(
-            "--dynamic-below-hz {}: expected a frequency > 0 Hz (inf: every mode integrated)",
-            a.dynamic_below_hz
+            "--dynamic-below-hz {hz}: expected a frequency > 0 Hz (inf: every mode integrated)"
         )));
     }
     let (cfg, source) = load_config(&a.config)?;
     progress(g, &format!("building {} ...", cfg.name));
     let mut built = vehicle::build(&cfg, &offline_components(), &source)
         .map_err(|e| CliError::Input(e.to_string()))?;
-    built.model.dynamic_below_hz = a.dynamic_below_hz;
+    if let Some(hz) = a.dynamic_below_hz {
+        built.model.dynamic_below_hz = hz;
+    }
     let bytes = built
         .model
         .encode()
