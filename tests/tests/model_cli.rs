@@ -268,3 +268,45 @@ fn bad_inputs_exit_2_and_leave_no_file() {
     );
     assert!(!light_model.exists());
 }
+
+/// The residual-flexibility cutoff from the vehicle TOML reaches the model file,
+/// `--dynamic-below-hz` overrides it, and a cutoff ≤ 0 is refused naming the key.
+#[test]
+fn the_config_sets_the_cutoff_and_the_flag_overrides_it() {
+    let sedan =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../vehicles/c_segment_sedan.toml");
+    let text = std::fs::read_to_string(sedan).unwrap();
+    let with = |hz: &str| {
+        text.replacen(
+            "\nmax_frequency_hz",
+            &format!("\ndynamic_below_hz = {hz}\nmax_frequency_hz"),
+            1,
+        )
+    };
+    let cfg = tmp("cutoff300.toml");
+    std::fs::write(&cfg, with("300.0")).unwrap();
+    let model = tmp("cutoff300.vpgm");
+    let build = |extra: &[&str]| {
+        let mut a = vec![
+            "model",
+            "build",
+            cfg.to_str().unwrap(),
+            "-o",
+            model.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        a.push("--json");
+        let out = vpg(&a);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    assert_eq!(build(&[])["dynamic_below_hz"], 300.0);
+    assert!(build(&["--dynamic-below-hz", "inf"])["dynamic_below_hz"].is_null());
+    std::fs::write(&cfg, with("-1.0")).unwrap();
+    std::fs::remove_file(&model).unwrap();
+    let out = vpg(&["model", "build", cfg.to_str().unwrap(), "-o", model.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("dynamic_below_hz"), "{err}");
+    assert!(!model.exists());
+}

@@ -425,7 +425,7 @@ impl VehicleConfig {
         v.positive("gravity_mps2", self.gravity_mps2);
         v.positive("max_frequency_hz", self.max_frequency_hz);
         if let Some(hz) = self.dynamic_below_hz
-            && !(hz > 0.0)
+            && (hz.is_nan() || hz <= 0.0)
         {
             v.fail(
                 "dynamic_below_hz",

@@ -136,7 +136,7 @@ fn build(a: BuildArgs, g: &GlobalArgs) -> Result<(), CliError> {
         refuse_output_over_input(&[("config", config)], &[("-o", &a.output)])?;
     }
     if let Some(hz) = a.dynamic_below_hz
-        && !(hz > 0.0)
+        && (hz.is_nan() || hz <= 0.0)
     {
         return Err(CliError::Usage(format!(
             "--dynamic-below-hz {hz}: expected a frequency > 0 Hz (inf: every mode integrated)"
