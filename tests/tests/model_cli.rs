@@ -284,6 +284,14 @@ fn the_config_sets_the_cutoff_and_the_flag_overrides_it() {
         )
     };
     let cfg = tmp("cutoff300.toml");
+    // The config names its LCA mesh relative to its own folder.
+    let meshes = cfg.parent().unwrap().join("meshes");
+    std::fs::create_dir_all(&meshes).unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../vehicles/meshes");
+    for e in std::fs::read_dir(&root).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), meshes.join(e.file_name())).unwrap();
+    }
     std::fs::write(&cfg, with("300.0")).unwrap();
     let model = tmp("cutoff300.vpgm");
     let build = |extra: &[&str]| {
@@ -297,14 +305,24 @@ fn the_config_sets_the_cutoff_and_the_flag_overrides_it() {
         a.extend_from_slice(extra);
         a.push("--json");
         let out = vpg(&a);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
     };
     assert_eq!(build(&[])["dynamic_below_hz"], 300.0);
     assert!(build(&["--dynamic-below-hz", "inf"])["dynamic_below_hz"].is_null());
     std::fs::write(&cfg, with("-1.0")).unwrap();
     std::fs::remove_file(&model).unwrap();
-    let out = vpg(&["model", "build", cfg.to_str().unwrap(), "-o", model.to_str().unwrap()]);
+    let out = vpg(&[
+        "model",
+        "build",
+        cfg.to_str().unwrap(),
+        "-o",
+        model.to_str().unwrap(),
+    ]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("dynamic_below_hz"), "{err}");
