@@ -45,6 +45,12 @@ pub struct Superelement {
     /// stress tensor (σxx, σyy, σzz, τxy, τyz, τzx) in Pa per unit modal coordinate.
     /// Empty when the component has no stress data.
     pub stress_shapes: Vec<Vec<[f64; 6]>>,
+    /// Nodes of shell elements, ascending; at these `stress_shapes` is the top surface
+    /// (+t/2 along the shell normal) and `stress_shapes_bottom` the bottom one.
+    pub shell_nodes: Vec<usize>,
+    /// Bottom-surface stress shape of each orthogonalized mode at each shell node,
+    /// `stress_shapes_bottom[mode][k]` at node `shell_nodes[k]`; empty with `stress_shapes`.
+    pub stress_shapes_bottom: Vec<Vec<[f64; 6]>>,
     /// Surface node indices (critical-plane fatigue is evaluated there); empty = all nodes.
     pub surface_nodes: Vec<usize>,
     /// Element connectivity for pictures of the component (indices into `nodes_m`): 8-node

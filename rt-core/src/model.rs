@@ -31,7 +31,9 @@ pub const MAGIC: [u8; 8] = *b"VPGMODEL";
 /// Version of the payload layout; bump on any change of the structs below.
 /// Version 4: the mesh's surface triangles (`tri3`, for pictures of tetrahedral parts) and
 /// [`Model::dynamic_below_hz`] (the residual-flexibility cutoff).
-pub const FORMAT_VERSION: u32 = 4;
+/// Version 5: the bottom surface of shell nodes ([`Component::shell_bottom`]); before, only
+/// the top surface's stress reached the file.
+pub const FORMAT_VERSION: u32 = 5;
 /// One frame of u64 length; only the current version is read (a model is rebuilt from its
 /// sources, never migrated).
 const CONTAINER: Container = Container {
@@ -210,10 +212,25 @@ pub struct Component {
     /// Node coordinates, `3·n_nodes` (m).
     pub nodes_m: Vec<f64>,
     /// Stress shapes, `n_comp × n_nodes × 6` (σxx σyy σzz τxy τyz τzx, Pa per unit η),
-    /// possibly empty. Carried for offline stress recovery; the loop never reads them.
+    /// possibly empty. Carried for offline stress recovery; the loop never reads them. At a
+    /// shell node this is the top surface (+t/2 along the shell normal).
     pub stress_shapes: Vec<f32>,
+    /// The second surface of shell nodes (empty without shells).
+    pub shell_bottom: ShellBottom,
     /// The FE mesh's cells and surface, for offline output only (the loop never reads it).
     pub mesh: ComponentMesh,
+}
+
+/// The bottom surface (−t/2 along the shell normal) of a component's shell nodes: a shell
+/// node has two stress tensors, and a fatigue crack starts on whichever surface is worse.
+/// Solid and beam nodes have one (in [`Component::stress_shapes`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ShellBottom {
+    /// Nodes of shell elements, strictly ascending (indices into [`Component::nodes_m`]).
+    pub nodes: Vec<u32>,
+    /// Their bottom-surface stress shapes, `n_comp × nodes.len() × 6` (layout and units of
+    /// [`Component::stress_shapes`]); empty when the component has no stress shapes.
+    pub stress_shapes: Vec<f32>,
 }
 
 /// Element connectivity of a component's FE mesh: cells for the `stress.vtu` picture and
@@ -294,7 +311,8 @@ pub fn file_crc32(bytes: &[u8]) -> Option<u32> {
 impl Component {
     /// CRC-32 of the component's data as little-endian bytes, in this order: mode
     /// frequencies (f64), the map `η = map · q` (f64), node coordinates (f64) and stress
-    /// shapes (f32). Identifies a component independently of the rest of the model.
+    /// shapes (f32), then the shell nodes (u32) and their bottom-surface shapes (f32).
+    /// Identifies a component independently of the rest of the model.
     pub fn data_crc32(&self) -> u32 {
         let mut c = crate::crc32::Crc32::new();
         for v in self
@@ -306,6 +324,12 @@ impl Component {
             c.update(&v.to_le_bytes());
         }
         for v in &self.stress_shapes {
+            c.update(&v.to_le_bytes());
+        }
+        for v in &self.shell_bottom.nodes {
+            c.update(&v.to_le_bytes());
+        }
+        for v in &self.shell_bottom.stress_shapes {
             c.update(&v.to_le_bytes());
         }
         c.finish()
@@ -635,6 +659,42 @@ impl Model {
                     "not finite".into(),
                 );
             }
+            let sb = &c.shell_bottom;
+            let want = if c.stress_shapes.is_empty() {
+                0
+            } else {
+                c.modes * sb.nodes.len() * 6
+            };
+            if sb.stress_shapes.len() != want {
+                return inv(
+                    format!("components[{i}] ({}).shell_bottom.stress_shapes", c.name),
+                    format!(
+                        "modes × shell nodes × 6 = {want} values expected (none without top-surface shapes), got {}",
+                        sb.stress_shapes.len()
+                    ),
+                );
+            }
+            if let Some(k) = sb.stress_shapes.iter().position(|x| !x.is_finite()) {
+                return inv(
+                    format!(
+                        "components[{i}] ({}).shell_bottom.stress_shapes[{k}]",
+                        c.name
+                    ),
+                    "not finite".into(),
+                );
+            }
+            if let Some(k) = sb.nodes.iter().position(|&a| a as usize >= nn) {
+                return inv(
+                    format!("components[{i}] ({}).shell_bottom.nodes[{k}]", c.name),
+                    format!("node index {} out of range (0..{nn})", sb.nodes[k]),
+                );
+            }
+            if let Some(k) = sb.nodes.windows(2).position(|w| w[1] <= w[0]) {
+                return inv(
+                    format!("components[{i}] ({}).shell_bottom.nodes[{}]", c.name, k + 1),
+                    "strictly ascending node indices expected".into(),
+                );
+            }
             let mesh = &c.mesh;
             for (list, per, what) in [
                 (&mesh.hex8, 8, "hex8"),
@@ -735,6 +795,10 @@ mod tests {
                 dof: 600,
                 nodes_m: vec![0.0; 6],
                 stress_shapes: vec![1.0; 12],
+                shell_bottom: ShellBottom {
+                    nodes: vec![1],
+                    stress_shapes: vec![-1.0; 6],
+                },
                 mesh: ComponentMesh {
                     hex8: vec![],
                     beam2: vec![0, 1],
@@ -822,6 +886,35 @@ mod tests {
         let mut m = tiny();
         m.components[0].mesh.hex8 = vec![0; 7];
         assert!(m.validate().is_err());
+        // The shell bottom: one shape per mode and shell node, nodes in range and ascending.
+        let mut m = tiny();
+        m.components[0].shell_bottom.stress_shapes.pop();
+        assert!(
+            matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field == "components[0] (lca).shell_bottom.stress_shapes")
+        );
+        let mut m = tiny();
+        m.components[0].shell_bottom.nodes = vec![2];
+        assert!(
+            matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field == "components[0] (lca).shell_bottom.nodes[0]")
+        );
+        let mut m = tiny();
+        m.components[0].shell_bottom.stress_shapes[3] = f32::NAN;
+        assert!(
+            matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field == "components[0] (lca).shell_bottom.stress_shapes[3]")
+        );
+        let mut m = tiny();
+        m.components[0].shell_bottom = ShellBottom {
+            nodes: vec![1, 0],
+            stress_shapes: vec![0.0; 12],
+        };
+        assert!(
+            matches!(m.validate(), Err(ModelError::Invalid { field, .. }) if field == "components[0] (lca).shell_bottom.nodes[1]")
+        );
+        // The bottom surface is part of the component's identity.
+        let mut m = tiny();
+        let crc = m.components[0].data_crc32();
+        m.components[0].shell_bottom.stress_shapes[0] = -1.5;
+        assert_ne!(m.components[0].data_crc32(), crc);
         let mut m = tiny();
         m.wheels[0].tire.flex.segments = 20;
         assert!(

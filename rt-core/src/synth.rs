@@ -374,6 +374,7 @@ pub fn full_car(
                 dof: 0,
                 nodes_m: Vec::new(),
                 stress_shapes: Vec::new(),
+                shell_bottom: Default::default(),
                 mesh: Default::default(),
             });
             start += cnt;

@@ -163,6 +163,7 @@ pub fn add_arm(model: &mut rt_core::model::Model) {
             .flat_map(|n| [0.1 * n as f64, 0.0, 0.0])
             .collect(),
         stress_shapes: shapes,
+        shell_bottom: Default::default(),
         mesh: rt_core::model::ComponentMesh {
             hex8: vec![],
             beam2: vec![0, 1, 1, 2, 2, 3, 3, 4],

@@ -6,7 +6,7 @@ use crate::eigen::lanczos::LanczosOptions;
 use crate::fe::assembly::assemble;
 use crate::fe::mass_props::mass_properties;
 use crate::fe::mesh::{Mesh, MeshError};
-use crate::fe::stress::nodal_stress;
+use crate::fe::stress::nodal_surface_stress;
 use crate::superelement::{BoundaryNode, Superelement};
 use std::collections::HashMap;
 use thiserror::Error;
@@ -196,13 +196,20 @@ pub fn reduce_component(
     let cb = reduce(&asm.k, &asm.m, &bdofs, opts.n_modes, &opts.lanczos)?;
     let orth = orthogonalize(&cb.m_cb, &cb.k_cb, cb.fixed_lambda.first().copied())?;
     let mp = mass_properties(&asm, &c.mesh.nodes_m);
-    let stress_shapes = if opts.stress {
+    let shell_nodes = c.mesh.shell_nodes();
+    let (stress_shapes, stress_shapes_bottom) = if opts.stress {
         let n = asm.dofs.n_dof();
         let fields = cb.expand(&orth.t);
         let cols: Vec<&[f64]> = fields.chunks(n).collect();
-        nodal_stress(&c.mesh, &asm.dofs, &cols)
+        nodal_surface_stress(&c.mesh, &asm.dofs, &cols)
+            .into_iter()
+            .map(|mode| {
+                let bottom = shell_nodes.iter().map(|&a| mode[a][1]).collect();
+                (mode.into_iter().map(|[top, _]| top).collect(), bottom)
+            })
+            .unzip()
     } else {
-        Vec::new()
+        (Vec::new(), Vec::new())
     };
     Ok(Superelement {
         name: c.name.clone(),
@@ -223,6 +230,8 @@ pub fn reduce_component(
         nodes_m: c.mesh.nodes_m.clone(),
         fe_dof: asm.dofs.n_dof(),
         stress_shapes,
+        shell_nodes,
+        stress_shapes_bottom,
         surface_nodes: surface_nodes(&c.mesh),
         hex8: c.mesh.hexes.iter().map(|h| h.nodes).collect(),
         tri3: solid_surface_triangles(&c.mesh),

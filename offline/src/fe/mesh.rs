@@ -229,6 +229,18 @@ impl Mesh {
         self.nodes_m.len() - 1
     }
 
+    /// Nodes of shell elements, ascending: the nodes with a top and a bottom surface.
+    pub fn shell_nodes(&self) -> Vec<usize> {
+        let mut v: Vec<usize> = self
+            .shells
+            .iter()
+            .flat_map(|e| e.nodes().iter().copied())
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
     /// Checks indices and finite coordinates (element geometry is checked at assembly).
     pub fn validate(&self) -> Result<(), MeshError> {
         let n = self.nodes_m.len();

@@ -52,7 +52,7 @@ const IGNORED: &[&str] = &[
 ];
 
 /// Gmsh element type → (our type, node count); None for types that only mark entities.
-fn element_type(code: u64) -> Option<(Option<ElementType>, usize, u8)> {
+pub(super) fn element_type(code: u64) -> Option<(Option<ElementType>, usize, u8)> {
     Some(match code {
         1 => (None, 2, 1),
         15 => (None, 1, 0),
@@ -153,6 +153,10 @@ type Section<'a> = (String, usize, Vec<(usize, &'a str)>);
 
 /// Parses a .msh file. `label` names it in messages.
 pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel, MeshIoError> {
+    if let Some(text) = super::gmsh_binary::to_ascii(bytes, label)? {
+        let label = format!("{label} (binary; lines are those of its ASCII form)");
+        return parse(text.as_bytes(), &label, opts);
+    }
     let mut m = MeshModel {
         files: vec![label.to_string()],
         ..Default::default()
@@ -160,7 +164,7 @@ pub fn parse(bytes: &[u8], label: &str, opts: &GmshOptions) -> Result<MeshModel,
     let text = std::str::from_utf8(bytes).map_err(|e| MeshIoError::Content {
         path: label.to_string(),
         msg: format!(
-            "not ASCII text (byte {}): binary .msh files are not read; save the mesh as ASCII (Gmsh: Mesh.Binary = 0, format msh41)",
+            "not ASCII text (byte {}), and not a binary MSH 4.1 file (which starts with $MeshFormat, 4.1 1 8)",
             e.valid_up_to()
         ),
     })?;

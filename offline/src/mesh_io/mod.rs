@@ -17,6 +17,7 @@
 
 pub mod abaqus;
 pub mod gmsh;
+mod gmsh_binary;
 mod model;
 pub mod nastran;
 #[cfg(test)]

@@ -5,7 +5,7 @@ use crate::eigen::lanczos::{LanczosOptions, lowest_modes};
 use crate::fe::beam::BeamSection;
 use crate::fe::shell::{self, Shell, ShellKind};
 use crate::fe::solid::{self, Solid, SolidKind};
-use crate::fe::{self, Beam, Hex8, Material, Mesh, PointMass, Rbe2, Rbe3Mass};
+use crate::fe::{self, Beam, Hex8, Material, Mesh, PointMass, Rbe2, Rbe3};
 use std::collections::BTreeMap;
 
 /// Where an item came from: index into [`MeshModel::files`] and a 1-based line.
@@ -112,7 +112,9 @@ pub struct RigidLink {
 }
 
 /// An interpolation connection (Nastran RBE3): the reference node follows the weighted
-/// average motion of the independent nodes' translations; it adds no stiffness.
+/// average motion of the independent nodes' translations; it adds no stiffness. Built as
+/// the FE core's [`fe::Rbe3`] (the reference's six DOFs independent, six patch DOFs
+/// eliminated).
 #[derive(Clone, Debug)]
 pub struct Interpolation {
     pub id: u64,
@@ -436,16 +438,19 @@ impl MeshModel {
             }
             mesh.spiders.push(Rbe2 { master, slaves });
         }
-        // Masses: on an RBE3 reference node they hang on the interpolation (mass without
-        // stiffness, as the RBE3 does); elsewhere they are point masses.
-        let mut rbe3_of: BTreeMap<u64, &Interpolation> = BTreeMap::new();
+        // RBE3: the FE core's interpolation connection (the one the TOML hard points use):
+        // the reference node becomes a 6-DOF node whose motion is the weighted rigid motion
+        // of its independent nodes' translations; it adds no stiffness, and a force, moment
+        // or mass on the reference reaches the patch through it.
+        let mut references = std::collections::BTreeSet::new();
         for r in &self.interpolations {
             let card = format!("RBE3 {}", r.id);
-            node(r.reference, r.at, &card)?;
+            let reference = node(r.reference, r.at, &card)?;
+            let mut nodes = Vec::with_capacity(r.nodes.len());
             for &g in &r.nodes {
-                node(g, r.at, &card)?;
+                nodes.push(node(g, r.at, &card)?);
             }
-            if rbe3_of.insert(r.reference, r).is_some() {
+            if !references.insert(r.reference) {
                 return Err(self.err(
                     r.at,
                     card,
@@ -455,13 +460,26 @@ impl MeshModel {
                     ),
                 ));
             }
+            let link = Rbe3 {
+                reference,
+                nodes,
+                weights: r.weights.clone(),
+            };
+            if link.transfer(&mesh.nodes_m).is_none() {
+                return Err(self.err(
+                    r.at,
+                    card,
+                    "its independent nodes lie on one line (or are fewer than 3): they do not determine the reference's rotation",
+                ));
+            }
+            mesh.rbe3s.push(link);
         }
-        let mut rbe3_used = vec![false; self.interpolations.len()];
-        // Nodes with rotations: beam and shell nodes and spider masters.
+        // Nodes with rotations: beam and shell nodes, spider masters, RBE3 references.
         let six_dof: std::collections::BTreeSet<usize> = beam_nodes
             .iter()
             .copied()
             .chain(mesh.spiders.iter().map(|s| s.master))
+            .chain(mesh.rbe3s.iter().map(|r| r.reference))
             .collect();
         for c in &self.masses {
             let card = format!("CONM2 {}", c.id);
@@ -480,29 +498,7 @@ impl MeshModel {
                     ),
                 ));
             }
-            if let Some(r) = rbe3_of.get(&c.node) {
-                let k = self
-                    .interpolations
-                    .iter()
-                    .position(|x| std::ptr::eq(x, *r))
-                    .unwrap_or(0);
-                rbe3_used[k] = true;
-                let rm = Rbe3Mass {
-                    ref_m: mesh.nodes_m[n],
-                    mass_kg: c.mass_kg,
-                    inertia_kgm2: c.inertia_kgm2,
-                    nodes: r.nodes.iter().map(|g| index[g]).collect(),
-                    weights: r.weights.clone(),
-                };
-                if rm.transfer(&mesh.nodes_m).is_none() {
-                    return Err(self.err(
-                        r.at,
-                        format!("RBE3 {}", r.id),
-                        "its independent nodes lie on one line (or are fewer than 3): they cannot carry the mass's rotation",
-                    ));
-                }
-                mesh.rbe3_masses.push(rm);
-            } else {
+            {
                 let rotary = c.inertia_kgm2.iter().flatten().any(|v| *v != 0.0);
                 if rotary && !six_dof.contains(&n) {
                     return Err(self.err(
@@ -519,14 +515,6 @@ impl MeshModel {
                     mass_kg: c.mass_kg,
                     inertia_kgm2: c.inertia_kgm2,
                 });
-            }
-        }
-        for (r, used) in self.interpolations.iter().zip(&rbe3_used) {
-            if !used {
-                warnings.push(format!(
-                    "RBE3 {} (line {}) carries no mass: it adds no stiffness, so it does not change the modes (it is an attachment point only)",
-                    r.id, r.at.line
-                ));
             }
         }
         let mut fixed = Vec::new();
@@ -620,7 +608,7 @@ pub fn modes(
         }
         let Some(first) = asm.dofs.node_first[node] else {
             return Err(content(format!(
-                "node {} is constrained but is a dependent node of an RBE2 (constrain its master)",
+                "node {} is constrained but its DOFs are eliminated: a dependent node of an RBE2 (constrain its master) or an RBE3 independent node that carries the reference's DOFs (leave constrained nodes out of an RBE3)",
                 fe_model.node_ids[node]
             )));
         };

@@ -171,8 +171,8 @@ fn nastran_connections_masses_constraints_and_sets() {
     deck.push_str(&format!(
         "RBE3,92,,{},123456,1.0,123,{},{}\n+,{}\n",
         n + 2,
-        grid[1] + 1,
         grid[4] + 1,
+        grid[7] + 1,
         grid[10] + 1
     ));
     deck.push_str(&format!("CONM2,93,{},,1.5\n", n + 2));
@@ -182,8 +182,11 @@ fn nastran_connections_masses_constraints_and_sets() {
     let fe = m.to_fe().unwrap();
     assert_eq!(fe.mesh.spiders.len(), 1);
     assert_eq!(fe.mesh.spiders[0].slaves.len(), tip.len());
-    assert_eq!(fe.mesh.point_masses.len(), 1);
-    assert_eq!(fe.mesh.rbe3_masses.len(), 1);
+    // Both CONM2 are point masses: one on the RBE2 master, one on the RBE3 reference node
+    // (a 6-DOF node of the model that follows its patch).
+    assert_eq!(fe.mesh.point_masses.len(), 2);
+    assert_eq!(fe.mesh.rbe3s.len(), 1);
+    assert_eq!(fe.mesh.rbe3s[0].nodes.len(), 3);
     assert_eq!(fe.node_sets["7"], root);
     assert_eq!(fe.fixed.len(), 2);
     let (_, modes) = modes(&fe, Some("7"), 3).unwrap();
@@ -698,7 +701,11 @@ fn gmsh_reader_sets_types_and_errors() {
     let e = parse(bad.as_bytes(), "b.msh", &opts)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("binary .msh files are not read"), "{e}");
+    // An ASCII file that claims to be binary: its byte order int is text.
+    assert!(
+        e.contains("b.msh: binary .msh, byte 20: byte order marker"),
+        "{e}"
+    );
     let bad = text.replace(
         "$EndElements\n",
         "$EndElements\n$Periodic\n0\n$EndPeriodic\n$Foo\n$EndFoo\n",
@@ -729,4 +736,465 @@ fn gmsh_reader_sets_types_and_errors() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("b.msh:14: $Nodes: no $EndNodes"), "{e}");
+}
+
+/// A tet10 cantilever (0.4 × 0.04 × 0.04 m, root at x = 0) as a Nastran deck with one more
+/// GRID at (0.45, 0.02, 0.02) tied to the tip face by `card` ("RBE2" or "RBE3"). Returns the
+/// FE model, the connection's node index, the tip face's nodes and the root's.
+fn cantilever_with(card: &str) -> (FeModel, usize, Vec<usize>, Vec<usize>) {
+    let mut mesh = fe::Mesh::default();
+    fe::add_tet_block(
+        &mut mesh,
+        [10, 1, 1],
+        [0.0; 3],
+        [0.4, 0.04, 0.04],
+        STEEL,
+        true,
+    );
+    let n = mesh.nodes_m.len();
+    let mut deck = nastran::write_solids(&mesh, &STEEL, &[]).replace("ENDDATA\n", "");
+    deck.push_str(&format!("GRID,{},,0.45,0.02,0.02\n", n + 1));
+    let tip: Vec<String> = (0..n)
+        .filter(|&a| (mesh.nodes_m[a][0] - 0.4).abs() < 1e-12)
+        .map(|a| (a + 1).to_string())
+        .collect();
+    // Free field, continuation lines of eight fields.
+    let (head, rest): (Vec<String>, Vec<String>) = match card {
+        "RBE2" => (
+            vec![
+                "RBE2".into(),
+                "7".into(),
+                (n + 1).to_string(),
+                "123456".into(),
+            ],
+            tip.clone(),
+        ),
+        _ => (
+            vec![
+                "RBE3".into(),
+                "7".into(),
+                String::new(),
+                (n + 1).to_string(),
+                "123456".into(),
+                "1.0".into(),
+                "123".into(),
+            ],
+            tip.clone(),
+        ),
+    };
+    let mut fields = head;
+    fields.extend(rest);
+    let mut lines = vec![fields[..9.min(fields.len())].join(",")];
+    for chunk in fields[9.min(fields.len())..].chunks(8) {
+        lines.push(format!("+,{}", chunk.join(",")));
+    }
+    deck.push_str(&(lines.join("\n") + "\nENDDATA\n"));
+    let fe = nas(&deck).unwrap().to_fe().unwrap();
+    let at = |g: u64| fe.node_ids.iter().position(|&x| x == g).unwrap();
+    let tip: Vec<usize> = tip.iter().map(|g| at(g.parse().unwrap())).collect();
+    let root: Vec<usize> = (0..fe.mesh.nodes_m.len())
+        .filter(|&a| fe.mesh.nodes_m[a][0] == 0.0)
+        .collect();
+    let c = at(n as u64 + 1);
+    (fe, c, tip, root)
+}
+
+/// Static solution with the root clamped and `load` (6 values per node) applied.
+fn solve_static(
+    fe: &FeModel,
+    root: &[usize],
+    load: &[(usize, [f64; 6])],
+) -> (fe::Assembled, Vec<f64>) {
+    let asm = fe::assembly::assemble(&fe.mesh).unwrap();
+    let mut fixed = Vec::new();
+    for &a in root {
+        let f = asm.dofs.node_first[a].unwrap();
+        fixed.extend(f..f + 3);
+    }
+    let mut rhs = vec![0.0; asm.dofs.n_dof()];
+    for (a, l) in load {
+        let f = asm.dofs.node_first[*a].unwrap();
+        let nd = if asm.dofs.node6(*a).is_some() { 6 } else { 3 };
+        for c in 0..nd {
+            rhs[f + c] += l[c];
+        }
+    }
+    let u = fe::statics::solve_clamped(&asm.k, &rhs, &fixed).unwrap();
+    (asm, u)
+}
+
+#[test]
+fn nastran_rbe2_moves_rigidly_and_rbe3_transmits_force_and_moment_without_stiffness() {
+    // A tip load on the connection node: a transverse force, an axial force and a torque.
+    // (Fx, Fy, Fz, Mx, My, Mz) in N and N·m.
+    let load = [2000.0, 150.0, -400.0, 25.0, 0.0, 0.0];
+
+    // RBE2: the tip face moves rigidly with the master, u_i = u_m + θ_m × (x_i − x_m).
+    let (fe2, m, tip, root) = cantilever_with("RBE2");
+    assert_eq!(fe2.mesh.spiders.len(), 1);
+    assert_eq!(fe2.mesh.spiders[0].slaves.len(), tip.len());
+    let (asm2, u2) = solve_static(&fe2, &root, &[(m, load)]);
+    let um = asm2.dofs.node_displacement(m, &u2);
+    let xm = fe2.mesh.nodes_m[m];
+    let scale = tip
+        .iter()
+        .map(|&a| asm2.dofs.node_displacement(a, &u2)[2].abs())
+        .fold(0.0, f64::max);
+    assert!(scale > 1e-5, "the tip moves: {scale} m");
+    for &a in &tip {
+        let r: [f64; 3] = std::array::from_fn(|k| fe2.mesh.nodes_m[a][k] - xm[k]);
+        let th = [um[3], um[4], um[5]];
+        let rigid = [
+            um[0] + th[1] * r[2] - th[2] * r[1],
+            um[1] + th[2] * r[0] - th[0] * r[2],
+            um[2] + th[0] * r[1] - th[1] * r[0],
+        ];
+        let ua = asm2.dofs.node_displacement(a, &u2);
+        for k in 0..3 {
+            assert!(
+                (ua[k] - rigid[k]).abs() < 1e-9 * scale,
+                "RBE2 tip node {a} dir {k}: {} vs rigid {}",
+                ua[k],
+                rigid[k]
+            );
+        }
+    }
+
+    // RBE3: the same load on the reference reaches the tip face as the nodal forces
+    // f = Tᵀ [F; M] of the interpolation, and the face deforms freely: the solution equals
+    // that of the bare cantilever loaded by those nodal forces.
+    let (fe3, r, tip3, root3) = cantilever_with("RBE3");
+    assert_eq!(fe3.mesh.rbe3s.len(), 1);
+    assert!(fe3.mesh.spiders.is_empty());
+    assert!(
+        fe3.warnings.iter().all(|w| !w.contains("RBE3")),
+        "{:?}",
+        fe3.warnings
+    );
+    let (asm3, u3) = solve_static(&fe3, &root3, &[(r, load)]);
+    let t = fe3.mesh.rbe3s[0].transfer(&fe3.mesh.nodes_m).unwrap();
+    let nodes = fe3.mesh.rbe3s[0].nodes.clone();
+    let nn = nodes.len();
+    let nodal: Vec<(usize, [f64; 6])> = nodes
+        .iter()
+        .enumerate()
+        .map(|(i, &a)| {
+            let f: [f64; 6] = std::array::from_fn(|k| {
+                if k < 3 {
+                    (0..6).map(|p| t[p * 3 * nn + 3 * i + k] * load[p]).sum()
+                } else {
+                    0.0
+                }
+            });
+            (a, f)
+        })
+        .collect();
+    // Independently: the nodal forces have the load's resultant and moment about the reference.
+    let xr = fe3.mesh.nodes_m[r];
+    let mut res = [0.0; 6];
+    for (a, f) in &nodal {
+        let d: [f64; 3] = std::array::from_fn(|k| fe3.mesh.nodes_m[*a][k] - xr[k]);
+        res[0] += f[0];
+        res[1] += f[1];
+        res[2] += f[2];
+        res[3] += d[1] * f[2] - d[2] * f[1];
+        res[4] += d[2] * f[0] - d[0] * f[2];
+        res[5] += d[0] * f[1] - d[1] * f[0];
+    }
+    for k in 0..6 {
+        assert!(
+            (res[k] - load[k]).abs() < 1e-9 * 2000.0,
+            "resultant {k}: {} vs {}",
+            res[k],
+            load[k]
+        );
+    }
+    // The bare cantilever: the same deck without the connection.
+    let mut bare = fe3.clone();
+    bare.mesh.rbe3s.clear();
+    let (asm0, u0) = solve_static(&bare, &root3, &nodal);
+    let scale = tip3
+        .iter()
+        .map(|&a| asm0.dofs.node_displacement(a, &u0)[2].abs())
+        .fold(0.0, f64::max);
+    for a in 0..fe3.mesh.nodes_m.len() {
+        if a == r {
+            continue;
+        }
+        let (x, y) = (
+            asm3.dofs.node_displacement(a, &u3),
+            asm0.dofs.node_displacement(a, &u0),
+        );
+        for k in 0..3 {
+            assert!(
+                (x[k] - y[k]).abs() < 1e-7 * scale,
+                "RBE3 node {a} dir {k}: {} vs bare {}",
+                x[k],
+                y[k]
+            );
+        }
+    }
+    // The reference follows the patch: its motion is T u_patch.
+    let ur = asm3.dofs.node_displacement(r, &u3);
+    for p in 0..6 {
+        let v: f64 = nodes
+            .iter()
+            .enumerate()
+            .map(|(i, &a)| {
+                let ua = asm3.dofs.node_displacement(a, &u3);
+                (0..3)
+                    .map(|k| t[p * 3 * nn + 3 * i + k] * ua[k])
+                    .sum::<f64>()
+            })
+            .sum();
+        assert!(
+            (ur[p] - v).abs() < 1e-9 * scale.max(1e-12),
+            "reference dof {p}"
+        );
+    }
+    // Negative control: the RBE2 (a rigid tip face) under the same load does not give the
+    // bare cantilever's solution, so the comparison above would catch added stiffness.
+    let by_id = |fe: &FeModel, g: u64| fe.node_ids.iter().position(|&x| x == g).unwrap();
+    let worst = tip3
+        .iter()
+        .map(|&a| {
+            let b = by_id(&fe2, fe3.node_ids[a]);
+            let (x, y) = (
+                asm2.dofs.node_displacement(b, &u2),
+                asm0.dofs.node_displacement(a, &u0),
+            );
+            (0..3).map(|k| (x[k] - y[k]).abs()).fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        worst > 1e-3 * scale,
+        "the RBE2's tip differs from the free face by {worst:.3e} m (scale {scale:.3e} m)"
+    );
+    eprintln!(
+        "RBE2 vs free face: {:.3e} of the tip deflection",
+        worst / scale
+    );
+}
+
+/// The test's own MSH 4.1 binary writer, from the ASCII form (Gmsh reference manual, "MSH
+/// file format version 4.1"): `$Entities`, `$Nodes`, `$Elements` as ints (4 bytes), size_t
+/// (8) and doubles in the byte order asked for, the rest as text.
+fn msh_ascii_to_binary(ascii: &str, big_endian: bool) -> Vec<u8> {
+    let mut out = Vec::new();
+    let put = |out: &mut Vec<u8>, mut b: Vec<u8>| {
+        if big_endian {
+            b.reverse();
+        }
+        out.extend(b);
+    };
+    let int =
+        |out: &mut Vec<u8>, t: &str| put(out, t.parse::<i32>().unwrap().to_le_bytes().to_vec());
+    let size =
+        |out: &mut Vec<u8>, t: &str| put(out, t.parse::<u64>().unwrap().to_le_bytes().to_vec());
+    let real =
+        |out: &mut Vec<u8>, t: &str| put(out, t.parse::<f64>().unwrap().to_le_bytes().to_vec());
+    let mut lines = ascii.lines();
+    while let Some(l) = lines.next() {
+        let name = l.trim().strip_prefix('$').unwrap().to_string();
+        let end = format!("$End{name}");
+        let body: Vec<&str> = lines.by_ref().take_while(|l| l.trim() != end).collect();
+        out.extend(format!("${name}\n").bytes());
+        let toks: Vec<&str> = body.iter().flat_map(|l| l.split_whitespace()).collect();
+        let mut t = toks.iter().copied();
+        let mut next = || t.next().unwrap();
+        match name.as_str() {
+            "MeshFormat" => {
+                out.extend(b"4.1 1 8\n");
+                put(&mut out, 1i32.to_le_bytes().to_vec());
+                out.push(b'\n');
+            }
+            "Entities" => {
+                let n: Vec<usize> = (0..4).map(|_| next().parse().unwrap()).collect();
+                for v in &n {
+                    size(&mut out, &v.to_string());
+                }
+                for (dim, &count) in n.iter().enumerate() {
+                    for _ in 0..count {
+                        int(&mut out, next());
+                        for _ in 0..if dim == 0 { 3 } else { 6 } {
+                            real(&mut out, next());
+                        }
+                        let np: usize = next().parse().unwrap();
+                        size(&mut out, &np.to_string());
+                        for _ in 0..np {
+                            int(&mut out, next());
+                        }
+                        if dim > 0 {
+                            let nb: usize = next().parse().unwrap();
+                            size(&mut out, &nb.to_string());
+                            for _ in 0..nb {
+                                int(&mut out, next());
+                            }
+                        }
+                    }
+                }
+                out.push(b'\n');
+            }
+            "Nodes" | "Elements" => {
+                let blocks: usize = next().parse().unwrap();
+                size(&mut out, &blocks.to_string());
+                for _ in 0..3 {
+                    size(&mut out, next());
+                }
+                for _ in 0..blocks {
+                    let (dim, tag, third) = (next(), next(), next());
+                    let n: usize = next().parse().unwrap();
+                    for v in [dim, tag, third] {
+                        int(&mut out, v);
+                    }
+                    size(&mut out, &n.to_string());
+                    if name == "Nodes" {
+                        assert_eq!(third, "0", "parametric nodes are not written here");
+                        for _ in 0..n {
+                            size(&mut out, next());
+                        }
+                        for _ in 0..3 * n {
+                            real(&mut out, next());
+                        }
+                    } else {
+                        let nn = match third {
+                            "1" => 2,
+                            "2" => 3,
+                            "3" => 4,
+                            "4" => 4,
+                            "5" => 8,
+                            "6" => 6,
+                            "11" => 10,
+                            "15" => 1,
+                            ty => panic!("element type {ty}"),
+                        };
+                        for _ in 0..n * (1 + nn) {
+                            size(&mut out, next());
+                        }
+                    }
+                }
+                out.push(b'\n');
+            }
+            _ => {
+                for l in &body {
+                    out.extend(l.bytes());
+                    out.push(b'\n');
+                }
+            }
+        }
+        out.extend(format!("{end}\n").bytes());
+    }
+    out
+}
+
+/// MSH 4.1 binary: the same meshes (tet10 block, shell plate) written as ASCII and as binary
+/// in both byte orders read to the same nodes, elements, sets and modes; a truncated file,
+/// a bad byte order marker, an 4-byte size_t and a count beyond the file are refused with
+/// the byte offset.
+#[test]
+fn gmsh_binary_reads_as_its_ascii_form_and_refuses_bad_files() {
+    use super::gmsh::{GmshOptions, parse, write};
+    let mut mesh = fe::Mesh::default();
+    fe::add_tet_block(
+        &mut mesh,
+        [4, 1, 1],
+        [0.0; 3],
+        [0.3, 0.03, 0.02],
+        STEEL,
+        true,
+    );
+    let root: Vec<usize> = (0..mesh.nodes_m.len())
+        .filter(|&a| mesh.nodes_m[a][0] == 0.0)
+        .collect();
+    let ascii = write(&mesh, &[("ROOT", root)]);
+    let opts = GmshOptions::default();
+    let a = parse(ascii.as_bytes(), "a.msh", &opts)
+        .unwrap()
+        .to_fe()
+        .unwrap();
+    let (_, ma) = modes(&a, Some("ROOT"), 4).unwrap();
+    for big in [false, true] {
+        let bin = msh_ascii_to_binary(&ascii, big);
+        assert!(
+            std::str::from_utf8(&bin).is_err() || big,
+            "binary data in the file"
+        );
+        let b = parse(&bin, "b.msh", &opts).unwrap().to_fe().unwrap();
+        assert_eq!(a.node_ids, b.node_ids);
+        assert_eq!(a.mesh.nodes_m, b.mesh.nodes_m, "coordinates bit for bit");
+        assert_eq!(a.element_counts, b.element_counts);
+        assert_eq!(a.node_sets, b.node_sets);
+        let (ea, eb): (Vec<_>, Vec<_>) = (
+            a.mesh.solids.iter().map(|s| s.nodes().to_vec()).collect(),
+            b.mesh.solids.iter().map(|s| s.nodes().to_vec()).collect(),
+        );
+        assert_eq!(ea, eb);
+        let (_, mb) = modes(&b, Some("ROOT"), 4).unwrap();
+        assert_eq!(ma.frequencies_hz, mb.frequencies_hz);
+    }
+    // A shell plate (a surface mesh) likewise.
+    let mut plate = fe::Mesh::default();
+    for j in 0..3 {
+        for i in 0..3 {
+            plate.add_node([0.1 * i as f64, 0.1 * j as f64, 0.0]);
+        }
+    }
+    for (i, j) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+        let q = [i + 3 * j, i + 1 + 3 * j, i + 4 + 3 * j, i + 3 + 3 * j];
+        plate
+            .shells
+            .push(fe::Shell::new(fe::ShellKind::Quad4, &q, STEEL, 0.002).unwrap());
+    }
+    let pa = write(&plate, &[]);
+    let thick = GmshOptions {
+        shell_thickness_m: Some(0.002),
+        ..Default::default()
+    };
+    let x = parse(pa.as_bytes(), "p.msh", &thick)
+        .unwrap()
+        .to_fe()
+        .unwrap();
+    let y = parse(&msh_ascii_to_binary(&pa, false), "p.msh", &thick)
+        .unwrap()
+        .to_fe()
+        .unwrap();
+    assert_eq!(x.mesh.nodes_m, y.mesh.nodes_m);
+    assert_eq!(x.element_counts, y.element_counts);
+
+    let bin = msh_ascii_to_binary(&ascii, false);
+    let err = |b: &[u8]| parse(b, "bad.msh", &opts).unwrap_err().to_string();
+    // Truncated anywhere in the binary data: refused, never a panic.
+    let nodes_at = bin.windows(7).position(|w| w == b"$Nodes\n").unwrap() + 7;
+    for cut in [nodes_at + 3, nodes_at + 100, bin.len() - 40, bin.len() - 12] {
+        let e = err(&bin[..cut]);
+        assert!(
+            e.starts_with("bad.msh: binary .msh, byte ") && (e.contains("truncated")),
+            "cut at {cut}: {e}"
+        );
+    }
+    // The byte order marker.
+    let fmt_at = bin.windows(8).position(|w| w == b"4.1 1 8\n").unwrap() + 8;
+    let mut bad = bin.clone();
+    bad[fmt_at..fmt_at + 4].copy_from_slice(&[2, 0, 0, 0]);
+    let e = err(&bad);
+    assert!(
+        e.contains(&format!(
+            "byte {fmt_at}: byte order marker [02, 00, 00, 00]"
+        )),
+        "{e}"
+    );
+    // size_t of 4 bytes is not read.
+    let e = err(&String::from_utf8_lossy(&bin)
+        .replace("4.1 1 8", "4.1 1 4")
+        .into_bytes());
+    assert!(e.contains("data size 4"), "{e}");
+    // A node count far beyond the file.
+    let mut bad = bin.clone();
+    bad[nodes_at + 8..nodes_at + 16].copy_from_slice(&u64::MAX.to_le_bytes());
+    bad[nodes_at..nodes_at + 8].copy_from_slice(&(1u64 << 40).to_le_bytes());
+    let e = err(&bad);
+    assert!(
+        e.contains("number of entity blocks 1099511627776: more than"),
+        "{e}"
+    );
 }

@@ -6,7 +6,8 @@
 use rt_core::log::ParsedLog;
 use rt_core::model::{Component, Model};
 
-use super::{ModalHistory, ShapeMatrix};
+use super::surfaces::{BottomShapes, SurfaceRecovery, recover_surfaces};
+use super::{ModalHistory, RecoveryConfig, ShapeMatrix, StressError};
 
 /// A component ready for [`super::recover`].
 pub struct ComponentHistory<'m> {
@@ -17,6 +18,8 @@ pub struct ComponentHistory<'m> {
     pub points: Vec<[f64; 3]>,
     /// Surface nodes (fatigue candidates); empty when the model does not know its mesh.
     pub surface: Vec<usize>,
+    /// The second surface of the shell nodes (`None` without shells).
+    pub bottom: Option<BottomShapes>,
 }
 
 impl ComponentHistory<'_> {
@@ -27,6 +30,33 @@ impl ComponentHistory<'_> {
         } else {
             self.surface.clone()
         }
+    }
+
+    /// Shell nodes (those with a second, bottom surface).
+    pub fn shell_nodes(&self) -> usize {
+        self.bottom.as_ref().map_or(0, |b| b.nodes.len())
+    }
+
+    /// Recovery and fatigue of nodes `range` (`0..n` for all) over `history` (the logged one
+    /// or its quasi-static counterpart): fatigue at the surface nodes, on both surfaces of a
+    /// shell node, each node keeping its worse surface. `cfg.fatigue_nodes` is ignored.
+    pub fn recover(
+        &self,
+        history: &ModalHistory,
+        range: std::ops::Range<usize>,
+        cfg: &RecoveryConfig,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<SurfaceRecovery, StressError> {
+        let fatigue = (!self.surface.is_empty()).then_some(self.surface.as_slice());
+        recover_surfaces(
+            &self.shapes,
+            self.bottom.as_ref(),
+            history,
+            range,
+            fatigue,
+            cfg,
+            progress,
+        )
     }
 }
 
@@ -127,6 +157,26 @@ pub fn component_history<'m>(
             shapes.n_nodes
         )));
     }
+    let sb = &comp.shell_bottom;
+    let bottom = if sb.nodes.is_empty() {
+        None
+    } else {
+        let shapes = ShapeMatrix::from_flat(&sb.stress_shapes, comp.modes).map_err(|e| {
+            HistoryError::Model(format!("component {} shell bottom: {e}", comp.name))
+        })?;
+        if shapes.n_nodes != sb.nodes.len() {
+            return Err(HistoryError::Model(format!(
+                "component {}: bottom-surface stress shapes for {} nodes, {} shell nodes",
+                comp.name,
+                shapes.n_nodes,
+                sb.nodes.len()
+            )));
+        }
+        Some(BottomShapes {
+            nodes: sb.nodes.iter().map(|&k| k as usize).collect(),
+            shapes,
+        })
+    };
     let points: Vec<[f64; 3]> = comp.nodes_m.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
     // Fatigue cracks start at the surface: the critical-plane search and the hot spots run on
     // the surface nodes (all nodes when the model does not know its mesh).
@@ -176,5 +226,6 @@ pub fn component_history<'m>(
         history,
         points,
         surface,
+        bottom,
     })
 }

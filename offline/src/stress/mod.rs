@@ -7,11 +7,13 @@ pub mod history;
 pub mod invariants;
 pub mod recovery;
 mod summary;
+pub mod surfaces;
 
 pub use recovery::{
     MemoryReport, ModalHistory, NodeResult, Recovery, RecoveryConfig, ShapeMatrix, recover,
 };
 pub use summary::NodeFields;
+pub use surfaces::{BottomShapes, Surface, SurfaceRecovery, recover_surfaces};
 
 /// Why stress recovery cannot run on the given data.
 #[derive(Debug, thiserror::Error)]

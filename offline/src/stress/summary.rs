@@ -55,6 +55,9 @@ pub struct NodeFields {
     /// 1 on the nodes fatigue was evaluated at (the surface), 0 elsewhere.
     pub surface: Vec<f64>,
     pub damage_quasi_static: Option<Vec<f64>>,
+    /// Components with shells: the surface each node's values are from (see
+    /// [`super::Surface::code`]: 1 top, −1 bottom, 0 a solid or beam node).
+    pub shell_surface: Option<Vec<f64>>,
 }
 
 impl NodeFields {
@@ -77,7 +80,16 @@ impl NodeFields {
             surface,
             damage_quasi_static: quasi_static.map(|r| r.nodes.iter().map(|n| n.damage).collect()),
             damage,
+            shell_surface: None,
         }
+    }
+
+    /// Adds the `shell_surface` field when any node is a shell node.
+    pub fn with_surfaces(mut self, surface: &[super::Surface]) -> Self {
+        if surface.iter().any(|s| *s != super::Surface::Single) {
+            self.shell_surface = Some(surface.iter().map(|s| s.code()).collect());
+        }
+        self
     }
 
     /// The fields as `stress.vtu` point data.
@@ -102,6 +114,9 @@ impl NodeFields {
         ];
         if let Some(d) = &self.damage_quasi_static {
             fields.push(one("damage_quasi_static", d));
+        }
+        if let Some(s) = &self.shell_surface {
+            fields.push(one("shell_surface", s));
         }
         fields
     }

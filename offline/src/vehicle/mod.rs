@@ -528,14 +528,16 @@ fn to_model(cfg: &VehicleConfig, b: &Built, tire: &rtm::TireParams) -> rtm::Mode
                 map.push(map_m[(r, j)]);
             }
         }
-        let mut stress = Vec::new();
-        if !se.stress_shapes.is_empty() {
-            for mode in &se.stress_shapes[r0.min(se.stress_shapes.len())..] {
-                for st in mode {
-                    stress.extend(st.iter().map(|&x| x as f32));
-                }
-            }
-        }
+        // The elastic modes' stress shapes, flat `n_comp × nodes × 6` (rigid modes carry none).
+        let flat = |shapes: &[Vec<[f64; 6]>]| -> Vec<f32> {
+            shapes
+                .get(r0.min(shapes.len())..)
+                .unwrap_or_default()
+                .iter()
+                .flat_map(|mode| mode.iter().flatten().map(|&x| x as f32))
+                .collect()
+        };
+        let stress = flat(&se.stress_shapes);
         components.push(rtm::Component {
             name: p.name.clone(),
             modes: nc,
@@ -544,6 +546,10 @@ fn to_model(cfg: &VehicleConfig, b: &Built, tire: &rtm::TireParams) -> rtm::Mode
             dof: if se.fe_dof > 0 { se.fe_dof } else { ncb },
             nodes_m: se.nodes_m.iter().flat_map(|p| p.iter().copied()).collect(),
             stress_shapes: stress,
+            shell_bottom: rtm::ShellBottom {
+                nodes: se.shell_nodes.iter().map(|&a| a as u32).collect(),
+                stress_shapes: flat(&se.stress_shapes_bottom),
+            },
             mesh: rtm::ComponentMesh {
                 hex8: se.hex8.iter().flatten().map(|&a| a as u32).collect(),
                 beam2: se.beam2.iter().flatten().map(|&a| a as u32).collect(),

@@ -520,7 +520,11 @@ pub fn mirror_superelement(se: &Superelement, name: &str) -> Superelement {
     for t in &mut out.tri3 {
         *t = [t[0], t[2], t[1]];
     }
-    for mode in &mut out.stress_shapes {
+    for mode in out
+        .stress_shapes
+        .iter_mut()
+        .chain(out.stress_shapes_bottom.iter_mut())
+    {
         for st in mode.iter_mut() {
             st[3] = -st[3];
             st[4] = -st[4];

@@ -105,23 +105,20 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
 
     let ch = stress::history::component_history(&model, model_crc32, &log, &a.component)
         .map_err(|e| history_err(&a.model, &a.log, e))?;
-    let (comp, shapes, history, points, surface) = (
-        ch.component,
-        &ch.shapes,
-        &ch.history,
-        &ch.points,
-        &ch.surface,
-    );
+    let (comp, shapes, history, points) = (ch.component, &ch.shapes, &ch.history, &ch.points);
     let candidates = ch.candidates();
 
+    // Fatigue runs at the surface nodes, on both surfaces of a shell node (`ch.recover`).
     let cfg = RecoveryConfig {
         block_nodes: a.block_nodes,
         block_samples: a.block_samples,
         plane_step_deg: a.plane_step_deg,
         material: material.clone(),
-        fatigue_nodes: (!surface.is_empty()).then(|| surface.clone()),
+        fatigue_nodes: None,
     };
-    let bar = progress_bar(g, shapes.n_nodes * if a.quasi_static { 2 } else { 1 });
+    let n_nodes = shapes.n_nodes;
+    let per_pass = n_nodes + ch.shell_nodes();
+    let bar = progress_bar(g, per_pass * if a.quasi_static { 2 } else { 1 });
     let t0 = std::time::Instant::now();
     let tick = |offset: usize| {
         let bar = bar.clone();
@@ -131,19 +128,22 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
             }
         }
     };
-    let rec = stress::recover(shapes, history, &cfg, &tick(0))
+    let dynamic = ch
+        .recover(history, 0..n_nodes, &cfg, &tick(0))
         .map_err(|e| CliError::Input(e.to_string()))?;
     let qs = if a.quasi_static {
         let qh = history
             .quasi_static(&comp.frequencies_hz, 0.5)
             .map_err(|e| input_err(&a.model, e))?;
         Some(
-            stress::recover(shapes, &qh, &cfg, &tick(shapes.n_nodes))
-                .map_err(|e| CliError::Input(e.to_string()))?,
+            ch.recover(&qh, 0..n_nodes, &cfg, &tick(per_pass))
+                .map_err(|e| CliError::Input(e.to_string()))?
+                .recovery,
         )
     } else {
         None
     };
+    let (rec, node_surface) = (&dynamic.recovery, &dynamic.surface);
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
@@ -156,7 +156,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
 
     std::fs::create_dir_all(&a.output)
         .map_err(|e| input_err(&a.output, format!("cannot create: {e}")))?;
-    let nf = stress::NodeFields::new(&rec, qs.as_ref(), &candidates);
+    let nf = stress::NodeFields::new(rec, qs.as_ref(), &candidates).with_surfaces(node_surface);
     let fields = nf.point_fields();
     let (damage, vm) = (&nf.damage, &nf.max_von_mises_pa);
     let cells = offline::report::vtu::Cells {
@@ -190,7 +190,8 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .map(|&k| {
             json!({"node": k, "x_m": points[k][0], "y_m": points[k][1], "z_m": points[k][2],
                    "damage": damage[k], "von_mises_pa": vm[k],
-                   "critical_plane_normal": rec.nodes[k].critical_normal})
+                   "critical_plane_normal": rec.nodes[k].critical_normal,
+                   "surface": node_surface[k].name()})
         })
         .collect();
     let life_max = fatigue::life_repeats(max_damage);
@@ -203,6 +204,7 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         "component": comp.name,
         "nodes": points.len(),
         "surface_nodes": candidates.len(),
+        "shell_nodes": ch.shell_nodes(),
         "cells": {
             "hex8": comp.mesh.hex8.len() / 8,
             "beam2": comp.mesh.beam2.len() / 2,
@@ -253,8 +255,12 @@ pub fn run(a: StressArgs, g: &GlobalArgs) -> Result<(), CliError> {
         );
         for (rank, &k) in hot.iter().enumerate().take(5) {
             println!(
-                "  hot spot {}: node {k} at ({:.4}, {:.4}, {:.4}) m, damage {:.3e}, von Mises {:.1} MPa",
+                "  hot spot {}: node {k}{} at ({:.4}, {:.4}, {:.4}) m, damage {:.3e}, von Mises {:.1} MPa",
                 rank + 1,
+                node_surface[k]
+                    .name()
+                    .map(|n| format!(" ({n} surface)"))
+                    .unwrap_or_default(),
                 points[k][0],
                 points[k][1],
                 points[k][2],

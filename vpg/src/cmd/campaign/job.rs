@@ -390,25 +390,21 @@ fn execute(
             Some(k) => return Err(format!("node {k}: component {c} has {n} nodes")),
             None => shard_range(n, plan.block_nodes, shard, plan.shards),
         };
-        let shapes = ch.shapes.node_range(a..b);
-        let fatigue: Vec<usize> = ch
-            .candidates()
-            .into_iter()
-            .filter(|k| (a..b).contains(k))
-            .map(|k| k - a)
-            .collect();
         let (damage, vm) = if a == b {
             (Vec::new(), Vec::new())
         } else {
+            // Both surfaces of shell nodes, the worse kept, as `vpg stress` does.
             let cfg = RecoveryConfig {
                 block_nodes: plan.block_nodes,
                 block_samples: 1024,
                 plane_step_deg: plan.plane_step_deg,
                 material: material.clone(),
-                fatigue_nodes: Some(fatigue),
+                fatigue_nodes: None,
             };
-            let rec = stress::recover(&shapes, &ch.history, &cfg, &|_| {})
-                .map_err(|e| format!("component {c:?}: {e}"))?;
+            let rec = ch
+                .recover(&ch.history, a..b, &cfg, &|_| {})
+                .map_err(|e| format!("component {c:?}: {e}"))?
+                .recovery;
             (
                 rec.nodes.iter().map(|r| r.damage).collect(),
                 rec.nodes.iter().map(|r| r.max_von_mises_pa).collect(),
