@@ -771,11 +771,12 @@ mod tests {
             assert_eq!(crc, want, "{name} log checksum");
         }
     }
-    // Re-pinned for the spindle accelerometer channels appended to the log (one per wheel,
-    // `<wheel>.spindle_az_mps2`); every earlier channel and the modal record are unchanged.
-    const GOLDEN_POINT: u32 = 0x3d3a_9a75;
-    const GOLDEN_RING: u32 = 0xdb67_c45a;
-    const GOLDEN_FLEX: u32 = 0x1465_8bd8;
+    // Re-pinned for model format v5 (the log header records the model's format version);
+    // before, for the spindle accelerometer channels appended to the log (one per wheel,
+    // `<wheel>.spindle_az_mps2`). The runs' physics did not change.
+    const GOLDEN_POINT: u32 = 0x8059_1a84;
+    const GOLDEN_RING: u32 = 0x6604_44ab;
+    const GOLDEN_FLEX: u32 = 0xa906_0b29;
 
     /// The safety supervisor's events reach the log as Event records with their cycles,
     /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the

@@ -122,11 +122,21 @@ fn seeds_meshes(put: Put) {
             &format!("{name}.bdf"),
             nastran::write_solids(m, &steel, &[(1, root.clone())]).as_bytes(),
         );
+        let msh = gmsh::write(m, &[("ROOT", root.clone())]);
+        put("gmsh", &format!("written_{name}.msh"), msh.as_bytes());
+        // The same mesh as binary MSH 4.1 (little-endian; the tet10 block big-endian too).
         put(
             "gmsh",
-            &format!("written_{name}.msh"),
-            gmsh::write(m, &[("ROOT", root.clone())]).as_bytes(),
+            &format!("binary_{name}.msh"),
+            &gmsh::ascii_to_binary(&msh, false),
         );
+        if name == "tet10" {
+            put(
+                "gmsh",
+                "binary_big_endian_tet10.msh",
+                &gmsh::ascii_to_binary(&msh, true),
+            );
+        }
         put(
             "abaqus",
             &format!("{name}.inp"),
@@ -156,10 +166,12 @@ fn seeds_meshes(put: Put) {
             }
         }
     }
+    let msh = gmsh::write(&plate, &[("EDGE", vec![0, 4, 8])]);
+    put("gmsh", "written_plate.msh", msh.as_bytes());
     put(
         "gmsh",
-        "written_plate.msh",
-        gmsh::write(&plate, &[("EDGE", vec![0, 4, 8])]).as_bytes(),
+        "binary_plate.msh",
+        &gmsh::ascii_to_binary(&msh, false),
     );
     // Small field, built so the 8-column fields line up.
     let sf = |f: &[&str]| -> String {

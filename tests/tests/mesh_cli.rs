@@ -688,3 +688,85 @@ fn vehicle_toml_mesh_components_from_disk_and_their_errors() {
     assert_eq!(lca["modes"], 36, "{lca}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Gmsh MSH 4.1 binary: meshio (an independent writer) saves our ASCII .msh of the coarse
+/// tet10 cantilever as binary; `vpg model mesh` reads both to the same nodes, elements, mass
+/// and modes. The binary file truncated, or with its byte order marker damaged, exits 2
+/// naming the byte offset, nothing else printed.
+#[test]
+fn msh_binary_from_meshio_reads_as_the_ascii_file() {
+    let test = "msh_binary_from_meshio_reads_as_the_ascii_file";
+    let d = tests::scratch_dir("mesh", "msh-binary");
+    let (mesh, _) = cantilever_with(N_COARSE);
+    let ascii = d.join("beam.msh");
+    std::fs::write(&ascii, gmsh::write(&mesh, &[])).unwrap();
+    let mut files = vec![(ascii.clone(), "ours, ASCII")];
+    let bin = d.join("beam_bin.msh");
+    if tests::python_peer(test, "meshio") {
+        let o = std::process::Command::new("python3")
+            .args([
+                "-c",
+                "import meshio, sys; meshio.write(sys.argv[2], meshio.read(sys.argv[1]), file_format='gmsh', binary=True)",
+            ])
+            .arg(&ascii)
+            .arg(&bin)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    } else {
+        // Without meshio: our own binary writer (the same spec, not independent).
+        std::fs::write(&bin, gmsh::ascii_to_binary(&gmsh::write(&mesh, &[]), false)).unwrap();
+    }
+    let bytes = std::fs::read(&bin).unwrap();
+    assert!(
+        bytes.windows(8).any(|w| w == b"4.1 1 8\n"),
+        "the file is binary MSH 4.1"
+    );
+    files.push((bin.clone(), "binary"));
+    let json: Vec<serde_json::Value> = files
+        .iter()
+        .map(|(p, what)| {
+            let (code, out, err) = tests::run_vpg(&[
+                "model",
+                "mesh",
+                p.to_str().unwrap(),
+                "--modes",
+                "8",
+                "--json",
+            ]);
+            assert_eq!(code, 0, "{what}: {err}");
+            serde_json::from_str(&out).unwrap()
+        })
+        .collect();
+    assert_eq!(json[0]["nodes"], json[1]["nodes"]);
+    assert_eq!(json[0]["elements"], json[1]["elements"]);
+    assert_eq!(json[0]["mass_kg"], json[1]["mass_kg"]);
+    let (fa, fb) = (hz(&json[0]), hz(&json[1]));
+    for (x, y) in fa[6..].iter().zip(&fb[6..]) {
+        assert!((x / y - 1.0).abs() < 1e-12, "ASCII {fa:?} vs binary {fb:?}");
+    }
+    // Malformed binary: truncated in the node data, and a damaged byte order marker.
+    let nodes_at = bytes.windows(7).position(|w| w == b"$Nodes\n").unwrap() + 7;
+    let marker = bytes.windows(8).position(|w| w == b"4.1 1 8\n").unwrap() + 8;
+    let mut swapped = bytes.clone();
+    swapped[marker..marker + 4].copy_from_slice(&[0, 1, 0, 0]);
+    for (name, data, want) in [
+        ("cut.msh", bytes[..nodes_at + 50].to_vec(), "truncated"),
+        (
+            "marker.msh",
+            swapped,
+            &format!("byte {marker}: byte order marker")[..],
+        ),
+    ] {
+        let p = d.join(name);
+        std::fs::write(&p, data).unwrap();
+        let (code, out, err) = tests::run_vpg(&["model", "mesh", p.to_str().unwrap(), "--json"]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(out.is_empty(), "{name}: {out}");
+        assert!(
+            err.contains(name) && err.contains("binary .msh, byte ") && err.contains(want),
+            "{name}: {err}"
+        );
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -392,3 +392,184 @@ fn flexible_lca_solid_cells_and_surface_fatigue() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// A shell cantilever strip (0.4 × 0.04 m, 4 mm steel MITC4, clamped at x = 0) bent by a
+/// tip moment about +y of M = σ·b·t²/6 for σ = 200 MPa: its static stress field, both
+/// surfaces, as the one stress shape of a component "strip" that follows system mode 6 of
+/// the small car. `flipped` reverses every element's node order (normal −z: the file's
+/// "top" is the physical bottom).
+fn strip_component(flipped: bool) -> rt_core::model::Component {
+    use offline::fe::{self, Shell, ShellKind};
+    let (l, b, t, nx, ny) = (0.4, 0.04, 0.004, 20usize, 2usize);
+    let moment = 2e8 * b * t * t / 6.0;
+    let mut mesh = fe::Mesh::default();
+    for j in 0..=ny {
+        for i in 0..=nx {
+            mesh.add_node([l * i as f64 / nx as f64, b * j as f64 / ny as f64, 0.0]);
+        }
+    }
+    let id = |i: usize, j: usize| i + (nx + 1) * j;
+    for j in 0..ny {
+        for i in 0..nx {
+            let mut q = [id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)];
+            if flipped {
+                q = [q[0], q[3], q[2], q[1]];
+            }
+            mesh.shells
+                .push(Shell::new(ShellKind::Quad4, &q, fe::Material::STEEL, t).unwrap());
+        }
+    }
+    let asm = fe::assembly::assemble(&mesh).unwrap();
+    let mut f = vec![0.0; asm.dofs.n_dof()];
+    let mut fixed = Vec::new();
+    for j in 0..=ny {
+        let root = asm.dofs.node_first[id(0, j)].unwrap();
+        fixed.extend(root..root + 6);
+        let w = if j == 0 || j == ny { 0.5 } else { 1.0 } / ny as f64;
+        f[asm.dofs.node_first[id(nx, j)].unwrap() + 4] = moment * w;
+    }
+    let u = fe::statics::solve_clamped(&asm.k, &f, &fixed).unwrap();
+    let s = fe::stress::nodal_surface_stress(&mesh, &asm.dofs, &[&u]).remove(0);
+    let shell_nodes = mesh.shell_nodes();
+    let n = mesh.nodes_m.len();
+    rt_core::model::Component {
+        name: "strip".into(),
+        modes: 1,
+        frequencies_hz: vec![80.0],
+        map: vec![],
+        dof: asm.dofs.n_dof(),
+        nodes_m: mesh.nodes_m.iter().flatten().copied().collect(),
+        stress_shapes: s.iter().flat_map(|n| n[0]).map(|v| v as f32).collect(),
+        shell_bottom: rt_core::model::ShellBottom {
+            stress_shapes: shell_nodes
+                .iter()
+                .flat_map(|&a| s[a][1])
+                .map(|v| v as f32)
+                .collect(),
+            nodes: shell_nodes.iter().map(|&a| a as u32).collect(),
+        },
+        mesh: rt_core::model::ComponentMesh {
+            surface_nodes: (0..n as u32).collect(),
+            ..Default::default()
+        },
+    }
+}
+
+/// `vpg stress` on a shell component: under a one-sided bending history (the moment going
+/// 0 → M → 0) the hot spot is on the surface in tension, the top for normal +z and the
+/// bottom when the normals are flipped, with the same damage and σ = 6M/(bt²); a reader of
+/// only the top surface would report the compressed side for the flipped strip.
+#[test]
+fn shell_component_hot_spot_on_the_tensile_surface() {
+    let d = tests::scratch_dir("stress-cli", "shell");
+    let m0 = tests::write_small_car(&d);
+    let base = rt_core::model::Model::decode(&std::fs::read(&m0).unwrap()).unwrap();
+    let n_sys = base.n_modes();
+    let road = tests::write_track(&d, "waves.csv", 2000, |u| 0.01 * (5.0 * u).sin());
+    let mut results = Vec::new();
+    for flipped in [false, true] {
+        let mut model = base.clone();
+        let mut c = strip_component(flipped);
+        c.map = (0..n_sys).map(|j| (j == 6) as u8 as f64).collect();
+        model.components.push(c);
+        let m = d.join(format!("strip_{flipped}.vpgm"));
+        std::fs::write(&m, model.encode().unwrap()).unwrap();
+        let log = d.join(format!("run_{flipped}.vpglog"));
+        let (code, _, err) = vpg(&[
+            "rig",
+            "run",
+            "--model",
+            s(&m),
+            "--road",
+            s(&road),
+            "--speed-kmh",
+            "30",
+            "--duration",
+            "0.5",
+            "--clock",
+            "stepped",
+            "--log",
+            s(&log),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        // The run's log with system mode 6 replaced by a one-sided history, η ∈ [0, 1]
+        // (ten load cycles), so the component's stress is M·η: tension on one side only.
+        let parsed = rt_core::log::parse(&std::fs::read(&log).unwrap()).unwrap();
+        let mut bytes = rt_core::log::file_header().to_vec();
+        rt_core::log::encode_frame(
+            &rt_core::log::Record::Header(parsed.header.clone()),
+            &mut bytes,
+        );
+        for r in &parsed.records {
+            let r = match r {
+                rt_core::log::Record::Modal {
+                    cycle,
+                    offset,
+                    vals,
+                } if (*offset as usize..*offset as usize + vals.len()).contains(&6) => {
+                    let mut v = vals.clone();
+                    let phase = 2.0 * std::f64::consts::PI * *cycle as f64 / 50.0;
+                    v[6 - *offset as usize] = (0.5 * (1.0 - phase.cos())) as f32;
+                    rt_core::log::Record::Modal {
+                        cycle: *cycle,
+                        offset: *offset,
+                        vals: v,
+                    }
+                }
+                r => r.clone(),
+            };
+            rt_core::log::encode_frame(&r, &mut bytes);
+        }
+        let one_sided = d.join(format!("one_sided_{flipped}.vpglog"));
+        std::fs::write(&one_sided, bytes).unwrap();
+        let out = d.join(format!("out_{flipped}"));
+        let (code, stdout, err) = vpg(&[
+            "stress",
+            "--model",
+            s(&m),
+            "--log",
+            s(&one_sided),
+            "--component",
+            "strip",
+            "-o",
+            s(&out),
+            "--json",
+            "--plane-step-deg",
+            "15",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        assert_eq!(v["shell_nodes"], 63);
+        let hot = &v["hot_spots"][0];
+        let want = if flipped { "bottom" } else { "top" };
+        assert_eq!(hot["surface"], want, "{hot}");
+        // Every listed hot spot is on the tensile side.
+        for h in v["hot_spots"].as_array().unwrap() {
+            assert_eq!(h["surface"], want, "{h}");
+        }
+        // σ = 6M/(bt²) = 200 MPa (uniaxial: von Mises = |σxx|) at the peak of the history,
+        // away from the clamp (which restrains the strip's anticlastic bending).
+        let vtu = std::fs::read_to_string(out.join("stress.vtu")).unwrap();
+        let vm = vtu_array(&vtu, "max_von_mises_pa");
+        for (k, &x) in vm.iter().enumerate() {
+            if k % 21 >= 2 {
+                assert!((x / 2e8 - 1.0).abs() < 0.01, "node {k}: max von Mises {x}");
+            }
+        }
+        let code = if flipped { -1.0 } else { 1.0 };
+        let surf = vtu_array(&vtu, "shell_surface");
+        assert_eq!(surf.len(), 63);
+        assert!(surf.iter().all(|&x| x == code), "{surf:?}");
+        results.push(hot["damage"].as_f64().unwrap());
+    }
+    // The same physics with either normal (a one-surface reader would give the flipped
+    // strip the compressed side's, smaller, damage).
+    assert!(results[0] > 0.0);
+    assert!(
+        (results[1] / results[0] - 1.0).abs() < 1e-6,
+        "damage {} (normal +z) vs {} (flipped)",
+        results[0],
+        results[1]
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

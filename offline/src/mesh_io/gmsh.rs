@@ -705,3 +705,117 @@ pub fn write(mesh: &crate::fe::Mesh, groups: &[(&str, Vec<usize>)]) -> String {
     s.push_str("$EndElements\n");
     s
 }
+
+/// The binary form of an ASCII MSH 4.1 file this module wrote ([`write`]; seeds, tests) (Gmsh reference manual, "MSH
+/// file format version 4.1"): `$Entities`, `$Nodes`, `$Elements` as ints (4 bytes), size_t
+/// (8) and doubles in the byte order asked for, the rest as text.
+///
+/// Panics on text [`write`] does not produce (parametric nodes, element types it does not
+/// write).
+pub fn ascii_to_binary(ascii: &str, big_endian: bool) -> Vec<u8> {
+    let mut out = Vec::new();
+    let put = |out: &mut Vec<u8>, mut b: Vec<u8>| {
+        if big_endian {
+            b.reverse();
+        }
+        out.extend(b);
+    };
+    let int =
+        |out: &mut Vec<u8>, t: &str| put(out, t.parse::<i32>().unwrap().to_le_bytes().to_vec());
+    let size =
+        |out: &mut Vec<u8>, t: &str| put(out, t.parse::<u64>().unwrap().to_le_bytes().to_vec());
+    let real =
+        |out: &mut Vec<u8>, t: &str| put(out, t.parse::<f64>().unwrap().to_le_bytes().to_vec());
+    let mut lines = ascii.lines();
+    while let Some(l) = lines.next() {
+        let name = l.trim().strip_prefix('$').unwrap().to_string();
+        let end = format!("$End{name}");
+        let body: Vec<&str> = lines.by_ref().take_while(|l| l.trim() != end).collect();
+        out.extend(format!("${name}\n").bytes());
+        let toks: Vec<&str> = body.iter().flat_map(|l| l.split_whitespace()).collect();
+        let mut t = toks.iter().copied();
+        let mut next = || t.next().unwrap();
+        match name.as_str() {
+            "MeshFormat" => {
+                out.extend(b"4.1 1 8\n");
+                put(&mut out, 1i32.to_le_bytes().to_vec());
+                out.push(b'\n');
+            }
+            "Entities" => {
+                let n: Vec<usize> = (0..4).map(|_| next().parse().unwrap()).collect();
+                for v in &n {
+                    size(&mut out, &v.to_string());
+                }
+                for (dim, &count) in n.iter().enumerate() {
+                    for _ in 0..count {
+                        int(&mut out, next());
+                        for _ in 0..if dim == 0 { 3 } else { 6 } {
+                            real(&mut out, next());
+                        }
+                        let np: usize = next().parse().unwrap();
+                        size(&mut out, &np.to_string());
+                        for _ in 0..np {
+                            int(&mut out, next());
+                        }
+                        if dim > 0 {
+                            let nb: usize = next().parse().unwrap();
+                            size(&mut out, &nb.to_string());
+                            for _ in 0..nb {
+                                int(&mut out, next());
+                            }
+                        }
+                    }
+                }
+                out.push(b'\n');
+            }
+            "Nodes" | "Elements" => {
+                let blocks: usize = next().parse().unwrap();
+                size(&mut out, &blocks.to_string());
+                for _ in 0..3 {
+                    size(&mut out, next());
+                }
+                for _ in 0..blocks {
+                    let (dim, tag, third) = (next(), next(), next());
+                    let n: usize = next().parse().unwrap();
+                    for v in [dim, tag, third] {
+                        int(&mut out, v);
+                    }
+                    size(&mut out, &n.to_string());
+                    if name == "Nodes" {
+                        assert_eq!(third, "0", "parametric nodes are not written here");
+                        for _ in 0..n {
+                            size(&mut out, next());
+                        }
+                        for _ in 0..3 * n {
+                            real(&mut out, next());
+                        }
+                    } else {
+                        let nn = match third {
+                            "1" => 2,
+                            "2" => 3,
+                            "3" => 4,
+                            "4" => 4,
+                            "5" => 8,
+                            "6" => 6,
+                            "11" => 10,
+                            "15" => 1,
+                            ty => panic!("element type {ty}"),
+                        };
+                        for _ in 0..n * (1 + nn) {
+                            size(&mut out, next());
+                        }
+                    }
+                }
+                out.push(b'\n');
+            }
+            _ => {
+                for l in &body {
+                    out.extend(l.bytes());
+                    out.push(b'\n');
+                }
+            }
+        }
+        out.extend(format!("{end}\n").bytes());
+    }
+    out
+}

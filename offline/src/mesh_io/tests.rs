@@ -976,117 +976,6 @@ fn nastran_rbe2_moves_rigidly_and_rbe3_transmits_force_and_moment_without_stiffn
     );
 }
 
-/// The test's own MSH 4.1 binary writer, from the ASCII form (Gmsh reference manual, "MSH
-/// file format version 4.1"): `$Entities`, `$Nodes`, `$Elements` as ints (4 bytes), size_t
-/// (8) and doubles in the byte order asked for, the rest as text.
-fn msh_ascii_to_binary(ascii: &str, big_endian: bool) -> Vec<u8> {
-    let mut out = Vec::new();
-    let put = |out: &mut Vec<u8>, mut b: Vec<u8>| {
-        if big_endian {
-            b.reverse();
-        }
-        out.extend(b);
-    };
-    let int =
-        |out: &mut Vec<u8>, t: &str| put(out, t.parse::<i32>().unwrap().to_le_bytes().to_vec());
-    let size =
-        |out: &mut Vec<u8>, t: &str| put(out, t.parse::<u64>().unwrap().to_le_bytes().to_vec());
-    let real =
-        |out: &mut Vec<u8>, t: &str| put(out, t.parse::<f64>().unwrap().to_le_bytes().to_vec());
-    let mut lines = ascii.lines();
-    while let Some(l) = lines.next() {
-        let name = l.trim().strip_prefix('$').unwrap().to_string();
-        let end = format!("$End{name}");
-        let body: Vec<&str> = lines.by_ref().take_while(|l| l.trim() != end).collect();
-        out.extend(format!("${name}\n").bytes());
-        let toks: Vec<&str> = body.iter().flat_map(|l| l.split_whitespace()).collect();
-        let mut t = toks.iter().copied();
-        let mut next = || t.next().unwrap();
-        match name.as_str() {
-            "MeshFormat" => {
-                out.extend(b"4.1 1 8\n");
-                put(&mut out, 1i32.to_le_bytes().to_vec());
-                out.push(b'\n');
-            }
-            "Entities" => {
-                let n: Vec<usize> = (0..4).map(|_| next().parse().unwrap()).collect();
-                for v in &n {
-                    size(&mut out, &v.to_string());
-                }
-                for (dim, &count) in n.iter().enumerate() {
-                    for _ in 0..count {
-                        int(&mut out, next());
-                        for _ in 0..if dim == 0 { 3 } else { 6 } {
-                            real(&mut out, next());
-                        }
-                        let np: usize = next().parse().unwrap();
-                        size(&mut out, &np.to_string());
-                        for _ in 0..np {
-                            int(&mut out, next());
-                        }
-                        if dim > 0 {
-                            let nb: usize = next().parse().unwrap();
-                            size(&mut out, &nb.to_string());
-                            for _ in 0..nb {
-                                int(&mut out, next());
-                            }
-                        }
-                    }
-                }
-                out.push(b'\n');
-            }
-            "Nodes" | "Elements" => {
-                let blocks: usize = next().parse().unwrap();
-                size(&mut out, &blocks.to_string());
-                for _ in 0..3 {
-                    size(&mut out, next());
-                }
-                for _ in 0..blocks {
-                    let (dim, tag, third) = (next(), next(), next());
-                    let n: usize = next().parse().unwrap();
-                    for v in [dim, tag, third] {
-                        int(&mut out, v);
-                    }
-                    size(&mut out, &n.to_string());
-                    if name == "Nodes" {
-                        assert_eq!(third, "0", "parametric nodes are not written here");
-                        for _ in 0..n {
-                            size(&mut out, next());
-                        }
-                        for _ in 0..3 * n {
-                            real(&mut out, next());
-                        }
-                    } else {
-                        let nn = match third {
-                            "1" => 2,
-                            "2" => 3,
-                            "3" => 4,
-                            "4" => 4,
-                            "5" => 8,
-                            "6" => 6,
-                            "11" => 10,
-                            "15" => 1,
-                            ty => panic!("element type {ty}"),
-                        };
-                        for _ in 0..n * (1 + nn) {
-                            size(&mut out, next());
-                        }
-                    }
-                }
-                out.push(b'\n');
-            }
-            _ => {
-                for l in &body {
-                    out.extend(l.bytes());
-                    out.push(b'\n');
-                }
-            }
-        }
-        out.extend(format!("{end}\n").bytes());
-    }
-    out
-}
-
 /// MSH 4.1 binary: the same meshes (tet10 block, shell plate) written as ASCII and as binary
 /// in both byte orders read to the same nodes, elements, sets and modes; a truncated file,
 /// a bad byte order marker, an 4-byte size_t and a count beyond the file are refused with
@@ -1114,7 +1003,7 @@ fn gmsh_binary_reads_as_its_ascii_form_and_refuses_bad_files() {
         .unwrap();
     let (_, ma) = modes(&a, Some("ROOT"), 4).unwrap();
     for big in [false, true] {
-        let bin = msh_ascii_to_binary(&ascii, big);
+        let bin = super::gmsh::ascii_to_binary(&ascii, big);
         assert!(
             std::str::from_utf8(&bin).is_err() || big,
             "binary data in the file"
@@ -1154,14 +1043,14 @@ fn gmsh_binary_reads_as_its_ascii_form_and_refuses_bad_files() {
         .unwrap()
         .to_fe()
         .unwrap();
-    let y = parse(&msh_ascii_to_binary(&pa, false), "p.msh", &thick)
+    let y = parse(&super::gmsh::ascii_to_binary(&pa, false), "p.msh", &thick)
         .unwrap()
         .to_fe()
         .unwrap();
     assert_eq!(x.mesh.nodes_m, y.mesh.nodes_m);
     assert_eq!(x.element_counts, y.element_counts);
 
-    let bin = msh_ascii_to_binary(&ascii, false);
+    let bin = super::gmsh::ascii_to_binary(&ascii, false);
     let err = |b: &[u8]| parse(b, "bad.msh", &opts).unwrap_err().to_string();
     // Truncated anywhere in the binary data: refused, never a panic.
     let nodes_at = bin.windows(7).position(|w| w == b"$Nodes\n").unwrap() + 7;
