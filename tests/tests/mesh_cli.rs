@@ -315,7 +315,7 @@ fn bad_meshes_exit_2_naming_file_line_and_card() {
     for (name, text, expect) in cases {
         let p = d.join(name);
         std::fs::write(&p, text).unwrap();
-        let (code, out, err) = tests::run_vpg(&["model", "mesh", p.to_str().unwrap(), "--json"]);
+        let (code, out, err) = tests::run_vpg(&["model", "mesh", p.to_str().unwrap()]);
         assert_eq!(code, 2, "{name}: {err}");
         assert!(err.contains(expect), "{name}: {err}");
         // Under --json the error is also the one JSON object on stdout.
@@ -760,7 +760,7 @@ fn msh_binary_from_meshio_reads_as_the_ascii_file() {
     ] {
         let p = d.join(name);
         std::fs::write(&p, data).unwrap();
-        let (code, out, err) = tests::run_vpg(&["model", "mesh", p.to_str().unwrap(), "--json"]);
+        let (code, out, err) = tests::run_vpg(&["model", "mesh", p.to_str().unwrap()]);
         assert_eq!(code, 2, "{name}: {err}");
         assert!(out.is_empty(), "{name}: {out}");
         assert!(

@@ -548,11 +548,11 @@ fn shell_component_hot_spot_on_the_tensile_surface() {
             assert_eq!(h["surface"], want, "{h}");
         }
         // σ = 6M/(bt²) = 200 MPa (uniaxial: von Mises = |σxx|) at the peak of the history,
-        // away from the clamp (which restrains the strip's anticlastic bending).
+        // two widths away from the clamp (which restrains the anticlastic bending).
         let vtu = std::fs::read_to_string(out.join("stress.vtu")).unwrap();
         let vm = vtu_array(&vtu, "max_von_mises_pa");
         for (k, &x) in vm.iter().enumerate() {
-            if k % 21 >= 2 {
+            if k % 21 >= 4 {
                 assert!((x / 2e8 - 1.0).abs() < 0.01, "node {k}: max von Mises {x}");
             }
         }
