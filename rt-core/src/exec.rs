@@ -778,7 +778,7 @@ mod tests {
     // rounding only, at most 6e-11 of a channel's RMS over 4 s of the class C hybrid road.
     const GOLDEN_POINT: u32 = 0x8059_1a84;
     const GOLDEN_RING: u32 = 0x6604_44ab;
-    const GOLDEN_FLEX: u32 = 0x0000_0000;
+    const GOLDEN_FLEX: u32 = 0x658d_2941;
 
     /// The safety supervisor's events reach the log as Event records with their cycles,
     /// the same list as the report's: a 10 mm stroke against the 20 mm bump engages the

@@ -697,7 +697,7 @@ impl Model {
                     ),
                 );
             }
-            if let Some(k) = sb.stress_shapes.iter().position(|x| !x.is_finite()) {
+            if let Some(k) = first_non_finite(&sb.stress_shapes) {
                 return inv(
                     format!(
                         "components[{i}] ({}).shell_bottom.stress_shapes[{k}]",
