@@ -1,17 +1,24 @@
 //! The executive: the fixed 1 kHz loop in its own thread (named `vpg-rt`), read → update
-//! → write each cycle, with a real-time or a virtual clock.
+//! → write each cycle, paced by a [`Clock`].
 //!
-//! - `Realtime`: absolute deadlines with `clock_nanosleep(TIMER_ABSTIME)`; before the loop
-//!   the thread asks for SCHED_FIFO, locks memory, pins itself to a CPU and prefaults its
-//!   stack. Each request that is refused (no privilege) becomes a warning in the report and
-//!   the run goes on without it.
-//! - `Stepped`: a virtual clock that advances one period per cycle without waiting; the
-//!   same inputs give the same log bytes on any machine.
+//! The schedule is the same code on every clock: cycle `k` starts at its deadline, its work
+//! must end by the next one or the cycle overruns; overruns are counted (in a row, too) and
+//! handed to the supervisor, whose verdict ends the run. A loop that falls more than
+//! [`RESYNC_PERIODS`] periods behind resynchronizes (the next deadline is one period after
+//! the late cycle's end, with a clock anchor in the log) instead of firing a burst of late
+//! cycles; less far behind, the following cycles start at once until it has caught up.
+//!
+//! - [`MonotonicClock`] (`ClockKind::Realtime`): absolute deadlines with
+//!   `clock_nanosleep(TIMER_ABSTIME)`; before the loop the thread asks for SCHED_FIFO, locks
+//!   memory, pins itself to a CPU and prefaults its stack. Each request that is refused (no
+//!   privilege) becomes a warning in the report and the run goes on without it.
+//! - [`SteppedClock`] (`ClockKind::Stepped`): virtual time that advances one period per
+//!   cycle without waiting; the same inputs give the same log bytes on any machine.
+//! - [`crate::clock::VirtualClock`]: stepped time with scripted wake-up delays, so overrun
+//!   bursts, resync and the supervisor's overrun watchdog are tested deterministically.
 //!
 //! Everything the loop touches is allocated before the first cycle (histograms, scratch,
 //! queues); in the loop there is no allocation, no lock and no blocking call but the timer.
-//! A cycle overruns when its work ends after the next deadline; overruns are counted and
-//! handed to the supervisor, whose verdict ends the run.
 
 use alloc::string::String;
 use alloc::vec;
@@ -31,21 +38,11 @@ use crate::road::RoadGrid;
 use crate::rtos;
 use crate::supervisor::EventKind;
 
-/// Which clock paces the loop.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ClockKind {
-    Realtime,
-    Stepped,
-}
+pub use crate::clock::{Clock, ClockKind, MonotonicClock, SteppedClock};
 
-impl ClockKind {
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            ClockKind::Realtime => "realtime",
-            ClockKind::Stepped => "stepped",
-        }
-    }
-}
+/// A cycle whose work ends more than this many periods after its deadline resynchronizes
+/// the schedule.
+pub const RESYNC_PERIODS: u64 = 10;
 
 /// Functions called on the RT thread: `(before the first cycle, after the last)`.
 pub type LoopHooks = (fn(), fn());
@@ -53,6 +50,7 @@ pub type LoopHooks = (fn(), fn());
 /// How to run.
 #[derive(Clone, Debug)]
 pub struct ExecConfig {
+    /// The clock [`run`] paces the loop with ([`run_with_clock`] takes any clock).
     pub clock: ClockKind,
     /// Cycles of the run proper; then a normal stop is requested.
     pub cycles: u64,
@@ -322,9 +320,36 @@ pub fn fill_channels(p: &Plant, sp: &Setpoints, fb: &Feedback, out: &mut [f64]) 
     }
 }
 
-/// Runs the loop on a new thread `vpg-rt` and waits for it. `n_log_channels` is the
-/// length of [`channel_names`].
+/// Runs the loop on a new thread `vpg-rt`, paced by the clock `cfg.clock` names, and waits
+/// for it. `n_log_channels` is the length of [`channel_names`].
 pub fn run(
+    plant: &mut dyn Controller,
+    road: &RoadGrid,
+    bus: &mut dyn RigBus,
+    supervisor: &mut dyn Supervisor,
+    sink: &LogSink,
+    operator: &ArrayQueue<OperatorCommand>,
+    n_log_channels: usize,
+    cfg: &ExecConfig,
+) -> RunReport {
+    let mut clock = cfg.clock.clock();
+    run_with_clock(
+        &mut *clock,
+        plant,
+        road,
+        bus,
+        supervisor,
+        sink,
+        operator,
+        n_log_channels,
+        cfg,
+    )
+}
+
+/// [`run`] paced by `clock` instead of the one `cfg.clock` names (which then only names the
+/// run): a [`crate::clock::VirtualClock`] injects latency.
+pub fn run_with_clock(
+    clock: &mut dyn Clock,
     plant: &mut dyn Controller,
     road: &RoadGrid,
     bus: &mut dyn RigBus,
@@ -340,6 +365,7 @@ pub fn run(
             .stack_size(8 << 20)
             .spawn_scoped(s, || {
                 rt_thread(
+                    clock,
                     plant,
                     road,
                     bus,
@@ -385,6 +411,7 @@ fn failed_report(why: &str) -> RunReport {
 }
 
 fn rt_thread(
+    clock: &mut dyn Clock,
     plant: &mut dyn Controller,
     road: &RoadGrid,
     bus: &mut dyn RigBus,
@@ -396,7 +423,7 @@ fn rt_thread(
 ) -> RunReport {
     let mut warnings = Vec::new();
     let thread_name = std::thread::current().name().unwrap_or("").into();
-    if cfg.clock == ClockKind::Realtime {
+    if clock.is_machine_time() {
         let errs = |what: &str, e: i32| {
             alloc::format!("{what} refused (errno {e}): running without it, latency will suffer")
         };
@@ -438,22 +465,15 @@ fn rt_thread(
     let mut stop_requested = false;
     let mut end_fault: Option<Fault> = None;
     let mut cycle = 0u64;
-    let start_ns = rtos::monotonic_ns() + period_ns;
-    let mut deadline = start_ns;
+    let mut deadline = clock.now_ns() + period_ns;
     if let Some((enter, _)) = cfg.loop_hooks {
         enter();
     }
-    if cfg.clock == ClockKind::Realtime {
-        anchor(sink, 0, deadline);
-    }
+    anchor(clock, sink, 0, deadline);
     loop {
-        let latency_ns = match cfg.clock {
-            ClockKind::Realtime => {
-                rtos::sleep_until_ns(deadline);
-                rtos::monotonic_ns().saturating_sub(deadline)
-            }
-            ClockKind::Stepped => 0,
-        };
+        clock.sleep_until_ns(deadline);
+        let latency_ns = clock.now_ns().saturating_sub(deadline);
+        // The stages' CPU cost, on the machine's monotonic clock whatever paces the loop.
         let t0 = rtos::monotonic_ns();
         let mut estop = false;
         while let Some(cmd) = operator.pop() {
@@ -522,25 +542,26 @@ fn rt_thread(
             }
         }
         let t1 = rtos::monotonic_ns();
+        // The end of the work on the loop's clock (for the monotonic clock, the same
+        // time as `t1`, read once more).
+        let done_ns = clock.now_ns();
         stages.log_ns += t1 - te;
         stages.cycles += 1;
         last_step_ns = t1 - t0;
         step.record_ns(last_step_ns);
         lat.record_ns(latency_ns);
-        if cfg.clock == ClockKind::Realtime {
-            if t1 > deadline + period_ns {
-                overruns += 1;
-                consecutive += 1;
-                // Far behind: resynchronize instead of firing a burst of late cycles.
-                if t1 > deadline + 10 * period_ns {
-                    deadline = t1;
-                    anchor(sink, cycle + 1, deadline + period_ns);
-                }
-            } else {
-                consecutive = 0;
+        if done_ns > deadline + period_ns {
+            overruns += 1;
+            consecutive += 1;
+            // Far behind: resynchronize instead of firing a burst of late cycles.
+            if done_ns > deadline + RESYNC_PERIODS * period_ns {
+                deadline = done_ns;
+                anchor(clock, sink, cycle + 1, deadline + period_ns);
             }
-            deadline += period_ns;
+        } else {
+            consecutive = 0;
         }
+        deadline += period_ns;
         cycle += 1;
         match verdict {
             Verdict::Finished { fault } => {
@@ -604,19 +625,16 @@ fn rt_thread(
     }
 }
 
-/// Logs that cycle `cycle` has its deadline at `deadline_ns` (monotonic), with the UTC
-/// time of that moment.
-fn anchor(sink: &LogSink, cycle: u64, deadline_ns: u64) {
-    let now_ns = rtos::monotonic_ns();
-    let unix_now_ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos() as u64)
-        .unwrap_or(0);
-    sink.push(LogMsg::Clock {
-        cycle,
-        monotonic_ns: deadline_ns,
-        unix_ns: (unix_now_ns + deadline_ns).saturating_sub(now_ns),
-    });
+/// Logs that cycle `cycle` has its deadline at `deadline_ns` (on the loop's clock), with
+/// the UTC time of that moment, if the clock has one.
+fn anchor(clock: &mut dyn Clock, sink: &LogSink, cycle: u64, deadline_ns: u64) {
+    if let Some(unix_ns) = clock.unix_ns_at(deadline_ns) {
+        sink.push(LogMsg::Clock {
+            cycle,
+            monotonic_ns: deadline_ns,
+            unix_ns,
+        });
+    }
 }
 
 fn bus_channels(p: &dyn Controller) -> usize {
@@ -880,6 +898,209 @@ mod tests {
         );
         assert_eq!(logged[n - 1].cycle, rep.cycles - 1);
         assert!(logged.iter().all(|e| !e.is_fault()));
+    }
+
+    const P: u64 = 1_000_000;
+
+    /// The default car on a flat road over the follower actuators, `cycles` cycles paced by
+    /// `clock` under `sup`: the report and the log.
+    fn run_clocked(
+        clock: &mut dyn Clock,
+        sup: &mut dyn Supervisor,
+        cycles: u64,
+    ) -> (RunReport, alloc::vec::Vec<u8>) {
+        let model = synth::full_car(
+            &synth::CarParams::default(),
+            &TireParams::default(),
+            0,
+            false,
+            1,
+        );
+        let z = alloc::vec![0.0f32; 2000];
+        let road = RoadGrid::track(0.0, 0.01, &z).unwrap();
+        let mut channels = heapless::Vec::new();
+        for w in 0..4 {
+            channels.push(ChannelRole::WheelPan { wheel: w }).unwrap();
+        }
+        let cfg = PlantConfig {
+            tire: TireKind::Point,
+            speed: SpeedProfile::constant(5.0),
+            start_u_m: 0.0,
+            lateral_offset_m: 0.0,
+            channels,
+            substeps: 1,
+            driven: Default::default(),
+            dynamic_below_hz: None,
+            on_pans: false,
+        };
+        let mut plant = Plant::new(&model, &cfg, &road).unwrap();
+        let names = channel_names(&model, 4);
+        let header = LogHeader {
+            model: model.name.clone(),
+            model_crc32: 0,
+            model_format_version: crate::model::FORMAT_VERSION,
+            tire: "point".into(),
+            clock: "virtual".into(),
+            seed: 1,
+            dt_s: DT_S,
+            speed_mps: 5.0,
+            channels: names.clone(),
+            modes: 0,
+            components: alloc::vec![],
+            planned_cycles: cycles,
+            residual: None,
+        };
+        let (logger, sink) = Logger::start(alloc::vec::Vec::new(), header, 1 << 14).unwrap();
+        let mut bus = FollowerActuator::new(4, 50.0, DT_S);
+        let ops = ArrayQueue::new(8);
+        let ex = ExecConfig {
+            cycles,
+            log_modes: false,
+            ..Default::default()
+        };
+        let rep = run_with_clock(
+            clock,
+            &mut plant,
+            &road,
+            &mut bus,
+            sup,
+            &sink,
+            &ops,
+            names.len(),
+            &ex,
+        );
+        let (bytes, stats) = logger
+            .finish(rep.cycles, rep.overruns, rep.state.as_str())
+            .unwrap();
+        assert_eq!(stats.dropped, 0);
+        (rep, bytes)
+    }
+
+    fn rig_supervisor() -> crate::supervisor::SafetySupervisor {
+        use crate::supervisor::{ChannelLimits, SafetySupervisor, WatchdogConfig};
+        let lim = ChannelLimits {
+            neutral_m: 0.0,
+            stroke_m: 0.1,
+            max_velocity_mps: 1.0,
+            max_acceleration_mps2: 100.0,
+            max_force_n: 1e6,
+        };
+        SafetySupervisor::new(&[lim; 4], &[0.0; 4], WatchdogConfig::default(), DT_S).unwrap()
+    }
+
+    /// Wake-up latencies (µs bins) with their counts, bin 0 left out.
+    fn late_bins(r: &RunReport) -> alloc::vec::Vec<(usize, u64)> {
+        let c = r.latency_hist.counts();
+        (1..c.len())
+            .filter(|&i| c[i] > 0)
+            .map(|i| (i, c[i]))
+            .collect()
+    }
+
+    #[test]
+    fn a_virtual_clock_without_delays_is_the_stepped_clock() {
+        let (a, la) = run_clocked(&mut SteppedClock::default(), &mut PassThrough, 300);
+        let (b, lb) = run_clocked(
+            &mut crate::clock::VirtualClock::new(),
+            &mut PassThrough,
+            300,
+        );
+        assert_eq!(la, lb);
+        assert_eq!((a.overruns, b.overruns, b.cycles), (0, 0, 301));
+        assert!(late_bins(&b).is_empty());
+    }
+
+    /// A burst of late cycles that does not fall far behind: every late cycle counts, the
+    /// schedule keeps its deadlines (the cycle after the burst starts late by what is left),
+    /// and the supervisor's overrun watchdog (5 within 100 cycles, the rig default) trips in
+    /// the cycle that reports the 5th; 4 are tolerated (the negative control).
+    #[test]
+    fn a_burst_of_n_late_cycles_counts_n_overruns_and_trips_at_the_fifth() {
+        use crate::clock::VirtualClock;
+        // Cycle 200 wakes 1.5 periods late; each following cycle of the burst starts at
+        // once (its deadline has passed) and runs one period late again: 1.5 P behind.
+        let burst = |n: u64| {
+            let mut c = VirtualClock::new().late(200, 3 * P / 2);
+            for k in 201..200 + n {
+                c = c.late(k, P);
+            }
+            c
+        };
+        let (r, _) = run_clocked(&mut burst(4), &mut rig_supervisor(), 400);
+        assert_eq!(r.state, RunState::Completed, "{:?}", r.faults);
+        assert_eq!(r.overruns, 4);
+        // Four cycles 1.5 ms late, the one after them 0.5 ms late (caught up), then on time.
+        assert_eq!(late_bins(&r), alloc::vec![(500, 1), (1500, 4)]);
+
+        let (r, log) = run_clocked(&mut burst(5), &mut rig_supervisor(), 400);
+        assert_eq!(r.state, RunState::SafeStop);
+        assert_eq!(r.overruns, 5);
+        assert_eq!(late_bins(&r), alloc::vec![(500, 1), (1500, 5)]);
+        // Cycle 204's overrun is the 5th; cycle 205 reports it and the supervisor latches.
+        let f = r.faults[0];
+        assert_eq!(
+            (f.kind, f.cycle, f.detail),
+            (FaultKind::OverrunBurst, 205, 5)
+        );
+        let logged = parse(&log).unwrap().events();
+        assert_eq!(logged[0], LogEvent::from_fault(&f));
+        assert!(r.cycles < 400);
+    }
+
+    /// A stall: up to [`RESYNC_PERIODS`] periods behind, the loop fires the missed cycles
+    /// at once until it has caught up (each one that ends after its deadline an overrun);
+    /// one nanosecond further, it resynchronizes: one overrun, the next cycle a period after
+    /// the stall's end and on time, and a clock anchor for it.
+    #[test]
+    fn a_long_stall_resyncs_the_schedule_beyond_ten_periods_and_not_before() {
+        use crate::clock::VirtualClock;
+        const UNIX: u64 = 1_700_000_000_000_000_000;
+        let stall = |ns: u64| VirtualClock::new().late(200, ns).with_wall_time(UNIX);
+        let (r, log) = run_clocked(&mut stall(10 * P), &mut PassThrough, 400);
+        // Cycles 200..=208 end 10, 9, …, 2 periods late; 209 starts a period late and
+        // ends on its deadline: no overrun; no resync, so only the start anchor.
+        assert_eq!((r.state, r.overruns), (RunState::Completed, 9));
+        let bins: alloc::vec::Vec<(usize, u64)> = (1..=10).map(|k| (k * 1000, 1)).collect();
+        assert_eq!(late_bins(&r), bins);
+        let anchors = parse(&log).unwrap().clock_anchors();
+        assert_eq!(anchors, alloc::vec![(0, P, UNIX + P)]);
+
+        let (r, log) = run_clocked(&mut stall(10 * P + 1), &mut PassThrough, 400);
+        assert_eq!((r.state, r.overruns), (RunState::Completed, 1));
+        // Cycle 200's deadline is 201 P; it ends at 211 P + 1: cycle 201 is due one period
+        // later and wakes on time.
+        assert_eq!(late_bins(&r), alloc::vec![(10_000, 1)]);
+        let anchors = parse(&log).unwrap().clock_anchors();
+        let t = 212 * P + 1;
+        assert_eq!(anchors, alloc::vec![(0, P, UNIX + P), (201, t, UNIX + t)]);
+    }
+
+    /// The same stalls under the rig's supervisor: ten periods make nine overruns in a row
+    /// and trip the overrun watchdog at the 5th (reported in cycle 205); a longer stall
+    /// resynchronizes, counts one and the run completes.
+    #[test]
+    fn a_long_stall_trips_the_overrun_watchdog_unless_the_loop_resyncs() {
+        use crate::clock::VirtualClock;
+        let (r, _) = run_clocked(
+            &mut VirtualClock::new().late(200, 10 * P),
+            &mut rig_supervisor(),
+            400,
+        );
+        assert_eq!(r.state, RunState::SafeStop);
+        let f = r.faults[0];
+        assert_eq!((f.kind, f.cycle), (FaultKind::OverrunBurst, 205));
+        assert!(r.overruns >= 5, "{}", r.overruns);
+        let (r, _) = run_clocked(
+            &mut VirtualClock::new().late(200, 11 * P),
+            &mut rig_supervisor(),
+            400,
+        );
+        assert_eq!(
+            (r.state, r.overruns),
+            (RunState::Completed, 1),
+            "{:?}",
+            r.faults
+        );
     }
 
     #[test]

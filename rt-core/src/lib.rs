@@ -14,6 +14,9 @@
 
 extern crate alloc;
 
+// The clocks that pace the executive (monotonic, stepped, virtual with injected latency).
+#[cfg(feature = "std")]
+pub mod clock;
 pub mod contact;
 // The file container of model files and logs; its errors surface as theirs.
 mod container;
