@@ -7,9 +7,9 @@
 //! is refused before any bus is touched): [`prepare`] builds what needs no bus, then
 //! [`Prepared::run`] runs it on an open [`RigConnection`] into a log writer.
 
-use rt_core::exec::{self, ClockKind, ExecConfig, RunReport};
-use rt_core::io::{ChannelRole, MAX_CHANNELS, OperatorCommand, Supervisor};
-use rt_core::log::{ComponentIdentity, LogHeader, LogStats, Logger};
+use rt_core::exec::{self, ClockKind, ExecConfig, LoopHooks};
+use rt_core::io::{ChannelRole, MAX_CHANNELS, Supervisor};
+use rt_core::log::{ComponentIdentity, LogHeader};
 use rt_core::model::Model;
 use rt_core::plant::{DT_S, DrivenAxle, Plant, PlantConfig, SpeedProfile};
 use rt_core::road::RoadGrid;
@@ -135,15 +135,12 @@ pub struct Prepared<'m> {
     pub channels: heapless::Vec<ChannelRole, MAX_CHANNELS>,
     model: &'m Model,
     spec: RunSpec,
+    loop_hooks: Option<LoopHooks>,
 }
 
-/// The outcome of a run: the executive's report, the supervisor (its clip counts), and the
-/// finished log writer with its statistics.
-pub struct Finished<W> {
-    pub report: RunReport,
-    pub stats: LogStats,
-    pub writer: W,
-}
+/// The outcome of a run: the executive's report and the finished log writer with its
+/// statistics.
+pub type Finished<W> = exec::LoggedRun<W>;
 
 /// Builds the plant of `model` on `road` for `rig`'s channels, and the rig's supervisor.
 pub fn prepare<'m>(
@@ -178,10 +175,17 @@ pub fn prepare<'m>(
         channels,
         model,
         spec: spec.clone(),
+        loop_hooks: None,
     })
 }
 
 impl Prepared<'_> {
+    /// Functions the RT thread calls right before its first and after its last cycle
+    /// ([`ExecConfig::loop_hooks`]: the allocation counters of the tests and the soak).
+    pub fn set_loop_hooks(&mut self, hooks: LoopHooks) {
+        self.loop_hooks = Some(hooks);
+    }
+
     /// Runs the loop on `conn` (the loopback rig is given the modelled car to carry),
     /// logging every cycle into `w`. `model_crc32` names the model file in the log header.
     /// The connection's nodes are stopped at the end.
@@ -192,6 +196,41 @@ impl Prepared<'_> {
         model_crc32: u32,
         w: W,
     ) -> Result<Finished<W>, RunError> {
+        let (header, ecfg) = self.begin(conn, model_crc32)?;
+        let plant = &mut self.plant;
+        run_logged(plant, road, conn, &mut self.supervisor, header, &ecfg, w)
+    }
+
+    /// [`Prepared::run`] with the rig's supervisor seen through `watch`: a wrapper that
+    /// leaves every verdict to the rig's supervisor and only looks on (the soak's tap on
+    /// each cycle's timing, the allocation test's negative control).
+    pub fn run_watched<W: std::io::Write + Send + 'static>(
+        &mut self,
+        road: &RoadGrid,
+        conn: &mut RigConnection,
+        model_crc32: u32,
+        w: W,
+        watch: impl for<'s> FnOnce(&'s mut SafetySupervisor) -> Box<dyn Supervisor + 's>,
+    ) -> Result<Finished<W>, RunError> {
+        let (header, ecfg) = self.begin(conn, model_crc32)?;
+        let mut supervisor = watch(&mut self.supervisor);
+        run_logged(
+            &mut self.plant,
+            road,
+            conn,
+            &mut *supervisor,
+            header,
+            &ecfg,
+            w,
+        )
+    }
+
+    /// Gives the loopback rig the car to carry; the run's log header and loop configuration.
+    fn begin(
+        &mut self,
+        conn: &mut RigConnection,
+        model_crc32: u32,
+    ) -> Result<(LogHeader, ExecConfig), RunError> {
         let model = self.model;
         let spec = &self.spec;
         if let RigConnection::Loopback(l) = conn {
@@ -219,7 +258,7 @@ impl Prepared<'_> {
             seed: spec.seed,
             dt_s: DT_S,
             speed_mps: spec.header_speed_mps,
-            channels: names.clone(),
+            channels: names,
             modes: if spec.log_modes {
                 modal_values as u32
             } else {
@@ -229,62 +268,38 @@ impl Prepared<'_> {
             planned_cycles: spec.cycles,
             residual,
         };
-        let per_cycle = names.len().div_ceil(rt_core::log::CHANNEL_CHUNK)
-            + if spec.log_modes {
-                modal_values.div_ceil(rt_core::log::MODAL_CHUNK)
-            } else {
-                0
-            };
         let ecfg = ExecConfig {
             clock: spec.clock,
             cycles: spec.cycles,
             log_modes: spec.log_modes,
+            loop_hooks: self.loop_hooks,
             ..Default::default()
         };
-        run_logged(
-            &mut self.plant,
-            road,
-            conn,
-            &mut self.supervisor,
-            header,
-            per_cycle,
-            &ecfg,
-            w,
-        )
+        Ok((header, ecfg))
     }
 }
 
 /// The executive on `conn` with `controller`, logging into `w` under `header`
-/// (`per_cycle`: log messages per cycle, which sizes the queue): starts the logger, runs the
-/// loop, stops the nodes (the supervisor has parked every actuator, or the run ended) and
-/// finishes the log. Every run of this module ends here.
-#[allow(clippy::too_many_arguments)]
+/// ([`exec::run_logged`]), the connection's nodes stopped once the loop has ended (the
+/// supervisor has parked every actuator, or the run ended) and before the log's end is
+/// written. Every run of this module ends here.
 fn run_logged<W: std::io::Write + Send + 'static>(
     controller: &mut dyn exec::Controller,
     road: &RoadGrid,
     conn: &mut RigConnection,
-    supervisor: &mut SafetySupervisor,
+    supervisor: &mut dyn Supervisor,
     header: LogHeader,
-    per_cycle: usize,
     ecfg: &ExecConfig,
     w: W,
 ) -> Result<Finished<W>, RunError> {
-    let n_channels = header.channels.len();
-    // Two seconds of messages of queue: the logger can stall that long without a loss.
-    let (logger, sink) =
-        Logger::start(w, header, (per_cycle * 2000).clamp(4096, 1 << 22)).map_err(RunError::Log)?;
-    let ops = crossbeam::queue::ArrayQueue::<OperatorCommand>::new(16);
-    let sup: &mut dyn Supervisor = supervisor;
-    let report = exec::run(controller, road, conn, sup, &sink, &ops, n_channels, ecfg);
-    conn.stop_nodes();
-    let (writer, stats) = logger
-        .finish(report.cycles, report.overruns, report.state.as_str())
-        .map_err(RunError::Log)?;
-    Ok(Finished {
-        report,
-        stats,
-        writer,
-    })
+    let parts = exec::Loop {
+        clock: &mut *ecfg.clock.clock(),
+        controller,
+        road,
+        bus: conn,
+        supervisor,
+    };
+    exec::run_logged(parts, header, ecfg, w, |conn| conn.stop_nodes()).map_err(RunError::Log)
 }
 
 /// Plays `spec.drive` to the rig on `conn` (ramp in, the drive `repeats` times, ramp out to
@@ -329,13 +344,12 @@ pub fn play<W: std::io::Write + Send + 'static>(
         seed: spec.seed,
         dt_s: DT_S,
         speed_mps: 0.0,
-        channels: names.clone(),
+        channels: names,
         modes: 0,
         components: specimen.map_or_else(Vec::new, |(m, _)| ComponentIdentity::of_model(m)),
         planned_cycles: player.total_cycles(),
         residual: None,
     };
-    let per_cycle = names.len().div_ceil(rt_core::log::CHANNEL_CHUNK);
     let ecfg = ExecConfig {
         clock: spec.clock,
         cycles: player.total_cycles(),
@@ -345,15 +359,6 @@ pub fn play<W: std::io::Write + Send + 'static>(
     // The player ignores the road; the executive's signature wants one.
     let flat = [0.0f32; 2];
     let road = RoadGrid::track(0.0, 1.0, &flat).map_err(|e| RunError::Plant(e.to_string()))?;
-    let finished = run_logged(
-        &mut player,
-        &road,
-        conn,
-        &mut supervisor,
-        header,
-        per_cycle,
-        &ecfg,
-        w,
-    )?;
+    let finished = run_logged(&mut player, &road, conn, &mut supervisor, header, &ecfg, w)?;
     Ok((finished, player))
 }

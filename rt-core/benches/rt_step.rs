@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use rt_core::exec::{self, ClockKind, ExecConfig};
 use rt_core::hist::{Histogram, Percentiles};
 use rt_core::io::{ChannelRole, Feedback, FollowerActuator, PassThrough, Setpoints};
-use rt_core::log::{LogHeader, Logger};
+use rt_core::log::LogHeader;
 use rt_core::model::{Model, TireParams};
 use rt_core::plant::{DT_S, Plant, PlantConfig, SpeedProfile};
 use rt_core::road::RoadGrid;
@@ -43,11 +43,16 @@ unsafe impl GlobalAlloc for Counting {
 }
 #[global_allocator]
 static GLOBAL: Counting = Counting;
+/// When the RT thread entered and left its loop (monotonic ns): the loop's wall time,
+/// without the logger's start and final drain around it.
+static LOOP_SPAN_NS: [AtomicU64; 2] = [AtomicU64::new(0), AtomicU64::new(0)];
 fn enter() {
+    LOOP_SPAN_NS[0].store(monotonic_ns(), Ordering::Relaxed);
     IN_LOOP.with(|f| f.set(true));
 }
 fn leave() {
     IN_LOOP.with(|f| f.set(false));
+    LOOP_SPAN_NS[1].store(monotonic_ns(), Ordering::Relaxed);
 }
 
 fn rough_road() -> Vec<f32> {
@@ -150,36 +155,35 @@ fn exec_run(
         seed: 1,
         dt_s: DT_S,
         speed_mps: 50.0 / 3.6,
-        channels: names.clone(),
+        channels: names,
         modes: model.n_modes() as u32,
         components: vec![],
         planned_cycles: 0,
         residual: None,
     };
-    let (logger, sink) = Logger::start(std::io::sink(), header, 1 << 20).unwrap();
     let mut bus = FollowerActuator::new(4, 50.0, DT_S);
-    let ops = crossbeam::queue::ArrayQueue::new(8);
     let ex = ExecConfig {
         clock,
         cycles,
         loop_hooks: Some((enter, leave)),
         ..Default::default()
     };
-    ALLOCS.store(0, Ordering::Relaxed);
-    let t0 = std::time::Instant::now();
-    let report = exec::run(
-        &mut plant,
+    let parts = exec::Loop {
+        clock: &mut *clock.clock(),
+        controller: &mut plant,
         road,
-        &mut bus,
-        &mut PassThrough,
-        &sink,
-        &ops,
-        names.len(),
-        &ex,
-    );
-    let wall_s = t0.elapsed().as_secs_f64();
+        bus: &mut bus,
+        supervisor: &mut PassThrough,
+    };
+    ALLOCS.store(0, Ordering::Relaxed);
+    let report = exec::run_logged(parts, header, &ex, std::io::sink(), |_| {})
+        .unwrap()
+        .report;
+    let wall_s = LOOP_SPAN_NS[1]
+        .load(Ordering::Relaxed)
+        .saturating_sub(LOOP_SPAN_NS[0].load(Ordering::Relaxed)) as f64
+        * 1e-9;
     let allocs = ALLOCS.load(Ordering::Relaxed);
-    let _ = logger.finish(report.cycles, report.overruns, report.state.as_str());
     LoopRun {
         wall_s,
         allocs,

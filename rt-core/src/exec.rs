@@ -31,7 +31,7 @@ use crate::io::{
     CycleStatus, Fault, FaultKind, Feedback, OperatorCommand, RigBus, Setpoints, Supervisor,
     Verdict,
 };
-use crate::log::{LogEvent, LogMsg, LogSink, event_code};
+use crate::log::{LogEvent, LogHeader, LogMsg, LogSink, LogStats, Logger, event_code};
 use crate::model::Model;
 use crate::plant::{DT_S, Plant};
 use crate::road::RoadGrid;
@@ -385,6 +385,67 @@ pub fn run_with_clock(
     })
 }
 
+/// What the loop of a logged run is made of: the controller on its road, the bus, the
+/// supervisor, and the clock that paces them.
+pub struct Loop<'a, B: RigBus> {
+    pub clock: &'a mut dyn Clock,
+    pub controller: &'a mut dyn Controller,
+    pub road: &'a RoadGrid<'a>,
+    pub bus: &'a mut B,
+    pub supervisor: &'a mut dyn Supervisor,
+}
+
+/// A logged run's outcome: the executive's report, the log's statistics and the finished
+/// log writer.
+pub struct LoggedRun<W> {
+    pub report: RunReport,
+    pub stats: LogStats,
+    pub writer: W,
+}
+
+/// Log messages queued per cycle under `header`: its channels and modal values in chunks.
+pub fn log_messages_per_cycle(header: &LogHeader) -> usize {
+    header.channels.len().div_ceil(crate::log::CHANNEL_CHUNK)
+        + (header.modes as usize).div_ceil(crate::log::MODAL_CHUNK)
+}
+
+/// One logged run, assembled the one way every run is (the rig runs, the playback, the
+/// soak, the tests and benchmarks): starts the logger on `w` under `header` with two
+/// seconds of messages of queue (the logger can stall that long without a loss), runs the
+/// loop, calls `after_loop` with the bus (rig-io stops its nodes there, before the log's end
+/// is written), and finishes the log with the run's cycles, overruns and end state.
+/// `cfg.clock` is not consulted: `parts.clock` paces the loop.
+pub fn run_logged<B: RigBus, W: std::io::Write + Send + 'static>(
+    parts: Loop<'_, B>,
+    header: LogHeader,
+    cfg: &ExecConfig,
+    w: W,
+    after_loop: impl FnOnce(&mut B),
+) -> std::io::Result<LoggedRun<W>> {
+    let Loop {
+        clock,
+        controller,
+        road,
+        bus,
+        supervisor,
+    } = parts;
+    let n_channels = header.channels.len();
+    let queue = (log_messages_per_cycle(&header) * 2000).clamp(4096, 1 << 22);
+    let (logger, sink) = Logger::start(w, header, queue)?;
+    // No operator on these runs: the queue stays empty (the executive polls it each cycle).
+    let ops = ArrayQueue::<OperatorCommand>::new(16);
+    let report = run_with_clock(
+        clock, controller, road, &mut *bus, supervisor, &sink, &ops, n_channels, cfg,
+    );
+    after_loop(bus);
+    let (writer, stats) = logger.finish(report.cycles, report.overruns, report.state.as_str())?;
+    Ok(LoggedRun {
+        report,
+        stats,
+        writer,
+    })
+}
+
 fn failed_report(why: &str) -> RunReport {
     RunReport {
         cycles: 0,
@@ -645,7 +706,7 @@ fn bus_channels(p: &dyn Controller) -> usize {
 mod tests {
     use super::*;
     use crate::io::{ChannelRole, FollowerActuator, PassThrough};
-    use crate::log::{LogHeader, Logger, parse};
+    use crate::log::{LogHeader, parse};
     use crate::model::TireParams;
     use crate::plant::{PlantConfig, SpeedProfile};
     use crate::synth;
@@ -703,33 +764,27 @@ mod tests {
             seed: 1,
             dt_s: DT_S,
             speed_mps: 10.0,
-            channels: names.clone(),
+            channels: names,
             modes: model.n_modes() as u32,
             components: alloc::vec![],
             planned_cycles: 0,
             residual: None,
         };
-        let (logger, sink) = Logger::start(alloc::vec::Vec::new(), header, 1 << 16).unwrap();
         let mut bus = FollowerActuator::new(4, 50.0, DT_S);
-        let ops = ArrayQueue::new(8);
         let ex = ExecConfig {
             clock,
             cycles,
             ..Default::default()
         };
-        let rep = run(
-            &mut plant,
-            &road,
-            &mut bus,
-            &mut PassThrough,
-            &sink,
-            &ops,
-            names.len(),
-            &ex,
-        );
-        let (bytes, _) = logger
-            .finish(rep.cycles, rep.overruns, rep.state.as_str())
-            .unwrap();
+        let parts = Loop {
+            clock: &mut *clock.clock(),
+            controller: &mut plant,
+            road: &road,
+            bus: &mut bus,
+            supervisor: &mut PassThrough,
+        };
+        let r = run_logged(parts, header, &ex, alloc::vec::Vec::new(), |_| {}).unwrap();
+        let (rep, bytes) = (r.report, r.writer);
         (rep, bytes)
     }
 
@@ -837,13 +892,12 @@ mod tests {
             seed: 1,
             dt_s: DT_S,
             speed_mps: 10.0,
-            channels: names.clone(),
+            channels: names,
             modes: 0,
             components: alloc::vec![],
             planned_cycles: 0,
             residual: None,
         };
-        let (logger, sink) = Logger::start(alloc::vec::Vec::new(), header, 1 << 16).unwrap();
         let lim = ChannelLimits {
             neutral_m: 0.0,
             stroke_m: 0.01,
@@ -854,26 +908,21 @@ mod tests {
         let mut sup =
             SafetySupervisor::new(&[lim; 4], &[0.0; 4], WatchdogConfig::default(), DT_S).unwrap();
         let mut bus = FollowerActuator::new(4, 50.0, DT_S);
-        let ops = ArrayQueue::new(8);
         let ex = ExecConfig {
             clock: ClockKind::Stepped,
             cycles: 1500,
             log_modes: false,
             ..Default::default()
         };
-        let rep = run(
-            &mut plant,
-            &road,
-            &mut bus,
-            &mut sup,
-            &sink,
-            &ops,
-            names.len(),
-            &ex,
-        );
-        let (bytes, stats) = logger
-            .finish(rep.cycles, rep.overruns, rep.state.as_str())
-            .unwrap();
+        let parts = Loop {
+            clock: &mut SteppedClock::default(),
+            controller: &mut plant,
+            road: &road,
+            bus: &mut bus,
+            supervisor: &mut sup,
+        };
+        let r = run_logged(parts, header, &ex, alloc::vec::Vec::new(), |_| {}).unwrap();
+        let (rep, bytes, stats) = (r.report, r.writer, r.stats);
         assert_eq!(rep.state, RunState::Completed);
         assert_eq!((stats.dropped, rep.events_lost), (0, 0));
         let logged = parse(&bytes).unwrap().events();
@@ -944,34 +993,27 @@ mod tests {
             seed: 1,
             dt_s: DT_S,
             speed_mps: 5.0,
-            channels: names.clone(),
+            channels: names,
             modes: 0,
             components: alloc::vec![],
             planned_cycles: cycles,
             residual: None,
         };
-        let (logger, sink) = Logger::start(alloc::vec::Vec::new(), header, 1 << 14).unwrap();
         let mut bus = FollowerActuator::new(4, 50.0, DT_S);
-        let ops = ArrayQueue::new(8);
         let ex = ExecConfig {
             cycles,
             log_modes: false,
             ..Default::default()
         };
-        let rep = run_with_clock(
+        let parts = Loop {
             clock,
-            &mut plant,
-            &road,
-            &mut bus,
-            sup,
-            &sink,
-            &ops,
-            names.len(),
-            &ex,
-        );
-        let (bytes, stats) = logger
-            .finish(rep.cycles, rep.overruns, rep.state.as_str())
-            .unwrap();
+            controller: &mut plant,
+            road: &road,
+            bus: &mut bus,
+            supervisor: sup,
+        };
+        let r = run_logged(parts, header, &ex, alloc::vec::Vec::new(), |_| {}).unwrap();
+        let (rep, bytes, stats) = (r.report, r.writer, r.stats);
         assert_eq!(stats.dropped, 0);
         (rep, bytes)
     }
