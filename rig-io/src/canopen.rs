@@ -20,6 +20,10 @@ pub const COB_EMCY: u16 = 0x080;
 pub const COB_TPDO1: u16 = 0x180;
 pub const COB_RPDO1: u16 = 0x200;
 pub const COB_HEARTBEAT: u16 = 0x700;
+/// SDO server → client (response) COB-ID base ([`crate::sdo`]).
+pub const COB_SDO_TX: u16 = 0x580;
+/// SDO client → server (request) COB-ID base.
+pub const COB_SDO_RX: u16 = 0x600;
 
 /// Node ID of the controller's own heartbeat producer (`0x700 + 0x7F`): the drives'
 /// heartbeat consumer watches it (a rig's drives use 1..=126).
@@ -253,7 +257,7 @@ impl Message {
                     COB_TPDO1 | COB_RPDO1 | 0x280 | 0x300 | 0x380 | 0x400 | 0x480 | 0x500 => {
                         Ok(Message::Pdo { cob_id: id, node })
                     }
-                    crate::sdo::COB_SDO_TX | crate::sdo::COB_SDO_RX => {
+                    COB_SDO_TX | COB_SDO_RX => {
                         check_len(f, 8)?;
                         Ok(Message::Sdo { cob_id: id, node })
                     }

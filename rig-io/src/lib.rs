@@ -35,6 +35,7 @@ pub mod rig;
 pub mod run;
 pub mod runtime;
 pub mod sdo;
+pub mod sdo_abort;
 // Installing a SIGINT/SIGTERM handler needs libc's sigaction; std has no safe wrapper. The
 // handler only stores into an atomic.
 #[allow(unsafe_code)]

@@ -11,7 +11,7 @@
 //! [`ObjectDictionary::sdo_read`] / [`ObjectDictionary::sdo_write`], which answer with the
 //! CiA 301 abort code of the failure.
 
-use crate::sdo::SdoAbort;
+use crate::sdo_abort::SdoAbort;
 
 /// CiA 301 data types (the numbers are the EDS `DataType` codes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
