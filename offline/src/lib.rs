@@ -19,6 +19,7 @@ pub mod matrix_io;
 pub mod mesh_io;
 pub mod report;
 pub mod signal;
+pub mod sparse;
 pub mod stress;
 pub mod superelement;
 pub mod vehicle;

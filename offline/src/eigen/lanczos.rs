@@ -12,7 +12,7 @@
 //! ‖R_{j+1} s_last‖ ≤ tol·θ.
 
 use super::{EigenError, Modes, dense};
-use crate::fe::sparse::{Csc, matvec, shifted, to_dense};
+use crate::sparse::{Csc, matvec, shifted, to_dense};
 use faer::linalg::solvers::Solve;
 use faer::{Accum, MatMut, MatRef, Par, Side};
 use nalgebra::DMatrix;

@@ -22,7 +22,9 @@ pub mod mesh;
 pub mod quadrature;
 pub mod shell;
 pub mod solid;
-pub mod sparse;
+// Sparse matrices are linear algebra that the FE assembly and the eigen-solvers share: a
+// crate module of their own, re-exported here where the FE code has always named them.
+pub use crate::sparse;
 pub mod statics;
 pub mod stress;
 pub mod tet10;
