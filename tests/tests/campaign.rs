@@ -551,3 +551,246 @@ plane_step_deg = 30.0
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+fn calibrate(f: &Path, dir: &Path, extra: &[&str]) -> (i32, Value, String) {
+    let mut args = vec![
+        "road",
+        "calibrate",
+        "--campaign",
+        s(f),
+        "--component",
+        "lca_FL",
+        "--seeds",
+        "3",
+        "-j",
+        "3",
+        "--dir",
+        s(dir),
+        "--json",
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    let (code, out, err) = run_vpg(&args);
+    let v = if code == 0 || out.trim_start().starts_with('{') {
+        serde_json::from_str(&out).unwrap_or(Value::Null)
+    } else {
+        Value::Null
+    };
+    (code, v, err)
+}
+
+#[test]
+fn calibration_in_p_and_roughness_meets_the_gauges_damage_and_stress_sd() {
+    // A class C event (160 m, 8 s at 60 km/h, point tire); the target made at p = 0.8 on a
+    // class D road (level 3): the damage and the stress sd a gauge at node 1264 reads. (p =
+    // 0.8: where damage still depends on p; see the class C test for why 0.6 is not.)
+    let d = scratch_dir("campaign", "calibrate2d");
+    let f = d.join("c.toml");
+    std::fs::write(
+        &f,
+        r#"name = "calibrate2d"
+[vehicle]
+[[event]]
+name = "rough"
+repeats = 1
+road = { generate = "hybrid", class = "C", length_m = 160.0, seed = 1 }
+speeds_kmh = [60.0]
+duration_s = 8.0
+tires = ["point"]
+[fatigue]
+components = ["lca_FL"]
+plane_step_deg = 30.0
+"#,
+    )
+    .unwrap();
+    let dir = d.join("out");
+    let (code, t, err) = calibrate(
+        &f,
+        &dir,
+        &["--node", "1264", "--at-p", "0.8", "--at-class-level", "3"],
+    );
+    assert_eq!(code, 0, "{err}");
+    let (target, sd) = (
+        t["damage"].as_f64().unwrap(),
+        t["stress_sd_pa"].as_f64().unwrap(),
+    );
+    assert!(target > 0.0 && sd > 1e5, "{t}");
+    // The premise: the hybrid road's variance does not depend on p, so neither does the
+    // gauge's sd (within 10 % here: on 160 m the jumps that land in the wheel path carry
+    // more or less than their 1 − p² share), while one class up is 4x the spectrum, 2x the
+    // sd for a linear car (more: the point tire loses contact on class D).
+    let (code, e, err) = calibrate(
+        &f,
+        &dir,
+        &["--node", "1264", "--at-p", "0.9", "--at-class-level", "3"],
+    );
+    assert_eq!(code, 0, "{err}");
+    let sd_09 = e["stress_sd_pa"].as_f64().unwrap();
+    assert!(
+        (sd_09 / sd - 1.0).abs() < 0.1,
+        "sd {sd_09} at p 0.9 vs {sd} at 0.6"
+    );
+    let (code, e, err) = calibrate(
+        &f,
+        &dir,
+        &["--node", "1264", "--at-p", "0.6", "--at-class-level", "2"],
+    );
+    assert_eq!(code, 0, "{err}");
+    let r = sd / e["stress_sd_pa"].as_f64().unwrap();
+    assert!((r - 2.0).abs() < 0.2, "sd ratio class D / class C {r}");
+    // Only the roughness, p given: found from class C.
+    let (ts, ss) = (format!("{target:e}"), format!("{sd:e}"));
+    let (code, r, err) = calibrate(
+        &f,
+        &dir,
+        &[
+            "--node",
+            "1264",
+            "--search",
+            "class",
+            "--start-p",
+            "0.6",
+            "--target-damage",
+            &ts,
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let l = r["class_level"].as_f64().unwrap();
+    assert!((l - 3.0).abs() <= 0.05, "class level {l}: {r}");
+    assert_eq!(r["iso_class"], "D", "{r}");
+    assert_eq!(r["p"], 0.8);
+    // Both, to both targets, from p = 0.9 on class C.
+    let (code, r, err) = calibrate(
+        &f,
+        &dir,
+        &[
+            "--node",
+            "1264",
+            "--search",
+            "p,class",
+            "--start-p",
+            "0.9",
+            "--target-damage",
+            &ts,
+            "--target-stress-sd-pa",
+            &ss,
+            "--max-evaluations",
+            "14",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let (p, l) = (r["p"].as_f64().unwrap(), r["class_level"].as_f64().unwrap());
+    assert!(
+        (l - 3.0).abs() <= 0.1 && (p - 0.6).abs() <= 0.1,
+        "p {p}, level {l}: {r}"
+    );
+    assert!(r["log_error"].as_f64().unwrap().abs() < 0.05, "{r}");
+    assert!(
+        r["log_error_stress_sd"].as_f64().unwrap().abs() < 0.05,
+        "{r}"
+    );
+    assert_eq!(r["evaluations"][0]["p"], 0.9);
+    assert_eq!(r["evaluations"][0]["class_level"], 2.0);
+    // One damage alone cannot fix both; and a gauge has a place.
+    let (code, _, err) = calibrate(
+        &f,
+        &dir,
+        &[
+            "--node",
+            "1264",
+            "--search",
+            "p,class",
+            "--target-damage",
+            &ts,
+        ],
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("--target-stress-sd-pa"), "{err}");
+    let (code, _, err) = calibrate(
+        &f,
+        &dir,
+        &[
+            "--search",
+            "p,class",
+            "--target-damage",
+            &ts,
+            "--target-stress-sd-pa",
+            &ss,
+        ],
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("--node"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn calibration_on_class_c_shows_that_damage_does_not_identify_p_below_0_7() {
+    // The done-when case, class C: a target made with p = 0.6 (3 seeds, 160 m at 60 km/h,
+    // point tire, node 1264 of the left LCA) searched from p = 0.9. The march finds the
+    // damage (within 5 %), but not p: the seeds' mean damage is flat from p = 0.6 down to
+    // 0.42 (within 15 %: the irregularities that carry it are present at every p there; the
+    // ones eq. 4.20 adds below have damage ∝ p^k, k = 9 below the S-N knee) and falls 27×
+    // from 0.6 to 0.65 (where seed 1's dominant irregularity leaves the road). What this
+    // pins: the fit matches, `matching` and the evaluations show the flat range, and the
+    // search never stops above the step (a p whose damage is far from the target).
+    let d = scratch_dir("campaign", "calibrate_c");
+    let f = d.join("c.toml");
+    std::fs::write(
+        &f,
+        r#"name = "calibrate_c"
+[vehicle]
+[[event]]
+name = "rough"
+repeats = 1
+road = { generate = "hybrid", class = "C", length_m = 160.0, seed = 1 }
+speeds_kmh = [60.0]
+duration_s = 8.0
+tires = ["point"]
+[fatigue]
+components = ["lca_FL"]
+plane_step_deg = 30.0
+"#,
+    )
+    .unwrap();
+    let dir = d.join("out");
+    let (code, t, err) = calibrate(&f, &dir, &["--node", "1264", "--at-p", "0.6"]);
+    assert_eq!(code, 0, "{err}");
+    let target = t["damage"].as_f64().unwrap();
+    let ts = format!("{target:e}");
+    let (code, r, err) = calibrate(
+        &f,
+        &dir,
+        &["--node", "1264", "--target-damage", &ts, "--start-p", "0.9"],
+    );
+    assert_eq!(code, 0, "{err}");
+    let p = r["p"].as_f64().unwrap();
+    assert!(r["converged"].as_bool().unwrap(), "{r}");
+    assert!(r["log_error"].as_f64().unwrap().abs() < 0.05, "{r}");
+    assert!(p < 0.6 + 0.05, "p = {p}: {r}");
+    let evals = r["evaluations"].as_array().unwrap();
+    assert_eq!(evals[0]["p"], 0.9);
+    let at = |e: &Value| {
+        (
+            e["p"].as_f64().unwrap(),
+            e["damage"].as_f64().unwrap() / target,
+        )
+    };
+    // The flat range: at least three evaluated p below 0.6, 0.1 apart or more, all within
+    // 15 % of the target.
+    let flat: Vec<(f64, f64)> = evals.iter().map(at).filter(|(p, _)| *p < 0.6).collect();
+    assert!(flat.len() >= 3, "{r}");
+    assert!(flat.iter().all(|(_, q)| (q - 1.0).abs() < 0.15), "{flat:?}");
+    let span =
+        flat.iter().map(|x| x.0).fold(0.0, f64::max) - flat.iter().map(|x| x.0).fold(1.0, f64::min);
+    assert!(span >= 0.1, "{flat:?}");
+    // Above the step the damage is far below the target.
+    assert!(
+        evals
+            .iter()
+            .map(at)
+            .filter(|(p, _)| *p >= 0.65)
+            .all(|(_, q)| q < 0.1),
+        "{r}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

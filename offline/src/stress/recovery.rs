@@ -91,6 +91,37 @@ impl ShapeMatrix {
         }
     }
 
+    /// The standard deviation over time of the stress normal to the plane of unit normal
+    /// `normal` at `node` (Pa): what a strain gauge laid along `normal` there reads once
+    /// zeroed (the static preload is the mean, not part of it). `σₙ(t) = Σᵢ cᵢ ηᵢ(t)` with
+    /// `cᵢ = n·σᵢ·n` is linear in η, so it is one dot product per sample; two passes (mean,
+    /// then squares about it) keep the small fluctuation of a large preload exact.
+    pub fn normal_stress_sd_pa(&self, node: usize, normal: [f64; 3], h: &ModalHistory) -> f64 {
+        let n = normal;
+        let w = [
+            n[0] * n[0],
+            n[1] * n[1],
+            n[2] * n[2],
+            2.0 * n[0] * n[1],
+            2.0 * n[1] * n[2],
+            2.0 * n[2] * n[0],
+        ];
+        let c: Vec<f64> = (0..self.n_modes)
+            .map(|i| (0..6).map(|k| w[k] * self.phi[(6 * node + k, i)]).sum())
+            .collect();
+        let t = h.n_samples();
+        if t == 0 || c.len() != h.n_modes {
+            return 0.0;
+        }
+        let s: Vec<f64> = h
+            .data
+            .chunks_exact(h.n_modes)
+            .map(|eta| eta.iter().zip(&c).map(|(e, ci)| e * ci).sum())
+            .collect();
+        let mean = s.iter().sum::<f64>() / t as f64;
+        (s.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / t as f64).sqrt()
+    }
+
     /// Stress tensor at `node` for one vector of modal coordinates (a reference path).
     pub fn tensor(&self, node: usize, eta: &[f64]) -> [f64; 6] {
         std::array::from_fn(|c| {
@@ -419,6 +450,42 @@ mod tests {
             ShapeMatrix::from_mode_major(&shapes).unwrap(),
             ModalHistory::new(n_modes, 1e-3, data).unwrap(),
         )
+    }
+
+    #[test]
+    fn normal_stress_sd_is_the_gauge_reading_of_the_tensor_history() {
+        // Against the tensor of every sample projected on n by hand (n·S·n), and an
+        // analytic case: one mode η = m + a·sin over whole periods has sd a/√2 whatever m.
+        let (shapes, h) = random_case(5, 3, 2000, 4);
+        let l = (1.0f64 + 4.0 + 9.0).sqrt();
+        let n = [1.0 / l, -2.0 / l, 3.0 / l];
+        for node in [0, 3] {
+            let sn: Vec<f64> = h
+                .data
+                .chunks_exact(3)
+                .map(|eta| {
+                    let s = shapes.tensor(node, eta);
+                    let t = [[s[0], s[3], s[5]], [s[3], s[1], s[4]], [s[5], s[4], s[2]]];
+                    (0..3)
+                        .flat_map(|a| (0..3).map(move |b| (a, b)))
+                        .map(|(a, b)| n[a] * t[a][b] * n[b])
+                        .sum()
+                })
+                .collect();
+            let mean = sn.iter().sum::<f64>() / sn.len() as f64;
+            let sd = (sn.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / sn.len() as f64).sqrt();
+            let got = shapes.normal_stress_sd_pa(node, n, &h);
+            assert!((got / sd - 1.0).abs() < 1e-12, "node {node}: {got} vs {sd}");
+        }
+        let one = ShapeMatrix::from_mode_major(&[vec![[0.0, 0.0, 7e6, 0.0, 0.0, 0.0]]]).unwrap();
+        let data: Vec<f64> = (0..1000)
+            .map(|t| 40.0 + 2.0 * (2.0 * std::f64::consts::PI * t as f64 / 100.0).sin())
+            .collect();
+        let h1 = ModalHistory::new(1, 1e-3, data).unwrap();
+        let sd = one.normal_stress_sd_pa(0, [0.0, 0.0, 1.0], &h1);
+        assert!((sd / (7e6 * 2.0 / 2f64.sqrt()) - 1.0).abs() < 1e-9, "{sd}");
+        // Across the plane (n along x) the gauge reads nothing of a zz stress.
+        assert_eq!(one.normal_stress_sd_pa(0, [1.0, 0.0, 0.0], &h1), 0.0);
     }
 
     #[test]

@@ -22,8 +22,12 @@ pub enum RoadCommand {
     Generate(GenerateArgs),
     /// Displacement PSD of a road's long section, ISO 8608 fit of waviness and level, class.
     Psd(PsdArgs),
-    /// Tune a campaign event's hybrid road (irregularity p) until a component's damage
-    /// matches a target damage index: secant search on log damage, seeds averaged.
+    /// Tune a campaign event's hybrid road until a component's damage matches a target
+    /// damage index, seeds averaged: `--search p` (irregularity, the default), `class`
+    /// (roughness as a continuous class level, A = 0 ... H = 7) or `p,class` (both, to the
+    /// damage and the stress sd a gauge at --node measured: one damage alone is met by a
+    /// whole curve of p and roughness). 1-D: bounded secant march from the start, then
+    /// regula falsi in the first bracket; 2-D: Newton with a Broyden-updated Jacobian.
     Calibrate(crate::cmd::campaign::calibrate::CalibrateArgs),
     /// Four-poster drive file (FL FR RL RR wheel-pan displacement, m) from a road.
     ///

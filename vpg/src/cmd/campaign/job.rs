@@ -48,6 +48,11 @@ pub struct ComponentResult {
     pub damage: Vec<f64>,
     #[serde(with = "f64_bits")]
     pub max_von_mises_pa: Vec<f64>,
+    /// With one node recovered (road calibration at a node): the standard deviation of the
+    /// stress normal to its critical plane (Pa), what a strain gauge laid along the critical
+    /// direction there reads. Absent otherwise (and from campaign results).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal_stress_sd_pa: Option<f64>,
 }
 
 /// Numbers stored as their IEEE bit patterns: a decimal round trip through serde_json's
@@ -397,8 +402,8 @@ fn execute(
             .filter(|k| (a..b).contains(k))
             .map(|k| k - a)
             .collect();
-        let (damage, vm) = if a == b {
-            (Vec::new(), Vec::new())
+        let (damage, vm, sd) = if a == b {
+            (Vec::new(), Vec::new(), None)
         } else {
             let cfg = RecoveryConfig {
                 block_nodes: plan.block_nodes,
@@ -409,9 +414,18 @@ fn execute(
             };
             let rec = stress::recover(&shapes, &ch.history, &cfg, &|_| {})
                 .map_err(|e| format!("component {c:?}: {e}"))?;
+            // At a single node, the gauge reading on the plane that carries the damage (a
+            // node off the surface has no critical plane, and no reading).
+            let sd = match (plan.only_node, rec.nodes.first()) {
+                (Some(_), Some(r)) if r.critical_normal != [0.0; 3] => {
+                    Some(shapes.normal_stress_sd_pa(0, r.critical_normal, &ch.history))
+                }
+                _ => None,
+            };
             (
                 rec.nodes.iter().map(|r| r.damage).collect(),
                 rec.nodes.iter().map(|r| r.max_von_mises_pa).collect(),
+                sd,
             )
         };
         components.push(ComponentResult {
@@ -420,6 +434,7 @@ fn execute(
             range: [a, b],
             damage,
             max_von_mises_pa: vm,
+            normal_stress_sd_pa: sd,
         });
     }
     Ok(TaskResult {

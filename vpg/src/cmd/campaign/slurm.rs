@@ -208,10 +208,26 @@ fn sbatch(args: &[&str]) -> Result<String, CliError> {
 }
 
 fn run_text(cmd: &str, args: &[&str]) -> Option<String> {
-    let out = Command::new(cmd).args(args).output().ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).into_owned())
+    run_or_why(cmd, args).ok()
+}
+
+/// The command's stdout, or why there is none (its first line of stderr, or the spawn
+/// error): `sacct` on a cluster without accounting says so and exits 1.
+fn run_or_why(cmd: &str, args: &[&str]) -> Result<String, String> {
+    let out = Command::new(cmd)
+        .args(args)
+        .output()
+        .map_err(|e| format!("{cmd}: {e}"))?;
+    if out.status.success() {
+        Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+    } else {
+        let err = String::from_utf8_lossy(&out.stderr);
+        Err(err
+            .lines()
+            .find(|l| !l.trim().is_empty())
+            .map(|l| l.trim().to_string())
+            .unwrap_or_else(|| format!("{cmd} exited with {}", out.status)))
+    }
 }
 
 /// A job's state by `scontrol show job` (which knows finished jobs for a while, with no
@@ -271,12 +287,23 @@ pub fn status(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .ok()
         .and_then(|b| serde_json::from_slice(&b).ok());
     // squeue lists pending and running array tasks as `ID_INDEX STATE` (pending ranges as
-    // `ID_[a-b%m]`), sacct every task it accounted.
+    // `ID_[a-b%m]`), sacct every task it accounted. sacct needs job accounting, which needs
+    // slurmdbd (and its database) on modern Slurm: Debian's 22.05 ships no accounting_storage
+    // plugin but `none` and `slurmdbd`, and its sacct no longer reads the jobcomp file (no
+    // `--completion`). Without accounting sacct says
+    // "accounting storage is disabled" and the states come from squeue (queued and running
+    // tasks) and the task folders (done, failed) alone; `accounting` in the JSON says which.
     let mut sched: std::collections::BTreeMap<usize, String> = Default::default();
     let mut pending_range: Vec<(usize, usize)> = Vec::new();
+    let mut accounting = json!(null);
     if let Some(id) = ids.as_ref().and_then(|v| v["array_job_id"].as_str()) {
-        let list =
-            run_text("sacct", &["-n", "-P", "-j", id, "-o", "JobID,State"]).unwrap_or_default();
+        let sacct = run_or_why("sacct", &["-n", "-P", "-j", id, "-o", "JobID,State"]);
+        accounting = match &sacct {
+            Ok(_) => json!({"sacct": true, "states_from": "sacct, squeue and the task folders"}),
+            Err(why) => json!({"sacct": false, "why": why,
+                "states_from": "squeue and the task folders (no job accounting)"}),
+        };
+        let list = sacct.unwrap_or_default();
         for l in list.lines() {
             let mut f = l.split('|');
             if let (Some(j), Some(s)) = (f.next(), f.next())
@@ -330,7 +357,8 @@ pub fn status(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if g.json {
         print_json(
             &json!({"campaign": plan.campaign, "tasks": rows, "done": t.done.len(),
-            "failed": t.failed.len(), "slurm": ids, "merge_state": merge}),
+            "failed": t.failed.len(), "slurm": ids, "merge_state": merge,
+            "accounting": accounting}),
         );
     } else {
         for r in &rows {
@@ -351,6 +379,12 @@ pub fn status(a: DirArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 .map(|m| format!("; merge job {m}"))
                 .unwrap_or_default()
         );
+        if accounting["sacct"] == json!(false) {
+            println!(
+                "no Slurm job accounting ({}): states from squeue and the task folders",
+                accounting["why"].as_str().unwrap_or("")
+            );
+        }
     }
     Ok(())
 }

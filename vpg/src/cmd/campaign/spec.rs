@@ -89,6 +89,13 @@ pub struct GenerateSpec {
     pub generate: String,
     #[serde(default)]
     pub class: Option<String>,
+    /// The roughness as a continuous class level (A = 0, B = 1, ... H = 7): the spectrum's
+    /// level `C = 1e-6·4^level` m³ at Ω0 = 1 rad/m (Table 4.2 at whole levels), for roads
+    /// between the ISO classes (what `vpg road calibrate --search class` tunes). Overrides
+    /// `class`. Left out of the serialized spec when unset, so the ids of roads that do not
+    /// use it are unchanged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub class_level: Option<f64>,
     /// Hybrid irregularity p (Gaussian share); default 0.6 (Table 4.1).
     #[serde(default)]
     pub p: Option<f64>,
@@ -554,6 +561,13 @@ fn check_generate(g: &GenerateSpec) -> Result<(), String> {
     {
         return Err(format!("class = {c:?}: expected A..H"));
     }
+    if let Some(l) = g.class_level
+        && !(l.is_finite() && (CLASS_LEVEL_MIN..=CLASS_LEVEL_MAX).contains(&l))
+    {
+        return Err(format!(
+            "class_level = {l}: expected {CLASS_LEVEL_MIN}..={CLASS_LEVEL_MAX} (A = 0 ... H = 7)"
+        ));
+    }
     if let Some(p) = g.p
         && !(p.is_finite() && p > 0.0 && p <= 1.0)
     {
@@ -582,6 +596,22 @@ fn check_generate(g: &GenerateSpec) -> Result<(), String> {
     Ok(())
 }
 
+/// The continuous class levels a road may have: A (0) to H (7).
+pub const CLASS_LEVEL_MIN: f64 = 0.0;
+pub const CLASS_LEVEL_MAX: f64 = 7.0;
+
+/// The class level of a generator spec: `class_level`, else the class's index (C = 2 when
+/// unset, the generators' default class).
+pub fn class_level(g: &GenerateSpec) -> f64 {
+    g.class_level.unwrap_or_else(|| {
+        g.class
+            .as_deref()
+            .and_then(profiles::spectrum::IsoClass::parse)
+            .unwrap_or(profiles::spectrum::IsoClass::C)
+            .index() as f64
+    })
+}
+
 /// The road model of a generator spec, with the road's grid.
 pub fn road_model(g: &GenerateSpec) -> (profiles::generate::Model, profiles::generate::Grid) {
     use profiles::generate::Model;
@@ -593,7 +623,14 @@ pub fn road_model(g: &GenerateSpec) -> (profiles::generate::Model, profiles::gen
         .as_deref()
         .and_then(IsoClass::parse)
         .unwrap_or(IsoClass::C);
+    // A continuous level scales the class's spectrum by 4^(level − index): at a whole level
+    // it is that class's Table 4.2 value exactly.
+    let scale = g
+        .class_level
+        .map(|l| libm::pow(4.0, l - class.index() as f64))
+        .unwrap_or(1.0);
     let hybrid = |mut r: RoughRoad| {
+        r.spectrum = r.spectrum.scaled(scale);
         r.excitation = Excitation::Hybrid {
             excess_kurtosis: g
                 .kurtosis
@@ -604,7 +641,11 @@ pub fn road_model(g: &GenerateSpec) -> (profiles::generate::Model, profiles::gen
     };
     let pos = g.position_m.unwrap_or(10.0);
     let model = match g.generate.as_str() {
-        "iso" => Model::Rough(RoughRoad::iso(class)),
+        "iso" => Model::Rough({
+            let mut r = RoughRoad::iso(class);
+            r.spectrum = r.spectrum.scaled(scale);
+            r
+        }),
         "pothole" => Model::Obstacle(match Obstacle::POTHOLE {
             Obstacle::Pothole {
                 length_m,
