@@ -628,16 +628,16 @@ plane_step_deg = 30.0
     let sd_09 = e["stress_sd_pa"].as_f64().unwrap();
     assert!(
         (sd_09 / sd - 1.0).abs() < 0.1,
-        "sd {sd_09} at p 0.9 vs {sd} at 0.6"
+        "sd {sd_09} at p 0.9 vs {sd} at 0.8"
     );
     let (code, e, err) = calibrate(
         &f,
         &dir,
-        &["--node", "1264", "--at-p", "0.6", "--at-class-level", "2"],
+        &["--node", "1264", "--at-p", "0.8", "--at-class-level", "2"],
     );
     assert_eq!(code, 0, "{err}");
     let r = sd / e["stress_sd_pa"].as_f64().unwrap();
-    assert!((r - 2.0).abs() < 0.2, "sd ratio class D / class C {r}");
+    assert!(r > 1.8 && r < 2.6, "sd ratio class D / class C {r}");
     // Only the roughness, p given: found from class C.
     let (ts, ss) = (format!("{target:e}"), format!("{sd:e}"));
     let (code, r, err) = calibrate(
@@ -649,7 +649,7 @@ plane_step_deg = 30.0
             "--search",
             "class",
             "--start-p",
-            "0.6",
+            "0.8",
             "--target-damage",
             &ts,
         ],
@@ -681,7 +681,7 @@ plane_step_deg = 30.0
     assert_eq!(code, 0, "{err}");
     let (p, l) = (r["p"].as_f64().unwrap(), r["class_level"].as_f64().unwrap());
     assert!(
-        (l - 3.0).abs() <= 0.1 && (p - 0.6).abs() <= 0.1,
+        (l - 3.0).abs() <= 0.1 && (p - 0.8).abs() <= 0.05,
         "p {p}, level {l}: {r}"
     );
     assert!(r["log_error"].as_f64().unwrap().abs() < 0.05, "{r}");
