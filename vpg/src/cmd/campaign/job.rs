@@ -48,6 +48,11 @@ pub struct ComponentResult {
     pub damage: Vec<f64>,
     #[serde(with = "f64_bits")]
     pub max_von_mises_pa: Vec<f64>,
+    /// With one node recovered (road calibration at a node): the standard deviation of the
+    /// stress normal to its critical plane (Pa), what a strain gauge laid along the critical
+    /// direction there reads. Absent otherwise (and from campaign results).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal_stress_sd_pa: Option<f64>,
 }
 
 /// Numbers stored as their IEEE bit patterns: a decimal round trip through serde_json's
@@ -390,8 +395,8 @@ fn execute(
             Some(k) => return Err(format!("node {k}: component {c} has {n} nodes")),
             None => shard_range(n, plan.block_nodes, shard, plan.shards),
         };
-        let (damage, vm) = if a == b {
-            (Vec::new(), Vec::new())
+        let (damage, vm, sd) = if a == b {
+            (Vec::new(), Vec::new(), None)
         } else {
             // Both surfaces of shell nodes, the worse kept, as `vpg stress` does.
             let cfg = RecoveryConfig {
@@ -405,9 +410,19 @@ fn execute(
                 .recover(&ch.history, a..b, &cfg, &|_| {})
                 .map_err(|e| format!("component {c:?}: {e}"))?
                 .recovery;
+            // At a single node, the gauge reading on the plane that carries the damage (a
+            // node off the surface has no critical plane, and no reading).
+            let sd = match (plan.only_node, rec.nodes.first()) {
+                (Some(_), Some(r)) if r.critical_normal != [0.0; 3] => {
+                    let shapes = ch.shapes.node_range(a..b);
+                    Some(shapes.normal_stress_sd_pa(0, r.critical_normal, &ch.history))
+                }
+                _ => None,
+            };
             (
                 rec.nodes.iter().map(|r| r.damage).collect(),
                 rec.nodes.iter().map(|r| r.max_von_mises_pa).collect(),
+                sd,
             )
         };
         components.push(ComponentResult {
@@ -416,6 +431,7 @@ fn execute(
             range: [a, b],
             damage,
             max_von_mises_pa: vm,
+            normal_stress_sd_pa: sd,
         });
     }
     Ok(TaskResult {
