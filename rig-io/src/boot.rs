@@ -341,6 +341,59 @@ pub fn configure_node(
     Ok(writes)
 }
 
+/// Time allowed for every node's boot-up message after the NMT reset ([`reset_nodes`]).
+pub const BOOT_UP_TIMEOUT: Duration = Duration::from_millis(2000);
+
+/// The start of a CiA 301 master: NMT Reset Node to all nodes of every bus, then each
+/// rig node's boot-up message (heartbeat with state 0) awaited, `timeout` in all. Whatever
+/// a node was left in (stopped by the previous test, operational under a controller that
+/// died), it is then pre-operational with its defaults and answers SDO (a stopped node
+/// does not), so every test starts from the same known state. Returns the nodes that sent
+/// no boot-up in time (a node that is not there is named by the SDO check that follows).
+pub fn reset_nodes<B: Bus + ?Sized>(
+    rig: &RigConfig,
+    buses: &mut [Box<B>],
+    timeout: Duration,
+) -> Result<Vec<u8>, crate::bus::BusError> {
+    use crate::bus::BusEvent;
+    use crate::canopen::{COB_HEARTBEAT, Message, NmtCommand};
+    for (b, bus) in buses.iter_mut().enumerate() {
+        // A stale frame from before the reset must not count as its boot-up.
+        while bus.recv()?.is_some() {}
+        let f = Message::Nmt {
+            command: NmtCommand::ResetNode,
+            node: 0,
+        }
+        .encode(rig.buses[b].fd)
+        .expect("an NMT command encodes");
+        bus.send(&f)?;
+    }
+    let mut waiting: Vec<(usize, u8)> = rig
+        .actuators
+        .iter()
+        .map(|a| (rig.bus_index(&a.bus).expect("validated rig"), a.node))
+        .collect();
+    let deadline = std::time::Instant::now() + timeout;
+    while !waiting.is_empty() {
+        let now = std::time::Instant::now();
+        if now >= deadline {
+            break;
+        }
+        let slice = (deadline - now).min(Duration::from_millis(20)) / buses.len().max(1) as u32;
+        for (b, bus) in buses.iter_mut().enumerate() {
+            if let Some(BusEvent::Frame(f)) = bus.wait(slice)?
+                && f.id() > COB_HEARTBEAT
+                && f.id() <= COB_HEARTBEAT + 127
+                && f.data().first() == Some(&0)
+            {
+                let node = (f.id() - COB_HEARTBEAT) as u8;
+                waiting.retain(|&(wb, n)| !(wb == b && n == node));
+            }
+        }
+    }
+    Ok(waiting.into_iter().map(|(_, n)| n).collect())
+}
+
 /// Checks every drive of the rig, then configures each, on its bus (`buses` in `[[bus]]`
 /// order, the raw buses before any fault injection).
 pub fn configure<B: Bus + ?Sized>(

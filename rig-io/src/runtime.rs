@@ -200,7 +200,8 @@ impl RigConnection {
     /// Opens the rig's buses per `spec`, with `inject` (the `--inject` grammar) between the
     /// controller and every bus. `stepped`: wait (bounded) for each cycle's feedback on
     /// SocketCAN so that two-process stepped runs are deterministic. Refuses a rig over its
-    /// bus budget. On SocketCAN, before NMT start, every drive is checked and configured over
+    /// bus budget. On SocketCAN every node is reset (NMT Reset Node, [`crate::boot::reset_nodes`]),
+    /// then, before NMT start, every drive is checked and configured over
     /// SDO ([`crate::boot`]; a wrong drive is refused naming node and object), then the
     /// drives' clock is probed ([`clock_probe`]).
     pub fn open(
@@ -243,8 +244,10 @@ impl RigConnection {
                     let filters = CanRig::filters_for(rig, &b.name);
                     raw.push(Box::new(SocketCanBus::open(name, b.fd, &filters)?));
                 }
-                // Before NMT start: every drive checked (type, identity) and configured
+                // Every node reset to its boot state first (a test left them stopped),
+                // then, before NMT start: every drive checked (type, identity) and configured
                 // over SDO (PDOs, CSP mode, heartbeats, limits), at configure time.
+                crate::boot::reset_nodes(rig, &mut raw, crate::boot::BOOT_UP_TIMEOUT)?;
                 let boot = crate::boot::configure(rig, &mut raw, stepped, crate::boot::SDO_TIMEOUT)
                     .map_err(|source| RuntimeError::Boot {
                         buses: ifaces.clone(),

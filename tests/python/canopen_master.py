@@ -20,7 +20,9 @@ Steps (the drive starts in pre-operational):
     python-canopen from the drive's own mapping; E2E CRC-8/SAE-J1850 and alive counter
     computed here when the mapping has them), one SYNC with counter, and the TPDO answer
     awaited; setpoints and feedback positions are returned.
- 8. NMT stop (the actuators process then exits).
+ 8. NMT stop: heartbeats with state Stopped, no TPDO on SYNC, no SDO answer; NMT start: the
+    CSP stream resumes, every SYNC answered. Then NMT stop (the process goes on serving;
+    the test ends it with SIGTERM).
 """
 
 import argparse
@@ -191,9 +193,66 @@ def main():
         out["statuswords"] = sw
         out["missed_tpdo"] = missed
         out["e2e_rpdo"] = e2e_r
+
+        # 8. NMT stop, then start: a CiA 301 node stopped keeps its heartbeat (state 0x04)
+        # and answers neither PDO nor SDO; started again it resumes. The drive is stepped
+        # (SYNC is its clock, heartbeats included): SYNCs go on while it is stopped.
+        hb_states = []
+
+        def on_hb(can_id, data, timestamp):
+            if data:
+                hb_states.append(data[0])
+
+        net.subscribe(0x700 + a.node, on_hb)
+        node.nmt.state = "STOPPED"
+        time.sleep(0.1)
+        stopped_tpdos = 0
+        for k in range(300):
+            got.clear()
+            rpdo.transmit()
+            net.sync.transmit(k % 240 + 1)
+            if got.wait(timeout=0.01):
+                stopped_tpdos += 1
+        out["stopped_tpdos"] = stopped_tpdos
+        out["stopped_heartbeats"] = list(hb_states)
+        node.sdo.RESPONSE_TIMEOUT = 1.0
+        try:
+            node.sdo[0x6041].raw
+            out["stopped_sdo"] = "answered"
+        except canopen.SdoCommunicationError:
+            out["stopped_sdo"] = "timeout"
+        del hb_states[:]
+        node.nmt.state = "OPERATIONAL"
+        time.sleep(0.1)
+        # Resumed: the stream goes on from where the rod is, every SYNC answered.
+        x1 = pos_var.raw * pos_lsb_inc
+        sp2, fb2, missed2 = [], [], 0
+        for k in range(200):
+            target = x1 + int(round(500 * math.sin(2 * math.pi * 5.0 * k / 1000.0)))
+            names_r[(0x6040, 0)].raw = 0x0F
+            names_r[(0x607A, 0)].raw = target
+            if e2e_r:
+                names_r[(0x2001, 0)].raw = counter
+                data = bytes(rpdo.data)
+                names_r[(0x2000, 0)].raw = crc8_sae_j1850(rpdo.cob_id.to_bytes(2, "little") + data[1:])
+                counter = (counter + 1) % 15
+            got.clear()
+            rpdo.transmit()
+            net.sync.transmit(k % 240 + 1)
+            if not got.wait(timeout=2.0):
+                missed2 += 1
+                continue
+            sp2.append(target)
+            fb2.append(last["pos"])
+        node.sdo.RESPONSE_TIMEOUT = 3.0
+        out["resumed_statusword"] = node.sdo[0x6041].raw
+        out["resumed_setpoints_inc"] = sp2
+        out["resumed_feedback_inc"] = fb2
+        out["resumed_missed_tpdo"] = missed2
+        out["resumed_heartbeats"] = list(hb_states)
     finally:
         try:
-            # Broadcast: the actuators process ends when every drive is stopped.
+            # Broadcast: every drive stopped (the actuators process waits for the next test).
             net.nmt.state = "STOPPED"
         except Exception:
             pass

@@ -188,6 +188,18 @@ def main():
         nmt_seen.append(list(data))
         if len(data) == 2 and data[0] == 0x02:
             stopped.set()
+        if len(data) == 2 and data[0] in (0x81, 0x82):
+            # CiA 301 reset (the master's first word): python-canopen leaves a LocalNode
+            # INITIALISING; a node sends its boot-up message and enters pre-operational by
+            # itself, and Reset Node also restarts the application (CiA 402 state machine).
+            with lock:
+                for d in drives.values():
+                    if data[1] in (0, d.id):
+                        if data[0] == 0x81:
+                            d.state = "switch_on_disabled"
+                            d.set(0x6041, 0, STATES[d.state], "<H")
+                        d.node.nmt.send_command(0)
+                        d.node.nmt.send_command(0x80)
 
     network.subscribe(0x080, sync)
     network.subscribe(0x000, nmt)

@@ -250,3 +250,24 @@ pub fn standard_mapping(rig: &str) -> String {
     );
     out
 }
+
+/// Ends a `vpg rig actuators` process as its operator does, with SIGTERM (an NMT stop only
+/// stops its drives: they wait for the next test, as a rig's do), and returns its output.
+/// A process that does not end within 30 s is killed and the test fails.
+pub fn terminate(mut child: std::process::Child) -> std::process::Output {
+    use std::time::{Duration, Instant};
+    let st = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("run kill");
+    assert!(st.success(), "kill -TERM {}", child.id());
+    let t0 = Instant::now();
+    while child.try_wait().expect("try_wait").is_none() {
+        if t0.elapsed() > Duration::from_secs(30) {
+            let _ = child.kill();
+            panic!("vpg rig actuators did not end on SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("wait")
+}

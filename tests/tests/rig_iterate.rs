@@ -210,7 +210,8 @@ fn bad_targets_are_refused_with_what_is_wrong() {
         &write("what.rsp", 1e-3, &["FL.body_ax_mps2"], &sine),
         "target channel \"FL.body_ax_mps2\" is not measured by rig vehicle-4poster",
     );
-    // Over SocketCAN: refused up front (each play's NMT stop ends the actuator process).
+    // A SocketCAN interface that is not there: refused before any output, with the way to
+    // get a virtual one.
     let ok = write("ok.rsp", 1e-3, &["FL.spindle_az_mps2"], &sine);
     let (code, _, err) = tests::run_vpg(&[
         "rig",
@@ -224,14 +225,15 @@ fn bad_targets_are_refused_with_what_is_wrong() {
         "--report",
         report.to_str().unwrap(),
         "--bus",
-        "socketcan:vcan0",
+        "socketcan:nosuchcan0",
         "--quiet",
     ]);
     assert_eq!(code, 2, "{err}");
     assert!(
-        err.contains("drive iteration runs on the in-process rig"),
+        err.contains("nosuchcan0") && err.contains("scripts/with-vcan"),
         "{err}"
     );
+    assert!(!report.exists() && !out.exists(), "output made before the refusal");
     // Our writer refuses NaN; a file with one is made by patching a sample's bytes.
     let p = write("nan.rsp", 1e-3, &["FL.spindle_az_mps2"], &|k| {
         if k == 7 { 12345.0 } else { sine(k) }

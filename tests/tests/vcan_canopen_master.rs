@@ -15,7 +15,7 @@
 use std::collections::BTreeSet;
 use std::path::Path;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::Value;
 
@@ -143,17 +143,8 @@ fn master_against(test: &str, tag: &str, rig_text: Option<String>) {
     }
     let out = py.output().expect("run python3");
     let py_err = String::from_utf8_lossy(&out.stderr).to_string();
-    // The master's NMT stop ends the actuators.
-    let t0 = Instant::now();
-    let mut act = act;
-    while act.try_wait().unwrap().is_none() {
-        if t0.elapsed() > Duration::from_secs(30) {
-            let _ = act.kill();
-            panic!("vpg rig actuators did not stop on NMT stop; master: {py_err}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let a_out = act.wait_with_output().unwrap();
+    // The master's NMT stop leaves the drive stopped; the operator ends the process.
+    let a_out = tests::terminate(act);
     assert!(out.status.success(), "master failed: {py_err}");
     let r: Value = serde_json::from_slice(&out.stdout)
         .unwrap_or_else(|_| panic!("master printed no JSON; stderr: {py_err}"));
@@ -353,13 +344,52 @@ fn master_against(test: &str, tag: &str, rig_text: Option<String>) {
         "swing {swing} µm of a 4000 µm peak-to-peak sine"
     );
 
+    // 8. NMT stop, then start (CiA 301): stopped, the node answered no SYNC with a TPDO
+    // and no SDO, and its heartbeat went on saying Stopped (0x04), as python-canopen
+    // decodes it; started again, every SYNC is answered, the rod follows the new stream
+    // from where it stood, and the heartbeat says Operational (0x05).
+    assert_eq!(u(&r, "stopped_tpdos"), 0, "TPDOs from a stopped node");
+    assert_eq!(r["stopped_sdo"], "timeout", "a stopped node answered SDO");
+    let hbs = |k: &str| -> Vec<u64> {
+        r[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect()
+    };
+    let stopped_hb = hbs("stopped_heartbeats");
+    // 300 SYNCs at the rig's 100 ms heartbeat: at least two heartbeats, all "stopped".
+    assert!(stopped_hb.len() >= 2, "{stopped_hb:?}");
+    assert!(stopped_hb.iter().all(|&s| s == 0x04), "{stopped_hb:?}");
+    let resumed_hb = hbs("resumed_heartbeats");
+    assert!(!resumed_hb.is_empty() && resumed_hb.iter().all(|&s| s == 0x05), "{resumed_hb:?}");
+    assert_eq!(u(&r, "resumed_missed_tpdo"), 0);
+    assert_eq!(u(&r, "resumed_statusword") & 0x6F, 0x27, "still operation enabled");
+    let sp2: Vec<f64> = serde_json::from_value(r["resumed_setpoints_inc"].clone()).unwrap();
+    let fb2: Vec<f64> = serde_json::from_value(r["resumed_feedback_inc"].clone()).unwrap();
+    assert_eq!(sp2.len(), 200);
+    // A 0.5 mm, 5 Hz sine after the stop: the rod follows within the tracking error of
+    // the first stream (plus the lag's share of a faster sine) from where it stood.
+    let err2 = ((50..200)
+        .map(|k| (fb2[k] - sp2[k - lag]).powi(2))
+        .sum::<f64>()
+        / 150.0)
+        .sqrt();
+    assert!(err2 < 60.0, "resumed RMS tracking error {err2} µm");
+    let swing2 =
+        fb2.iter().cloned().fold(f64::MIN, f64::max) - fb2.iter().cloned().fold(f64::MAX, f64::min);
+    assert!((swing2 - 1000.0).abs() < 100.0, "resumed swing {swing2} µm");
+
     // The drive's own account.
     let n1 = &actuators["nodes"][0];
+    assert_eq!(n1["nmt"], "Stopped", "{n1}");
+    assert_eq!(actuators["reason"], "signal", "{actuators}");
     assert_eq!(u(n1, "node"), 1);
     assert_eq!(n1["drive"], "OperationEnabled", "{n1}");
     assert_eq!(u(n1, "bad_frames"), 0, "{n1}");
     assert_eq!(u(n1, "fault_code"), 0, "{n1}");
-    assert_eq!(u(n1, "setpoints"), CYCLES as u64, "{n1}");
+    // The stream's setpoints and the resumed ones; none while stopped.
+    assert_eq!(u(n1, "setpoints"), CYCLES as u64 + 200, "{n1}");
     assert_eq!(n1["actuator_name"], "left front wheel pan, 25 kN");
     assert!(u(n1, "sdo_aborts") >= 5, "{n1}");
 }

@@ -153,14 +153,10 @@ fn a_drive_played_over_vcan_to_the_vehicle_gives_the_loopback_response() {
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr).to_string();
-    let t0 = Instant::now();
-    while act.try_wait().unwrap().is_none() {
-        if t0.elapsed() > Duration::from_secs(30) {
-            let _ = act.kill();
-            panic!("vpg rig actuators did not stop on NMT stop");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    // The play's NMT stop leaves the drives stopped, waiting for the next test.
+    let a_out = tests::terminate(act);
+    let a: serde_json::Value = serde_json::from_slice(&a_out.stdout).unwrap_or_default();
+    assert_eq!(a["reason"], "signal", "{a}");
     assert_eq!(out.status.code(), Some(0), "vcan play: {err}");
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     let (daq_frames, bad) = counter.join().unwrap();

@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::Mutex;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use can_dbc::{Dbc, MessageId, ValueType};
 use rig_io::canopen::Message;
@@ -92,20 +92,8 @@ fn pair(iface: &str, d: &Path, rig: &Path, tag: &str) -> Pair {
     let run_err = String::from_utf8_lossy(&out.stderr).to_string();
     let run: serde_json::Value = serde_json::from_slice(&out.stdout)
         .unwrap_or_else(|_| panic!("rig run printed no JSON; stderr: {run_err}"));
-    // The controller's NMT stop ends the actuator process.
-    let t0 = Instant::now();
-    let mut act = act;
-    loop {
-        if act.try_wait().unwrap().is_some() {
-            break;
-        }
-        if t0.elapsed() > Duration::from_secs(30) {
-            let _ = act.kill();
-            panic!("vpg rig actuators did not stop on NMT stop");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let a_out = act.wait_with_output().unwrap();
+    // The controller's NMT stop leaves the drives stopped; the operator ends the process.
+    let a_out = tests::terminate(act);
     assert!(
         a_out.status.success(),
         "actuators: {}",
@@ -197,7 +185,10 @@ fn check_mode(tag: &str, rig_text: &str, nodes: usize) {
     std::fs::write(&rig, rig_text).unwrap();
     let a = pair(&iface, &d, &rig, "a");
     assert_eq!(a.run["state"], "completed", "{}", a.run);
-    assert_eq!(a.actuators["reason"], "nmt_stop", "{}", a.actuators);
+    assert_eq!(a.actuators["reason"], "signal", "{}", a.actuators);
+    for n in a.actuators["nodes"].as_array().unwrap() {
+        assert_eq!(n["nmt"], "Stopped", "the controller's NMT stop: {n}");
+    }
     assert_eq!(a.actuators["nodes"].as_array().unwrap().len(), nodes);
     let cycles = a.run["cycles"].as_u64().unwrap();
     assert!(cycles >= 800);

@@ -109,19 +109,10 @@ fn start_actuators(iface: &str, m: Option<&Path>, clock: &str) -> Child {
     child
 }
 
-/// Waits for the actuator process to end (the controller's NMT stop ends it) and returns
-/// its JSON report and stderr.
+/// Ends the actuator process (SIGTERM, after the controller's NMT stop left its drives
+/// stopped) and returns its JSON report and stderr.
 fn finish_actuators(act: Child) -> (serde_json::Value, String) {
-    let t0 = Instant::now();
-    let mut act = act;
-    while act.try_wait().unwrap().is_none() {
-        if t0.elapsed() > Duration::from_secs(30) {
-            let _ = act.kill();
-            panic!("vpg rig actuators did not stop on NMT stop");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let out = act.wait_with_output().unwrap();
+    let out = tests::terminate(act);
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert!(out.status.success(), "actuators: {err}");
     (
@@ -267,7 +258,7 @@ fn channel_differences(a: &Path, b: &Path) -> Vec<String> {
 
 fn check_drives_stepped(p: &Pair) {
     let cycles = p.run["cycles"].as_u64().unwrap();
-    assert_eq!(p.actuators["reason"], "nmt_stop", "{}", p.actuators);
+    assert_eq!(p.actuators["reason"], "signal", "{}", p.actuators);
     // Never a period from the wall clock: one tick per SYNC.
     assert_eq!(p.actuators["timer_ticks"], 0, "{}", p.actuators);
     for n in p.actuators["nodes"].as_array().unwrap() {
@@ -415,7 +406,7 @@ fn stepped_controller_refuses_realtime_drives() {
 }
 
 #[test]
-fn realtime_actuators_end_on_nmt_stop_right_after_start() {
+fn realtime_actuators_count_an_nmt_stop_right_after_start() {
     use rig_io::canopen::{Message, NmtCommand};
     let Some(iface) = tests::can_iface("vcan_stepped NMT start+stop") else {
         return;
@@ -430,7 +421,7 @@ fn realtime_actuators_end_on_nmt_stop_right_after_start() {
     }
     let (j, _) = finish_actuators(act);
     assert_eq!(j["nodes"][0]["syncs"], 0, "{j}");
-    assert_eq!(j["reason"], "nmt_stop", "{j}");
+    assert_eq!(j["reason"], "signal", "{j}");
     for n in j["nodes"].as_array().unwrap() {
         assert_eq!(n["nmt"], "Stopped", "{n}");
     }

@@ -5,6 +5,7 @@
 //! Every call is non-blocking except [`Bus::wait`], which the actuator process uses to sleep
 //! until the controller's next frame.
 
+pub mod capture;
 pub mod inject;
 pub mod loopback;
 pub mod socketcan;

@@ -3,14 +3,12 @@
 //! `--inject SPEC`).
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use clap::Args;
 use rig_io::budget::{bus_loads, buses_needed, check_budget};
-use rig_io::bus::socketcan::SocketCanBus;
-use rig_io::bus::{Bus, BusSpec};
-use rig_io::candump;
-use rig_io::canopen::{COB_HEARTBEAT, COB_NMT, COB_RPDO1, COB_SYNC, MASTER_NODE};
+use rig_io::bus::BusSpec;
+use rig_io::canopen::MASTER_NODE;
 use rig_io::rig::RigConfig;
 use rig_io::runtime::{RigConnection, SharedInjectStats};
 use rig_io::virtual_rig::VirtualRig;
@@ -282,7 +280,10 @@ pub struct ActuatorsArgs {
     /// Write every frame the actuators receive and send to FILE in candump log format.
     #[arg(long, value_name = "FILE")]
     pub capture: Option<PathBuf>,
-    /// Give up when no controller appears within this many seconds (0: wait forever).
+    /// End after this many seconds without a frame from any controller (0: never; the
+    /// process then ends on SIGINT/SIGTERM only). With no controller at all in that time
+    /// it is a failure (exit 1); after one or more tests an ordinary end. NMT stop does not
+    /// end it: the drives wait stopped for the next test, as a rig's do.
     #[arg(long, default_value_t = 0.0)]
     pub idle_timeout_s: f64,
     /// The drives' clock. `realtime`: their physics, watchdogs and heartbeats advance every
@@ -320,8 +321,8 @@ pub struct ActuatorsArgs {
     pub tire: crate::cmd::rig::TireArg,
 }
 
-/// `vpg rig actuators`: the virtual rig hardware as its own process, until SIGINT/SIGTERM
-/// or an NMT stop of every node.
+/// `vpg rig actuators`: the virtual rig hardware as its own process, serving one test after
+/// another ([`rig_io::virtual_rig::serve`]) until SIGINT/SIGTERM or the idle timeout.
 pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
     if let (Some(rig), Some(capture)) = (&a.rig, &a.capture) {
         refuse_output_over_input(&[("--rig", rig)], &[("--capture", capture)])?;
@@ -401,33 +402,14 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
         }
         None => Vec::new(),
     };
-    let capture_log: CaptureLog = Default::default();
-    let mut buses: Vec<Box<dyn Bus>> = Vec::new();
-    for (b, name) in rig.buses.iter().zip(&names) {
-        let mut filters = vec![
-            (COB_NMT, 0x7FF),
-            (COB_SYNC, 0x7FF),
-            (COB_HEARTBEAT + MASTER_NODE as u16, 0x7FF),
-        ];
-        for act in rig.actuators.iter().filter(|x| x.bus == b.name) {
-            filters.push((COB_RPDO1 + act.node as u16, 0x7FF));
-            // SDO requests: the drives answer any standard master's reads and writes.
-            filters.push((rig_io::sdo::COB_SDO_RX + act.node as u16, 0x7FF));
-        }
-        let bus = SocketCanBus::open(name, b.fd, &filters).map_err(bus_error)?;
-        let bus: Box<dyn Bus> = if rules.is_empty() {
-            Box::new(bus)
-        } else {
-            Box::new(rig_io::bus::inject::Inject::new(bus, rules.clone()))
-        };
-        let bus: Box<dyn Bus> = match &a.capture {
-            Some(_) => Box::new(Capturing::new(bus, name, capture_log.clone())),
-            None => bus,
-        };
-        buses.push(bus);
-    }
-    rig_io::signal::install()
-        .map_err(|e| CliError::Failed(format!("cannot install signal handlers: {e}")))?;
+    let capture_log: rig_io::bus::capture::CaptureLog = Default::default();
+    let buses = rig_io::virtual_rig::open_buses(
+        &rig,
+        &names,
+        &rules,
+        a.capture.as_ref().map(|_| &capture_log),
+    )
+    .map_err(bus_error)?;
     let mut vr = VirtualRig::new(&rig, buses).tick_on_sync(stepped);
     if let Some((model, roles)) = &carried {
         vr.carry(model, roles, crate::cmd::rig::tire_kind(a.tire))
@@ -436,123 +418,63 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
     vr.boot();
     if !g.quiet && !g.json {
         eprintln!(
-            "vpg rig actuators: {} node(s) of rig {} on {} ({} clock); waiting for the controller (SIGINT/SIGTERM or NMT stop ends)",
+            "vpg rig actuators: {} node(s) of rig {} on {} ({} clock); serving controllers until SIGINT/SIGTERM{}",
             rig.actuators.len(),
             rig.rig.name,
             ifaces,
-            if stepped { "stepped" } else { "realtime" }
+            if stepped { "stepped" } else { "realtime" },
+            if a.idle_timeout_s > 0.0 {
+                format!(" or {} s without a controller frame", a.idle_timeout_s)
+            } else {
+                String::new()
+            }
         );
     }
-    let period = Duration::from_secs_f64(rig.dt_s());
-    let started = Instant::now();
-    let mut next_tick = started + period;
-    let mut last_sync = None::<Instant>;
-    let mut syncs_seen = 0u64;
-    let mut timer_ticks = 0u64;
-    let mut late_resyncs = 0u64;
-    // Heartbeat consumer of the controller's heartbeat, in wall time.
-    let mut master_hb_seen = 0u64;
-    let mut last_master_hb = None::<Instant>;
-    let mut silent_since = None::<(Instant, u64)>;
-    let mut silences: Vec<serde_json::Value> = Vec::new();
-    let reason = loop {
-        if rig_io::signal::stop_requested() {
-            break "signal";
-        }
-        // Handle frames until the next period of the drives' clock is due.
-        let slice = next_tick
-            .saturating_duration_since(Instant::now())
-            .clamp(Duration::from_micros(50), Duration::from_millis(5))
-            / vr.bus_count() as u32;
-        for b in 0..vr.bus_count() {
-            vr.wait_one(b, slice)
-                .map_err(|e| CliError::Failed(e.to_string()))?;
-            vr.pump().map_err(|e| CliError::Failed(e.to_string()))?;
-        }
-        let now = Instant::now();
-        // SYNCs so far (each drive sees every SYNC of its bus: the most any drive saw).
-        let syncs = vr
-            .drives
-            .iter()
-            .map(|(_, d)| d.stats.syncs)
-            .max()
-            .unwrap_or(0);
-        if syncs > syncs_seen {
-            syncs_seen = syncs;
-            last_sync = Some(now);
-        }
-        if vr.master_heartbeats > master_hb_seen {
-            master_hb_seen = vr.master_heartbeats;
-            let previous_hb = last_master_hb.replace(now);
-            if let Some((t0, at)) = silent_since.take() {
-                // The whole gap between the two heartbeats: a loaded host may notice the
-                // silence late, so the time since the notice undercounts it.
-                let silent_s = previous_hb.map_or_else(
-                    || now.duration_since(t0).as_secs_f64() + a.controller_timeout_s,
-                    |t| now.duration_since(t).as_secs_f64(),
-                );
-                if !g.quiet {
-                    eprintln!(
-                        "vpg rig actuators: the controller is back after {silent_s:.2} s without heartbeat (wall time)"
-                    );
-                }
-                silences.push(json!({"after_syncs": at, "silent_s": silent_s}));
-            }
-        } else if silent_since.is_none()
-            && !vr.all_stopped()
-            && last_master_hb.is_some_and(|t| now.duration_since(t) > controller_timeout)
-        {
-            // Reported, never acted on by a stepped drive: its time is the controller's.
-            silent_since = Some((now, syncs_seen));
-            if !g.quiet {
-                eprintln!(
-                    "vpg rig actuators: the controller is silent: no heartbeat (node {MASTER_NODE}) for {:.2} s of wall time after {syncs_seen} SYNCs{}",
-                    a.controller_timeout_s,
-                    if stepped && sync_timeout.is_none() {
-                        "; the stepped drives hold their state until SYNC resumes"
-                    } else {
-                        ""
-                    }
-                );
-            }
-        }
-        // Stepped: SYNC is the clock, the wall clock only when told (`--sync-timeout-s`)
-        // after that long a silence; before the first SYNC the heartbeat producers run on
-        // the drives' own timer.
-        let timer = !stepped
-            || sync_timeout.is_some_and(|t| last_sync.is_some_and(|s| now.duration_since(s) > t));
-        let mut n = 0;
-        while now >= next_tick {
-            if timer {
-                vr.tick();
-                timer_ticks += 1;
-            } else if stepped {
-                vr.tick_unsynced_heartbeats();
-            }
-            next_tick += period;
-            n += 1;
-            if n > 100 {
-                // Far behind (a stalled machine): resume from now, counted.
-                late_resyncs += 1;
-                next_tick = now + period;
-                break;
-            }
-        }
-        if vr.stopped_after_start() {
-            break "nmt_stop";
-        }
-        let seen_operational = vr.drives.iter().any(|(_, d)| d.stats.nmt_starts > 0);
-        if a.idle_timeout_s > 0.0
-            && !seen_operational
-            && now.duration_since(started).as_secs_f64() > a.idle_timeout_s
-        {
-            break "idle_timeout";
-        }
+    let opts = rig_io::virtual_rig::ServeOptions {
+        period: Duration::from_secs_f64(rig.dt_s()),
+        stepped,
+        sync_timeout,
+        controller_timeout,
+        idle_timeout: (a.idle_timeout_s > 0.0).then(|| Duration::from_secs_f64(a.idle_timeout_s)),
     };
-    if let Some((t0, at)) = silent_since {
-        silences.push(json!({"after_syncs": at,
-            "silent_s": Instant::now().duration_since(t0).as_secs_f64() + a.controller_timeout_s}));
-    }
+    let quiet = g.quiet;
+    let served = rig_io::virtual_rig::serve(&mut vr, &opts, &mut |n| {
+        if quiet {
+            return;
+        }
+        match n {
+            rig_io::virtual_rig::ServeNote::ControllerSilent {
+                after_syncs,
+                timeout_s,
+                holding,
+            } => eprintln!(
+                "vpg rig actuators: the controller is silent: no heartbeat (node {MASTER_NODE}) for {timeout_s:.2} s of wall time after {after_syncs} SYNCs{}",
+                if holding {
+                    "; the stepped drives hold their state until SYNC resumes"
+                } else {
+                    ""
+                }
+            ),
+            rig_io::virtual_rig::ServeNote::ControllerBack { silent_s } => eprintln!(
+                "vpg rig actuators: the controller is back after {silent_s:.2} s without heartbeat (wall time)"
+            ),
+        }
+    })
+    .map_err(|e| match e {
+        rig_io::virtual_rig::ServeError::Bus(e) => CliError::Failed(e.to_string()),
+        e => CliError::Failed(e.to_string()),
+    })?;
+    let reason = served.end.as_str();
+    let silences: Vec<serde_json::Value> = served
+        .silences
+        .iter()
+        .map(|s| json!({"after_syncs": s.after_syncs, "silent_s": s.silent_s}))
+        .collect();
+    let (timer_ticks, late_resyncs, master_hb_seen) = (
+        served.timer_ticks,
+        served.late_resyncs,
+        served.controller_heartbeats,
+    );
     // Captured frames (the wrappers are inside the virtual rig): write them now.
     let mut capture_lines = 0usize;
     if let Some(path) = &a.capture {
@@ -586,7 +508,7 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
             &json!({"reason": reason, "nodes": nodes, "capture_frames": capture_lines,
             "clock": if stepped { "stepped" } else { "realtime" }, "timer_ticks": timer_ticks,
             "late_resyncs": late_resyncs, "controller_silences": silences,
-            "controller_heartbeats": master_hb_seen,
+            "controller_heartbeats": master_hb_seen, "power_cycles": vr.power_cycles,
             "sync_timeout_s": a.sync_timeout_s}),
         );
     } else {
@@ -606,67 +528,13 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
             );
         }
     }
-    if reason == "idle_timeout" {
+    if served.end == rig_io::virtual_rig::ServeEnd::NoController {
         return Err(CliError::Failed(format!(
             "no controller appeared within {} s",
             a.idle_timeout_s
         )));
     }
     Ok(())
-}
-
-type CaptureLog = std::sync::Arc<std::sync::Mutex<Vec<String>>>;
-
-/// A bus that records every frame in candump log format (outside any real-time loop).
-struct Capturing {
-    inner: Box<dyn Bus>,
-    iface: String,
-    t0: Instant,
-    lines: CaptureLog,
-}
-
-impl Capturing {
-    fn new(inner: Box<dyn Bus>, iface: &str, lines: CaptureLog) -> Self {
-        Self {
-            inner,
-            iface: iface.to_string(),
-            t0: Instant::now(),
-            lines,
-        }
-    }
-    fn record(&self, f: &rig_io::Frame) {
-        let t = self.t0.elapsed().as_secs_f64();
-        if let Ok(mut l) = self.lines.lock() {
-            l.push(candump::format_line(t, &self.iface, f));
-        }
-    }
-}
-
-impl Bus for Capturing {
-    fn send(&mut self, f: &rig_io::Frame) -> Result<(), rig_io::bus::BusError> {
-        self.record(f);
-        self.inner.send(f)
-    }
-    fn recv(&mut self) -> Result<Option<rig_io::bus::BusEvent>, rig_io::bus::BusError> {
-        let ev = self.inner.recv()?;
-        if let Some(rig_io::bus::BusEvent::Frame(f)) = &ev {
-            self.record(f);
-        }
-        Ok(ev)
-    }
-    fn wait(
-        &mut self,
-        t: Duration,
-    ) -> Result<Option<rig_io::bus::BusEvent>, rig_io::bus::BusError> {
-        let ev = self.inner.wait(t)?;
-        if let Some(rig_io::bus::BusEvent::Frame(f)) = &ev {
-            self.record(f);
-        }
-        Ok(ev)
-    }
-    fn name(&self) -> &str {
-        self.inner.name()
-    }
 }
 
 /// The event log of a run (each fault and supervisor action with its cycle, as the

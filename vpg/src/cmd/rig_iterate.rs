@@ -85,14 +85,16 @@ pub struct IterateArgs {
     /// Rig configuration; default: the embedded vehicle 4-poster.
     #[arg(long, value_name = "RIG.toml")]
     pub rig: Option<PathBuf>,
-    /// `loopback` only, for now (each play's NMT stop ends a `vpg rig actuators` process).
+    /// `loopback` (the in-process rig) or `socketcan:IFACE` (`vpg rig actuators --clock
+    /// stepped` carrying the vehicle: every play is one test of that process).
     #[arg(long, default_value = "loopback")]
     pub bus: String,
     /// Drive iteration is deterministic on the stepped clock (the same inputs, the same
     /// drive bytes).
     #[arg(long, value_enum, default_value = "stepped")]
     pub clock: ClockArg,
-    /// Tire model of the vehicle on the pans (loopback). The point tire by default: the
+    /// Tire model of the vehicle on the pans (loopback; `vpg rig actuators --tire` over
+    /// SocketCAN). The point tire by default: the
     /// ring tire's longitudinal model standing still on a pan makes the rig's response
     /// non-linear near 30 Hz (multiple coherence ≈ 0.1 on the default car), and the FRF
     /// cannot be inverted there.
@@ -138,14 +140,12 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "--id-rms-mm: expected a level > 0 mm".into(),
         ));
     }
-    if a.bus != "loopback" {
-        // Every play ends with an NMT stop, which ends `vpg rig actuators`: the next play
-        // would find no drives. Refused up front rather than failing at the second play.
-        return Err(CliError::Usage(format!(
-            "--bus {}: drive iteration runs on the in-process rig (--bus loopback) for now; over SocketCAN, iterate on loopback and play the final drive with `vpg rig play --bus {}`",
-            a.bus, a.bus
-        )));
-    }
+    // The bus is checked before any work (each play opens it again: over SocketCAN the
+    // controller resets the nodes for every play, `vpg rig actuators` serves them all).
+    let bus_spec = a
+        .bus
+        .parse::<rig_io::bus::BusSpec>()
+        .map_err(|e| CliError::Usage(format!("--bus: {e}")))?;
     let mut inputs: Vec<NamedPath> = vec![("--model", &a.model), ("--target", &a.target)];
     inputs.extend(a.rig.as_deref().map(|p| ("--rig", p)));
     inputs.extend(a.initial_drive.as_deref().map(|p| ("--initial-drive", p)));
@@ -155,6 +155,13 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::Input(format!("{}: {e}", a.model.display())))?;
     let crc = rt_core::model::file_crc32(&model_bytes).unwrap_or(0);
     let rig = load_vehicle_rig(&a.rig)?;
+    if let rig_io::bus::BusSpec::SocketCan(ifaces) = &bus_spec {
+        // An interface that is not there is refused before the report folder is made.
+        for (name, b) in ifaces.split(',').zip(&rig.buses) {
+            rig_io::bus::socketcan::SocketCanBus::open(name, b.fd, &[])
+                .map_err(crate::cmd::rig_io::bus_error)?;
+        }
+    }
     let dt = rig.dt_s();
     if band.1 > 0.45 / dt {
         return Err(CliError::Usage(format!(
@@ -305,7 +312,11 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let mut plays = 0usize;
     let names = th.names.clone();
     let report_dir = a.report.clone();
+    // Wall-clock start and end of each play (the identification's share and each
+    // iteration's, for the report's timing; nothing depends on them).
+    let mut play_times: Vec<(std::time::Instant, std::time::Instant)> = Vec::new();
     let play = |drive: &[Vec<f64>]| -> Result<Vec<Vec<f64>>, String> {
+        let started = std::time::Instant::now();
         let abs: Vec<Vec<f64>> = drive
             .iter()
             .zip(&neutral)
@@ -321,6 +332,7 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
             return Err(format!("the rig stopped: {stop} (log {})", log.display()));
         }
         let y = crate::cmd::rig_play::responses_of(&log, &names).map_err(|e| e.to_string())?;
+        play_times.push((started, std::time::Instant::now()));
         Ok(y.iter()
             .map(|c| offline::signal::band_limit(c, dt, band.0, band.1, taper, FADE_S))
             .collect())
@@ -331,6 +343,21 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         e => CliError::Input(format!("{}: {e}", a.target.display())),
     })?;
     let wall_s = t0.elapsed().as_secs_f64();
+    // Identification: from the start to the first drive's play (the random drive's play,
+    // the FRF, the inverse, the initial drive); each iteration: its play and the
+    // correction computed after it.
+    let starts: Vec<f64> = play_times
+        .iter()
+        .map(|(s, _)| s.duration_since(t0).as_secs_f64())
+        .collect();
+    let identification_s = starts.get(1).copied().unwrap_or(wall_s);
+    let iteration_s: Vec<f64> = (1..starts.len())
+        .map(|k| starts.get(k + 1).copied().unwrap_or(wall_s) - starts[k])
+        .collect();
+    let play_s: Vec<f64> = play_times
+        .iter()
+        .map(|(s, e)| e.duration_since(*s).as_secs_f64())
+        .collect();
 
     // Outputs: the final drive (absolute positions), the last response, the report.
     let drive_th = profiles::rpc3::TimeHistory {
@@ -406,6 +433,8 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         "frf_df_hz": rep.frf.df_hz,
         "plays": plays,
         "wall_s": wall_s,
+        "timing_s": {"identification": identification_s, "iterations": iteration_s,
+            "plays": play_s},
         "drive": a.output.display().to_string(),
         "report": a.report.display().to_string(),
     });

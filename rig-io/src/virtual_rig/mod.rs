@@ -9,6 +9,11 @@
 //! stops sending SYNC or setpoints still leaves the drives ticking into their own fault
 //! reaction.
 
+mod serve;
+pub use serve::{
+    ServeEnd, ServeError, ServeNote, ServeOptions, ServeReport, Silence, open_buses, serve,
+};
+
 use crate::bus::loopback::Loopback;
 use crate::bus::{Bus, BusError, BusEvent};
 use crate::canopen::{COB_HEARTBEAT, MASTER_NODE, NmtState};
@@ -36,6 +41,22 @@ pub struct VirtualRig {
     vehicle: Option<Box<VehicleOnPans>>,
     /// The rig's actuators are configured to carry a vehicle.
     vehicle_specimen: bool,
+    /// The actuators and buses, to power the drives up afresh ([`Self::power_cycle`]).
+    actuators: Vec<crate::rig::ActuatorConfig>,
+    cycle_s: f64,
+    bus_fd: Vec<bool>,
+    /// What the rig was given to carry, put back on the pans after a power cycle.
+    carried: Option<Carried>,
+    /// Frames received from the controller (NMT, SYNC, setpoints, SDO, its heartbeat).
+    pub controller_frames: u64,
+    /// Power cycles of the stepped rig (a broadcast NMT Reset Node each).
+    pub power_cycles: u64,
+}
+
+/// The specimen the rig was given: the whole car or a corner of it per pan.
+enum Carried {
+    Vehicle(Box<rt_core::model::Model>, rt_core::tire::TireKind),
+    Corners(Box<rt_core::model::Model>, Vec<ChannelRole>),
 }
 
 /// The whole modal car standing on the wheel pans: the rt-core plant (the same modal
@@ -185,7 +206,39 @@ impl VirtualRig {
                 .actuators
                 .iter()
                 .any(|a| a.specimen == crate::rig::SpecimenKind::Vehicle),
+            actuators: rig.actuators.clone(),
+            cycle_s: rig.dt_s(),
+            bus_fd: rig.buses.iter().map(|b| b.fd).collect(),
+            carried: None,
+            controller_frames: 0,
+            power_cycles: 0,
         }
+    }
+
+    /// A stepped rig's power cycle, on an NMT Reset Node to all nodes (the controller's
+    /// first word of every test, [`crate::boot::reset_nodes`]): every drive powers up
+    /// afresh (defaults, boot-up message, rod at neutral) and the specimen stands at rest
+    /// on the pans again. Why: a stepped rig's time is the controller's SYNC, so none
+    /// passes between two tests, yet on a real rig the car settles in the pause between
+    /// them; each test of the two-process rig then starts as every run of the in-process
+    /// rig does, from rest. (A realtime rig's drives handle the reset themselves, their
+    /// physics going on in wall time; so does a stepped drive reset alone.)
+    fn power_cycle(&mut self) {
+        for (k, a) in self.actuators.iter().enumerate() {
+            let b = self.drives[k].0;
+            self.drives[k].1 = VirtualDrive::for_actuator(a, self.cycle_s, self.bus_fd[b]);
+        }
+        self.vehicle = None;
+        match self.carried.take() {
+            Some(Carried::Vehicle(model, tire)) => {
+                // It stood on these pans before: the same car on the same pans.
+                let _ = self.carry_vehicle(&model, tire);
+            }
+            Some(Carried::Corners(model, roles)) => self.carry_model(&model, &roles),
+            None => {}
+        }
+        self.power_cycles += 1;
+        self.boot();
     }
 
     /// Ticks every drive right after each SYNC it receives (stepped runs of the actuator
@@ -216,6 +269,20 @@ impl VirtualRig {
 
     /// Hands one frame from bus `bus` to its drives.
     pub fn on_frame(&mut self, bus: usize, f: &Frame) {
+        self.controller_frames += 1;
+        if self.tick_on_sync
+            && f.id() == crate::canopen::COB_NMT
+            && matches!(
+                crate::canopen::Message::decode(f),
+                Ok(crate::canopen::Message::Nmt {
+                    command: crate::canopen::NmtCommand::ResetNode,
+                    node: 0
+                })
+            )
+        {
+            self.power_cycle();
+            return;
+        }
         if f.id() == crate::canopen::COB_SYNC {
             self.send_daq(bus);
         }
@@ -271,6 +338,7 @@ impl VirtualRig {
     /// corner with the model's static wheel load and tire (hil channels keep their damper).
     /// `roles`: the channel role of each actuator, in actuator order.
     pub fn carry_model(&mut self, model: &rt_core::model::Model, roles: &[ChannelRole]) {
+        self.carried = Some(Carried::Corners(Box::new(model.clone()), roles.to_vec()));
         for (k, role) in roles.iter().enumerate() {
             if let ChannelRole::WheelPan { wheel } = *role
                 && let Some(w) = model.wheels.get(wheel)
@@ -378,6 +446,7 @@ impl VirtualRig {
             .min()
             .unwrap_or(0);
         self.vehicle = Some(Box::new(v));
+        self.carried = Some(Carried::Vehicle(Box::new(model.clone()), tire));
         Ok(())
     }
 

@@ -1,0 +1,241 @@
+//! `vpg rig iterate` over a real kernel CAN interface (issue 18): `vpg rig actuators`
+//! carries the modal car on its pans in its own process (`specimen = "vehicle"`, stepped)
+//! and serves every play of the iteration, the identification and each drive, as a rig's
+//! drives serve one test after another: the controller resets the nodes at the start of
+//! each play (NMT Reset Node, which powers the stepped rig up afresh with the car at rest)
+//! and stops them at its end (NMT Stop: the drives wait, stopped). The drive file and the
+//! last response are byte for byte those of the in-process loopback rig for the same
+//! inputs, and an independent listener on the wire sees every play's reset and stop.
+//!
+//! Needs `VPG_CAN_IFACE` (run through `scripts/with-vcan`); skipped loudly otherwise.
+
+use rig_io::bus::Bus;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn vpg_ok(args: &[&str]) -> String {
+    let (code, out, err) = tests::run_vpg(args);
+    assert_eq!(code, 0, "vpg {}: {err}", args.join(" "));
+    out
+}
+
+fn iterate_args(
+    m: &Path,
+    rig: &Path,
+    target: &Path,
+    raw: &Path,
+    out: &Path,
+    report: &Path,
+    bus: &str,
+) -> Vec<String> {
+    [
+        "rig",
+        "iterate",
+        "--model",
+        m.to_str().unwrap(),
+        "--rig",
+        rig.to_str().unwrap(),
+        "--target",
+        target.to_str().unwrap(),
+        "--initial-drive",
+        raw.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--max-iterations",
+        "2",
+        "--bus",
+        bus,
+        "--json",
+        "--quiet",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+#[test]
+fn iteration_over_vcan_gives_the_loopback_drive() {
+    let Some(iface) = tests::can_iface("vcan_iterate") else {
+        return;
+    };
+    let d = tests::scratch_dir("vcan_iterate", "vehicle");
+    let m = tests::write_small_car(&d);
+    let rig = d.join("vehicle-4poster.toml");
+    std::fs::write(&rig, rig_io::rig::VEHICLE_RIG).unwrap();
+    // Targets: 9 s of the car on an ISO class C road at 50 km/h (the iteration needs 8 s).
+    let road = d.join("road.crg");
+    let log = d.join("road.vpglog");
+    vpg_ok(&[
+        "road",
+        "generate",
+        "iso",
+        "--class",
+        "C",
+        "--length",
+        "170",
+        "--seed",
+        "5",
+        "-o",
+        road.to_str().unwrap(),
+        "--quiet",
+    ]);
+    vpg_ok(&[
+        "rig",
+        "run",
+        "--model",
+        m.to_str().unwrap(),
+        "--road",
+        road.to_str().unwrap(),
+        "--speed-kmh",
+        "50",
+        "--duration",
+        "9",
+        "--clock",
+        "stepped",
+        "--tire",
+        "point",
+        "--no-modes",
+        "--log",
+        log.to_str().unwrap(),
+        "--quiet",
+        "--json",
+    ]);
+    let (target, raw) = (d.join("target.rsp"), d.join("raw.rsp"));
+    for (channels, out) in [
+        (
+            "FL.spindle_az_mps2,FR.spindle_az_mps2,RL.spindle_az_mps2,RR.spindle_az_mps2",
+            &target,
+        ),
+        ("FL.pan_m,FR.pan_m,RL.pan_m,RR.pan_m", &raw),
+    ] {
+        vpg_ok(&[
+            "log",
+            "export",
+            log.to_str().unwrap(),
+            "--format",
+            "rpc3",
+            "--channels",
+            channels,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+    }
+
+    // The in-process rig.
+    let (drive_lb, report_lb) = (d.join("loopback.rsp"), d.join("report-loopback"));
+    let out = Command::new(tests::vpg_bin())
+        .args(iterate_args(
+            &m, &rig, &target, &raw, &drive_lb, &report_lb, "loopback",
+        ))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "loopback iterate: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j_lb: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+
+    // The actuator process with the car on its pans, serving every play.
+    let mut hb = rig_io::bus::socketcan::SocketCanBus::open(&iface, false, &[(0x700, 0x780)])
+        .expect("open the CAN interface");
+    let act = Command::new(tests::vpg_bin())
+        .args(["rig", "actuators", "--bus", &format!("socketcan:{iface}")])
+        .args([
+            "--rig",
+            rig.to_str().unwrap(),
+            "--model",
+            m.to_str().unwrap(),
+        ])
+        .args(["--tire", "point", "--clock", "stepped", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start vpg rig actuators");
+    let mut act = act;
+    let t0 = Instant::now();
+    loop {
+        if let Ok(Some(rig_io::bus::BusEvent::Frame(f))) = hb.wait(Duration::from_millis(50))
+            && f.id() & !0x7F == 0x700
+        {
+            break;
+        }
+        assert!(
+            act.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(30),
+            "vpg rig actuators did not boot"
+        );
+    }
+    // An independent listener counts the controller's NMT commands on the wire.
+    let mut nmt = rig_io::bus::socketcan::SocketCanBus::open(&iface, false, &[(0x000, 0x7FF)])
+        .expect("open the CAN interface");
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let listener = std::thread::spawn(move || {
+        let mut seen: Vec<[u8; 2]> = Vec::new();
+        while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
+            if let Ok(Some(rig_io::bus::BusEvent::Frame(f))) = nmt.wait(Duration::from_millis(20))
+                && f.data().len() == 2
+            {
+                seen.push([f.data()[0], f.data()[1]]);
+            }
+        }
+        seen
+    });
+    let (drive_can, report_can) = (d.join("vcan.rsp"), d.join("report-vcan"));
+    let out = Command::new(tests::vpg_bin())
+        .args(iterate_args(
+            &m,
+            &rig,
+            &target,
+            &raw,
+            &drive_can,
+            &report_can,
+            &format!("socketcan:{iface}"),
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let seen = listener.join().unwrap();
+    let a_out = tests::terminate(act);
+    assert_eq!(out.status.code(), Some(0), "vcan iterate: {err}");
+    let a: serde_json::Value = serde_json::from_slice(&a_out.stdout).unwrap_or_else(|_| {
+        panic!(
+            "actuators printed no JSON: {}",
+            String::from_utf8_lossy(&a_out.stderr)
+        )
+    });
+    let j_can: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+
+    // Plays: the identification, iteration 0 (the raw profile) and the computed drives.
+    let plays = j_can["plays"].as_u64().unwrap() as usize;
+    assert_eq!(j_can["plays"], j_lb["plays"]);
+    assert!(plays >= 3, "{plays} plays");
+    // Each play: reset all (0x81, 0), start all (0x01, 0), stop all (0x02, 0), in turn.
+    let expected: Vec<[u8; 2]> = (0..plays)
+        .flat_map(|_| [[0x81, 0], [0x01, 0], [0x02, 0]])
+        .collect();
+    assert_eq!(seen, expected, "NMT commands on the wire");
+    assert_eq!(a["reason"], "signal", "{a}");
+    assert_eq!(a["power_cycles"], plays as u64, "{a}");
+    for n in a["nodes"].as_array().unwrap() {
+        assert_eq!(n["nmt"], "Stopped", "{n}");
+    }
+    // The two-process rig is the in-process rig: the same drive, the same last response,
+    // the same error table.
+    assert_eq!(j_can["iterations"], j_lb["iterations"]);
+    assert_eq!(
+        std::fs::read(&drive_can).unwrap(),
+        std::fs::read(&drive_lb).unwrap(),
+        "the drive iterated over vcan differs from the loopback rig's"
+    );
+    assert_eq!(
+        std::fs::read(report_can.join("response.rsp")).unwrap(),
+        std::fs::read(report_lb.join("response.rsp")).unwrap(),
+        "the last response over vcan differs from the loopback rig's"
+    );
+}
