@@ -34,13 +34,27 @@ fn main() {
     let d = target_dir.join("drive-iteration-bench");
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    let (m, road, log) = (d.join("car.vpgm"), d.join("road.crg"), d.join("road.vpglog"));
+    let (m, road, log) = (
+        d.join("car.vpgm"),
+        d.join("road.crg"),
+        d.join("road.vpglog"),
+    );
     vpg(&["model", "build", "--default", "-o", s(&m), "--quiet"]);
     // 50 km/h for the target's length, and the car's length and a margin of road beyond.
     let length_m = (seconds * 50.0 / 3.6 + 60.0).ceil().to_string();
     vpg(&[
-        "road", "generate", "iso", "--class", "C", "--length", &length_m, "--seed", "5", "-o",
-        s(&road), "--quiet",
+        "road",
+        "generate",
+        "iso",
+        "--class",
+        "C",
+        "--length",
+        &length_m,
+        "--seed",
+        "5",
+        "-o",
+        s(&road),
+        "--quiet",
     ]);
     let dur = seconds.to_string();
     vpg(&[

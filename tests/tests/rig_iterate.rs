@@ -233,7 +233,10 @@ fn bad_targets_are_refused_with_what_is_wrong() {
         err.contains("nosuchcan0") && err.contains("scripts/with-vcan"),
         "{err}"
     );
-    assert!(!report.exists() && !out.exists(), "output made before the refusal");
+    assert!(
+        !report.exists() && !out.exists(),
+        "output made before the refusal"
+    );
     // Our writer refuses NaN; a file with one is made by patching a sample's bytes.
     let p = write("nan.rsp", 1e-3, &["FL.spindle_az_mps2"], &|k| {
         if k == 7 { 12345.0 } else { sine(k) }

@@ -362,9 +362,16 @@ fn master_against(test: &str, tag: &str, rig_text: Option<String>) {
     assert!(stopped_hb.len() >= 2, "{stopped_hb:?}");
     assert!(stopped_hb.iter().all(|&s| s == 0x04), "{stopped_hb:?}");
     let resumed_hb = hbs("resumed_heartbeats");
-    assert!(!resumed_hb.is_empty() && resumed_hb.iter().all(|&s| s == 0x05), "{resumed_hb:?}");
+    assert!(
+        !resumed_hb.is_empty() && resumed_hb.iter().all(|&s| s == 0x05),
+        "{resumed_hb:?}"
+    );
     assert_eq!(u(&r, "resumed_missed_tpdo"), 0);
-    assert_eq!(u(&r, "resumed_statusword") & 0x6F, 0x27, "still operation enabled");
+    assert_eq!(
+        u(&r, "resumed_statusword") & 0x6F,
+        0x27,
+        "still operation enabled"
+    );
     let sp2: Vec<f64> = serde_json::from_value(r["resumed_setpoints_inc"].clone()).unwrap();
     let fb2: Vec<f64> = serde_json::from_value(r["resumed_feedback_inc"].clone()).unwrap();
     assert_eq!(sp2.len(), 200);

@@ -110,7 +110,10 @@ fn stop_start_resumes_and_a_broadcast_reset_powers_the_stepped_rig_up_afresh() {
     assert_eq!(tpdos(&out), 0, "TPDOs from stopped drives");
     let hb = heartbeats(&out);
     assert_eq!(hb.len(), 2 * n, "{hb:?}");
-    assert!(hb.iter().all(|&(_, s)| s == NmtState::Stopped.code()), "{hb:?}");
+    assert!(
+        hb.iter().all(|&(_, s)| s == NmtState::Stopped.code()),
+        "{hb:?}"
+    );
     assert!(vr.all_stopped());
 
     // Start: every SYNC answered again.
