@@ -156,7 +156,7 @@ fn main() {
     println!("  load before: {load_before}; after: {load_after}");
     let out_dir = std::env::var("VPG_BENCH_OUT")
         .map(std::path::PathBuf::from)
-        .unwrap_or_else(|_| target_dir.parent().unwrap().join("bench-results"));
+        .unwrap_or_else(|_| target_dir.join("bench-results"));
     std::fs::create_dir_all(&out_dir).unwrap();
     let result = serde_json::json!({
         "target_s": seconds,

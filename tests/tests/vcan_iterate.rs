@@ -132,13 +132,18 @@ fn iteration_over_vcan_gives_the_loopback_drive() {
         ))
         .output()
         .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
+    // Two computed drives on a 9 s target: converged (0) or not yet (1, the last drive and
+    // the report written all the same); the two rigs must agree either way.
+    let code_lb = out.status.code();
+    assert!(
+        matches!(code_lb, Some(0) | Some(1)),
         "loopback iterate: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let j_lb: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let report_json = |dir: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap()
+    };
+    let j_lb = report_json(&report_lb);
 
     // The actuator process with the car on its pans, serving every play.
     let mut hb = rig_io::bus::socketcan::SocketCanBus::open(&iface, false, &[(0x700, 0x780)])
@@ -202,14 +207,14 @@ fn iteration_over_vcan_gives_the_loopback_drive() {
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     let seen = listener.join().unwrap();
     let a_out = tests::terminate(act);
-    assert_eq!(out.status.code(), Some(0), "vcan iterate: {err}");
+    assert_eq!(out.status.code(), code_lb, "vcan iterate: {err}");
     let a: serde_json::Value = serde_json::from_slice(&a_out.stdout).unwrap_or_else(|_| {
         panic!(
             "actuators printed no JSON: {}",
             String::from_utf8_lossy(&a_out.stderr)
         )
     });
-    let j_can: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let j_can = report_json(&report_can);
 
     // Plays: the identification, iteration 0 (the raw profile) and the computed drives.
     let plays = j_can["plays"].as_u64().unwrap() as usize;
