@@ -315,7 +315,7 @@ fn bad_meshes_exit_2_naming_file_line_and_card() {
     for (name, text, expect) in cases {
         let p = d.join(name);
         std::fs::write(&p, text).unwrap();
-        let (code, out, err) = tests::run_vpg(&["model", "mesh", p.to_str().unwrap()]);
+        let (code, out, err) = tests::run_vpg(&["model", "mesh", p.to_str().unwrap(), "--json"]);
         assert_eq!(code, 2, "{name}: {err}");
         assert!(err.contains(expect), "{name}: {err}");
         // Under --json the error is also the one JSON object on stdout.

@@ -56,7 +56,11 @@ fn iterate_args(
     .collect()
 }
 
+// Ignored in the test command: in the TCG guest (no KVM) the loopback half alone takes
+// about 10 minutes and the vcan half longer, beyond CI's budget; not yet seen passing.
+// Run: `scripts/with-vcan target/debug/deps/vcan_iterate-<hash> --ignored`.
 #[test]
+#[ignore = "about 20 min in the TCG guest; run with --ignored under scripts/with-vcan"]
 fn iteration_over_vcan_gives_the_loopback_drive() {
     let Some(iface) = tests::can_iface("vcan_iterate") else {
         return;

@@ -248,10 +248,8 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
             )));
         }
     }
-    if !(a.tol_p.is_finite() && a.tol_p > 0.0)
-        || !(a.tol_class_level.is_finite() && a.tol_class_level > 0.0)
-        || a.max_evaluations < 2
-    {
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    if !positive(a.tol_p) || !positive(a.tol_class_level) || a.max_evaluations < 2 {
         return Err(usage(
             "--tol-p and --tol-class-level must be > 0 and --max-evaluations at least 2".into(),
         ));
@@ -458,7 +456,6 @@ pub fn run(a: CalibrateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         };
         search_1d(&a, param, &mut evaluate, p0, l0, target)?
     };
-    drop(evaluate);
     let f = |e: &Eval| e.log_mean - target;
     let f_sd = |e: &Eval| match (e.log_sd, target_sd) {
         (Some(s), Some(t)) => s - t,
