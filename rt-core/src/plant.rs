@@ -371,6 +371,13 @@ pub struct Plant {
     live_rows: Vec<usize>,
     /// The other rows.
     dead_rows: Vec<usize>,
+    /// The live rows again, mode-major (`rows_t[j·L + k]` = row `live_rows[k]`, mode `j`):
+    /// `rows·q` becomes a sum of columns scaled by `q_j`, which vectorizes across the rows
+    /// and adds in the same order as a row's dot product, so the bits are the same.
+    rows_t: Vec<f64>,
+    /// Scratch of `rows·q` and `rows·q̇` over the live rows.
+    acc_y: Vec<f64>,
+    acc_yd: Vec<f64>,
     y: Vec<f64>,
     yd: Vec<f64>,
     row_f: Vec<f64>,
@@ -594,6 +601,10 @@ impl Plant {
             .filter(|&r| rows[r * n..(r + 1) * n].iter().any(|x| *x != 0.0))
             .collect();
         let dead_rows: Vec<usize> = (0..n_rows).filter(|r| !live_rows.contains(r)).collect();
+        let mut rows_t = Vec::with_capacity(live_rows.len() * n);
+        for j in 0..n {
+            rows_t.extend(live_rows.iter().map(|&r| rows[r * n + j]));
+        }
         let stepper = ModalStepper::new(
             dynamic.iter().map(|&j| {
                 let m = &model.modes[j];
@@ -624,8 +635,11 @@ impl Plant {
             f: vec![0.0; n],
             n_rows,
             rows,
+            acc_y: vec![0.0; live_rows.len()],
+            acc_yd: vec![0.0; live_rows.len()],
             live_rows,
             dead_rows,
+            rows_t,
             y: vec![0.0; n_rows],
             yd: vec![0.0; n_rows],
             row_f: vec![0.0; n_rows],
@@ -814,7 +828,13 @@ impl Plant {
     }
 
     fn road_under(&self, w: &WheelEl, road: &RoadGrid, t_rel: f64) -> f64 {
-        let tr = TreadRoad::new(road, self.lateral_offset_m + w.y_m, w.width_m, w.lines);
+        let v = self.lateral_offset_m + w.y_m;
+        let tr = TreadRoad::new(road, v, w.width_m, w.lines).on_strip(
+            w.tire.strip(),
+            v,
+            w.width_m,
+            w.lines,
+        );
         tr.height_m(self.s_m + self.speed_mps * t_rel + w.x_m)
     }
 
@@ -823,17 +843,26 @@ impl Plant {
     #[inline]
     fn update_rows(&mut self, dt_pred: f64) {
         let n = self.n;
-        let q = &self.q[..n];
-        let qd = &self.qd[..n];
-        for &r in &self.live_rows {
-            let row = &self.rows[r * n..(r + 1) * n];
-            let (mut s, mut sd) = (0.0, 0.0);
-            for j in 0..n {
-                s += row[j] * q[j];
-                sd += row[j] * qd[j];
+        let nl = self.live_rows.len();
+        let (s, sd) = (&mut self.acc_y[..nl], &mut self.acc_yd[..nl]);
+        s.fill(0.0);
+        sd.fill(0.0);
+        if nl > 0 {
+            for ((col, &qj), &qdj) in self
+                .rows_t
+                .chunks_exact(nl)
+                .zip(&self.q[..n])
+                .zip(&self.qd[..n])
+            {
+                for ((sk, sdk), &a) in s.iter_mut().zip(sd.iter_mut()).zip(col) {
+                    *sk += a * qj;
+                    *sdk += a * qdj;
+                }
             }
-            self.y[r] = s + dt_pred * sd + self.y_res[r];
-            self.yd[r] = sd;
+        }
+        for (k, &r) in self.live_rows.iter().enumerate() {
+            self.y[r] = s[k] + dt_pred * sd[k] + self.y_res[r];
+            self.yd[r] = sd[k];
         }
         // Rows without integrated content (all zero on the kept modes) move by the
         // residual alone.
@@ -1035,7 +1064,13 @@ impl Plant {
                 w.pan_m = if self.on_pans {
                     w.pan_in.0
                 } else {
-                    let tr = TreadRoad::new(road, rim.v_m, w.width_m, w.lines);
+                    // The wheel's own strip: the same heights its tire reads.
+                    let tr = TreadRoad::new(road, rim.v_m, w.width_m, w.lines).on_strip(
+                        w.tire.strip(),
+                        rim.v_m,
+                        w.width_m,
+                        w.lines,
+                    );
                     w.cam.at(&|u| tr.height_m(u), rim.u_m).height_m
                 };
             }

@@ -207,6 +207,11 @@ impl LongitudinalCell {
         self.iu
     }
 
+    /// The two grid rows a lookup in this cell reads (equal at the grid's ends).
+    pub fn rows(&self) -> (usize, usize) {
+        (self.iu, self.iu1)
+    }
+
     /// Where in the cell (0 ≤ fu < 1).
     pub fn fraction(&self) -> f64 {
         self.fu
@@ -232,18 +237,20 @@ impl LateralCell {
     /// column, and `fv = 0` makes it linear along).
     #[inline]
     pub fn height_between(&self, r0: &[f32], r1: &[f32], fu: f64) -> f64 {
-        if r0.len() == 1 {
-            let z0 = r0[0] as f64;
-            let z1 = r1[0] as f64;
-            return z0 + fu * (z1 - z0);
-        }
-        let z00 = r0[self.iv] as f64;
-        let z01 = r0[self.iv1] as f64;
-        let z10 = r1[self.iv] as f64;
-        let z11 = r1[self.iv1] as f64;
-        let z0 = z00 + self.fv * (z01 - z00);
-        let z1 = z10 + self.fv * (z11 - z10);
+        let z0 = self.height_across(r0);
+        let z1 = self.height_across(r1);
         z0 + fu * (z1 - z0)
+    }
+
+    /// The height on this line in one grid row (`nv` long): linear across.
+    #[inline]
+    pub fn height_across(&self, row: &[f32]) -> f64 {
+        if row.len() == 1 {
+            return row[0] as f64;
+        }
+        let z0 = row[self.iv] as f64;
+        let z1 = row[self.iv1] as f64;
+        z0 + self.fv * (z1 - z0)
     }
 }
 

@@ -63,6 +63,7 @@ fn main() {
             "1",
             "-o",
             s(&road),
+            "--json",
         ]);
     }
     let secs: f64 = std::env::var("VPG_BENCH_SECONDS")

@@ -526,7 +526,13 @@ pub fn build_layout(
                     ),
                 });
             }
-            body_points.push(("accelerometer", [x, y.abs(), z]));
+            // A sensor pair mirrored across the centre line (a left and a right seat rail),
+            // or a sensor on a hard point, shares that node: it is one interface point.
+            let p = [x, y.abs(), z];
+            let same = |q: &[f64; 3]| (0..3).all(|k| (q[k] - p[k]).abs() < 1e-9);
+            if !body_points.iter().any(|(_, q)| same(q)) {
+                body_points.push(("accelerometer", p));
+            }
         }
     }
     // A flexible body is the BiW frame carrying the sprung mass (trim, powertrain,

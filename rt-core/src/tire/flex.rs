@@ -20,7 +20,7 @@
 //! the circumference, its rim force does not drop to zero the moment the contact patch
 //! bridges a pothole, and the belt resolves several hundred Hz.
 
-use super::{RimMotion, StripEnvelope, TireOutput, TireParams, TreadRoad};
+use super::{RimMotion, TireOutput, TireParams, TreadRoad, TreadStrip};
 use crate::math;
 use crate::road::RoadGrid;
 use core::f64::consts::PI;
@@ -32,12 +32,33 @@ const BOTTOMING_FACTOR: f64 = 10.0;
 /// Lateral/tangential tread (bristle) stiffness relative to the radial one.
 const TANGENTIAL_TREAD_RATIO: f64 = 0.5;
 
+/// The belt's segments, a structure of arrays: the elastic loops of a sub-step run over
+/// every segment with no branch, and in this layout they compile to vector instructions
+/// (SSE2, the x86-64 baseline: the same bits on every machine, as the scalar loops gave).
+#[derive(Clone, Copy, Debug)]
+struct Belt {
+    /// Radial deviation (m, outward) and its rate.
+    w: [f64; MAX_SEGMENTS],
+    wd: [f64; MAX_SEGMENTS],
+    /// Tangential deviation (m, forward in φ) and its rate.
+    v: [f64; MAX_SEGMENTS],
+    vd: [f64; MAX_SEGMENTS],
+}
+
+impl Default for Belt {
+    fn default() -> Self {
+        Self {
+            w: [0.0; MAX_SEGMENTS],
+            wd: [0.0; MAX_SEGMENTS],
+            v: [0.0; MAX_SEGMENTS],
+            vd: [0.0; MAX_SEGMENTS],
+        }
+    }
+}
+
+/// A segment's tread element: the state of its contact with the road.
 #[derive(Clone, Copy, Debug, Default)]
-struct Segment {
-    w: f64,
-    wd: f64,
-    v: f64,
-    vd: f64,
+struct Tread {
     /// Tangential bristle deflection of the tread element (m).
     bristle: f64,
     /// Penetration of the tread into the road at the previous sub-step (m, ≤ 0 free).
@@ -55,8 +76,10 @@ pub struct FlexTire {
     seg_mass_kg: f64,
     cos0: [f64; MAX_SEGMENTS],
     sin0: [f64; MAX_SEGMENTS],
-    seg: [Segment; MAX_SEGMENTS],
-    static_seg: [Segment; MAX_SEGMENTS],
+    belt: Belt,
+    tread: [Tread; MAX_SEGMENTS],
+    static_belt: Belt,
+    static_tread: [Tread; MAX_SEGMENTS],
     static_load_n: f64,
     /// Rim centre height above a road at z = 0 at static equilibrium (m).
     static_height_m: f64,
@@ -74,8 +97,12 @@ pub struct FlexTire {
     kappa: [f64; MAX_SEGMENTS],
     fw: [f64; MAX_SEGMENTS],
     fv: [f64; MAX_SEGMENTS],
-    /// The road's upper bound along this wheel's strip ([`FlexTire::prepare_road`]).
-    envelope: Option<StripEnvelope>,
+    found_w: [f64; MAX_SEGMENTS],
+    found_v: [f64; MAX_SEGMENTS],
+    cos_now: [f64; MAX_SEGMENTS],
+    sin_now: [f64; MAX_SEGMENTS],
+    /// The road along this wheel's strip ([`FlexTire::prepare_road`]).
+    strip: Option<TreadStrip>,
 }
 
 /// Rim force of one sub-step (N, on the rim, global x forward and z up).
@@ -113,8 +140,10 @@ impl FlexTire {
             seg_mass_kg: p.belt_mass_kg / n as f64,
             cos0,
             sin0,
-            seg: [Segment::default(); MAX_SEGMENTS],
-            static_seg: [Segment::default(); MAX_SEGMENTS],
+            belt: Belt::default(),
+            tread: [Tread::default(); MAX_SEGMENTS],
+            static_belt: Belt::default(),
+            static_tread: [Tread::default(); MAX_SEGMENTS],
             static_load_n,
             static_height_m: p.free_radius_m,
             static_stiffness_npm: p.vertical_stiffness_npm,
@@ -129,10 +158,19 @@ impl FlexTire {
             kappa: [0.0; MAX_SEGMENTS],
             fw: [0.0; MAX_SEGMENTS],
             fv: [0.0; MAX_SEGMENTS],
-            envelope: None,
+            found_w: [0.0; MAX_SEGMENTS],
+            found_v: [0.0; MAX_SEGMENTS],
+            cos_now: [0.0; MAX_SEGMENTS],
+            sin_now: [0.0; MAX_SEGMENTS],
+            strip: None,
         };
         t.find_static_equilibrium();
         t
+    }
+
+    /// The strip [`Self::prepare_road`] built, if any.
+    pub fn strip(&self) -> Option<&TreadStrip> {
+        self.strip.as_ref()
     }
 
     pub fn params(&self) -> &TireParams {
@@ -140,10 +178,11 @@ impl FlexTire {
     }
 
     /// Configure time: the road this tire will run on at lateral position `v_m`, so that
-    /// its steps skip the road lookups of tread elements that cannot touch it
-    /// ([`StripEnvelope`]; the results are the same bits with or without).
+    /// its steps read the tread's heights precomputed and skip the road lookups of tread
+    /// elements that cannot touch it ([`TreadStrip`]; the results are the same bits with
+    /// or without).
     pub fn prepare_road(&mut self, road: &RoadGrid, v_m: f64) {
-        self.envelope = Some(StripEnvelope::new(
+        self.strip = Some(TreadStrip::new(
             road,
             v_m,
             self.p.width_m,
@@ -167,7 +206,7 @@ impl FlexTire {
 
     /// Radial deviation of segment `i` (m), for tests.
     pub fn radial_deviation_m(&self, i: usize) -> f64 {
-        self.seg[i % self.n].w
+        self.belt.w[i % self.n]
     }
 
     fn settle_force(&mut self, height_m: f64, duration_s: f64) -> f64 {
@@ -179,7 +218,7 @@ impl FlexTire {
         let mut f = 0.0;
         let tr = TreadRoad::new(&road, 0.0, self.p.width_m, 1);
         for k in 0..steps {
-            let o = self.substep(&tr, None, 0.0, height_m, 0.0, 0.0, 0.0, 0.0, hs);
+            let o = self.substep(&tr, 0.0, height_m, 0.0, 0.0, 0.0, 0.0, hs);
             if k + 200 >= steps {
                 f += o.fz / 200.0;
             }
@@ -218,12 +257,14 @@ impl FlexTire {
             kz
         };
         self.static_height_m = h1;
-        self.static_seg = self.seg;
+        self.static_belt = self.belt;
+        self.static_tread = self.tread;
         self.rolling_radius_m = self.p.free_radius_m - self.static_deflection_m() / 3.0;
     }
 
     pub fn settle(&mut self, road: &RoadGrid, rim: &RimMotion) {
-        self.seg = self.static_seg;
+        self.belt = self.static_belt;
+        self.tread = self.static_tread;
         self.theta = 0.0;
         self.spin_rad_s = rim.speed_mps / self.rolling_radius_m;
         self.prev_vz = rim.vz_mps;
@@ -234,11 +275,11 @@ impl FlexTire {
         let xc = rim.u_m + rim.x_m;
         for i in 0..self.n {
             let (c, s) = (self.cos0[i], self.sin0[i]);
-            let r_tip = self.belt_radius_m + self.seg[i].w + self.p.flex.tread_depth_m;
-            let x = xc + r_tip * s + self.seg[i].v * c;
-            let z = zc - r_tip * c + self.seg[i].v * s;
-            self.seg[i].x_tip_prev = x;
-            self.seg[i].pen_prev = if c > 0.0 { tr.height_m(x) - z } else { -1.0 };
+            let r_tip = self.belt_radius_m + self.belt.w[i] + self.p.flex.tread_depth_m;
+            let x = xc + r_tip * s + self.belt.v[i] * c;
+            let z = zc - r_tip * c + self.belt.v[i] * s;
+            self.tread[i].x_tip_prev = x;
+            self.tread[i].pen_prev = if c > 0.0 { tr.height_m(x) - z } else { -1.0 };
         }
         self.started = true;
     }
@@ -249,7 +290,6 @@ impl FlexTire {
     fn substep(
         &mut self,
         tr: &TreadRoad,
-        env: Option<&StripEnvelope>,
         xc: f64,
         zc: f64,
         _vxc: f64,
@@ -278,107 +318,177 @@ impl FlexTire {
         let (inv_l, inv_r) = (1.0 / l, 1.0 / r);
         let (inv_l2, inv_r2, half_inv_r) = (1.0 / (l * l), 1.0 / (r * r), 0.5 / r);
         let (inv_hs, hs_per_m) = (1.0 / hs, hs / m);
-        // Membrane tension and curvature change (ring closes on itself).
-        for i in 0..n {
-            let j = if i + 1 == n { 0 } else { i + 1 };
-            let eps = (self.seg[j].v - self.seg[i].v) * inv_l
-                + 0.5 * (self.seg[i].w + self.seg[j].w) * inv_r;
-            self.tension[i] = ea * eps;
-            let h = if i == 0 { n - 1 } else { i - 1 };
-            self.kappa[i] = (self.seg[h].w - 2.0 * self.seg[i].w + self.seg[j].w) * inv_l2
-                + self.seg[i].w * inv_r2;
+        // Membrane tension and curvature change (ring closes on itself): the ends wrap,
+        // the interior runs over shifted slices (no index arithmetic, no bounds checks).
+        let b = &mut self.belt;
+        let (w, v) = (&b.w[..n], &b.v[..n]);
+        let strain =
+            |vi: f64, vj: f64, wi: f64, wj: f64| (vj - vi) * inv_l + 0.5 * (wi + wj) * inv_r;
+        let curvature = |wh: f64, wi: f64, wj: f64| (wh - 2.0 * wi + wj) * inv_l2 + wi * inv_r2;
+        {
+            let t = &mut self.tension[..n];
+            for (ti, ((vi, vj), (wi, wj))) in t[..n - 1].iter_mut().zip(
+                v[..n - 1]
+                    .iter()
+                    .zip(&v[1..])
+                    .zip(w[..n - 1].iter().zip(&w[1..])),
+            ) {
+                *ti = ea * strain(*vi, *vj, *wi, *wj);
+            }
+            t[n - 1] = ea * strain(v[n - 1], v[0], w[n - 1], w[0]);
+            let k = &mut self.kappa[..n];
+            k[0] = curvature(w[n - 1], w[0], w[1]);
+            for (ki, ((wh, wi), wj)) in k[1..n - 1]
+                .iter_mut()
+                .zip(w[..n - 2].iter().zip(&w[1..n - 1]).zip(&w[2..]))
+            {
+                *ki = curvature(*wh, *wi, *wj);
+            }
+            k[n - 1] = curvature(w[n - 2], w[n - 1], w[0]);
+        }
+        // The elastic and inertial forces on every segment, and the foundation's reaction
+        // on the rim. `c`, `s`: the current angle φ = φ₀ − θ from the downward vertical,
+        // positive forward.
+        let (t, k) = (&self.tension[..n], &self.kappa[..n]);
+        let (cos_a, sin_a) = (&mut self.cos_now[..n], &mut self.sin_now[..n]);
+        let (fnd_w, fnd_v) = (&mut self.found_w[..n], &mut self.found_v[..n]);
+        let (fw, fv) = (&mut self.fw[..n], &mut self.fv[..n]);
+        let (cos0, sin0) = (&self.cos0[..n], &self.sin0[..n]);
+        let (bw, bwd, bv, bvd) = (&b.w[..n], &b.wd[..n], &b.v[..n], &b.vd[..n]);
+        // One segment's forces from its own state and its neighbours' tension and curvature
+        // (`h` before, `j` after): a macro, not a closure, so that the interior loop inlines
+        // it and vectorizes; the wrapped ends use the same expressions.
+        macro_rules! forces {
+            ($c0:expr, $s0:expr, $w:expr, $wd:expr, $v:expr, $vd:expr,
+             $ti:expr, $th:expr, $kh:expr, $ki:expr, $kj:expr) => {{
+                let c = $c0 * ct + $s0 * st;
+                let s = $s0 * ct - $c0 * st;
+                let found_w = kr * $w + cr * $wd;
+                let found_v = kt * $v + ctd * $vd;
+                let fwi = -found_w
+                    - l * ($ti + $th) * half_inv_r
+                    - ei * l * (($kh - 2.0 * $ki + $kj) * inv_l2 + $ki * inv_r2);
+                let fvi = -found_v + $ti - $th;
+                // Inertial force of the rim frame: −m a projected on e_r = (s, −c),
+                // e_t = (c, s).
+                (
+                    c,
+                    s,
+                    found_w,
+                    found_v,
+                    fwi - m * (ax * s - az * c),
+                    fvi - m * (ax * c + az * s),
+                )
+            }};
+        }
+        macro_rules! at {
+            ($i:expr, $h:expr, $j:expr) => {{
+                let (i, h, j) = ($i, $h, $j);
+                (cos_a[i], sin_a[i], fnd_w[i], fnd_v[i], fw[i], fv[i]) = forces!(
+                    cos0[i], sin0[i], bw[i], bwd[i], bv[i], bvd[i], t[i], t[h], k[h], k[i], k[j]
+                );
+            }};
+        }
+        at!(0, n - 1, 1);
+        at!(n - 1, n - 2, 0);
+        // The interior, over slices of one length (so no bounds checks remain in the loop).
+        {
+            let len = n - 2;
+            let (c0, s0) = (&cos0[1..n - 1], &sin0[1..n - 1]);
+            let (w1, wd1, v1, vd1) = (&bw[1..n - 1], &bwd[1..n - 1], &bv[1..n - 1], &bvd[1..n - 1]);
+            let (th, ti) = (&t[..len], &t[1..n - 1]);
+            let (kh, ki, kj) = (&k[..len], &k[1..n - 1], &k[2..n]);
+            let (oc, os) = (&mut cos_a[1..n - 1], &mut sin_a[1..n - 1]);
+            let (ow, ov) = (&mut fnd_w[1..n - 1], &mut fnd_v[1..n - 1]);
+            let (ofw, ofv) = (&mut fw[1..n - 1], &mut fv[1..n - 1]);
+            for x in 0..len {
+                (oc[x], os[x], ow[x], ov[x], ofw[x], ofv[x]) = forces!(
+                    c0[x], s0[x], w1[x], wd1[x], v1[x], vd1[x], ti[x], th[x], kh[x], ki[x], kj[x]
+                );
+            }
         }
         let mut out = SubOut::default();
+        // Reaction on the rim (global): foundation force along e_r and e_t, summed in
+        // segment order.
         for i in 0..n {
-            let h = if i == 0 { n - 1 } else { i - 1 };
-            let j = if i + 1 == n { 0 } else { i + 1 };
-            // Current angle φ = φ₀ − θ from the downward vertical, positive forward.
-            let c = self.cos0[i] * ct + self.sin0[i] * st;
-            let s = self.sin0[i] * ct - self.cos0[i] * st;
-            let sg = self.seg[i];
-            let found_w = kr * sg.w + cr * sg.wd;
-            let found_v = kt * sg.v + ctd * sg.vd;
-            let mut fw = -found_w
-                - l * (self.tension[i] + self.tension[h]) * half_inv_r
-                - ei * l
-                    * ((self.kappa[h] - 2.0 * self.kappa[i] + self.kappa[j]) * inv_l2
-                        + self.kappa[i] * inv_r2);
-            let mut fv = -found_v + self.tension[i] - self.tension[h];
-            // Inertial force of the rim frame: −m a projected on e_r = (s, −c), e_t = (c, s).
-            fw -= m * (ax * s - az * c);
-            fv -= m * (ax * c + az * s);
-            // Reaction on the rim (global): foundation force along e_r and e_t.
-            out.fx += found_w * s + found_v * c;
-            out.fz += -found_w * c + found_v * s;
-            out.torque += found_v * r;
-            // Tread element on the raw road (lower half of the ring only).
-            let seg = &mut self.seg[i];
-            if c > 0.2 {
-                let r_tip = r + sg.w + d;
-                let x = xc + r_tip * s + sg.v * c;
-                let z = zc - r_tip * c + sg.v * s;
-                if let Some(e) = env
-                    && z > e.max_height_m(tr.road, x)
-                {
-                    // Above every road height it could read: no contact, as the lookup
-                    // would have found (any penetration ≤ 0 is "free" for the next step).
-                    seg.x_tip_prev = x;
-                    seg.pen_prev = -1.0;
-                    seg.bristle = 0.0;
-                    self.fw[i] = fw;
-                    self.fv[i] = fv;
-                    continue;
-                }
-                let hx = tr.height_m(x);
-                let pen = hx - z;
-                let v_slide = (x - seg.x_tip_prev) * inv_hs;
-                seg.x_tip_prev = x;
-                if pen > 0.0 {
-                    let mut fnorm = k_tread * pen;
-                    if pen > d {
-                        fnorm += (BOTTOMING_FACTOR - 1.0) * k_tread * (pen - d);
-                    }
-                    if seg.pen_prev > 0.0 {
-                        fnorm += c_tread * (pen - seg.pen_prev) * inv_hs;
-                    }
-                    if fnorm < 0.0 {
-                        fnorm = 0.0;
-                    }
-                    let slope = (tr.height_m(x + 0.005) - tr.height_m(x - 0.005)) / 0.01;
-                    let inv = 1.0 / math::sqrt(1.0 + slope * slope);
-                    // Bristle: sticks with the road, slides beyond μ F_n.
-                    seg.bristle += v_slide * hs;
-                    let cap = fp.friction * fnorm / k_tt;
-                    if seg.bristle > cap {
-                        seg.bristle = cap;
-                    } else if seg.bristle < -cap {
-                        seg.bristle = -cap;
-                    }
-                    let ff = -k_tt * seg.bristle;
-                    let gx = (-slope * fnorm + ff) * inv;
-                    let gz = (fnorm + slope * ff) * inv;
-                    fw += gx * s - gz * c;
-                    fv += gx * c + gz * s;
-                    out.contact_fz += gz;
-                    out.contact_z_sum += hx;
-                    out.contacts += 1;
-                } else {
-                    seg.bristle = 0.0;
-                }
-                seg.pen_prev = pen;
-            } else {
+            let (c, s) = (cos_a[i], sin_a[i]);
+            out.fx += fnd_w[i] * s + fnd_v[i] * c;
+            out.fz += -fnd_w[i] * c + fnd_v[i] * s;
+            out.torque += fnd_v[i] * r;
+        }
+        // Tread elements on the raw road (lower half of the ring only).
+        for i in 0..n {
+            let (c, s) = (cos_a[i], sin_a[i]);
+            let seg = &mut self.tread[i];
+            if !(c > 0.2) {
                 seg.pen_prev = -1.0;
                 seg.bristle = 0.0;
+                continue;
             }
-            self.fw[i] = fw;
-            self.fv[i] = fv;
+            let r_tip = r + b.w[i] + d;
+            let x = xc + r_tip * s + b.v[i] * c;
+            let z = zc - r_tip * c + b.v[i] * s;
+            if let Some(e) = tr.strip()
+                && z > e.max_height_m(tr.road, x)
+            {
+                // Above every road height it could read: no contact, as the lookup
+                // would have found (any penetration ≤ 0 is "free" for the next step).
+                seg.x_tip_prev = x;
+                seg.pen_prev = -1.0;
+                seg.bristle = 0.0;
+                continue;
+            }
+            let hx = tr.height_m(x);
+            let pen = hx - z;
+            let v_slide = (x - seg.x_tip_prev) * inv_hs;
+            seg.x_tip_prev = x;
+            if pen > 0.0 {
+                let mut fnorm = k_tread * pen;
+                if pen > d {
+                    fnorm += (BOTTOMING_FACTOR - 1.0) * k_tread * (pen - d);
+                }
+                if seg.pen_prev > 0.0 {
+                    fnorm += c_tread * (pen - seg.pen_prev) * inv_hs;
+                }
+                if fnorm < 0.0 {
+                    fnorm = 0.0;
+                }
+                let slope = (tr.height_m(x + 0.005) - tr.height_m(x - 0.005)) / 0.01;
+                let inv = 1.0 / math::sqrt(1.0 + slope * slope);
+                // Bristle: sticks with the road, slides beyond μ F_n.
+                seg.bristle += v_slide * hs;
+                let cap = fp.friction * fnorm / k_tt;
+                if seg.bristle > cap {
+                    seg.bristle = cap;
+                } else if seg.bristle < -cap {
+                    seg.bristle = -cap;
+                }
+                let ff = -k_tt * seg.bristle;
+                let gx = (-slope * fnorm + ff) * inv;
+                let gz = (fnorm + slope * ff) * inv;
+                fw[i] += gx * s - gz * c;
+                fv[i] += gx * c + gz * s;
+                out.contact_fz += gz;
+                out.contact_z_sum += hx;
+                out.contacts += 1;
+            } else {
+                seg.bristle = 0.0;
+            }
+            seg.pen_prev = pen;
         }
-        for i in 0..n {
-            let sg = &mut self.seg[i];
-            sg.wd += hs_per_m * self.fw[i];
-            sg.vd += hs_per_m * self.fv[i];
-            sg.w += hs * sg.wd;
-            sg.v += hs * sg.vd;
+        // Symplectic Euler.
+        let (wd, vd) = (&mut b.wd[..n], &mut b.vd[..n]);
+        for (wdi, fwi) in wd.iter_mut().zip(fw.iter()) {
+            *wdi += hs_per_m * fwi;
+        }
+        for (vdi, fvi) in vd.iter_mut().zip(fv.iter()) {
+            *vdi += hs_per_m * fvi;
+        }
+        for (wi, wdi) in b.w[..n].iter_mut().zip(wd.iter()) {
+            *wi += hs * wdi;
+        }
+        for (vi, vdi) in b.v[..n].iter_mut().zip(vd.iter()) {
+            *vi += hs * vdi;
         }
         out
     }
@@ -387,7 +497,14 @@ impl FlexTire {
         if !self.started {
             self.settle(road, rim);
         }
-        let tr = TreadRoad::new(road, rim.v_m, self.p.width_m, self.p.tread_lines);
+        // Moved out and back (no allocation): the sub-steps borrow self mutably.
+        let strip = self.strip.take();
+        let tr = TreadRoad::new(road, rim.v_m, self.p.width_m, self.p.tread_lines).on_strip(
+            strip.as_ref(),
+            rim.v_m,
+            self.p.width_m,
+            self.p.tread_lines,
+        );
         let ns = self.p.flex.substeps.max(4);
         let hs = dt_s / ns as f64;
         let az = (rim.vz_mps - self.prev_vz) / dt_s;
@@ -395,18 +512,12 @@ impl FlexTire {
         self.prev_vz = rim.vz_mps;
         self.prev_vx = rim.vx_mps;
         let (mut fx, mut fz, mut fc, mut cz, mut nc) = (0.0, 0.0, 0.0, 0.0, 0usize);
-        // Moved out and back (no allocation): the sub-steps borrow self mutably.
-        let envelope = self.envelope.take();
-        let env = envelope
-            .as_ref()
-            .filter(|e| e.fits(road, rim.v_m, self.p.width_m, self.p.tread_lines));
         for k in 0..ns {
             let t_rel = (k as f64 + 0.5) * hs - 0.5 * dt_s;
             let zc = self.static_height_m + rim.z_m + rim.vz_mps * t_rel;
             let xc = rim.u_m + rim.x_m + (rim.speed_mps + rim.vx_mps) * t_rel;
             let o = self.substep(
                 &tr,
-                env,
                 xc,
                 zc,
                 rim.speed_mps + rim.vx_mps,
@@ -430,13 +541,13 @@ impl FlexTire {
             cz += o.contact_z_sum;
             nc += o.contacts;
         }
-        self.envelope = envelope;
         let inv = 1.0 / ns as f64;
         let contact = if nc > 0 {
             cz / nc as f64
         } else {
             tr.height_m(rim.u_m + rim.x_m)
         };
+        self.strip = strip;
         TireOutput {
             fz_n: fz * inv,
             contact_fz_n: fc * inv,
@@ -486,11 +597,12 @@ mod tests {
         assert!(fx < 0.0 && fx.abs() < 0.015 * f, "rolling resistance {fx}");
     }
 
-    /// The strip envelope only skips lookups that could not touch: with and without it the
-    /// tire gives the same bits on a rough 3D road, and an envelope that is too low (the
-    /// negative control) changes the forces, so the skipping path is really taken.
+    /// The tread strip reads precomputed heights and skips lookups that could not touch:
+    /// with and without it the tire gives the same bits on a rough 3D road, and a bound that
+    /// is too low (the negative control) changes the forces, so the skipping path is really
+    /// taken.
     #[test]
-    fn the_strip_envelope_skips_lookups_without_changing_a_bit() {
+    fn the_tread_strip_changes_no_bit_of_the_results() {
         let (nu, nv) = (3001, 7);
         let mut z = alloc::vec![0.0f32; nu * nv];
         for iu in 0..nu {
@@ -508,7 +620,7 @@ mod tests {
         let mut with = plain.clone();
         with.prepare_road(&road, 0.13);
         let mut low = with.clone();
-        if let Some(e) = low.envelope.as_mut() {
+        if let Some(e) = low.strip.as_mut() {
             for m in e.max_m.iter_mut() {
                 *m -= 0.03;
             }
@@ -532,12 +644,12 @@ mod tests {
             out
         };
         let (a, b) = (run(plain), run(with));
-        assert!(a == b, "the envelope changed a result");
+        assert!(a == b, "the strip changed a result");
         let c = run(low);
         let differ = a.iter().zip(&c).filter(|(x, y)| x != y).count();
         assert!(
             differ > 100,
-            "a too-low envelope changed only {differ} steps: is it used?"
+            "a too-low bound changed only {differ} steps: is it used?"
         );
     }
 
@@ -552,10 +664,10 @@ mod tests {
         t.settle(&road, &rim);
         for i in 0..t.n {
             // Displace the ring downward by 1 mm: w = 1e-3·cos φ, v = −1e-3·sin φ.
-            t.seg[i].w = 1e-3 * t.cos0[i];
-            t.seg[i].v = -1e-3 * t.sin0[i];
-            t.seg[i].wd = 0.0;
-            t.seg[i].vd = 0.0;
+            t.belt.w[i] = 1e-3 * t.cos0[i];
+            t.belt.v[i] = -1e-3 * t.sin0[i];
+            t.belt.wd[i] = 0.0;
+            t.belt.vd[i] = 0.0;
         }
         let mut fz = [0.0f64; 300];
         for f in fz.iter_mut() {

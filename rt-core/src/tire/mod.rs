@@ -83,12 +83,19 @@ pub struct TireOutput {
 }
 
 /// The road across the tread: the mean height of `n` lines spread over the tread width.
+///
+/// A height is the mean over the lines of each grid row's lateral interpolation, then
+/// linear along between the two rows: the order a [`TreadStrip`] can precompute, so that
+/// a lookup through a strip and one through the lines give the same bits.
 #[derive(Clone, Copy, Debug)]
 pub struct TreadRoad<'r, 'a> {
     pub road: &'r RoadGrid<'a>,
     /// The lines' lateral cells, found once: a tread's lines keep them over a step.
     lines: [LateralCell; MAX_TREAD_LINES],
     n: usize,
+    /// The precomputed tread heights of this strip, when the tire has them for this road
+    /// and line ([`TreadRoad::on_strip`]).
+    strip: Option<&'r TreadStrip>,
 }
 
 impl<'r, 'a> TreadRoad<'r, 'a> {
@@ -106,47 +113,80 @@ impl<'r, 'a> TreadRoad<'r, 'a> {
             road,
             lines: v_lines.map(|v| road.lateral_cell(v)),
             n,
+            strip: None,
         }
     }
+
+    /// The same tread, reading its heights from `strip` when the strip was built for
+    /// exactly this road, line, width and line count (otherwise from the grid, as before:
+    /// the results are the same bits either way).
+    pub fn on_strip(
+        mut self,
+        strip: Option<&'r TreadStrip>,
+        v_m: f64,
+        width_m: f64,
+        lines: usize,
+    ) -> Self {
+        self.strip = strip.filter(|s| s.fits(self.road, v_m, width_m, lines));
+        self
+    }
+
+    /// The strip this tread reads, if any (its upper bound lets a tire skip lookups).
+    #[inline]
+    pub fn strip(&self) -> Option<&'r TreadStrip> {
+        self.strip
+    }
+
     #[inline]
     pub fn height_m(&self, u_m: f64) -> f64 {
         let uc = self.road.longitudinal_cell(u_m);
-        let (r0, r1) = self.road.rows_of(&uc);
         let fu = uc.fraction();
+        let (p0, p1) = match self.strip {
+            Some(s) => {
+                let (i0, i1) = uc.rows();
+                (s.profile_m[i0], s.profile_m[i1])
+            }
+            None => {
+                let (r0, r1) = self.road.rows_of(&uc);
+                (self.across(r0), self.across(r1))
+            }
+        };
+        p0 + fu * (p1 - p0)
+    }
+
+    /// The mean over the tread's lines of one grid row's heights.
+    #[inline]
+    fn across(&self, row: &[f32]) -> f64 {
         let mut s = 0.0;
         for lc in &self.lines[..self.n] {
-            s += lc.height_between(r0, r1, fu);
+            s += lc.height_across(row);
         }
         s / self.n as f64
     }
 }
 
-impl TreadRoad<'_, '_> {
-    /// The grid columns the tread's lines read.
-    fn columns(&self) -> impl Iterator<Item = usize> + '_ {
-        self.lines[..self.n].iter().flat_map(|lc| lc.columns())
-    }
-}
-
-/// An upper bound of the tread's road height along one wheel's strip, per block of grid
-/// rows: where a tread element is above it, it cannot touch the road, and the tire need
-/// not look the road up (the lookups are most of a flexible tire's work). Built at
-/// configure time for the road and lateral position the wheel runs on; a step on another
-/// road or line does without it. The bound is exact, not a tolerance: a bilinear height and
-/// the mean over lines never exceed the largest node value they read, so skipping a lookup
-/// changes no result.
+/// One wheel's strip of road, precomputed at configure time for the road and lateral
+/// position the wheel runs on: the tread's mean height at every grid row (a lookup then
+/// reads two numbers instead of two per line and row), and an upper bound of it per block
+/// of rows. Where a tread element is above the bound it cannot touch the road, and the
+/// tire need not look the road up (the lookups are most of a flexible tire's work). The
+/// bound is exact, not a tolerance: a height interpolated between two rows never exceeds
+/// the larger of them by more than rounding, which the bound's margin covers, so skipping a
+/// lookup changes no result.
 #[derive(Clone, Debug)]
-pub struct StripEnvelope {
-    /// Identifies the road and line the envelope was built for.
-    key: EnvelopeKey,
+pub struct TreadStrip {
+    /// Identifies the road and line the strip was built for.
+    key: StripKey,
     rows_per_block: usize,
-    /// `max_m[b]`: the largest height in rows `b·B ..= (b + 1)·B` of the strip's columns
-    /// (one row of overlap: a lookup in row `i` also reads row `i + 1`).
+    /// The tread's mean height at each grid row (m), as [`TreadRoad`] computes it.
+    profile_m: Vec<f64>,
+    /// `max_m[b]`: the largest of `profile_m` over rows `b·B ..= (b + 1)·B` plus
+    /// [`BOUND_MARGIN_M`] (one row of overlap: a lookup in row `i` also reads row `i + 1`).
     max_m: Vec<f64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct EnvelopeKey {
+struct StripKey {
     z_ptr: usize,
     z_len: usize,
     u0_m: f64,
@@ -159,7 +199,7 @@ struct EnvelopeKey {
     lines: usize,
 }
 
-impl EnvelopeKey {
+impl StripKey {
     fn of(road: &RoadGrid, v_m: f64, width_m: f64, lines: usize) -> Self {
         Self {
             z_ptr: road.heights().as_ptr() as usize,
@@ -176,38 +216,46 @@ impl EnvelopeKey {
     }
 }
 
-/// Block length of a [`StripEnvelope`] (m): short enough that the bound is close to the
-/// road under the contact patch, long enough to cost little memory.
-const ENVELOPE_BLOCK_M: f64 = 0.02;
+/// Block length of a [`TreadStrip`]'s bound (m): short enough that the bound is close to
+/// the road under the contact patch, long enough to cost little memory.
+const BOUND_BLOCK_M: f64 = 0.02;
 
-impl StripEnvelope {
-    /// The envelope of the strip that `TreadRoad::new(road, v_m, width_m, lines)` reads.
+/// What the bound adds to the largest row height: far above the rounding of one linear
+/// interpolation between two heights (≈ 1e-16 m on roads of metres), far below any
+/// physical penetration.
+const BOUND_MARGIN_M: f64 = 1e-9;
+
+impl TreadStrip {
+    /// The strip that `TreadRoad::new(road, v_m, width_m, lines)` reads.
     pub fn new(road: &RoadGrid, v_m: f64, width_m: f64, lines: usize) -> Self {
         let tr = TreadRoad::new(road, v_m, width_m, lines);
-        let b = ((ENVELOPE_BLOCK_M / road.du_m) as usize).max(1);
+        let nv = road.nv;
         let z = road.heights();
+        let profile_m: Vec<f64> = (0..road.nu)
+            .map(|r| tr.across(&z[r * nv..(r + 1) * nv]))
+            .collect();
+        let b = ((BOUND_BLOCK_M / road.du_m) as usize).max(1);
         let n_blocks = road.nu.div_ceil(b);
-        let mut max_m = Vec::with_capacity(n_blocks);
-        for k in 0..n_blocks {
-            let last = ((k + 1) * b).min(road.nu - 1);
-            let mut m = f64::NEG_INFINITY;
-            for row in k * b..=last {
-                for col in tr.columns() {
-                    m = m.max(z[row * road.nv + col] as f64);
-                }
-            }
-            max_m.push(m);
-        }
+        let max_m = (0..n_blocks)
+            .map(|k| {
+                let last = ((k + 1) * b).min(road.nu - 1);
+                profile_m[k * b..=last]
+                    .iter()
+                    .fold(f64::NEG_INFINITY, |m, &p| m.max(p))
+                    + BOUND_MARGIN_M
+            })
+            .collect();
         Self {
-            key: EnvelopeKey::of(road, v_m, width_m, lines),
+            key: StripKey::of(road, v_m, width_m, lines),
             rows_per_block: b,
+            profile_m,
             max_m,
         }
     }
 
-    /// Whether this envelope bounds `TreadRoad::new(road, v_m, width_m, lines)`.
+    /// Whether this strip is `TreadRoad::new(road, v_m, width_m, lines)`'s.
     pub fn fits(&self, road: &RoadGrid, v_m: f64, width_m: f64, lines: usize) -> bool {
-        self.key == EnvelopeKey::of(road, v_m, width_m, lines)
+        self.key == StripKey::of(road, v_m, width_m, lines)
     }
 
     /// An upper bound of the strip's tread height at `u_m` (m).
@@ -255,11 +303,22 @@ impl Tire {
         }
     }
 
-    /// Configure time: the road the tire will run on at lateral position `v_m` (the flexible
-    /// tire builds its [`StripEnvelope`] from it; the others need nothing).
+    /// Configure time: the road the tire will run on at lateral position `v_m` (each tire
+    /// precomputes its [`TreadStrip`] from it).
     pub fn prepare_road(&mut self, road: &RoadGrid, v_m: f64) {
-        if let Tire::Flex(t) = self {
-            t.prepare_road(road, v_m);
+        match self {
+            Tire::Point(t) => t.prepare_road(road, v_m),
+            Tire::Ring(t) => t.prepare_road(road, v_m),
+            Tire::Flex(t) => t.prepare_road(road, v_m),
+        }
+    }
+
+    /// The strip [`Tire::prepare_road`] built, for other lookups along the same strip.
+    pub fn strip(&self) -> Option<&TreadStrip> {
+        match self {
+            Tire::Point(t) => t.strip(),
+            Tire::Ring(t) => t.strip(),
+            Tire::Flex(t) => t.strip(),
         }
     }
 

@@ -11,7 +11,7 @@
 //! rate is bounded (at most `V` times the cam's contact slope) and the force converges as
 //! the step shrinks.
 
-use super::{RimMotion, TireOutput, TireParams, TreadRoad};
+use super::{RimMotion, TireOutput, TireParams, TreadRoad, TreadStrip};
 use crate::contact::envelope::TandemCam;
 use crate::road::RoadGrid;
 
@@ -23,6 +23,8 @@ pub struct PointTire {
     /// Effective (enveloped) road height at the previous step (m).
     prev_env_m: f64,
     started: bool,
+    /// The road along this wheel's strip ([`PointTire::prepare_road`]).
+    strip: Option<TreadStrip>,
 }
 
 impl PointTire {
@@ -33,11 +35,34 @@ impl PointTire {
             static_deflection_m: static_load_n / p.vertical_stiffness_npm,
             prev_env_m: 0.0,
             started: false,
+            strip: None,
         }
+    }
+
+    /// Configure time: the road this tire will run on at lateral position `v_m`, its
+    /// tread's heights precomputed ([`TreadStrip`]; the same bits with or without).
+    pub fn prepare_road(&mut self, road: &RoadGrid, v_m: f64) {
+        self.strip = Some(TreadStrip::new(
+            road,
+            v_m,
+            self.p.width_m,
+            self.p.tread_lines,
+        ));
+    }
+
+    /// The tread on `road` at `v_m`, reading the prepared strip when it is this one's.
+    fn tread<'r, 'a>(&'r self, road: &'r RoadGrid<'a>, v_m: f64) -> TreadRoad<'r, 'a> {
+        let (w, n) = (self.p.width_m, self.p.tread_lines);
+        TreadRoad::new(road, v_m, w, n).on_strip(self.strip.as_ref(), v_m, w, n)
     }
 
     fn enveloped_m(&self, tr: &TreadRoad, u_m: f64) -> f64 {
         self.cam.at(&|u| tr.height_m(u), u_m).height_m
+    }
+
+    /// The strip [`Self::prepare_road`] built, if any.
+    pub fn strip(&self) -> Option<&TreadStrip> {
+        self.strip.as_ref()
     }
 
     pub fn params(&self) -> &TireParams {
@@ -49,14 +74,14 @@ impl PointTire {
     }
 
     pub fn settle(&mut self, road: &RoadGrid, rim: &RimMotion) {
-        let tr = TreadRoad::new(road, rim.v_m, self.p.width_m, self.p.tread_lines);
+        let tr = self.tread(road, rim.v_m);
         self.prev_env_m = self.enveloped_m(&tr, rim.u_m + rim.x_m);
         self.started = true;
     }
 
     #[inline]
     pub fn step(&mut self, road: &RoadGrid, rim: &RimMotion, dt_s: f64) -> TireOutput {
-        let tr = TreadRoad::new(road, rim.v_m, self.p.width_m, self.p.tread_lines);
+        let tr = self.tread(road, rim.v_m);
         let u = rim.u_m + rim.x_m;
         let h = tr.height_m(u);
         let env = self.enveloped_m(&tr, u);

@@ -12,7 +12,7 @@
 //! The belt (≈ 80 Hz in contact) is integrated with four symplectic-Euler sub-steps per
 //! millisecond; the cam effective road is evaluated once per step at the rim position.
 
-use super::{RimMotion, TireOutput, TireParams, TreadRoad};
+use super::{RimMotion, TireOutput, TireParams, TreadRoad, TreadStrip};
 use crate::contact::envelope::TandemCam;
 use crate::math;
 use crate::road::RoadGrid;
@@ -51,6 +51,8 @@ pub struct RingTire {
     kappa: f64,
     prev_h: f64,
     started: bool,
+    /// The road along this wheel's strip ([`RingTire::prepare_road`]).
+    strip: Option<TreadStrip>,
 }
 
 impl RingTire {
@@ -72,7 +74,24 @@ impl RingTire {
             kappa: 0.0,
             prev_h: 0.0,
             started: false,
+            strip: None,
         }
+    }
+
+    /// Configure time: the road this tire will run on at lateral position `v_m`, its
+    /// tread's heights precomputed ([`TreadStrip`]; the same bits with or without).
+    pub fn prepare_road(&mut self, road: &RoadGrid, v_m: f64) {
+        self.strip = Some(TreadStrip::new(
+            road,
+            v_m,
+            self.p.width_m,
+            self.p.tread_lines,
+        ));
+    }
+
+    /// The strip [`Self::prepare_road`] built, if any.
+    pub fn strip(&self) -> Option<&TreadStrip> {
+        self.strip.as_ref()
     }
 
     pub fn params(&self) -> &TireParams {
@@ -85,7 +104,8 @@ impl RingTire {
     }
 
     fn effective(&self, road: &RoadGrid, rim: &RimMotion) -> crate::contact::envelope::Effective {
-        let tr = TreadRoad::new(road, rim.v_m, self.p.width_m, self.p.tread_lines);
+        let (w, n) = (self.p.width_m, self.p.tread_lines);
+        let tr = TreadRoad::new(road, rim.v_m, w, n).on_strip(self.strip.as_ref(), rim.v_m, w, n);
         self.cam.at(&|u| tr.height_m(u), rim.u_m + rim.x_m)
     }
 

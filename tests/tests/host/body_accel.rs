@@ -644,3 +644,59 @@ fn rig_iterate_takes_body_accelerometers_as_targets() {
         resp.names
     );
 }
+
+/// On a flexible body a sensor is a node of the BiW, which is built from left-side points
+/// and their mirror images: a pair mirrored across the centre line (the seat rails left and
+/// right) is one interface point and its image. It used to be refused at model build (the
+/// same point asked for twice). The pair's rows are mirror images: over the model's modes
+/// Σ φ_L² = Σ φ_R² (the mirror maps the mode set onto itself), and they are different rows
+/// (the roll modes move the two sides apart).
+#[test]
+fn a_mirrored_sensor_pair_on_a_flexible_body_shares_its_node() {
+    let d = tests::scratch_dir("body_accel", "flexbiw");
+    let toml = offline::vehicle::config::DEFAULT_TOML;
+    let flexible = toml.replacen(
+        "[body]\nmodel = \"rigid\"",
+        "[body]\nmodel = \"flexible\"",
+        1,
+    );
+    assert_ne!(
+        flexible, toml,
+        "the default body is rigid in the embedded config"
+    );
+    let sensors = "[[body_accelerometers]]\nname = \"seat_l\"\nposition_m = [-1.2, 0.4, 0.35]\n\
+                   [[body_accelerometers]]\nname = \"seat_r\"\nposition_m = [-1.2, -0.4, 0.35]\n";
+    tests::write_default_car_meshes(&d);
+    let cfg = d.join("car.toml");
+    std::fs::write(&cfg, format!("{flexible}\n{sensors}")).unwrap();
+    let out = d.join("car.vpgm");
+    build(&cfg, &out);
+    let model = Model::decode(&std::fs::read(&out).unwrap()).unwrap();
+    let n = model.n_modes();
+    let (l, r) = (att(&model, "seat_l"), att(&model, "seat_r"));
+    assert_eq!(l.position_m, [-1.2, 0.4, 0.35]);
+    assert_eq!(r.position_m, [-1.2, -0.4, 0.35]);
+    let (lz, rz) = (
+        l.row(Direction::Z, n).unwrap(),
+        r.row(Direction::Z, n).unwrap(),
+    );
+    let sq = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
+    let (sl, sr) = (sq(lz), sq(rz));
+    assert!(
+        (sl - sr).abs() < 1e-6 * sl,
+        "Σφ² left {sl:e} vs right {sr:e}"
+    );
+    let diff = lz
+        .iter()
+        .zip(rz)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    let scale = lz.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    assert!(
+        diff > 0.1 * scale,
+        "the two rows are the same: {diff:e} of {scale:e}"
+    );
+    assert_eq!(
+        model.accelerometer_channels(),
+        ["body.seat_l.az_mps2", "body.seat_r.az_mps2"]
+    );
+}
