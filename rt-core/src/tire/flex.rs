@@ -102,7 +102,7 @@ pub struct FlexTire {
     cos_now: [f64; MAX_SEGMENTS],
     sin_now: [f64; MAX_SEGMENTS],
     /// The road along this wheel's strip ([`FlexTire::prepare_road`]).
-    strip: Option<TreadStrip>,
+    pub(super) strip: Option<TreadStrip>,
 }
 
 /// Rim force of one sub-step (N, on the rim, global x forward and z up).

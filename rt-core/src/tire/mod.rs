@@ -341,3 +341,112 @@ impl Tire {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math;
+
+    /// A rough 3D road: 30 m at 1 cm, 7 lines 0.2 m apart, with steps every 1.5 m.
+    fn rough_road_heights() -> Vec<f32> {
+        let (nu, nv) = (3001, 7);
+        let mut z = alloc::vec![0.0f32; nu * nv];
+        for iu in 0..nu {
+            for iv in 0..nv {
+                let u = iu as f64 * 0.01;
+                let h = 0.012 * math::sin(7.1 * u + 0.3 * iv as f64)
+                    + 0.006 * math::sin(23.7 * u + 0.9 * iv as f64)
+                    + if (iu / 150) % 7 == 3 { 0.03 } else { 0.0 };
+                z[iu * nv + iv] = h as f32;
+            }
+        }
+        z
+    }
+
+    /// Every tire kind gives the same bits with its prepared strip as without, on a 3D
+    /// road where the lines differ (so the strip's mean over lines is what is read).
+    #[test]
+    fn every_tire_gives_the_same_bits_with_and_without_its_strip() {
+        let z = rough_road_heights();
+        let road = RoadGrid::new(-5.0, 0.01, 3001, -0.6, 0.2, 7, &z).unwrap();
+        let p = TireParams::default();
+        for kind in [TireKind::Point, TireKind::Ring, TireKind::Flex] {
+            let plain = Tire::new(kind, &p, 4000.0);
+            let mut with = plain.clone();
+            with.prepare_road(&road, 0.13);
+            assert!(with.strip().is_some() && plain.strip().is_none());
+            let run = |mut t: Tire| {
+                let mut rim = RimMotion {
+                    speed_mps: 13.9,
+                    v_m: 0.13,
+                    ..Default::default()
+                };
+                t.settle(&road, &rim);
+                let mut out = Vec::new();
+                for k in 0..1500 {
+                    let tk = k as f64 * 1e-3;
+                    rim.u_m = 13.9 * tk;
+                    rim.z_m = 0.01 * math::sin(40.0 * tk);
+                    rim.vz_mps = 0.4 * math::cos(40.0 * tk);
+                    let o = t.step(&road, &rim, 1e-3);
+                    out.push(
+                        [o.fz_n, o.fx_n, o.contact_fz_n, o.contact_height_m].map(f64::to_bits),
+                    );
+                }
+                out
+            };
+            let (a, b) = (run(plain), run(with.clone()));
+            assert!(a == b, "{kind:?}: the strip changed a result");
+            // The negative control: a strip whose heights are 5 mm too high changes the
+            // results, so the strip is what the tire reads.
+            let mut raised = with.clone();
+            let s = match &mut raised {
+                Tire::Point(t) => t.strip.as_mut(),
+                Tire::Ring(t) => t.strip.as_mut(),
+                Tire::Flex(t) => t.strip.as_mut(),
+            }
+            .unwrap();
+            s.profile_m.iter_mut().for_each(|h| *h += 0.005);
+            s.max_m.iter_mut().for_each(|h| *h += 0.005);
+            let c = run(raised);
+            let differ = a.iter().zip(&c).filter(|(x, y)| x != y).count();
+            assert!(
+                differ > 1000,
+                "{kind:?}: a raised strip changed {differ} steps"
+            );
+            // A strip for another line is not used (the key check), so the results stay.
+            let mut other = with;
+            other.prepare_road(&road, -0.2);
+            assert!(
+                run(other) == a,
+                "{kind:?}: a strip of another line was read"
+            );
+        }
+    }
+
+    /// The strip's heights are the mean over the tread's lines of the grid's bilinear
+    /// heights, i.e. the road itself: on a plane z = a·u + b·v every lookup is the plane
+    /// at the line's mean v (exact to rounding), between grid rows too.
+    #[test]
+    fn the_strip_reads_the_plane_under_the_tread() {
+        let (nu, nv) = (101, 5);
+        let mut z = alloc::vec![0.0f32; nu * nv];
+        for iu in 0..nu {
+            for iv in 0..nv {
+                z[iu * nv + iv] =
+                    (0.01 * (iu as f64 * 0.1) + 0.03 * (-0.5 + 0.25 * iv as f64)) as f32;
+            }
+        }
+        let road = RoadGrid::new(0.0, 0.1, nu, -0.5, 0.25, nv, &z).unwrap();
+        let strip = TreadStrip::new(&road, 0.1, 0.2, 5);
+        let tr = TreadRoad::new(&road, 0.1, 0.2, 5).on_strip(Some(&strip), 0.1, 0.2, 5);
+        assert!(tr.strip().is_some());
+        for k in 0..97 {
+            let u = 0.37 + 0.1 * k as f64;
+            let want = 0.01 * u + 0.03 * 0.1;
+            let got = tr.height_m(u);
+            assert!((got - want).abs() < 1e-7, "u {u}: {got} vs {want}");
+            assert!(strip.max_height_m(&road, u) >= got);
+        }
+    }
+}

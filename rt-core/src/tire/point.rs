@@ -24,7 +24,7 @@ pub struct PointTire {
     prev_env_m: f64,
     started: bool,
     /// The road along this wheel's strip ([`PointTire::prepare_road`]).
-    strip: Option<TreadStrip>,
+    pub(super) strip: Option<TreadStrip>,
 }
 
 impl PointTire {

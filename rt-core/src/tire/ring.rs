@@ -52,7 +52,7 @@ pub struct RingTire {
     prev_h: f64,
     started: bool,
     /// The road along this wheel's strip ([`RingTire::prepare_road`]).
-    strip: Option<TreadStrip>,
+    pub(super) strip: Option<TreadStrip>,
 }
 
 impl RingTire {
