@@ -401,10 +401,25 @@ impl FlexTire {
             let (oc, os) = (&mut cos_a[1..n - 1], &mut sin_a[1..n - 1]);
             let (ow, ov) = (&mut fnd_w[1..n - 1], &mut fnd_v[1..n - 1]);
             let (ofw, ofv) = (&mut fw[1..n - 1], &mut fv[1..n - 1]);
+            // `forces!` in four passes of few streams each: each pass vectorizes (SSE2),
+            // the expressions and so the bits are the macro's.
             for x in 0..len {
-                (oc[x], os[x], ow[x], ov[x], ofw[x], ofv[x]) = forces!(
-                    c0[x], s0[x], w1[x], wd1[x], v1[x], vd1[x], ti[x], th[x], kh[x], ki[x], kj[x]
-                );
+                oc[x] = c0[x] * ct + s0[x] * st;
+                os[x] = s0[x] * ct - c0[x] * st;
+            }
+            for x in 0..len {
+                ow[x] = kr * w1[x] + cr * wd1[x];
+                ov[x] = kt * v1[x] + ctd * vd1[x];
+            }
+            for x in 0..len {
+                let fwi = -ow[x]
+                    - l * (ti[x] + th[x]) * half_inv_r
+                    - ei * l * ((kh[x] - 2.0 * ki[x] + kj[x]) * inv_l2 + ki[x] * inv_r2);
+                ofw[x] = fwi - m * (ax * os[x] - az * oc[x]);
+            }
+            for x in 0..len {
+                let fvi = -ov[x] + ti[x] - th[x];
+                ofv[x] = fvi - m * (ax * oc[x] + az * os[x]);
             }
         }
         let mut out = SubOut::default();
