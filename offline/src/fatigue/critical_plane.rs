@@ -8,7 +8,7 @@
 //! at most `step` apart along the ring, so every direction is within about `step/√2` of a
 //! sample. The counters stream: stress samples go in one at a time.
 
-use super::{FatigueError, MeanStressCorrection, Rainflow, SnCurve, cycle_damage};
+use super::{FatigueError, MeanStressCorrection, PreparedSn, Rainflow, SnCurve, cycle_damage};
 
 /// The sampled plane normals, with the weights that turn a stress tensor (σxx, σyy, σzz,
 /// τxy, τyz, τzx) into the normal stress on each plane.
@@ -76,9 +76,15 @@ impl PlaneSet {
     /// Normal stress on plane `k` for the tensor `s` (σxx, σyy, σzz, τxy, τyz, τzx).
     #[inline]
     pub fn normal_stress(&self, k: usize, s: &[f64; 6]) -> f64 {
-        let w = &self.weights[k];
-        w[0] * s[0] + w[1] * s[1] + w[2] * s[2] + w[3] * s[3] + w[4] * s[4] + w[5] * s[5]
+        weighted_normal_stress(&self.weights[k], s)
     }
+}
+
+/// `σₙ = nᵀ σ n` from a plane's weights (see [`PlaneSet`]): the one expression both
+/// [`PlaneSet::normal_stress`] and the block counter use, so they agree bit for bit.
+#[inline(always)]
+fn weighted_normal_stress(w: &[f64; 6], s: &[f64; 6]) -> f64 {
+    w[0] * s[0] + w[1] * s[1] + w[2] * s[2] + w[3] * s[3] + w[4] * s[4] + w[5] * s[5]
 }
 
 /// The outcome at one node: the damage on the critical plane and its normal.
@@ -93,7 +99,7 @@ pub struct PlaneDamage {
 pub struct CriticalPlaneCounter {
     counters: Vec<Rainflow>,
     damage: Vec<f64>,
-    sn: SnCurve,
+    sn: PreparedSn,
     msc: MeanStressCorrection,
 }
 
@@ -102,7 +108,7 @@ impl CriticalPlaneCounter {
         CriticalPlaneCounter {
             counters: vec![Rainflow::new(); planes.len()],
             damage: vec![0.0; planes.len()],
-            sn,
+            sn: PreparedSn::new(sn),
             msc,
         }
     }
@@ -119,6 +125,29 @@ impl CriticalPlaneCounter {
         {
             let x = planes.normal_stress(k, s);
             rf.push(x, &mut |r, m, c| *d += cycle_damage(&sn, &msc, r, m, c));
+        }
+    }
+
+    /// Feeds a block of stress tensor samples (Pa) in time order: the same counts and the
+    /// same sums, bit for bit, as [`push`](Self::push) on each sample in turn, because the
+    /// planes' counters are independent. Plane by plane over the block, the plane's weights,
+    /// its counter and its running damage stay in registers instead of being reloaded for
+    /// every sample (stress recovery feeds a block of `block_samples` per node: about half
+    /// the time of a campaign's or the demo's fatigue evaluation, README).
+    pub fn push_block(&mut self, planes: &PlaneSet, samples: &[[f64; 6]]) {
+        let (sn, msc) = (self.sn, self.msc);
+        for ((rf, d), w) in self
+            .counters
+            .iter_mut()
+            .zip(self.damage.iter_mut())
+            .zip(planes.weights.iter())
+        {
+            let mut acc = *d;
+            let mut sink = |r, m, c| acc += cycle_damage(&sn, &msc, r, m, c);
+            for s in samples {
+                rf.push(weighted_normal_stress(w, s), &mut sink);
+            }
+            *d = acc;
         }
     }
 
@@ -223,6 +252,49 @@ mod tests {
         let pz = critical_plane_damage(&hz, &planes, sn, msc);
         assert!((pz.damage / uni - 1.0).abs() < 1e-9);
         assert!(angle_deg(pz.normal, [0.0, 0.0, 1.0]) < 1e-6);
+    }
+
+    #[test]
+    fn block_counting_equals_sample_by_sample_bit_for_bit() {
+        // A multiaxial history with out-of-phase components and plateaus, judged with the LCA
+        // steel (FKM mean stress, Haibach's knee): blocks of uneven length, one counter per
+        // path, every plane's damage equal to the last bit.
+        let mat = crate::fatigue::Material::lca_steel();
+        let planes = PlaneSet::hemisphere(10.0).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let hist: Vec<[f64; 6]> = (0..3000)
+            .map(|i| {
+                let t = i as f64 * 1e-3;
+                let mut s: [f64; 6] = std::array::from_fn(|c| {
+                    120e6 * (t * (7.0 + c as f64) + c as f64).sin() + rng.random_range(-60e6..60e6)
+                });
+                if i % 97 < 3 {
+                    s = [50e6, 0.0, -20e6, 0.0, 10e6, 0.0]; // a plateau
+                }
+                s
+            })
+            .collect();
+        let mut one = CriticalPlaneCounter::new(&planes, mat.sn, mat.mean_stress);
+        let mut blocks = one.clone();
+        for s in &hist {
+            one.push(&planes, s);
+        }
+        let mut rest = &hist[..];
+        for len in [1, 700, 0, 1023, 5].iter().cycle() {
+            if rest.is_empty() {
+                break;
+            }
+            let (b, r) = rest.split_at((*len).min(rest.len()));
+            blocks.push_block(&planes, b);
+            rest = r;
+        }
+        assert!(one.damage.iter().all(|d| *d > 0.0));
+        let bits =
+            |c: &CriticalPlaneCounter| c.damage.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&one), bits(&blocks));
+        let (a, b) = (one.finish(&planes), blocks.finish(&planes));
+        assert_eq!(a.damage.to_bits(), b.damage.to_bits());
+        assert_eq!(a.normal, b.normal);
     }
 
     #[test]

@@ -13,7 +13,7 @@ pub mod sn;
 
 pub use material::Material;
 pub use rainflow::{Cycle, Rainflow};
-pub use sn::{MeanStressCorrection, SnCurve};
+pub use sn::{MeanStressCorrection, PreparedSn, SnCurve};
 
 /// A fatigue parameter or input that cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -31,7 +31,7 @@ pub enum FatigueError {
 /// Palmgren-Miner damage contributed by one counted cycle.
 #[inline]
 pub fn cycle_damage(
-    sn: &SnCurve,
+    sn: &PreparedSn,
     msc: &MeanStressCorrection,
     range: f64,
     mean: f64,
@@ -46,9 +46,10 @@ pub fn cycle_damage(
 
 /// Palmgren-Miner damage of a set of cycles.
 pub fn miner_damage(cycles: &[Cycle], sn: &SnCurve, msc: &MeanStressCorrection) -> f64 {
+    let sn = PreparedSn::new(*sn);
     cycles
         .iter()
-        .map(|c| cycle_damage(sn, msc, c.range, c.mean, c.count))
+        .map(|c| cycle_damage(&sn, msc, c.range, c.mean, c.count))
         .sum()
 }
 

@@ -89,22 +89,68 @@ impl SnCurve {
     }
 
     /// Cycles to failure at a stress range (Pa); infinite for zero range or below an
-    /// endurance limit.
+    /// endurance limit. For many cycles, prepare the curve once ([`PreparedSn`]).
+    #[inline]
+    pub fn cycles_to_failure(&self, range_pa: f64) -> f64 {
+        PreparedSn::new(*self).cycles_to_failure(range_pa)
+    }
+}
+
+/// An S-N curve prepared for judging many cycles (a rainflow count per plane and node):
+/// the knee's stress range is computed once instead of for every cycle below the knee, and a
+/// cycle clearly below the knee goes straight to the second slope (or to infinite life)
+/// without evaluating Basquin's power above the knee first. The numbers are the curve's
+/// formula's, bit for bit: the same powers of the same operands; only powers whose result
+/// was thrown away are skipped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedSn {
+    curve: SnCurve,
+    /// Stress range at the knee (Pa); unused without a knee.
+    knee_range_pa: f64,
+    /// Ranges below this (Pa) are below the knee by a margin no rounding of
+    /// `N(S) > knee_cycles` can undo: `(1 − δ)^−m ≥ 1 + m·δ = 1 + 10⁻⁹`, against the few
+    /// units of 10⁻¹⁶ of the powers' rounding. Zero without a knee.
+    surely_below_knee_pa: f64,
+}
+
+impl PreparedSn {
+    pub fn new(curve: SnCurve) -> Self {
+        let (knee_range_pa, surely_below_knee_pa) = match curve.knee_range_pa() {
+            Some(sk) => {
+                let delta = (1e-9 / curve.slope_m).min(0.5);
+                (sk, sk * (1.0 - delta))
+            }
+            None => (f64::NAN, 0.0),
+        };
+        PreparedSn {
+            curve,
+            knee_range_pa,
+            surely_below_knee_pa,
+        }
+    }
+
+    pub fn curve(&self) -> &SnCurve {
+        &self.curve
+    }
+
+    /// Cycles to failure at a stress range (Pa), as [`SnCurve::cycles_to_failure`] says.
     #[inline]
     pub fn cycles_to_failure(&self, range_pa: f64) -> f64 {
         if range_pa <= 0.0 {
             return f64::INFINITY;
         }
-        let n = self.ref_cycles * (self.ref_range_pa / range_pa).powf(self.slope_m);
-        match self.knee_cycles {
-            Some(nk) if n > nk => match self.slope_after_knee {
-                None => f64::INFINITY,
-                Some(m2) => {
-                    let sk = self.ref_range_pa * (self.ref_cycles / nk).powf(1.0 / self.slope_m);
-                    nk * (sk / range_pa).powf(m2)
-                }
-            },
-            _ => n,
+        let c = &self.curve;
+        if range_pa >= self.surely_below_knee_pa {
+            let n = c.ref_cycles * (c.ref_range_pa / range_pa).powf(c.slope_m);
+            match c.knee_cycles {
+                Some(nk) if n > nk => {}
+                _ => return n,
+            }
+        }
+        // Below the knee (a knee exists: without one, `surely_below_knee_pa` is 0).
+        match (c.knee_cycles, c.slope_after_knee) {
+            (Some(nk), Some(m2)) => nk * (self.knee_range_pa / range_pa).powf(m2),
+            _ => f64::INFINITY,
         }
     }
 }
@@ -223,6 +269,63 @@ mod tests {
             .validate()
             .is_err()
         );
+    }
+
+    /// The curve's formula as written before [`PreparedSn`]: Basquin first, the knee's range
+    /// recomputed below the knee.
+    fn reference_cycles_to_failure(c: &SnCurve, range_pa: f64) -> f64 {
+        if range_pa <= 0.0 {
+            return f64::INFINITY;
+        }
+        let n = c.ref_cycles * (c.ref_range_pa / range_pa).powf(c.slope_m);
+        match c.knee_cycles {
+            Some(nk) if n > nk => match c.slope_after_knee {
+                None => f64::INFINITY,
+                Some(m2) => {
+                    let sk = c.ref_range_pa * (c.ref_cycles / nk).powf(1.0 / c.slope_m);
+                    nk * (sk / range_pa).powf(m2)
+                }
+            },
+            _ => n,
+        }
+    }
+
+    #[test]
+    fn prepared_curve_gives_the_formula_bit_for_bit_around_the_knee() {
+        let base = SnCurve::basquin(5.0, 1e6, 477e6).unwrap();
+        let curves = [
+            base,
+            SnCurve {
+                knee_cycles: Some(1e6),
+                slope_after_knee: Some(9.0),
+                ..base
+            },
+            SnCurve {
+                knee_cycles: Some(2e6),
+                ..base
+            },
+            SnCurve {
+                slope_m: 3.7,
+                knee_cycles: Some(5e6),
+                slope_after_knee: Some(6.4),
+                ..base
+            },
+        ];
+        for c in curves {
+            let p = PreparedSn::new(c);
+            let sk = c.knee_range_pa().unwrap_or(300e6);
+            let mut ranges = vec![0.0, -1.0, 1e-3, 1e3, 1e6, 50e6, 477e6, 2e9, f64::INFINITY];
+            // Densely around the knee, down to single units in the last place.
+            for i in -2000..=2000 {
+                ranges.push(sk * (1.0 + i as f64 * 1e-12));
+                ranges.push(sk * (1.0 + i as f64 * 1e-6));
+                ranges.push(f64::from_bits((sk.to_bits() as i64 + i) as u64));
+            }
+            for r in ranges {
+                let (a, b) = (p.cycles_to_failure(r), reference_cycles_to_failure(&c, r));
+                assert_eq!(a.to_bits(), b.to_bits(), "{c:?} at {r}: {a} vs {b}");
+            }
+        }
     }
 
     #[test]

@@ -333,6 +333,8 @@ pub fn recover(
     struct Work {
         tile: DMatrix<f64>,
         counters: Vec<CriticalPlaneCounter>,
+        /// One node's tensors over the current sample block, for the plane counters.
+        tensors: Vec<[f64; 6]>,
     }
     let per_block: Vec<Vec<NodeResult>> = blocks
         .par_iter()
@@ -342,6 +344,7 @@ pub fn recover(
                 counters: (0..bn)
                     .map(|_| CriticalPlaneCounter::new(&planes, sn, msc))
                     .collect(),
+                tensors: Vec::with_capacity(bt),
             },
             |w, &(a, b)| {
                 let nb = b - a;
@@ -364,6 +367,7 @@ pub fn recover(
                     for k in 0..nb {
                         let r = &mut res[k];
                         let fat = fatigue[a + k];
+                        w.tensors.clear();
                         for t in 0..len {
                             let s: [f64; 6] = std::array::from_fn(|c| tile[(6 * k + c, t)]);
                             let vm = von_mises(&s);
@@ -378,8 +382,11 @@ pub fn recover(
                                 r.peak_signed_von_mises_pa = if dominant < 0.0 { -vm } else { vm };
                             }
                             if fat {
-                                w.counters[k].push(&planes, &s);
+                                w.tensors.push(s);
                             }
+                        }
+                        if fat {
+                            w.counters[k].push_block(&planes, &w.tensors);
                         }
                     }
                 }

@@ -25,6 +25,7 @@ mod fault_campaign;
 mod halfcar;
 mod mesh_cli;
 mod model_cli;
+mod model_reduce_cli;
 mod report_browser;
 mod residual_flex;
 mod rig_faults;

@@ -182,3 +182,213 @@ fn bad_input_exits_2_and_leaves_no_file() {
         "{err}"
     );
 }
+
+// The tests below were the vpg binary's unit tests (vpg/src/cmd/road.rs), which cost a
+// second build of the whole binary for the test harness; they check the same through the
+// binary the other tests run.
+
+/// `vpg road ARGS... --quiet`: (exit code, stderr).
+fn road(args: &[&str]) -> (i32, String) {
+    let mut a = vec!["road"];
+    a.extend_from_slice(args);
+    a.push("--quiet");
+    let (code, _, err) = run_vpg(&a);
+    (code, err)
+}
+
+#[test]
+fn every_model_generates_deterministically_at_the_asked_size() {
+    let d = scratch_dir("road", "determinism");
+    let models = [
+        "iso",
+        "gaussian",
+        "lma",
+        "hybrid",
+        "hybrid-3d",
+        "belgian",
+        "pothole",
+        "curb",
+        "bump",
+        "cleat",
+        "washboard",
+    ];
+    let common = [
+        "--length", "12", "--width", "1", "--dx", "0.02", "--dv", "0.25",
+    ];
+    for m in models {
+        let gen_road = |name: &str, seed: &str| {
+            let p = d.join(name);
+            let mut args = vec!["generate", m, "-o", p.to_str().unwrap(), "--seed", seed];
+            args.extend(common);
+            let (code, err) = road(&args);
+            assert_eq!(code, 0, "{m}: {err}");
+            std::fs::read(p).unwrap()
+        };
+        let x = gen_road(&format!("{m}-a.crg"), "1");
+        assert_eq!(
+            x,
+            gen_road(&format!("{m}-b.crg"), "1"),
+            "{m}: same seed, same bytes"
+        );
+        let s = profiles::read_road(&d.join(format!("{m}-a.crg"))).unwrap();
+        assert_eq!(s.nu, 601, "{m}");
+        if !matches!(m, "pothole" | "curb" | "bump" | "cleat" | "washboard") {
+            assert_ne!(gen_road(&format!("{m}-c.crg"), "2"), x, "{m}: other seed");
+        }
+    }
+    // CSV output and every CRG encoding.
+    let csv = d.join("w.csv");
+    let (code, err) = road(&[
+        "generate",
+        "washboard",
+        "-o",
+        csv.to_str().unwrap(),
+        "--length",
+        "5",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        std::fs::read_to_string(&csv)
+            .unwrap()
+            .starts_with("u_m,z_m\n")
+    );
+    for f in ["krbi", "kdbi", "lrfi", "ldfi"] {
+        let p = d.join(format!("p-{f}.crg"));
+        let (code, err) = road(&[
+            "generate",
+            "pothole",
+            "-o",
+            p.to_str().unwrap(),
+            "--crg-format",
+            f,
+        ]);
+        assert_eq!(code, 0, "{f}: {err}");
+        let s = profiles::read_road(&p).unwrap();
+        let deepest = s.z_m.iter().fold(0.0f32, |a, z| a.min(*z));
+        assert!((deepest + 0.07).abs() < 1e-6, "{f}: {deepest}");
+    }
+}
+
+#[test]
+fn a_long_class_d_road_classifies_as_d_and_its_drive_is_refused_unless_allowed() {
+    let d = scratch_dir("road", "class_d_drive");
+    let r = d.join("iso-d.crg");
+    let (code, err) = road(&[
+        "generate",
+        "iso",
+        "--class",
+        "D",
+        "--length",
+        "2000",
+        "--dx",
+        "0.05",
+        "-o",
+        r.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let png = d.join("iso-d.png");
+    let (code, err) = road(&["psd", r.to_str().unwrap(), "--plot", png.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+    // The library's classifier on the file's centre section, independent of the CLI's.
+    let mut s = profiles::read_road(&r).unwrap();
+    s.fill_missing();
+    let z = s.long_section(s.nearest_section(0.0));
+    let fit = profiles::psd::classify(&z, 0.05).unwrap();
+    assert_eq!(fit.iso_class, profiles::spectrum::IsoClass::D);
+    let rsp = d.join("drive.rsp");
+    let args = [
+        "drive",
+        r.to_str().unwrap(),
+        "--speed-kmh",
+        "72",
+        "--wheelbase",
+        "2.7",
+        "--track",
+        "1.5",
+        "--rate",
+        "200",
+        "-o",
+        rsp.to_str().unwrap(),
+    ];
+    // Class D at 72 km/h is more than the default rig can play (1.2 m/s, 80 m/s²):
+    // refused (exit 1, a run-time refusal, not bad input), nothing written; with
+    // --allow-violations it is written, flagged.
+    let (code, err) = road(&args);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("limit ±"), "{err}");
+    assert!(!rsp.exists());
+    let mut flagged = args.to_vec();
+    flagged.push("--allow-violations");
+    let (code, err) = road(&flagged);
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(&rsp).unwrap();
+    let recs = rpc3::header_records(&bytes).unwrap();
+    assert!(recs.iter().any(|(k, _)| k == "DRIVE_LIMIT_VIOLATIONS"));
+    let th = rpc3::read(&bytes).unwrap();
+    assert_eq!(th.names, ["FL", "FR", "RL", "RR"]);
+    assert_eq!(th.time_type, "DRIVE");
+    // (2000 − 2.7) m at 20 m/s, 200 Hz.
+    let expect = 1997.3 / 20.0 * 200.0 + 1.0;
+    assert!(
+        (th.data[0].len() as f64 - expect).abs() <= 1.0,
+        "{}",
+        th.data[0].len()
+    );
+}
+
+#[test]
+fn bad_road_inputs_exit_2_and_leave_no_file() {
+    let d = scratch_dir("road", "bad2");
+    let r = d.join("good.crg");
+    let (code, err) = road(&["generate", "curb", "-o", r.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(&r).unwrap();
+    let cut = d.join("cut.crg");
+    std::fs::write(&cut, &bytes[..bytes.len() - 500]).unwrap();
+    let (code, err) = road(&["psd", cut.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("cut.crg") && err.contains("truncated"),
+        "{err}"
+    );
+    let out = d.join("never.rsp");
+    let (code, err) = road(&[
+        "drive",
+        cut.to_str().unwrap(),
+        "--speed-kmh",
+        "50",
+        "--wheelbase",
+        "2.7",
+        "--track",
+        "1.5",
+        "--rate",
+        "500",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(!out.exists());
+    let (code, err) = road(&["generate", "iso", "-o", d.join("x.txt").to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    let (code, err) = road(&[
+        "generate",
+        "iso",
+        "--class",
+        "Z",
+        "-o",
+        d.join("x.crg").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    let y = d.join("y.crg");
+    let (code, err) = road(&[
+        "generate",
+        "hybrid",
+        "--p",
+        "1.5",
+        "-o",
+        y.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(!y.exists());
+}
