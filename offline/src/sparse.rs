@@ -41,8 +41,12 @@ pub fn matvec_add(a: &Csc, x: &[f64], y: &mut [f64], s: f64) {
         if xj == 0.0 {
             continue;
         }
-        for p in cp[j]..cp[j + 1] {
-            y[ri[p]] += v[p] * xj;
+        // Zipped slices rather than indices: one bounds check per column instead of two per
+        // entry (the model build's eigen-solver spends a quarter of its time here, and
+        // `offline` is at opt-level 1 in the dev build). The same operations in the same order.
+        let (r, p) = (cp[j], cp[j + 1]);
+        for (&i, &a_ij) in ri[r..p].iter().zip(&v[r..p]) {
+            y[i] += a_ij * xj;
         }
     }
 }
@@ -56,8 +60,9 @@ pub fn quad(a: &Csc, x: &[f64], y: &[f64]) -> f64 {
     let mut s = 0.0;
     for j in 0..a.ncols() {
         let mut c = 0.0;
-        for p in cp[j]..cp[j + 1] {
-            c += v[p] * x[ri[p]];
+        let (r, p) = (cp[j], cp[j + 1]);
+        for (&i, &a_ij) in ri[r..p].iter().zip(&v[r..p]) {
+            c += a_ij * x[i];
         }
         s += c * y[j];
     }
