@@ -137,7 +137,8 @@ impl<'r, 'a> TreadRoad<'r, 'a> {
         self.strip
     }
 
-    #[inline]
+    // Always inlined: the cams call it hundreds of times per wheel and cycle.
+    #[inline(always)]
     pub fn height_m(&self, u_m: f64) -> f64 {
         let uc = self.road.longitudinal_cell(u_m);
         let fu = uc.fraction();
