@@ -19,8 +19,13 @@ fn s(p: &Path) -> &str {
 
 fn vpg(args: &[&str]) -> serde_json::Value {
     let (code, out, err) = tests::run_vpg(args);
-    assert_eq!(code, 0, "vpg {args:?}: {err}");
-    serde_json::from_str(&out).unwrap_or_else(|e| panic!("vpg {args:?}: {e}: {out}"))
+    // A realtime run that a busy machine safe-stops (exit 1, overrun burst) is a result of
+    // the benchmark, reported with its state; anything else is a failure.
+    let v: serde_json::Value =
+        serde_json::from_str(&out).unwrap_or_else(|e| panic!("vpg {args:?}: {e}: {out}: {err}"));
+    let safe_stop = code == 1 && v["state"] == "safe_stop";
+    assert!(code == 0 || safe_stop, "vpg {args:?}: exit {code}: {err}");
+    v
 }
 
 fn main() {
@@ -131,7 +136,8 @@ fn main() {
     println!("{{\"case\": \"40 s class C, built thesis car, stepped\", \"wall_s\": {wall:.2}}}");
     let (v, _) = run(&thesis, "realtime", 40.0, &[]);
     println!(
-        "{{\"case\": \"40 s class C, built thesis car, realtime loopback\", \"overruns\": {}, \"state\": {}, \"cycle_us\": \"{}\", \"latency_us\": \"{}\"}}",
+        "{{\"case\": \"40 s class C, built thesis car, realtime loopback\", \"cycles\": {}, \"overruns\": {}, \"state\": {}, \"cycle_us\": \"{}\", \"latency_us\": \"{}\"}}",
+        v["cycles"],
         v["overruns"],
         v["state"],
         pct(&v["step_us"]),
