@@ -1528,5 +1528,92 @@ pub fn iterate<E: fmt::Display>(
     })
 }
 
+/// A rig's records fade in and out over their first and last half second when band-limited
+/// ([`band_limited`]): the rig starts and ends at rest.
+pub const FADE_S: f64 = 0.5;
+
+/// The outer fraction of each band edge's frequency over which [`band_limited`] tapers.
+pub const BAND_TAPER: f64 = 0.1;
+
+/// A record limited to the iteration band `band_hz` (zero phase, faded in and out: see
+/// [`signal::band_limit`]): how target, responses and drives are compared and played.
+pub fn band_limited(x: &[f64], dt_s: f64, band_hz: (f64, f64)) -> Vec<f64> {
+    signal::band_limit(x, dt_s, band_hz.0, band_hz.1, BAND_TAPER, FADE_S)
+}
+
+/// The share of a record's RMS (about its mean) that lies outside the iteration band:
+/// `RMS(raw − mean − in_band) / RMS(raw − mean)`, `in_band` being [`band_limited`]`(raw)`.
+/// What of a road-load target the rig is not asked to reproduce.
+pub fn rms_outside_band(raw: &[f64], in_band: &[f64]) -> f64 {
+    let m = raw.iter().sum::<f64>() / raw.len() as f64;
+    let r: Vec<f64> = raw.iter().map(|v| v - m).collect();
+    let out: Vec<f64> = r.iter().zip(in_band).map(|(x, y)| x - y).collect();
+    signal::rms(&out) / signal::rms(&r).max(1e-300)
+}
+
+/// A caller's initial drive (absolute actuator positions, per channel) as the iteration
+/// plays its drives: relative to each actuator's `neutral_m`, band-limited, its mean kept.
+pub fn initial_drive_in_band(
+    drive: &[Vec<f64>],
+    neutral_m: &[f64],
+    dt_s: f64,
+    band_hz: (f64, f64),
+) -> Channels {
+    drive
+        .iter()
+        .zip(neutral_m)
+        .map(|(c, n0)| {
+            let rel: Vec<f64> = c.iter().map(|v| v - n0).collect();
+            let mean = rel.iter().sum::<f64>() / rel.len() as f64;
+            band_limited(&rel, dt_s, band_hz)
+                .into_iter()
+                .map(|v| v + mean)
+                .collect()
+        })
+        .collect()
+}
+
+/// The factor (≤ 1) that brings a drive within every channel's limits (peak stroke,
+/// velocity and acceleration by differences, each kept to 0.999 of its limit), 1 when it
+/// already keeps them: a raw road profile may ask more of the pans than the rig allows, and
+/// is then played scaled, as a rig would have to.
+pub fn scale_into_limits(drive: &[Vec<f64>], dt_s: f64, limits: &[DriveLimits]) -> f64 {
+    let mut factor: f64 = 1.0;
+    for (c, l) in drive.iter().zip(limits) {
+        let peak = |f: &dyn Fn(usize) -> f64, from: usize| {
+            (from..c.len()).map(f).fold(0.0f64, |m, v| m.max(v.abs()))
+        };
+        let px = peak(&|k| c[k], 0);
+        let pv = peak(&|k| (c[k] - c[k - 1]) / dt_s, 1);
+        let pa = peak(&|k| (c[k] - 2.0 * c[k - 1] + c[k - 2]) / (dt_s * dt_s), 2);
+        for (p, lim) in [
+            (px, l.stroke_m),
+            (pv, l.velocity_mps),
+            (pa, l.acceleration_mps2),
+        ] {
+            if p > lim {
+                factor = factor.min(0.999 * lim / p);
+            }
+        }
+    }
+    factor
+}
+
+/// Per response, the lowest multiple coherence of the FRF within `band_hz` (1 when no line
+/// lies in it): where the identification is weakest.
+pub fn min_coherence_in_band(summary: &FrfSummary, band_hz: (f64, f64)) -> Vec<f64> {
+    summary
+        .coherence
+        .iter()
+        .map(|c| {
+            c.iter()
+                .zip(&summary.freq_hz)
+                .filter(|(_, f)| **f >= band_hz.0 && **f <= band_hz.1)
+                .map(|(v, _)| *v)
+                .fold(1.0, f64::min)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests;

@@ -463,6 +463,114 @@ fn fft_filter(x: &mut [f64], d: f64, gain: impl Fn(f64) -> f64) {
     }
 }
 
+/// Why a drive file cannot be read; the message names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum DriveReadError {
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// RPC III that does not parse.
+    #[error("{}: RPC III: {source}", path.display())]
+    Rpc3 {
+        path: std::path::PathBuf,
+        #[source]
+        source: crate::rpc3::Rpc3Error,
+    },
+    /// A CSV drive that does not parse (`why` names the line).
+    #[error("{}: {why}", path.display())]
+    Csv {
+        path: std::path::PathBuf,
+        why: String,
+    },
+}
+
+/// Reads a drive file as a time history: CSV (`.csv`, as [`DriveFile::to_csv`] writes it)
+/// or RPC III (any other extension: `.rsp`, `.rpc`, `.drv`).
+pub fn read_file(path: &std::path::Path) -> Result<crate::rpc3::TimeHistory, DriveReadError> {
+    let bytes = std::fs::read(path).map_err(|source| DriveReadError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    if ext == "csv" {
+        read_csv(&bytes).map_err(|why| DriveReadError::Csv {
+            path: path.to_path_buf(),
+            why,
+        })
+    } else {
+        crate::rpc3::read(&bytes).map_err(|source| DriveReadError::Rpc3 {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+}
+
+/// A CSV drive: `#` comment lines, a header `t_s,NAME,...`, equally spaced rows. The error
+/// says which line is wrong and why.
+pub fn read_csv(bytes: &[u8]) -> Result<crate::rpc3::TimeHistory, String> {
+    let text = std::str::from_utf8(bytes).map_err(|_| "not UTF-8 text".to_string())?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let (_, head) = lines.next().ok_or("no header line")?;
+    let names: Vec<String> = head.split(',').map(|s| s.trim().to_string()).collect();
+    if names.len() < 2 || names[0] != "t_s" {
+        return Err(format!(
+            "header {head:?}: expected t_s followed by one column per channel"
+        ));
+    }
+    let n = names.len() - 1;
+    let mut t = Vec::new();
+    let mut data = vec![Vec::new(); n];
+    for (i, l) in lines {
+        let v: Vec<&str> = l.split(',').collect();
+        if v.len() != n + 1 {
+            return Err(format!(
+                "line {}: {} values, expected {}",
+                i + 1,
+                v.len(),
+                n + 1
+            ));
+        }
+        let num = |s: &str| {
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("line {}: {s:?} is not a finite number", i + 1))
+        };
+        t.push(num(v[0])?);
+        for c in 0..n {
+            data[c].push(num(v[c + 1])?);
+        }
+    }
+    if t.len() < 2 {
+        return Err("fewer than two samples".into());
+    }
+    let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
+    if dt.is_nan()
+        || dt <= 0.0
+        || t.windows(2)
+            .any(|w| ((w[1] - w[0]) - dt).abs() > 1e-3 * dt + 1e-9)
+    {
+        return Err("t_s is not equally spaced and ascending".into());
+    }
+    Ok(crate::rpc3::TimeHistory {
+        dt_s: dt,
+        time_type: "DRIVE".into(),
+        names: names[1..].to_vec(),
+        units: vec!["m".into(); n],
+        data,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -259,6 +259,94 @@ pub fn variance(z: &[f64]) -> f64 {
     z.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n
 }
 
+/// How [`analyse`] estimates the PSD it reports (the ISO fit always uses the periodogram).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Estimator {
+    /// Welch: Hann-windowed, 50 % overlapping segments of about `segment_m` (clipped to
+    /// the section, at least 8 samples).
+    Welch { segment_m: f64 },
+    /// Eq. 4.1: the raw periodogram of the whole section.
+    Periodogram,
+}
+
+/// A long section measured as `vpg road psd` reports it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SectionAnalysis {
+    /// The estimate of the chosen [`Estimator`].
+    pub estimate: Psd,
+    /// What the estimate is, in words (for a plot's legend).
+    pub estimator: String,
+    /// The ISO 8608 fit of the periodogram over the ISO band.
+    pub fit: IsoFit,
+    /// [`flat_share`] of the section.
+    pub flat_share: f64,
+    /// A stationary random road (not discrete events on a flat road): only it has a class.
+    pub stochastic: bool,
+    pub rms_m: f64,
+    pub kurtosis: f64,
+}
+
+impl SectionAnalysis {
+    /// The ISO 8608 class, for a random road only.
+    pub fn iso_class(&self) -> Option<IsoClass> {
+        self.stochastic.then_some(self.fit.iso_class)
+    }
+
+    /// Why a track of discrete events has no class, with its flat share.
+    pub fn not_random_note(&self) -> String {
+        format!(
+            "not a random road: {:.1} % of it is flat (discrete events on a flat road), so it has \
+             no ISO 8608 class",
+            100.0 * self.flat_share
+        )
+    }
+}
+
+/// Measures a long section `z` (spacing `dx_m`): the estimate, the ISO fit of the
+/// periodogram over [`crate::spectrum::ISO_BAND_CYCLES_PER_M`], whether it is a random
+/// road at all (an ISO 8608 class describes a stationary random road; a track of discrete
+/// events, a pothole or a curb on a flat road, has a spectrum but no class), rms and
+/// kurtosis.
+pub fn analyse(z: &[f64], dx_m: f64, estimator: Estimator) -> Result<SectionAnalysis, PsdError> {
+    let (n_lo, n_hi) = crate::spectrum::ISO_BAND_CYCLES_PER_M;
+    let p = periodogram(z, dx_m)?;
+    let fit = fit_iso(&p, n_lo, n_hi)?;
+    let (estimate, estimator) = match estimator {
+        Estimator::Periodogram => (
+            p,
+            format!(
+                "estimate: raw periodogram of the whole {:.0} m section (seed Eq. 4.1); red: ISO 8608 fit",
+                z.len() as f64 * dx_m
+            ),
+        ),
+        Estimator::Welch { segment_m } => {
+            let seg = ((segment_m / dx_m).round() as usize).max(8).min(z.len());
+            let averages = if seg >= z.len() {
+                1
+            } else {
+                (z.len() - seg) / (seg / 2) + 1
+            };
+            (
+                welch(z, dx_m, seg)?,
+                format!(
+                    "estimate: Welch, Hann-windowed {:.0} m segments, 50 % overlap, {averages} averages; red: ISO 8608 fit (periodogram, third-octave bands)",
+                    seg as f64 * dx_m
+                ),
+            )
+        }
+    };
+    let flat = flat_share(z);
+    Ok(SectionAnalysis {
+        estimate,
+        estimator,
+        fit,
+        flat_share: flat,
+        stochastic: flat.is_nan() || flat <= EVENTS_FLAT_SHARE_MIN,
+        rms_m: variance(z).sqrt(),
+        kurtosis: kurtosis(z),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -242,6 +242,44 @@ pub fn check_budget_with_body(rig: &RigConfig, body: usize) -> Result<Vec<BusLoa
     Ok(loads)
 }
 
+/// A vehicle whose body accelerometers would push the rig's DAQ frame over the bus budget.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error(
+    "its {accelerometers} body accelerometers ride in the rig's DAQ frame after the {corners} corners ({frame_bytes} bytes instead of {corner_frame_bytes}), and then {source}; give the car fewer (each 4 bytes) or the rig a faster bus"
+)]
+pub struct BodyOverBudget {
+    pub accelerometers: usize,
+    /// Actuators carrying the vehicle (one DAQ corner each).
+    pub corners: usize,
+    pub frame_bytes: usize,
+    pub corner_frame_bytes: usize,
+    pub source: OverBudget,
+}
+
+/// Checks, before anything moves, that a vehicle with `accelerometers` body accelerometers
+/// on `rig`'s pans keeps every bus within budget: they ride in the DAQ frame
+/// ([`crate::daq`], 4 bytes each after the corners). A rig carrying no vehicle, or a car
+/// without accelerometers, passes.
+pub fn check_vehicle_body(rig: &RigConfig, accelerometers: usize) -> Result<(), BodyOverBudget> {
+    let corners = rig
+        .actuators
+        .iter()
+        .filter(|a| a.specimen == crate::rig::SpecimenKind::Vehicle)
+        .count();
+    if corners == 0 || accelerometers == 0 {
+        return Ok(());
+    }
+    check_budget_with_body(rig, accelerometers)
+        .map(|_| ())
+        .map_err(|source| BodyOverBudget {
+            accelerometers,
+            corners,
+            frame_bytes: crate::daq::frame_len_with(corners, accelerometers),
+            corner_frame_bytes: crate::daq::frame_len(corners),
+            source,
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,6 +15,7 @@ pub mod eds;
 pub mod emcy;
 pub mod frame;
 pub mod pdo;
+pub mod playback;
 
 pub use frame::Frame;
 pub mod actuator;

@@ -358,6 +358,15 @@ impl RigConfig {
         }
     }
 
+    /// Reads a rig file, or the embedded vehicle 4-poster ([`VEHICLE_RIG`]) when `path` is
+    /// `None`: the rig drive playback and iteration default to.
+    pub fn load_vehicle(path: Option<&Path>) -> Result<Self, RigError> {
+        match path {
+            Some(p) => Self::load(Some(p)),
+            None => Self::from_toml(VEHICLE_RIG, "<vehicle rig>"),
+        }
+    }
+
     /// The default rig for a mode.
     pub fn default_for(mode: RigMode) -> Self {
         let (text, name) = match mode {

@@ -302,6 +302,27 @@ fn run_logged<W: std::io::Write + Send + 'static>(
     exec::run_logged(parts, header, ecfg, w, |conn| conn.stop_nodes()).map_err(RunError::Log)
 }
 
+/// Whether `spec` can be played on `rig`: a drive of one channel per actuator that the
+/// player accepts (shape, values, repeats, ramp: [`RunError::Drive`]) and that keeps every
+/// actuator's limits ([`RunError::DriveLimit`]). [`play`] checks it first; a caller checks
+/// it too to refuse a bad drive before it opens a bus.
+pub fn check_play(
+    rig: &RigConfig,
+    spec: &PlaySpec,
+) -> Result<rt_core::playback::DrivePlayer, RunError> {
+    use rt_core::playback::{DrivePlayer, PlaybackError};
+    if spec.drive.len() != rig.actuators.len() {
+        return Err(RunError::Drive(PlaybackError::Channels {
+            got: spec.drive.len(),
+            rig: rig.actuators.len(),
+        }));
+    }
+    let neutral: Vec<f64> = rig.actuators.iter().map(|a| a.neutral_m).collect();
+    let player = DrivePlayer::new(&spec.drive, &neutral, spec.repeats, spec.ramp_s)?;
+    check_drive_limits(rig, &spec.drive)?;
+    Ok(player)
+}
+
 /// Plays `spec.drive` to the rig on `conn` (ramp in, the drive `repeats` times, ramp out to
 /// neutral) under the rig's supervisor, logging every cycle into `w`. `specimen`: the
 /// vehicle standing on the pans of an in-process rig whose actuators carry a vehicle (for
@@ -315,16 +336,8 @@ pub fn play<W: std::io::Write + Send + 'static>(
     conn: &mut RigConnection,
     w: W,
 ) -> Result<(Finished<W>, rt_core::playback::DrivePlayer), RunError> {
-    use rt_core::playback::{DrivePlayer, PlaybackError};
-    if spec.drive.len() != rig.actuators.len() {
-        return Err(RunError::Drive(PlaybackError::Channels {
-            got: spec.drive.len(),
-            rig: rig.actuators.len(),
-        }));
-    }
-    let neutral: Vec<f64> = rig.actuators.iter().map(|a| a.neutral_m).collect();
-    let player = DrivePlayer::new(&spec.drive, &neutral, spec.repeats, spec.ramp_s)?;
-    check_drive_limits(rig, &spec.drive)?;
+    use rt_core::playback::DrivePlayer;
+    let player = check_play(rig, spec)?;
     let mut supervisor = crate::runtime::supervisor_for(rig)?;
     if let (RigConnection::Loopback(l), Some((model, _))) = (&mut *conn, specimen)
         && l.rig.carries_vehicle_specimen()

@@ -46,6 +46,7 @@ impl PlotError {
 pub mod chart;
 pub mod damage;
 pub mod demo;
+pub mod drive_iteration;
 pub mod vtu;
 
 /// Draws a PNG of `size` pixels with `draw` and puts it at `path` atomically: drawn to a

@@ -7,6 +7,7 @@ pub mod model;
 pub mod model_mesh;
 pub mod model_reduce;
 pub mod rig;
+pub mod rig_common;
 pub mod rig_io;
 pub mod rig_iterate;
 pub mod rig_play;

@@ -10,12 +10,12 @@ use rt_core::exec::{ClockKind, RunState};
 use rt_core::model::Model;
 use rt_core::plant::{DT_S, DrivenAxle, SpeedProfile};
 use rt_core::road::RoadGrid;
-use rt_core::tire::TireKind;
 use serde_json::json;
 
 use crate::cli::{
     CliError, GlobalArgs, NamedPath, print_json, read_input, refuse_output_over_input,
 };
+use crate::cmd::rig_common::{ClockArg, TireArg, clock_kind, open_connection, tire_kind};
 
 #[derive(Subcommand)]
 pub enum RigCommand {
@@ -47,24 +47,6 @@ pub enum RigCommand {
     /// until the RMS error and pseudo-damage ratio of every channel are within tolerance.
     /// Writes the final drive, the last response and a report (JSON, HTML, pictures).
     Iterate(crate::cmd::rig_iterate::IterateArgs),
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum TireArg {
-    /// Radial spring-damper under the rim centre (UA-Tire-like).
-    Point,
-    /// Rigid-ring belt on the tandem-cam effective road, MF longitudinal force.
-    Ring,
-    /// Flexible ring of belt segments with tread elements on the raw road.
-    Flex,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum ClockArg {
-    /// Absolute 1 ms deadlines (clock_nanosleep), SCHED_FIFO when permitted.
-    Realtime,
-    /// Virtual clock: as fast as possible, bit-identical logs for the same inputs.
-    Stepped,
 }
 
 #[derive(Args)]
@@ -163,15 +145,6 @@ pub fn substeps_for(ms: f64) -> Result<usize, CliError> {
     Ok(n as usize)
 }
 
-/// The rt-core tire of a `--tire` argument.
-pub fn tire_kind(t: TireArg) -> TireKind {
-    match t {
-        TireArg::Point => TireKind::Point,
-        TireArg::Ring => TireKind::Ring,
-        TireArg::Flex => TireKind::Flex,
-    }
-}
-
 pub fn run(cmd: RigCommand, g: &GlobalArgs) -> Result<(), CliError> {
     match cmd {
         RigCommand::Run(a) => run_rig(a, g),
@@ -223,11 +196,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::Input(format!("{}: {e}", a.road.display())))?;
     let rig = rig_io::rig::RigConfig::load(a.rig.as_deref())
         .map_err(|e| CliError::Input(e.to_string()))?;
-    let tire = match a.tire {
-        TireArg::Point => TireKind::Point,
-        TireArg::Ring => TireKind::Ring,
-        TireArg::Flex => TireKind::Flex,
-    };
+    let tire = tire_kind(a.tire);
     let speed_mps = a.speed_kmh / 3.6;
     let speed = match &a.speed_profile {
         None => SpeedProfile::constant(speed_mps),
@@ -260,10 +229,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
             DrivenArg::Rear => DrivenAxle::Rear,
             DrivenArg::All => DrivenAxle::All,
         },
-        clock: match a.clock {
-            ClockArg::Realtime => ClockKind::Realtime,
-            ClockArg::Stepped => ClockKind::Stepped,
-        },
+        clock: clock_kind(a.clock),
         cycles,
         seed: a.seed,
         log_modes: !a.no_modes,
@@ -274,7 +240,7 @@ fn run_rig(a: RunArgs, g: &GlobalArgs) -> Result<(), CliError> {
         rig_io::run::RunError::Plant(e) => CliError::Input(format!("{}: {e}", a.model.display())),
         e => CliError::Input(e.to_string()),
     })?;
-    let (mut conn, inject_stats) = crate::cmd::rig_io::open_connection(
+    let (mut conn, inject_stats) = open_connection(
         &rig,
         &a.bus,
         a.inject.as_deref(),

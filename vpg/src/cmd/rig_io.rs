@@ -17,58 +17,10 @@ use serde_json::json;
 use crate::cli::{
     CliError, GlobalArgs, NamedPath, print_json, refuse_output_over_input, write_atomic,
 };
-
-const INJECT_HELP: &str = "Fault injection between the controller and the bus: RULE[;RULE...], \
-RULE = KIND[:KEY=VALUE,...]; KIND drop|dup|delay|reorder|crc|counter|dlc|unknown|silence|errframe; \
-keys id=COBID node=N from=CYCLE until=CYCLE every=N cycles=N (delay) by=N (counter) \
-type=busoff|passive|warning|overflow (errframe). Cycles count SYNC frames. \
-Example: crc:node=2,from=100,until=110;silence:node=3,from=500";
+use crate::cmd::rig_common::{ClockArg, INJECT_HELP, TireArg, bus_error, parse_bus, tire_kind};
 
 fn load_rig(path: &Option<PathBuf>) -> Result<RigConfig, CliError> {
     RigConfig::load(path.as_deref()).map_err(|e| CliError::Input(e.to_string()))
-}
-
-fn parse_bus(s: &str) -> Result<BusSpec, CliError> {
-    s.parse::<BusSpec>()
-        .map_err(|e| CliError::Usage(format!("--bus: {e}")))
-}
-
-/// The controller's rig connection for `vpg rig run`: checks the budget, opens the buses,
-/// wraps them with `--inject`.
-pub fn open_connection(
-    rig: &RigConfig,
-    bus: &str,
-    inject: Option<&str>,
-    stepped: bool,
-) -> Result<(RigConnection, SharedInjectStats), CliError> {
-    let spec = parse_bus(bus)?;
-    RigConnection::open(rig, &spec, inject, stepped).map_err(|e| match e {
-        rig_io::runtime::RuntimeError::Inject(e) => CliError::Usage(e.to_string()),
-        rig_io::runtime::RuntimeError::Bus(e) => bus_error(e),
-        // A drive that does not answer, or refuses a write, is a failed start (1); a drive
-        // of the wrong type, identity or mode is the wrong rig for the config (2).
-        e @ rig_io::runtime::RuntimeError::Boot { .. } => match &e {
-            rig_io::runtime::RuntimeError::Boot { source, .. } if !source.is_mismatch() => {
-                CliError::Failed(e.to_string())
-            }
-            _ => CliError::Input(e.to_string()),
-        },
-        e => CliError::Input(e.to_string()),
-    })
-}
-
-/// A bus failure as a command error: an interface that cannot be opened is bad input (the
-/// `--bus` names what is not there, exit 2), with the way to get a virtual one; a bus that
-/// fails once open is a failed job (exit 1).
-pub fn bus_error(e: rig_io::bus::BusError) -> CliError {
-    match e {
-        rig_io::bus::BusError::Open { .. } => CliError::Input(format!(
-            "{e} (check `ip link show`; for a virtual CAN bus run the command under \
-             `scripts/with-vcan`, which brings up vcan0, or `ip link add dev vcan0 type vcan && \
-             ip link set up vcan0` where the kernel has the vcan module)"
-        )),
-        e => CliError::Failed(e.to_string()),
-    }
 }
 
 /// Bus statistics of a finished run, for the JSON report.
@@ -312,7 +264,7 @@ pub struct ActuatorsArgs {
         default_value = "realtime",
         hide_possible_values = true
     )]
-    pub clock: crate::cmd::rig::ClockArg,
+    pub clock: ClockArg,
     /// Stepped clock only: after this many seconds without SYNC the wall clock takes over
     /// the drives (their watchdogs then fault a silent controller's drives). Off by default:
     /// a stepped drive waits for SYNC however long it takes.
@@ -332,7 +284,7 @@ pub struct ActuatorsArgs {
     /// Tire model of the vehicle on the pans (`specimen = "vehicle"`); the point tire as
     /// for `vpg rig play` and `vpg rig iterate`.
     #[arg(long, value_enum, default_value = "point")]
-    pub tire: crate::cmd::rig::TireArg,
+    pub tire: TireArg,
 }
 
 /// `vpg rig actuators`: the virtual rig hardware as its own process, serving one test after
@@ -354,7 +306,7 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
             "--idle-timeout-s: expected a number >= 0".into(),
         ));
     }
-    let stepped = matches!(a.clock, crate::cmd::rig::ClockArg::Stepped);
+    let stepped = matches!(a.clock, ClockArg::Stepped);
     let sync_timeout = match a.sync_timeout_s {
         None => None,
         Some(_) if !stepped => {
@@ -426,7 +378,7 @@ pub fn actuators(a: ActuatorsArgs, g: &GlobalArgs) -> Result<(), CliError> {
     .map_err(bus_error)?;
     let mut vr = VirtualRig::new(&rig, buses).tick_on_sync(stepped);
     if let Some((model, roles)) = &carried {
-        vr.carry(model, roles, crate::cmd::rig::tire_kind(a.tire))
+        vr.carry(model, roles, tire_kind(a.tire))
             .map_err(|e| CliError::Input(e.to_string()))?;
     }
     vr.boot();

@@ -6,7 +6,7 @@
 //! road-load target that the actuators can be driven to reproduce. The report says how much
 //! of the target's RMS lies outside it.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::Args;
 use offline::drive_iteration::{self as di, DriveLimits, IterationOptions};
@@ -16,12 +16,9 @@ use serde_json::json;
 use crate::cli::{
     CliError, GlobalArgs, NamedPath, print_json, read_input, refuse_output_over_input, write_atomic,
 };
-use crate::cmd::rig::{ClockArg, TireArg};
-use crate::cmd::rig_play::{load_vehicle_rig, play_to_log, read_drive, response_names};
-
-/// Target, responses and the initial drive fade in and out over their first and last
-/// half second when band-limited (the rig starts and ends at rest).
-const FADE_S: f64 = 0.5;
+use crate::cmd::rig_common::{ClockArg, TireArg};
+use crate::cmd::rig_play::{load_vehicle_rig, play_to_log, read_drive};
+use rig_io::playback::response_names;
 
 #[derive(Args)]
 pub struct IterateArgs {
@@ -175,7 +172,7 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         // An interface that is not there is refused before the report folder is made.
         for (name, b) in ifaces.split(',').zip(&rig.buses) {
             rig_io::bus::socketcan::SocketCanBus::open(name, b.fd, &[])
-                .map_err(crate::cmd::rig_io::bus_error)?;
+                .map_err(crate::cmd::rig_common::bus_error)?;
         }
     }
     let dt = rig.dt_s();
@@ -245,22 +242,16 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         }
         None => None,
     };
-    let taper = 0.1;
     let target: Vec<Vec<f64>> = th
         .data
         .iter()
-        .map(|x| offline::signal::band_limit(x, dt, band.0, band.1, taper, FADE_S))
+        .map(|x| di::band_limited(x, dt, band))
         .collect();
     let outside: Vec<f64> = th
         .data
         .iter()
         .zip(&target)
-        .map(|(raw, bl)| {
-            let m = raw.iter().sum::<f64>() / raw.len() as f64;
-            let r: Vec<f64> = raw.iter().map(|v| v - m).collect();
-            let out: Vec<f64> = r.iter().zip(bl).map(|(x, y)| x - y).collect();
-            offline::signal::rms(&out) / offline::signal::rms(&r).max(1e-300)
-        })
+        .map(|(raw, bl)| di::rms_outside_band(raw, bl))
         .collect();
 
     std::fs::create_dir_all(&a.report)
@@ -301,40 +292,10 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
                 d.channels[0].len()
             )));
         }
-        // Relative to neutral and band-limited like every drive the iteration plays.
-        let x: Vec<Vec<f64>> = d
-            .channels
-            .iter()
-            .zip(&neutral)
-            .map(|(c, n0)| {
-                let rel: Vec<f64> = c.iter().map(|v| v - n0).collect();
-                let mean = rel.iter().sum::<f64>() / rel.len() as f64;
-                offline::signal::band_limit(&rel, dt, band.0, band.1, taper, FADE_S)
-                    .into_iter()
-                    .map(|v| v + mean)
-                    .collect()
-            })
-            .collect();
-        // A raw road profile may ask more of the pans than the rig allows: played scaled
-        // into the limits (the report says by how much), as a rig would have to.
-        let mut factor: f64 = 1.0;
-        for (c, l) in x.iter().zip(&o.limits) {
-            let peak = |f: &dyn Fn(usize) -> f64, from: usize| {
-                (from..c.len()).map(f).fold(0.0f64, |m, v| m.max(v.abs()))
-            };
-            let px = peak(&|k| c[k], 0);
-            let pv = peak(&|k| (c[k] - c[k - 1]) / dt, 1);
-            let pa = peak(&|k| (c[k] - 2.0 * c[k - 1] + c[k - 2]) / (dt * dt), 2);
-            for (p, lim) in [
-                (px, l.stroke_m),
-                (pv, l.velocity_mps),
-                (pa, l.acceleration_mps2),
-            ] {
-                if p > lim {
-                    factor = factor.min(0.999 * lim / p);
-                }
-            }
-        }
+        // Relative to neutral and band-limited like every drive the iteration plays, and
+        // scaled into the rig's limits if it asks more of the pans (the report says so).
+        let x = di::initial_drive_in_band(&d.channels, &neutral, dt, band);
+        let factor = di::scale_into_limits(&x, dt, &o.limits);
         initial_scale = (factor < 1.0).then_some(factor);
         o.initial_drive = Some(
             x.into_iter()
@@ -368,9 +329,7 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         }
         let y = crate::cmd::rig_play::responses_of(&log, &names).map_err(|e| e.to_string())?;
         play_times.push((started, std::time::Instant::now()));
-        Ok(y.iter()
-            .map(|c| offline::signal::band_limit(c, dt, band.0, band.1, taper, FADE_S))
-            .collect())
+        Ok(y.iter().map(|c| di::band_limited(c, dt, band)).collect())
     };
     let t0 = std::time::Instant::now();
     let rep = di::iterate(play, &target, &o).map_err(|e| match e {
@@ -416,7 +375,7 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         units: rep
             .response_names
             .iter()
-            .map(|n| unit_of(n).to_string())
+            .map(|n| rig_io::playback::unit_of(n).to_string())
             .collect(),
         data: rep.response.clone(),
     };
@@ -438,18 +397,7 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
             })
         })
         .collect();
-    let summary = rep.frf.summary();
-    let min_coh: Vec<f64> = summary
-        .coherence
-        .iter()
-        .map(|c| {
-            c.iter()
-                .zip(&summary.freq_hz)
-                .filter(|(_, f)| **f >= band.0 && **f <= band.1)
-                .map(|(v, _)| *v)
-                .fold(1.0, f64::min)
-        })
-        .collect();
+    let min_coh = di::min_coherence_in_band(&rep.frf.summary(), band);
     let report = json!({
         "converged": rep.converged,
         "iterations": iterations,
@@ -476,7 +424,8 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
     let text = serde_json::to_string_pretty(&report)
         .map_err(|e| CliError::Failed(format!("report: {e}")))?;
     write_atomic(&a.report.join("report.json"), text.as_bytes())?;
-    pictures(&a.report, &rep, &target, band).map_err(CliError::Failed)?;
+    offline::report::drive_iteration::write(&a.report, &rep, &target, band)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
     // The drive last: a drive file exists only for a finished iteration.
     write_atomic(&a.output, &bytes)?;
     if g.json {
@@ -528,162 +477,4 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         )));
     }
     Ok(())
-}
-
-fn unit_of(name: &str) -> &'static str {
-    crate::cmd::rig_play::RESPONSE_QUANTITIES
-        .iter()
-        .find(|(q, _)| name.ends_with(q))
-        .map_or("-", |(_, u)| u)
-}
-
-/// The report's pictures and its HTML page: error and damage ratio per iteration, the
-/// coherence, target vs response in time and in PSD.
-fn pictures(
-    dir: &Path,
-    rep: &di::IterationReport,
-    target: &[Vec<f64>],
-    band: (f64, f64),
-) -> Result<(), String> {
-    use offline::report::chart::{LineChart, Series, line_chart};
-    let its: Vec<f64> = rep.iterations.iter().map(|i| i.iteration as f64).collect();
-    let err: Vec<Vec<f64>> = (0..rep.response_names.len())
-        .map(|c| {
-            rep.iterations
-                .iter()
-                .map(|i| 100.0 * i.rms_error[c])
-                .collect()
-        })
-        .collect();
-    let dam: Vec<Vec<f64>> = (0..rep.response_names.len())
-        .map(|c| rep.iterations.iter().map(|i| i.damage_ratio[c]).collect())
-        .collect();
-    let series = |v: &'_ [Vec<f64>], x: &'_ [f64]| -> Vec<(String, Vec<f64>, Vec<f64>)> {
-        rep.response_names
-            .iter()
-            .zip(v)
-            .map(|(n, y)| (n.clone(), x.to_vec(), y.clone()))
-            .collect()
-    };
-    let draw = |file: &str,
-                title: &str,
-                note: &str,
-                xl: &str,
-                yl: &str,
-                log_x: bool,
-                log_y: bool,
-                s: &[(String, Vec<f64>, Vec<f64>)]| {
-        line_chart(
-            &dir.join(file),
-            &LineChart {
-                title,
-                note,
-                x_label: xl,
-                y_label: yl,
-                log_x,
-                log_y,
-                series: s.iter().map(|(n, x, y)| Series { name: n, x, y }).collect(),
-            },
-        )
-        .map_err(|e| format!("{file}: {e}"))
-    };
-    draw(
-        "rms_error.png",
-        "RMS error per iteration",
-        "RMS(target − response) / RMS(target), in the iteration band; iteration 0 is the initial drive when given",
-        "iteration",
-        "RMS error (%)",
-        false,
-        false,
-        &series(&err, &its),
-    )?;
-    draw(
-        "damage_ratio.png",
-        "Relative pseudo-damage per iteration",
-        "D(response)/D(target), D = Σ n·S^b over rainflow cycles",
-        "iteration",
-        "damage ratio (-)",
-        false,
-        false,
-        &series(&dam, &its),
-    )?;
-    let s = rep.frf.summary();
-    let coh: Vec<(String, Vec<f64>, Vec<f64>)> = rep
-        .response_names
-        .iter()
-        .zip(&s.coherence)
-        .map(|(n, c)| {
-            let (x, y): (Vec<f64>, Vec<f64>) = s
-                .freq_hz
-                .iter()
-                .zip(c)
-                .filter(|(f, _)| **f >= band.0 && **f <= band.1)
-                .map(|(f, v)| (*f, *v))
-                .unzip();
-            (n.clone(), x, y)
-        })
-        .collect();
-    draw(
-        "coherence.png",
-        "Multiple coherence of the identified FRF",
-        "γ² = G_yx G_xx⁻¹ G_xy / G_yy per response, H1 estimator, Welch averaging",
-        "frequency (Hz)",
-        "coherence (-)",
-        true,
-        false,
-        &coh,
-    )?;
-    let dt = rep.frf.dt_s;
-    let mut html = String::from(
-        "<!doctype html><meta charset=\"utf-8\"><title>vpg rig iterate</title><h1>Drive iteration</h1>\n<p><img src=\"rms_error.png\"> <img src=\"damage_ratio.png\"> <img src=\"coherence.png\"></p>\n",
-    );
-    for (c, name) in rep.response_names.iter().enumerate() {
-        let y = &rep.response[c];
-        let t = &target[c];
-        // Two seconds from the middle of the record.
-        let k0 = (t.len() / 2).saturating_sub(1000);
-        let k1 = (k0 + 2000).min(t.len());
-        let x: Vec<f64> = (k0..k1).map(|k| k as f64 * dt).collect();
-        let file = format!("time_{}.png", name.replace('.', "_"));
-        draw(
-            &file,
-            &format!("{name}: target and response"),
-            "two seconds of the last iteration, band-limited",
-            "time (s)",
-            name,
-            false,
-            false,
-            &[
-                ("target".into(), x.clone(), t[k0..k1].to_vec()),
-                ("response".into(), x, y[k0..k1].to_vec()),
-            ],
-        )?;
-        let pt = offline::signal::welch_psd_auto(t, dt).map_err(|e| e.to_string())?;
-        let py = offline::signal::welch_psd_auto(y, dt).map_err(|e| e.to_string())?;
-        let keep = |s: &offline::signal::Spectrum| -> (Vec<f64>, Vec<f64>) {
-            s.freq_hz
-                .iter()
-                .zip(&s.psd)
-                .filter(|(f, p)| **f >= band.0 && **f <= band.1 && **p > 0.0)
-                .map(|(f, p)| (*f, *p))
-                .unzip()
-        };
-        let (ft, vt) = keep(&pt);
-        let (fy, vy) = keep(&py);
-        let pfile = format!("psd_{}.png", name.replace('.', "_"));
-        draw(
-            &pfile,
-            &format!("{name}: PSD of target and response"),
-            "Welch, Hann, 50 % overlap; the iteration band",
-            "frequency (Hz)",
-            "PSD (unit²/Hz)",
-            true,
-            true,
-            &[("target".into(), ft, vt), ("response".into(), fy, vy)],
-        )?;
-        html.push_str(&format!(
-            "<h2>{name}</h2><p><img src=\"{file}\"> <img src=\"{pfile}\"></p>\n"
-        ));
-    }
-    write_atomic(&dir.join("report.html"), html.as_bytes()).map_err(|e| e.to_string())
 }

@@ -492,50 +492,18 @@ fn psd_cmd(a: PsdArgs, g: &GlobalArgs) -> Result<(), CliError> {
         )));
     }
     let (s, iv, z) = section(&a.file, a.v, read_options(a.no_sanity))?;
-    let name = a.file.display();
     let dx = s.du_m;
-    let periodogram =
-        psd::periodogram(&z, dx).map_err(|e| CliError::Input(format!("{name}: {e}")))?;
-    let fit = psd::fit_iso(
-        &periodogram,
-        ISO_BAND_CYCLES_PER_M.0,
-        ISO_BAND_CYCLES_PER_M.1,
-    )
-    .map_err(|e| CliError::Input(format!("{name}: {e}")))?;
-    let (est, estimator) = match a.method {
-        PsdMethod::Periodogram => (
-            periodogram,
-            format!(
-                "estimate: raw periodogram of the whole {:.0} m section (seed Eq. 4.1); red: ISO 8608 fit",
-                z.len() as f64 * dx
-            ),
-        ),
-        PsdMethod::Welch => {
-            let seg = ((a.segment_m / dx).round() as usize).max(8).min(z.len());
-            let averages = if seg >= z.len() {
-                1
-            } else {
-                (z.len() - seg) / (seg / 2) + 1
-            };
-            (
-                psd::welch(&z, dx, seg).map_err(|e| CliError::Input(format!("{name}: {e}")))?,
-                format!(
-                    "estimate: Welch, Hann-windowed {:.0} m segments, 50 % overlap, {averages} averages; red: ISO 8608 fit (periodogram, third-octave bands)",
-                    seg as f64 * dx
-                ),
-            )
-        }
+    let estimator = match a.method {
+        PsdMethod::Periodogram => psd::Estimator::Periodogram,
+        PsdMethod::Welch => psd::Estimator::Welch {
+            segment_m: a.segment_m,
+        },
     };
-    // An ISO 8608 class describes a stationary random road; a track of discrete events
-    // (a pothole, a curb on a flat road) has a spectrum but no class.
-    let flat = psd::flat_share(&z);
-    let stochastic = flat.is_nan() || flat <= psd::EVENTS_FLAT_SHARE_MIN;
-    let class = stochastic.then(|| fit.iso_class.letter().to_string());
-    let not_random = format!(
-        "not a random road: {:.1} % of it is flat (discrete events on a flat road), so it has \
-         no ISO 8608 class",
-        100.0 * flat
-    );
+    let an = psd::analyse(&z, dx, estimator)
+        .map_err(|e| CliError::Input(format!("{}: {e}", a.file.display())))?;
+    let (est, fit, flat, stochastic) = (&an.estimate, &an.fit, an.flat_share, an.stochastic);
+    let class = an.iso_class().map(|c| c.letter().to_string());
+    let not_random = an.not_random_note();
     if let Some(p) = &a.plot {
         let file = a
             .file
@@ -564,13 +532,12 @@ fn psd_cmd(a: PsdArgs, g: &GlobalArgs) -> Result<(), CliError> {
                     ISO_BAND_CYCLES_PER_M.0,
                     ISO_BAND_CYCLES_PER_M.1,
                 )),
-                estimator: &estimator,
+                estimator: &an.estimator,
             },
         )
         .map_err(|e| CliError::Failed(format!("{}: {e}", p.display())))?;
     }
-    let kurt = psd::kurtosis(&z);
-    let rms = psd::variance(&z).sqrt();
+    let (kurt, rms) = (an.kurtosis, an.rms_m);
     if g.json {
         print_json(&json!({
             "file": a.file.display().to_string(),
