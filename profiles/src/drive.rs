@@ -814,4 +814,58 @@ mod tests {
         assert!(env.peaks[0].acceleration_mps2 < raw.peaks[0].acceleration_mps2);
         assert!(env.peaks[0].displacement_m <= raw.peaks[0].displacement_m + 1e-9);
     }
+
+    #[test]
+    fn csv_drives_read_back_as_written() {
+        let s = obstacle::generate(&Obstacle::CLEAT, 30.0, 2.0, 0.01, 0.5).unwrap();
+        let d = drive(&s, &params()).unwrap();
+        let th = read_csv(d.to_csv().as_bytes()).unwrap();
+        assert_eq!(th.names, CHANNELS);
+        assert_eq!(th.time_type, "DRIVE");
+        // t_s is written to 1 µs, so dt comes back to that over the record.
+        assert!(
+            (th.dt_s - d.dt_s).abs() < 1e-6 / d.samples() as f64 + 1e-12,
+            "{}",
+            th.dt_s
+        );
+        for (got, want) in th.data.iter().zip(&d.channels) {
+            assert_eq!(got.len(), want.len());
+            // 9 decimals written: 0.5 nm.
+            let worst = got
+                .iter()
+                .zip(want)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(worst <= 5e-10 + 1e-15, "{worst}");
+        }
+        // Through a file, by extension; errors name the file and the line.
+        let dir = std::env::temp_dir().join(format!("profiles-drive-read-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bad = dir.join("bad.csv");
+        std::fs::write(&bad, "# c\nt_s,FL\n0,0\n0.001,x\n").unwrap();
+        let e = read_file(&bad).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("{}: line 4: \"x\" is not a finite number", bad.display())
+        );
+        let uneven = b"t_s,FL\n0,0\n0.001,0\n0.003,0\n";
+        assert_eq!(
+            read_csv(uneven).unwrap_err(),
+            "t_s is not equally spaced and ascending"
+        );
+        let rsp = dir.join("d.rsp");
+        std::fs::write(
+            &rsp,
+            d.to_rpc3(crate::rpc3::DataType::FloatingPoint).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(read_file(&rsp).unwrap().names, CHANNELS);
+        std::fs::write(&rsp, b"not rpc").unwrap();
+        assert!(matches!(read_file(&rsp), Err(DriveReadError::Rpc3 { .. })));
+        let missing = dir.join("missing.rsp");
+        assert!(matches!(
+            read_file(&missing),
+            Err(DriveReadError::Read { .. })
+        ));
+    }
 }

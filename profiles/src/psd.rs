@@ -413,4 +413,40 @@ mod tests {
         let t = [1.0, -1.0, 1.0, -1.0];
         assert!((kurtosis(&t) - 1.0).abs() < 1e-12);
     }
+
+    #[test]
+    fn a_section_is_classed_only_when_it_is_a_random_road() {
+        // White noise of variance 1e-6 m² at dx = 0.05: Gd = 2·σ²·dx = 1e-7 m³ flat, so
+        // w ≈ 0 and the Welch estimate averages to that level.
+        let dx = 0.05;
+        let z: Vec<f64> = white(40_000, 3).iter().map(|v| 1e-3 * v).collect();
+        let a = analyse(&z, dx, Estimator::Welch { segment_m: 100.0 }).unwrap();
+        assert!(a.stochastic && a.iso_class().is_some());
+        assert!(a.fit.waviness_w.abs() < 0.1, "{}", a.fit.waviness_w);
+        let mean = a.estimate.gd_m3.iter().sum::<f64>() / a.estimate.gd_m3.len() as f64;
+        assert!((mean / 1e-7 - 1.0).abs() < 0.03, "{mean}");
+        // 2000-sample segments, half overlapping: (40000 − 2000)/1000 + 1 averages.
+        assert!(a.estimator.contains("100 m segments") && a.estimator.contains("39 averages"));
+        assert!((a.rms_m - 1e-3).abs() < 2e-5 && (a.kurtosis - 3.0).abs() < 0.1);
+        // The periodogram estimate is the fit's own input.
+        let p = analyse(&z, dx, Estimator::Periodogram).unwrap();
+        assert_eq!(p.estimate, periodogram(&z, dx).unwrap());
+        assert_eq!(p.fit, a.fit);
+        // A bump on a flat road: a spectrum, no class.
+        let mut bump = vec![0.0; 4000];
+        for v in &mut bump[1000..1100] {
+            *v = 0.05;
+        }
+        let b = analyse(&bump, 0.01, Estimator::Periodogram).unwrap();
+        assert!(!b.stochastic && b.iso_class().is_none());
+        assert!(
+            b.not_random_note().contains("99.9 % of it is flat"),
+            "{}",
+            b.not_random_note()
+        );
+        assert!(matches!(
+            analyse(&z[..1], dx, Estimator::Periodogram),
+            Err(PsdError::TooShort { .. })
+        ));
+    }
 }

@@ -723,3 +723,47 @@ fn quarter_car_frf_and_convergence() {
     eprintln!("quarter car:\n{}", table(&r));
     assert!(r.converged && r.iterations.len() <= 3, "{}", table(&r));
 }
+
+#[test]
+fn an_initial_drive_is_scaled_into_the_limit_that_binds() {
+    // x = A·sin(2π f t): peaks A, A·ω, A·ω² (to O((ω dt)²) by differences).
+    let (amp, f) = (0.01, 5.0);
+    let w = 2.0 * PI * f;
+    let x: Vec<f64> = (0..2000)
+        .map(|k| amp * (w * k as f64 * DT_S).sin())
+        .collect();
+    let lim = |stroke_m, velocity_mps, acceleration_mps2| DriveLimits {
+        stroke_m,
+        velocity_mps,
+        acceleration_mps2,
+    };
+    let d = [x];
+    assert_eq!(scale_into_limits(&d, DT_S, &[lim(1.0, 10.0, 100.0)]), 1.0);
+    // Acceleration binds: A ω² = 9.87 m/s² against 5.
+    let s = scale_into_limits(&d, DT_S, &[lim(1.0, 10.0, 5.0)]);
+    assert!((s - 0.999 * 5.0 / (amp * w * w)).abs() < 1e-3 * s, "{s}");
+    // Stroke binds.
+    let s = scale_into_limits(&d, DT_S, &[lim(0.004, 10.0, 100.0)]);
+    assert!((s - 0.999 * 0.4).abs() < 1e-6, "{s}");
+}
+
+#[test]
+fn what_lies_outside_the_band_is_reported_as_a_share_of_rms() {
+    // Equal sines at 10 Hz (in the 2-50 Hz band) and 200 Hz (out of it): half the
+    // variance outside, 1/√2 of the RMS (the fades shave a little of the in-band part).
+    let x: Vec<f64> = (0..20_000)
+        .map(|k| {
+            let t = k as f64 * DT_S;
+            0.3 + (2.0 * PI * 10.0 * t).sin() + (2.0 * PI * 200.0 * t).sin()
+        })
+        .collect();
+    let bl = band_limited(&x, DT_S, (2.0, 50.0));
+    let share = rms_outside_band(&x, &bl);
+    assert!((share - 0.5f64.sqrt()).abs() < 0.02, "{share}");
+    // An initial drive about neutral keeps its offset from neutral as its mean.
+    let drive = vec![x.iter().map(|v| v + 0.1).collect::<Vec<f64>>()];
+    let rel = initial_drive_in_band(&drive, &[0.1], DT_S, (2.0, 50.0));
+    let mean = rel[0].iter().sum::<f64>() / rel[0].len() as f64;
+    let want = bl.iter().sum::<f64>() / bl.len() as f64 + 0.3;
+    assert!((mean - want).abs() < 1e-9, "{mean} vs {want}");
+}
