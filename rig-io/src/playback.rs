@@ -11,12 +11,13 @@ use rt_core::model::Model;
 use crate::rig::{RigConfig, SpecimenKind};
 
 /// The quantities a vehicle rig measures per corner, as logged by the player and written
-/// to response files: (log suffix, unit).
-pub const RESPONSE_QUANTITIES: [(&str, &str); 4] = [
-    ("spindle_az_mps2", "m/s^2"),
-    ("force_n", "N"),
-    ("position_m", "m"),
-    ("damper_stroke_m", "m"),
+/// to response files (log suffixes; the unit is the suffix's,
+/// [`rt_core::log_export::unit_of`]).
+pub const RESPONSE_QUANTITIES: [&str; 4] = [
+    "spindle_az_mps2",
+    "force_n",
+    "position_m",
+    "damper_stroke_m",
 ];
 
 /// A drive mapped onto a rig's actuators.
@@ -116,34 +117,23 @@ pub fn map_drive(
 /// The response channel names of a rig (corner × quantity, then the body accelerometers
 /// of the vehicle on its pans) and their units.
 pub fn response_names(rig: &RigConfig, model: &Model) -> (Vec<String>, Vec<String>) {
-    let mut names = Vec::new();
-    let mut units = Vec::new();
-    for a in &rig.actuators {
-        for (q, u) in RESPONSE_QUANTITIES {
-            names.push(format!("{}.{q}", a.channel));
-            units.push(u.to_string());
-        }
-    }
+    let mut names: Vec<String> = rig
+        .actuators
+        .iter()
+        .flat_map(|a| RESPONSE_QUANTITIES.map(|q| format!("{}.{q}", a.channel)))
+        .collect();
     if rig
         .actuators
         .iter()
         .any(|a| a.specimen == SpecimenKind::Vehicle)
     {
-        for n in model.accelerometer_channels() {
-            names.push(n);
-            units.push("m/s^2".into());
-        }
+        names.extend(model.accelerometer_channels());
     }
-    (names, units)
-}
-
-/// The unit of a response channel named as [`response_names`] names them (`-` when its
-/// quantity is none of [`RESPONSE_QUANTITIES`]).
-pub fn unit_of(name: &str) -> &'static str {
-    RESPONSE_QUANTITIES
+    let units = names
         .iter()
-        .find(|(q, _)| name.ends_with(q))
-        .map_or("-", |(_, u)| u)
+        .map(|n| rt_core::log_export::unit_of(n).to_string())
+        .collect();
+    (names, units)
 }
 
 /// Why the played samples cannot be cut from a log.
@@ -229,13 +219,5 @@ mod tests {
             e.to_string(),
             "channel 2 (c), sample 1: NaN is not a position"
         );
-    }
-
-    #[test]
-    fn response_units_follow_the_quantity() {
-        assert_eq!(unit_of("FL.spindle_az_mps2"), "m/s^2");
-        assert_eq!(unit_of("RR.damper_stroke_m"), "m");
-        assert_eq!(unit_of("FL.force_n"), "N");
-        assert_eq!(unit_of("body.seat.az"), "-");
     }
 }

@@ -9,9 +9,9 @@
 
 use rt_core::exec::{self, ClockKind, ExecConfig, LoopHooks};
 use rt_core::io::{ChannelRole, MAX_CHANNELS, Supervisor};
-use rt_core::log::{ComponentIdentity, LogHeader};
+use rt_core::log::{LogHeader, RunIdentity};
 use rt_core::model::Model;
-use rt_core::plant::{DT_S, DrivenAxle, Plant, PlantConfig, SpeedProfile};
+use rt_core::plant::{DrivenAxle, Plant, PlantConfig, SpeedProfile};
 use rt_core::road::RoadGrid;
 use rt_core::supervisor::SafetySupervisor;
 use rt_core::tire::TireKind;
@@ -249,25 +249,23 @@ impl Prepared<'_> {
             Some(r) => r.values(),
             None => model.n_modes(),
         };
-        let header = LogHeader {
-            model: model.name.clone(),
-            model_crc32,
-            model_format_version: rt_core::model::FORMAT_VERSION,
-            tire: spec.tire.as_str().into(),
-            clock: spec.clock.as_str().into(),
-            seed: spec.seed,
-            dt_s: DT_S,
-            speed_mps: spec.header_speed_mps,
-            channels: names,
-            modes: if spec.log_modes {
+        let header = LogHeader::for_run(
+            Some((model, model_crc32)),
+            RunIdentity {
+                tire: spec.tire.as_str(),
+                clock: spec.clock.as_str(),
+                seed: spec.seed,
+                speed_mps: spec.header_speed_mps,
+                planned_cycles: spec.cycles,
+            },
+            names,
+            if spec.log_modes {
                 modal_values as u32
             } else {
                 0
             },
-            components: ComponentIdentity::of_model(model),
-            planned_cycles: spec.cycles,
             residual,
-        };
+        );
         let ecfg = ExecConfig {
             clock: spec.clock,
             cycles: spec.cycles,
@@ -365,21 +363,22 @@ pub fn play<W: std::io::Write + Send + 'static>(
     conn.master_mut().set_body_sensors(body.len());
     let mut player = player.with_body_sensors(body.len());
     let names = DrivePlayer::channel_names_with_body(&corners, &body);
-    let header = LogHeader {
-        model: specimen.map_or_else(|| "drive playback".into(), |(m, _)| m.name.clone()),
-        model_crc32: specimen.map_or(0, |(_, crc)| crc),
-        model_format_version: rt_core::model::FORMAT_VERSION,
-        tire: spec.tire.as_str().into(),
-        clock: spec.clock.as_str().into(),
-        seed: spec.seed,
-        dt_s: DT_S,
-        speed_mps: 0.0,
-        channels: names,
-        modes: 0,
-        components: specimen.map_or_else(Vec::new, |(m, _)| ComponentIdentity::of_model(m)),
-        planned_cycles: player.total_cycles(),
-        residual: None,
-    };
+    let mut header = LogHeader::for_run(
+        specimen,
+        RunIdentity {
+            tire: spec.tire.as_str(),
+            clock: spec.clock.as_str(),
+            seed: spec.seed,
+            speed_mps: 0.0,
+            planned_cycles: player.total_cycles(),
+        },
+        names,
+        0,
+        None,
+    );
+    if specimen.is_none() {
+        header.model = "drive playback".into();
+    }
     let ecfg = ExecConfig {
         clock: spec.clock,
         cycles: player.total_cycles(),

@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use rt_core::exec::{self, ClockKind, ExecConfig};
 use rt_core::hist::{Histogram, Percentiles};
 use rt_core::io::{ChannelRole, Feedback, FollowerActuator, PassThrough, Setpoints};
-use rt_core::log::LogHeader;
+use rt_core::log::{LogHeader, RunIdentity};
 use rt_core::model::{Model, TireParams};
 use rt_core::plant::{DT_S, Plant, PlantConfig, SpeedProfile};
 use rt_core::road::RoadGrid;
@@ -146,21 +146,19 @@ fn exec_run(
 ) -> LoopRun {
     let mut plant = plant_for(model, tire, road);
     let names = exec::channel_names(model, 4);
-    let header = LogHeader {
-        model: model.name.clone(),
-        model_crc32: 0,
-        model_format_version: rt_core::model::FORMAT_VERSION,
-        tire: tire.as_str().into(),
-        clock: clock.as_str().into(),
-        seed: 1,
-        dt_s: DT_S,
-        speed_mps: 50.0 / 3.6,
-        channels: names,
-        modes: model.n_modes() as u32,
-        components: vec![],
-        planned_cycles: 0,
-        residual: None,
-    };
+    let header = LogHeader::for_run(
+        Some((model, 0)),
+        RunIdentity {
+            tire: tire.as_str(),
+            clock: clock.as_str(),
+            seed: 1,
+            speed_mps: 50.0 / 3.6,
+            planned_cycles: cycles,
+        },
+        names,
+        model.n_modes() as u32,
+        None,
+    );
     let mut bus = FollowerActuator::new(4, 50.0, DT_S);
     let ex = ExecConfig {
         clock,

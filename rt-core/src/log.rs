@@ -394,7 +394,49 @@ impl From<LogHeaderV3> for LogHeader {
     }
 }
 
+/// What a log header says of the run itself; the rest comes from the model and the loop
+/// ([`LogHeader::for_run`]).
+#[derive(Clone, Copy, Debug)]
+pub struct RunIdentity<'a> {
+    /// The tire model's name ([`crate::tire::TireKind::as_str`]).
+    pub tire: &'a str,
+    /// The clock's name (`realtime`, `stepped`).
+    pub clock: &'a str,
+    pub seed: u64,
+    pub speed_mps: f64,
+    /// Cycles the run is set to (0: unknown).
+    pub planned_cycles: u64,
+}
+
 impl LogHeader {
+    /// The header of a logged run at the loop's step [`crate::plant::DT_S`], the one place
+    /// that fills one: `model` with the checksum of its file (0 for a model that never was a
+    /// file) names the run, its format version and its components (`None`: a run without a
+    /// model, unnamed, without components); `channels` and `modes` are what each cycle logs.
+    pub fn for_run(
+        model: Option<(&Model, u32)>,
+        id: RunIdentity<'_>,
+        channels: Vec<String>,
+        modes: u32,
+        residual: Option<ResidualLayout>,
+    ) -> Self {
+        LogHeader {
+            model: model.map_or_else(String::new, |(m, _)| m.name.clone()),
+            model_crc32: model.map_or(0, |(_, crc)| crc),
+            model_format_version: crate::model::FORMAT_VERSION,
+            tire: id.tire.into(),
+            clock: id.clock.into(),
+            seed: id.seed,
+            dt_s: crate::plant::DT_S,
+            speed_mps: id.speed_mps,
+            channels,
+            modes,
+            components: model.map_or_else(Vec::new, |(m, _)| ComponentIdentity::of_model(m)),
+            planned_cycles: id.planned_cycles,
+            residual,
+        }
+    }
+
     /// Checks that `model`, loaded from a file whose checksum is `model_file_crc32`
     /// ([`crate::model::file_crc32`]), is the model this log was written with: the same file
     /// checksum and format version and, if `component` is given, that component with the same

@@ -414,32 +414,21 @@ fn seeds_model_and_log(put: Put) {
         1,
     );
     put("model", "small_car.vpgm", &car.encode().unwrap());
-    let header = LogHeader {
-        model: "small car".into(),
-        tire: "ring".into(),
-        clock: "stepped".into(),
-        seed: 1,
-        dt_s: 1e-3,
-        speed_mps: 13.9,
-        channels: vec!["FL.fz_n".into(), "FR.fz_n".into(), "FL.z_m".into()],
-        modes: 3,
-        model_crc32: 0x1234_5678,
-        model_format_version: rt_core::model::FORMAT_VERSION,
-        components: vec![
-            rt_core::log::ComponentIdentity {
-                name: "lca_left".into(),
-                modes: 2,
-                data_crc32: 7,
-            },
-            rt_core::log::ComponentIdentity {
-                name: "body".into(),
-                modes: 1,
-                data_crc32: 9,
-            },
-        ],
-        planned_cycles: 3,
-        residual: None,
-    };
+    // The header every logged run writes, of this car, with three of its channels (the
+    // seed stays a few KB).
+    let header = LogHeader::for_run(
+        Some((&car, 0x1234_5678)),
+        log::RunIdentity {
+            tire: "ring",
+            clock: "stepped",
+            seed: 1,
+            speed_mps: 13.9,
+            planned_cycles: 3,
+        },
+        vec!["FL.fz_n".into(), "FR.fz_n".into(), "FL.z_m".into()],
+        3,
+        None,
+    );
     let mut b = log::file_header().to_vec();
     log::encode_frame(&Record::Header(header), &mut b);
     for cycle in 0..3u64 {

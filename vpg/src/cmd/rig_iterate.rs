@@ -375,7 +375,7 @@ pub fn iterate(a: IterateArgs, g: &GlobalArgs) -> Result<(), CliError> {
         units: rep
             .response_names
             .iter()
-            .map(|n| rig_io::playback::unit_of(n).to_string())
+            .map(|n| rt_core::log_export::unit_of(n).to_string())
             .collect(),
         data: rep.response.clone(),
     };
