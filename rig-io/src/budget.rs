@@ -253,7 +253,7 @@ pub struct BodyOverBudget {
     pub corners: usize,
     pub frame_bytes: usize,
     pub corner_frame_bytes: usize,
-    pub source: OverBudget,
+    pub source: Box<OverBudget>,
 }
 
 /// Checks, before anything moves, that a vehicle with `accelerometers` body accelerometers
@@ -276,7 +276,7 @@ pub fn check_vehicle_body(rig: &RigConfig, accelerometers: usize) -> Result<(), 
             corners,
             frame_bytes: crate::daq::frame_len_with(corners, accelerometers),
             corner_frame_bytes: crate::daq::frame_len(corners),
-            source,
+            source: Box::new(source),
         })
 }
 
