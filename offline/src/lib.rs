@@ -5,7 +5,8 @@
 //! file loaded by `rt-core`; after a run, the logged modal coordinates → stress recovery →
 //! rainflow and fatigue damage → reports. The specification is chapter 2 of the seed thesis.
 //! On the rig side, `signal` (Welch spectra) and `drive_iteration` (H1 identification,
-//! regularized inversion and RPC/TWR drive iteration) turn target responses into drives.
+//! regularized inversion and RPC/TWR drive iteration, its report in `report::drive_iteration`)
+//! turn target responses into drives.
 #![forbid(unsafe_code)]
 
 pub mod atomic;

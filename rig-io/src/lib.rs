@@ -3,7 +3,9 @@
 //! CANopen-style protocol objects (NMT, SYNC, PDOs with E2E protection, heartbeat, EMCY),
 //! the object dictionary ([`od`]) with its EDS/DCF files ([`eds`]) and SDO transfers ([`sdo`]),
 //! buses (SocketCAN, in-process loopback, fault injection), the virtual actuators that play
-//! the rig hardware, and the rig runtime that connects `rt-core` to them.
+//! the rig hardware, and the rig runtime that connects `rt-core` to them. [`run`] assembles
+//! and runs a logged rig test (road runs and drive playback); [`playback`] maps a drive onto
+//! the actuators and cuts the measured responses back out of a playback log.
 
 // `unsafe` only where a module says why, on its declaration below.
 #![deny(unsafe_code)]
