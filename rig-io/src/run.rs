@@ -9,9 +9,9 @@
 
 use rt_core::exec::{self, ClockKind, ExecConfig, LoopHooks};
 use rt_core::io::{ChannelRole, MAX_CHANNELS, Supervisor};
-use rt_core::log::{ComponentIdentity, LogHeader};
+use rt_core::log::{LogHeader, RunIdentity};
 use rt_core::model::Model;
-use rt_core::plant::{DT_S, DrivenAxle, Plant, PlantConfig, SpeedProfile};
+use rt_core::plant::{DrivenAxle, Plant, PlantConfig, SpeedProfile};
 use rt_core::road::RoadGrid;
 use rt_core::supervisor::SafetySupervisor;
 use rt_core::tire::TireKind;
@@ -249,25 +249,23 @@ impl Prepared<'_> {
             Some(r) => r.values(),
             None => model.n_modes(),
         };
-        let header = LogHeader {
-            model: model.name.clone(),
-            model_crc32,
-            model_format_version: rt_core::model::FORMAT_VERSION,
-            tire: spec.tire.as_str().into(),
-            clock: spec.clock.as_str().into(),
-            seed: spec.seed,
-            dt_s: DT_S,
-            speed_mps: spec.header_speed_mps,
-            channels: names,
-            modes: if spec.log_modes {
+        let header = LogHeader::for_run(
+            Some((model, model_crc32)),
+            RunIdentity {
+                tire: spec.tire.as_str(),
+                clock: spec.clock.as_str(),
+                seed: spec.seed,
+                speed_mps: spec.header_speed_mps,
+                planned_cycles: spec.cycles,
+            },
+            names,
+            if spec.log_modes {
                 modal_values as u32
             } else {
                 0
             },
-            components: ComponentIdentity::of_model(model),
-            planned_cycles: spec.cycles,
             residual,
-        };
+        );
         let ecfg = ExecConfig {
             clock: spec.clock,
             cycles: spec.cycles,
@@ -302,6 +300,27 @@ fn run_logged<W: std::io::Write + Send + 'static>(
     exec::run_logged(parts, header, ecfg, w, |conn| conn.stop_nodes()).map_err(RunError::Log)
 }
 
+/// Whether `spec` can be played on `rig`: a drive of one channel per actuator that the
+/// player accepts (shape, values, repeats, ramp: [`RunError::Drive`]) and that keeps every
+/// actuator's limits ([`RunError::DriveLimit`]). [`play`] checks it first; a caller checks
+/// it too to refuse a bad drive before it opens a bus.
+pub fn check_play(
+    rig: &RigConfig,
+    spec: &PlaySpec,
+) -> Result<rt_core::playback::DrivePlayer, RunError> {
+    use rt_core::playback::{DrivePlayer, PlaybackError};
+    if spec.drive.len() != rig.actuators.len() {
+        return Err(RunError::Drive(PlaybackError::Channels {
+            got: spec.drive.len(),
+            rig: rig.actuators.len(),
+        }));
+    }
+    let neutral: Vec<f64> = rig.actuators.iter().map(|a| a.neutral_m).collect();
+    let player = DrivePlayer::new(&spec.drive, &neutral, spec.repeats, spec.ramp_s)?;
+    check_drive_limits(rig, &spec.drive)?;
+    Ok(player)
+}
+
 /// Plays `spec.drive` to the rig on `conn` (ramp in, the drive `repeats` times, ramp out to
 /// neutral) under the rig's supervisor, logging every cycle into `w`. `specimen`: the
 /// vehicle standing on the pans of an in-process rig whose actuators carry a vehicle (for
@@ -315,16 +334,8 @@ pub fn play<W: std::io::Write + Send + 'static>(
     conn: &mut RigConnection,
     w: W,
 ) -> Result<(Finished<W>, rt_core::playback::DrivePlayer), RunError> {
-    use rt_core::playback::{DrivePlayer, PlaybackError};
-    if spec.drive.len() != rig.actuators.len() {
-        return Err(RunError::Drive(PlaybackError::Channels {
-            got: spec.drive.len(),
-            rig: rig.actuators.len(),
-        }));
-    }
-    let neutral: Vec<f64> = rig.actuators.iter().map(|a| a.neutral_m).collect();
-    let player = DrivePlayer::new(&spec.drive, &neutral, spec.repeats, spec.ramp_s)?;
-    check_drive_limits(rig, &spec.drive)?;
+    use rt_core::playback::DrivePlayer;
+    let player = check_play(rig, spec)?;
     let mut supervisor = crate::runtime::supervisor_for(rig)?;
     if let (RigConnection::Loopback(l), Some((model, _))) = (&mut *conn, specimen)
         && l.rig.carries_vehicle_specimen()
@@ -352,21 +363,22 @@ pub fn play<W: std::io::Write + Send + 'static>(
     conn.master_mut().set_body_sensors(body.len());
     let mut player = player.with_body_sensors(body.len());
     let names = DrivePlayer::channel_names_with_body(&corners, &body);
-    let header = LogHeader {
-        model: specimen.map_or_else(|| "drive playback".into(), |(m, _)| m.name.clone()),
-        model_crc32: specimen.map_or(0, |(_, crc)| crc),
-        model_format_version: rt_core::model::FORMAT_VERSION,
-        tire: spec.tire.as_str().into(),
-        clock: spec.clock.as_str().into(),
-        seed: spec.seed,
-        dt_s: DT_S,
-        speed_mps: 0.0,
-        channels: names,
-        modes: 0,
-        components: specimen.map_or_else(Vec::new, |(m, _)| ComponentIdentity::of_model(m)),
-        planned_cycles: player.total_cycles(),
-        residual: None,
-    };
+    let mut header = LogHeader::for_run(
+        specimen,
+        RunIdentity {
+            tire: spec.tire.as_str(),
+            clock: spec.clock.as_str(),
+            seed: spec.seed,
+            speed_mps: 0.0,
+            planned_cycles: player.total_cycles(),
+        },
+        names,
+        0,
+        None,
+    );
+    if specimen.is_none() {
+        header.model = "drive playback".into();
+    }
     let ecfg = ExecConfig {
         clock: spec.clock,
         cycles: player.total_cycles(),
