@@ -339,7 +339,7 @@ pub fn run(a: &Calibrate, progress: Progress) -> Result<Calibration, Error> {
             Some(n) => {
                 if let Some(c) = results
                     .iter()
-                    .find(|c| c.range[0] != n || c.damage.len() != 1)
+                    .find(|c| c.ranges.first().map(|r| r[0]) != Some(n) || c.damage.len() != 1)
                 {
                     return Err(usage(format!(
                         "--node {n}: {} has {} nodes",
@@ -357,7 +357,8 @@ pub fn run(a: &Calibrate, progress: Progress) -> Result<Calibration, Error> {
                         m(x).total_cmp(&m(y))
                     })
                     .unwrap_or(0);
-                node = Some(results[0].range[0] + hot);
+                // One shard: its one range starts at node 0.
+                node = Some(results[0].ranges.first().map_or(0, |r| r[0]) + hot);
                 hot
             }
         };

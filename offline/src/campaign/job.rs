@@ -48,8 +48,9 @@ pub struct ComponentResult {
     pub name: String,
     /// Nodes of the whole component.
     pub nodes: usize,
-    /// The shard's node range `[start, end)`.
-    pub range: [usize; 2],
+    /// The shard's node ranges `[start, end)`, ascending; `damage` and `max_von_mises_pa`
+    /// are their nodes in that order.
+    pub ranges: Vec<[usize; 2]>,
     #[serde(with = "f64_bits")]
     pub damage: Vec<f64>,
     #[serde(with = "f64_bits")]
@@ -359,14 +360,23 @@ fn ensure_log(
     Ok(bytes)
 }
 
-/// The node range of shard `shard` of `shards` over `n` nodes: equal ranges in whole
-/// blocks of `block` nodes (so each shard's tiles are the whole's, bit for bit).
-pub fn shard_range(n: usize, block: usize, shard: usize, shards: usize) -> (usize, usize) {
-    let blocks = n.div_ceil(block.max(1));
-    let per = blocks.div_ceil(shards.max(1));
-    let a = (shard * per * block).min(n);
-    let b = ((shard + 1) * per * block).min(n);
-    (a, b)
+/// The node ranges of shard `shard` of `shards` over `n` nodes: whole blocks of `block`
+/// nodes (so each shard's tiles are the whole's, bit for bit), dealt round-robin (block k
+/// to shard k mod `shards`), adjacent ones joined. Interleaved, not one range each: a
+/// node's cost is its fatigue, which depends on its stress (and a mesh numbers its nodes
+/// by region), so equal contiguous ranges are unequal work; dealt blocks sample the whole
+/// part evenly.
+pub fn shard_ranges(n: usize, block: usize, shard: usize, shards: usize) -> Vec<[usize; 2]> {
+    let (block, shards) = (block.max(1), shards.max(1));
+    let mut out: Vec<[usize; 2]> = Vec::new();
+    for k in (shard..n.div_ceil(block)).step_by(shards) {
+        let (a, b) = (k * block, ((k + 1) * block).min(n));
+        match out.last_mut() {
+            Some(last) if last[1] == a => last[1] = b,
+            _ => out.push([a, b]),
+        }
+    }
+    out
 }
 
 /// The material of the plan (default: the LCA steel).
@@ -412,45 +422,40 @@ fn execute(
         let ch = stress::history::component_history(&model, crc, &log, c)
             .map_err(|e| format!("component {c:?}: {e}"))?;
         let n = ch.points.len();
-        let (a, b) = match plan.only_node {
-            Some(k) if k < n => (k, k + 1),
+        let ranges = match plan.only_node {
+            Some(k) if k < n => vec![[k, k + 1]],
             Some(k) => return Err(format!("node {k}: component {c} has {n} nodes")),
-            None => shard_range(n, plan.block_nodes, shard, plan.shards),
+            None => shard_ranges(n, plan.block_nodes, shard, plan.shards),
         };
-        let (damage, vm, sd) = if a == b {
-            (Vec::new(), Vec::new(), None)
-        } else {
-            // Both surfaces of shell nodes, the worse kept, as `vpg stress` does.
-            let cfg = RecoveryConfig {
-                block_nodes: plan.block_nodes,
-                block_samples: 1024,
-                plane_step_deg: plan.plane_step_deg,
-                material: material.clone(),
-                fatigue_nodes: None,
-            };
+        // Both surfaces of shell nodes, the worse kept, as `vpg stress` does.
+        let cfg = RecoveryConfig {
+            block_nodes: plan.block_nodes,
+            block_samples: 1024,
+            plane_step_deg: plan.plane_step_deg,
+            material: material.clone(),
+            fatigue_nodes: None,
+        };
+        let (mut damage, mut vm, mut sd) = (Vec::new(), Vec::new(), None);
+        for &[a, b] in &ranges {
             let rec = ch
                 .recover(&ch.history, a..b, &cfg, &|_| {})
                 .map_err(|e| format!("component {c:?}: {e}"))?
                 .recovery;
             // At a single node, the gauge reading on the plane that carries the damage (a
             // node off the surface has no critical plane, and no reading).
-            let sd = match (plan.only_node, rec.nodes.first()) {
-                (Some(_), Some(r)) if r.critical_normal != [0.0; 3] => {
-                    let shapes = ch.shapes.node_range(a..b);
-                    Some(shapes.normal_stress_sd_pa(0, r.critical_normal, &ch.history))
-                }
-                _ => None,
-            };
-            (
-                rec.nodes.iter().map(|r| r.damage).collect(),
-                rec.nodes.iter().map(|r| r.max_von_mises_pa).collect(),
-                sd,
-            )
-        };
+            if let (Some(_), Some(r)) = (plan.only_node, rec.nodes.first())
+                && r.critical_normal != [0.0; 3]
+            {
+                let shapes = ch.shapes.node_range(a..b);
+                sd = Some(shapes.normal_stress_sd_pa(0, r.critical_normal, &ch.history));
+            }
+            damage.extend(rec.nodes.iter().map(|r| r.damage));
+            vm.extend(rec.nodes.iter().map(|r| r.max_von_mises_pa));
+        }
         components.push(ComponentResult {
             name: ch.component.name.clone(),
             nodes: n,
-            range: [a, b],
+            ranges,
             damage,
             max_von_mises_pa: vm,
             normal_stress_sd_pa: sd,
@@ -468,7 +473,7 @@ fn execute(
 
 #[cfg(test)]
 mod tests {
-    use super::shard_range;
+    use super::shard_ranges;
 
     #[test]
     fn shards_cover_every_node_once_in_whole_blocks() {
@@ -479,16 +484,32 @@ mod tests {
             (64, 32, 2),
             (1, 1, 1),
         ] {
-            let mut next = 0;
+            let mut owner = vec![usize::MAX; n];
             for s in 0..shards {
-                let (a, b) = shard_range(n, block, s, shards);
-                assert_eq!(a, next, "n {n} block {block} shard {s}/{shards}");
-                assert!(a == n || a % block == 0, "shard {s} starts inside a block");
-                next = b;
+                let rs = shard_ranges(n, block, s, shards);
+                for w in rs.windows(2) {
+                    assert!(w[0][1] < w[1][0], "{rs:?}: ascending and joined");
+                }
+                for [a, b] in rs {
+                    assert!(
+                        a % block == 0 && (b % block == 0 || b == n),
+                        "{a}..{b}: whole blocks"
+                    );
+                    for o in &mut owner[a..b] {
+                        assert_eq!(*o, usize::MAX, "n {n} shard {s}: a node twice");
+                        *o = s;
+                    }
+                }
             }
-            assert_eq!(next, n);
+            assert!(
+                owner.iter().all(|&o| o != usize::MAX),
+                "n {n}: a node in no shard"
+            );
         }
-        assert_eq!(shard_range(948, 32, 0, 2), (0, 480));
-        assert_eq!(shard_range(948, 32, 1, 2), (480, 948));
+        // Dealt round-robin: block k to shard k mod 2; one shard covers all as one range.
+        assert_eq!(shard_ranges(100, 32, 0, 2), vec![[0, 32], [64, 96]]);
+        assert_eq!(shard_ranges(100, 32, 1, 2), vec![[32, 64], [96, 100]]);
+        assert_eq!(shard_ranges(948, 32, 0, 1), vec![[0, 948]]);
+        assert!(shard_ranges(10, 32, 2, 3).is_empty());
     }
 }

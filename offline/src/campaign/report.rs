@@ -61,6 +61,7 @@ fn job_damage(
     let job = &plan.jobs[job_index];
     let mut damage = Vec::new();
     let mut vm = Vec::new();
+    let mut covered: Vec<bool> = Vec::new();
     for s in 0..plan.shards {
         let r = job::read_result(dir, &plan.task_name(job, s)).map_err(|e| e.0)?;
         let c = r
@@ -68,20 +69,43 @@ fn job_damage(
             .iter()
             .find(|c| c.name.eq_ignore_ascii_case(comp))
             .ok_or_else(|| format!("task {}: no result for component {comp}", r.task))?;
-        if damage.is_empty() {
+        if covered.is_empty() {
             damage = vec![0.0; c.nodes];
             vm = vec![0.0; c.nodes];
+            covered = vec![false; c.nodes];
         }
-        let [a, b] = c.range;
-        if b > damage.len() || b - a != c.damage.len() || c.max_von_mises_pa.len() != c.damage.len()
+        let total: usize = c.ranges.iter().map(|[a, b]| b.saturating_sub(*a)).sum();
+        if c.nodes != covered.len()
+            || total != c.damage.len()
+            || c.max_von_mises_pa.len() != c.damage.len()
         {
             return Err(format!(
-                "task {}: shard range {a}..{b} does not fit",
-                r.task
+                "task {}: shard ranges {:?} do not fit its {} values of {} nodes",
+                r.task,
+                c.ranges,
+                c.damage.len(),
+                covered.len()
             ));
         }
-        damage[a..b].copy_from_slice(&c.damage);
-        vm[a..b].copy_from_slice(&c.max_von_mises_pa);
+        let mut k = 0;
+        for &[a, b] in &c.ranges {
+            if a > b || b > covered.len() || covered[a..b].iter().any(|&x| x) {
+                return Err(format!(
+                    "task {}: shard range {a}..{b} overlaps another shard's or leaves the component",
+                    r.task
+                ));
+            }
+            covered[a..b].iter_mut().for_each(|x| *x = true);
+            damage[a..b].copy_from_slice(&c.damage[k..k + b - a]);
+            vm[a..b].copy_from_slice(&c.max_von_mises_pa[k..k + b - a]);
+            k += b - a;
+        }
+    }
+    if let Some(n) = covered.iter().position(|&x| !x) {
+        return Err(format!(
+            "job {}: component {comp}: node {n} is in no shard's result",
+            job.id
+        ));
     }
     Ok((damage, vm))
 }

@@ -424,7 +424,10 @@ pub fn plan(path: &Path) -> Result<Plan, Error> {
     common
         .str(&fat.plane_step_deg.to_bits().to_string())
         .str(&fat.block_nodes.to_string())
-        .str(&fat.shards.to_string());
+        .str(&fat.shards.to_string())
+        // The shards' node sets: blocks dealt round-robin (a folder of contiguous-range
+        // shards from before has other ids, so its tasks are run again, never mixed).
+        .str("shards: interleaved blocks");
     match &material {
         Some(p) => common.str("material").file(p),
         None => common.str("default material"),
