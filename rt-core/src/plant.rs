@@ -829,12 +829,7 @@ impl Plant {
 
     fn road_under(&self, w: &WheelEl, road: &RoadGrid, t_rel: f64) -> f64 {
         let v = self.lateral_offset_m + w.y_m;
-        let tr = TreadRoad::new(road, v, w.width_m, w.lines).on_strip(
-            w.tire.strip(),
-            v,
-            w.width_m,
-            w.lines,
-        );
+        let tr = TreadRoad::with_strip(road, v, w.width_m, w.lines, w.tire.strip());
         tr.height_m(self.s_m + self.speed_mps * t_rel + w.x_m)
     }
 
@@ -1065,12 +1060,8 @@ impl Plant {
                     w.pan_in.0
                 } else {
                     // The wheel's own strip: the same heights its tire reads.
-                    let tr = TreadRoad::new(road, rim.v_m, w.width_m, w.lines).on_strip(
-                        w.tire.strip(),
-                        rim.v_m,
-                        w.width_m,
-                        w.lines,
-                    );
+                    let tr =
+                        TreadRoad::with_strip(road, rim.v_m, w.width_m, w.lines, w.tire.strip());
                     w.cam.at(&|u| tr.height_m(u), rim.u_m).height_m
                 };
             }

@@ -514,11 +514,12 @@ impl FlexTire {
         }
         // Moved out and back (no allocation): the sub-steps borrow self mutably.
         let strip = self.strip.take();
-        let tr = TreadRoad::new(road, rim.v_m, self.p.width_m, self.p.tread_lines).on_strip(
-            strip.as_ref(),
+        let tr = TreadRoad::with_strip(
+            road,
             rim.v_m,
             self.p.width_m,
             self.p.tread_lines,
+            strip.as_ref(),
         );
         let ns = self.p.flex.substeps.max(4);
         let hs = dt_s / ns as f64;
@@ -610,62 +611,6 @@ mod tests {
         }
         assert!((f - 4000.0).abs() < 0.05 * 4000.0, "rolling mean {f}");
         assert!(fx < 0.0 && fx.abs() < 0.015 * f, "rolling resistance {fx}");
-    }
-
-    /// The tread strip reads precomputed heights and skips lookups that could not touch:
-    /// with and without it the tire gives the same bits on a rough 3D road, and a bound that
-    /// is too low (the negative control) changes the forces, so the skipping path is really
-    /// taken.
-    #[test]
-    fn the_tread_strip_changes_no_bit_of_the_results() {
-        let (nu, nv) = (3001, 7);
-        let mut z = alloc::vec![0.0f32; nu * nv];
-        for iu in 0..nu {
-            for iv in 0..nv {
-                let u = iu as f64 * 0.01;
-                let h = 0.012 * math::sin(7.1 * u + 0.3 * iv as f64)
-                    + 0.006 * math::sin(23.7 * u)
-                    + if (iu / 150) % 7 == 3 { 0.03 } else { 0.0 };
-                z[iu * nv + iv] = h as f32;
-            }
-        }
-        let road = RoadGrid::new(-5.0, 0.01, nu, -0.6, 0.2, nv, &z).unwrap();
-        let p = TireParams::default();
-        let plain = FlexTire::new(&p, 4000.0);
-        let mut with = plain.clone();
-        with.prepare_road(&road, 0.13);
-        let mut low = with.clone();
-        if let Some(e) = low.strip.as_mut() {
-            for m in e.max_m.iter_mut() {
-                *m -= 0.03;
-            }
-        }
-        let run = |mut t: FlexTire| {
-            let mut rim = RimMotion {
-                speed_mps: 13.9,
-                v_m: 0.13,
-                ..Default::default()
-            };
-            t.settle(&road, &rim);
-            let mut out = alloc::vec::Vec::new();
-            for k in 0..1500 {
-                let tk = k as f64 * 1e-3;
-                rim.u_m = 13.9 * tk;
-                rim.z_m = 0.01 * math::sin(40.0 * tk);
-                rim.vz_mps = 0.4 * math::cos(40.0 * tk);
-                let o = t.step(&road, &rim, 1e-3);
-                out.push([o.fz_n, o.fx_n, o.contact_fz_n, o.contact_height_m].map(f64::to_bits));
-            }
-            out
-        };
-        let (a, b) = (run(plain), run(with));
-        assert!(a == b, "the strip changed a result");
-        let c = run(low);
-        let differ = a.iter().zip(&c).filter(|(x, y)| x != y).count();
-        assert!(
-            differ > 100,
-            "a too-low bound changed only {differ} steps: is it used?"
-        );
     }
 
     #[test]

@@ -94,7 +94,7 @@ pub struct TreadRoad<'r, 'a> {
     lines: [LateralCell; MAX_TREAD_LINES],
     n: usize,
     /// The precomputed tread heights of this strip, when the tire has them for this road
-    /// and line ([`TreadRoad::on_strip`]).
+    /// and line ([`TreadRoad::with_strip`]).
     strip: Option<&'r TreadStrip>,
 }
 
@@ -117,18 +117,19 @@ impl<'r, 'a> TreadRoad<'r, 'a> {
         }
     }
 
-    /// The same tread, reading its heights from `strip` when the strip was built for
+    /// [`TreadRoad::new`], reading its heights from `strip` when the strip was built for
     /// exactly this road, line, width and line count (otherwise from the grid, as before:
     /// the results are the same bits either way).
-    pub fn on_strip(
-        mut self,
-        strip: Option<&'r TreadStrip>,
+    pub fn with_strip(
+        road: &'r RoadGrid<'a>,
         v_m: f64,
         width_m: f64,
         lines: usize,
+        strip: Option<&'r TreadStrip>,
     ) -> Self {
-        self.strip = strip.filter(|s| s.fits(self.road, v_m, width_m, lines));
-        self
+        let mut t = Self::new(road, v_m, width_m, lines);
+        t.strip = strip.filter(|s| s.fits(road, v_m, width_m, lines));
+        t
     }
 
     /// The strip this tread reads, if any (its upper bound lets a tire skip lookups).
@@ -365,7 +366,8 @@ mod tests {
     }
 
     /// Every tire kind gives the same bits with its prepared strip as without, on a 3D
-    /// road where the lines differ (so the strip's mean over lines is what is read).
+    /// road where the lines differ (so the strip's mean over lines is what is read), and
+    /// the flex tire's skipped lookups (above the strip's bound) change no bit either.
     #[test]
     fn every_tire_gives_the_same_bits_with_and_without_its_strip() {
         let z = rough_road_heights();
@@ -415,6 +417,19 @@ mod tests {
                 differ > 1000,
                 "{kind:?}: a raised strip changed {differ} steps"
             );
+            // The flex tire also skips the lookups of tread elements above the strip's bound:
+            // a bound 3 cm too low changes its forces, so the skipping path is taken.
+            if let Tire::Flex(mut t) = with.clone() {
+                t.strip
+                    .as_mut()
+                    .unwrap()
+                    .max_m
+                    .iter_mut()
+                    .for_each(|m| *m -= 0.03);
+                let c = run(Tire::Flex(t));
+                let differ = a.iter().zip(&c).filter(|(x, y)| x != y).count();
+                assert!(differ > 100, "a too-low bound changed only {differ} steps");
+            }
             // A strip for another line is not used (the key check), so the results stay.
             let mut other = with;
             other.prepare_road(&road, -0.2);
@@ -440,7 +455,7 @@ mod tests {
         }
         let road = RoadGrid::new(0.0, 0.1, nu, -0.5, 0.25, nv, &z).unwrap();
         let strip = TreadStrip::new(&road, 0.1, 0.2, 5);
-        let tr = TreadRoad::new(&road, 0.1, 0.2, 5).on_strip(Some(&strip), 0.1, 0.2, 5);
+        let tr = TreadRoad::with_strip(&road, 0.1, 0.2, 5, Some(&strip));
         assert!(tr.strip().is_some());
         for k in 0..97 {
             let u = 0.37 + 0.1 * k as f64;

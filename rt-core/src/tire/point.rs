@@ -53,7 +53,7 @@ impl PointTire {
     /// The tread on `road` at `v_m`, reading the prepared strip when it is this one's.
     fn tread<'r, 'a>(&'r self, road: &'r RoadGrid<'a>, v_m: f64) -> TreadRoad<'r, 'a> {
         let (w, n) = (self.p.width_m, self.p.tread_lines);
-        TreadRoad::new(road, v_m, w, n).on_strip(self.strip.as_ref(), v_m, w, n)
+        TreadRoad::with_strip(road, v_m, w, n, self.strip.as_ref())
     }
 
     fn enveloped_m(&self, tr: &TreadRoad, u_m: f64) -> f64 {

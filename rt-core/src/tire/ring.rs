@@ -105,7 +105,7 @@ impl RingTire {
 
     fn effective(&self, road: &RoadGrid, rim: &RimMotion) -> crate::contact::envelope::Effective {
         let (w, n) = (self.p.width_m, self.p.tread_lines);
-        let tr = TreadRoad::new(road, rim.v_m, w, n).on_strip(self.strip.as_ref(), rim.v_m, w, n);
+        let tr = TreadRoad::with_strip(road, rim.v_m, w, n, self.strip.as_ref());
         self.cam.at(&|u| tr.height_m(u), rim.u_m + rim.x_m)
     }
 
